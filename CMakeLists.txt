@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(ncs_testbed VERSION 0.1.0 LANGUAGES C CXX Fortran)
+
+# Fortran is enabled only so CMake knows how to link gfortran's runtime for SLICOT.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(NCS_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+option(NCS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(BUILD_TESTING "Build the tests" ON)
+option(NCS_BUILD_BENCH "Build the benchmarks in bench/" ON)
+
+include(GNUInstallDirs)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)            # Boost.Math is header-only
+find_package(tomlplusplus 3 REQUIRED)
+find_package(CLI11 2 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(LAPACK REQUIRED)                # pulls BLAS as well
+find_library(SLICOT_LIBRARY NAMES slicot REQUIRED)
+
+# Warnings for project targets only (dependencies are included as SYSTEM).
+add_library(ncs_warnings INTERFACE)
+target_compile_options(ncs_warnings INTERFACE
+  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+   -Woverloaded-virtual -Wimplicit-fallthrough -Wformat=2>
+  $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<BOOL:${NCS_WERROR}>>:-Werror>)
+add_library(ncs::warnings ALIAS ncs_warnings)
+
+if(NCS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(core)
+add_subdirectory(plant)
+add_subdirectory(estimator)
+add_subdirectory(controller)
+add_subdirectory(launch)
+
+if(BUILD_TESTING)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(NCS_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,65 @@
+// Controller and observer design: discrete LQR, pole placement, Kalman and Luenberger
+// observers, and the joint closed loop used for the separation check.
+#pragma once
+
+#include "ncs/core/analysis.hpp"
+#include "ncs/core/state_space.hpp"
+
+namespace ncs {
+
+/// u = −K x with K from the discrete Riccati equation for J = Σ xᵀQx + uᵀRu.
+struct LqrDesign {
+  Matrix K;                ///< m×n state-feedback gain (u = −K x)
+  Matrix X;                ///< Riccati solution (cost-to-go matrix)
+  ComplexVector eig;       ///< eig(A − BK)
+};
+
+/// Refuses (DesignError) an unstabilisable (A, B) naming the mode, or R not positive definite.
+LqrDesign design_lqr(const StateSpace& discrete_model, const Matrix& Q, const Matrix& R);
+
+/// K with eig(A − BK) = poles (SB01BD; Ackermann's formula is the single-input cross-check).
+Matrix place(const Matrix& A, const Matrix& B, const ComplexVector& poles, bool discrete);
+
+/// Ackermann's formula K = e_nᵀ 𝒞⁻¹ φ(A) for a single input (B is n×1).
+Matrix ackermann(const Matrix& A, const Matrix& B, const ComplexVector& poles);
+
+/// Observer gains for a discrete model. The two gains are easy to confuse, so both are named:
+///   predictor gain L:  x̂_{k+1|k} = A x̂_{k|k−1} + B u_k + L (y_k − C x̂_{k|k−1}),  eig(A − LC)
+///   filter gain M:     x̂_{k|k}   = x̂_{k|k−1} + M (y_k − C x̂_{k|k−1}),            L = A M
+struct ObserverDesign {
+  Matrix L;             ///< predictor gain, n×p
+  Matrix M;             ///< filter (measurement-update) gain, n×p
+  Matrix P_prior;       ///< steady a-priori error covariance under the design's W and V
+  ComplexVector eig;    ///< eig(A − LC): observer error dynamics
+};
+
+/// Steady-state Kalman filter from the dual Riccati equation. W: process noise covariance
+/// (n×n, at Ts), V: measurement noise covariance (p×p, positive definite).
+ObserverDesign design_kalman(const StateSpace& discrete_model, const Matrix& W, const Matrix& V);
+
+/// Luenberger observer with eig(A − LC) = poles, in filter form: M places the poles of
+/// (A, CA) — eig(A − MCA) = eig(A − AMC) — so x̂_{k|k} exists even when A is singular.
+/// P_prior is the observer's steady error covariance under W and V (for the monitor).
+ObserverDesign design_luenberger(const StateSpace& discrete_model, const ComplexVector& poles,
+                                 const Matrix& W, const Matrix& V);
+
+/// Fixed point of P⁺ = A (I−MC) P (I−MC)ᵀ Aᵀ + A M V Mᵀ Aᵀ + W (any stabilising M).
+Matrix steady_error_covariance(const Matrix& A, const Matrix& C, const Matrix& M,
+                               const Matrix& W, const Matrix& V);
+
+/// The noise-free closed loop of plant, filter-form observer and u = −K x̂_{k|k}, built from
+/// the component equations in (x, x̂_{k|k−1}) and returned in (x, e = x − x̂_{k|k−1}).
+Matrix joint_closed_loop(const StateSpace& discrete_model, const Matrix& K, const Matrix& M);
+
+struct SeparationCheck {
+  ComplexVector eig_joint;     ///< eigenvalues of the 2n×2n joint matrix
+  ComplexVector eig_union;     ///< eig(A − BK) ∪ eig(A − LC)
+  double error = 0.0;          ///< largest matched distance between the two sets
+};
+SeparationCheck check_separation(const StateSpace& discrete_model, const Matrix& K,
+                                 const ObserverDesign& observer);
+
+/// Map continuous poles s to z = e^{s Ts}.
+ComplexVector poles_s_to_z(const ComplexVector& s, double Ts);
+
+}  // namespace ncs

@@ -1,0 +1,89 @@
+// Plant models: continuous (possibly nonlinear) dynamics with their linearisation.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "ncs/core/state_space.hpp"
+
+namespace ncs {
+
+/// An equilibrium (x⁰, u⁰) with y⁰ = h(x⁰, u⁰); components work in deviations from it.
+struct OperatingPoint {
+  Vector x, u, y;
+};
+
+/// One model parameter: numeric (a fixed-length vector; length 1 is a scalar) or a choice.
+struct ParameterSpec {
+  std::string name;
+  std::string unit;
+  std::string doc;
+  Vector default_value;                 ///< numeric parameters
+  std::vector<std::string> choices;     ///< non-empty: a string parameter, first is default
+};
+
+using ParameterValue = std::variant<Vector, std::string>;
+using ParameterSet = std::map<std::string, ParameterValue>;
+
+/// Continuous-time plant ẋ = f(x, u), y = h(x, u) — or, for `linear` with discrete = true,
+/// x⁺ = Ax + Bu. Units are the model's and are listed by state_names() etc.
+class PlantModel {
+ public:
+  virtual ~PlantModel() = default;
+
+  virtual std::string kind() const = 0;
+  virtual int n() const = 0;
+  virtual int m() const = 0;
+  virtual int p() const = 0;
+  virtual bool discrete() const { return false; }
+  virtual bool is_linear() const { return false; }
+
+  /// ẋ = f(x, u); for a discrete model, the next state.
+  virtual void dynamics(const Vector& x, const Vector& u, Vector& out) const = 0;
+  /// y = h(x, u) (noise-free).
+  virtual void output(const Vector& x, const Vector& u, Vector& y) const = 0;
+
+  virtual OperatingPoint operating_point() const = 0;
+  /// Jacobians of (f, h) at (x, u): continuous (Ts = 0) unless discrete().
+  virtual StateSpace linearize(const Vector& x, const Vector& u) const = 0;
+  StateSpace linearization() const {
+    const auto op = operating_point();
+    return linearize(op.x, op.u);
+  }
+
+  /// False once x leaves the region where the model means anything (pole fallen over,
+  /// a tank empty or overflowing). `why` says which bound.
+  virtual bool in_valid_region(const Vector& x, std::string* why = nullptr) const;
+  /// Physical constraints the integrator keeps (tank levels ≥ 0).
+  virtual void project_state(Vector& /*x*/) const {}
+
+  virtual std::vector<std::string> state_names() const = 0;   ///< with units, "theta [rad]"
+  virtual std::vector<std::string> input_names() const = 0;
+  virtual std::vector<std::string> output_names() const = 0;
+};
+
+/// Numerical Jacobians by central differences (step ~ cbrt(ε)·max(1,|x_i|)); used to
+/// check the analytic linearisations.
+StateSpace numerical_linearization(const PlantModel& model, const Vector& x, const Vector& u);
+
+/// The parameters each model kind accepts, with defaults and units.
+const std::vector<ParameterSpec>& model_parameters(const std::string& kind);
+/// Kinds known to make_model.
+std::vector<std::string> model_kinds();
+
+/// Model parameters for `linear`: the matrices come separately.
+struct LinearModelMatrices {
+  Matrix A, B, C, D;
+  bool discrete = false;
+  double Ts = 0.0;  ///< sample period of a discrete model [s]
+};
+
+/// Builds a model; `params` must already be validated against model_parameters(kind)
+/// (missing ones take the default). Throws std::invalid_argument for an unknown kind.
+std::unique_ptr<PlantModel> make_model(const std::string& kind, const ParameterSet& params,
+                                       const LinearModelMatrices* linear = nullptr);
+
+}  // namespace ncs

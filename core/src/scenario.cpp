@@ -1,0 +1,459 @@
+#include "ncs/core/scenario.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+namespace ncs {
+
+extern const char* const kDefaultScenarioText;  // generated from scenarios/cart_pole.toml
+
+namespace {
+
+// Reads one TOML table, remembering what it consumed so that leftovers are reported as
+// unknown keys. Every error names the file, the line and the full key path.
+class TableReader {
+ public:
+  TableReader(const toml::table& t, std::string path, std::string file)
+      : t_(t), path_(std::move(path)), file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const toml::node* n, const std::string& key, const std::string& msg) const {
+    const auto line = n ? n->source().begin.line : t_.source().begin.line;
+    throw ScenarioError(fmt::format("{}:{}: {}: {}", file_, line, full(key), msg));
+  }
+  std::string full(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  const toml::node* find(const std::string& key) {
+    used_.insert(key);
+    return t_.get(key);
+  }
+  bool has(const std::string& key) const { return t_.contains(key); }
+
+  double number(const toml::node* n, const std::string& key) const {
+    if (auto f = n->as_floating_point()) return f->get();
+    if (auto i = n->as_integer()) return static_cast<double>(i->get());
+    fail(n, key, fmt::format("expected a number, got {}", type_name(*n)));
+  }
+
+  std::optional<double> opt_double(const std::string& key) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    return number(n, key);
+  }
+  double req_double(const std::string& key) {
+    auto v = opt_double(key);
+    if (!v) fail(nullptr, key, "required key is missing");
+    return *v;
+  }
+  double positive(const std::string& key, std::optional<double> def = std::nullopt) {
+    const auto* n = t_.get(key);
+    auto v = opt_double(key);
+    if (!v && def) return *def;
+    if (!v) fail(nullptr, key, "required key is missing");
+    if (!(*v > 0.0) || !std::isfinite(*v)) fail(n, key, fmt::format("must be > 0, got {}", *v));
+    return *v;
+  }
+  std::optional<std::int64_t> opt_int(const std::string& key) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    if (auto i = n->as_integer()) return i->get();
+    fail(n, key, fmt::format("expected an integer, got {}", type_name(*n)));
+  }
+  std::optional<bool> opt_bool(const std::string& key) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    if (auto b = n->as_boolean()) return b->get();
+    fail(n, key, fmt::format("expected true or false, got {}", type_name(*n)));
+  }
+  std::optional<std::string> opt_string(const std::string& key,
+                                        const std::vector<std::string>& choices = {}) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    const auto* s = n->as_string();
+    if (!s) fail(n, key, fmt::format("expected a string, got {}", type_name(*n)));
+    if (!choices.empty() &&
+        std::find(choices.begin(), choices.end(), s->get()) == choices.end()) {
+      fail(n, key, fmt::format("'{}' is not one of: {}", s->get(), fmt::join(choices, ", ")));
+    }
+    return s->get();
+  }
+  std::optional<std::vector<std::string>> opt_strings(const std::string& key,
+                                                      const std::vector<std::string>& choices) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    const auto* a = n->as_array();
+    if (!a) fail(n, key, fmt::format("expected an array of strings, got {}", type_name(*n)));
+    std::vector<std::string> out;
+    for (const auto& e : *a) {
+      const auto* s = e.as_string();
+      if (!s) fail(&e, key, "expected an array of strings");
+      if (std::find(choices.begin(), choices.end(), s->get()) == choices.end()) {
+        fail(&e, key, fmt::format("'{}' is not one of: {}", s->get(), fmt::join(choices, ", ")));
+      }
+      out.push_back(s->get());
+    }
+    return out;
+  }
+
+  /// A vector of `size` numbers (size < 0: any length).
+  std::optional<Vector> opt_vector(const std::string& key, int size) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    return vector_of(n, key, size);
+  }
+  Vector vector_of(const toml::node* n, const std::string& key, int size) const {
+    if (n->is_number() && size == 1) return Vector::Constant(1, number(n, key));
+    const auto* a = n->as_array();
+    if (!a) fail(n, key, fmt::format("expected an array of {} numbers, got {}", size, type_name(*n)));
+    if (size >= 0 && static_cast<int>(a->size()) != size) {
+      fail(n, key, fmt::format("expected {} numbers, got {}", size, a->size()));
+    }
+    Vector v(static_cast<Eigen::Index>(a->size()));
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const auto& e = *a->get(i);
+      if (!e.is_number()) fail(&e, key, fmt::format("element {} is not a number", i));
+      v(static_cast<Eigen::Index>(i)) = number(&e, key);
+    }
+    return v;
+  }
+
+  /// A rows×cols matrix as an array of rows; for a square matrix a flat array is its
+  /// diagonal and, for 1×1, a bare number is accepted. rows/cols < 0: any size.
+  std::optional<Matrix> opt_matrix(const std::string& key, int rows, int cols) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    std::string want = "a matrix";
+    if (rows >= 0 && cols >= 0) {
+      want = fmt::format("a {}x{} matrix", rows, cols);
+    } else if (rows >= 0) {
+      want = fmt::format("a matrix with {} rows", rows);
+    } else if (cols >= 0) {
+      want = fmt::format("a matrix with {} columns", cols);
+    }
+    if (n->is_number()) {
+      if (rows == 1 && cols == 1) return Matrix::Constant(1, 1, number(n, key));
+      fail(n, key, fmt::format("expected {}, got a number", want));
+    }
+    const auto* a = n->as_array();
+    if (!a || a->empty()) fail(n, key, fmt::format("expected {} (an array of rows)", want));
+    if (!a->get(0)->is_array()) {  // flat array: the diagonal
+      const Vector d = vector_of(n, key, -1);
+      if (rows >= 0 && (rows != cols || d.size() != rows)) {
+        fail(n, key, fmt::format("expected {}; a flat array of {} numbers is a {}x{} diagonal",
+                                 want, d.size(), d.size(), d.size()));
+      }
+      return Matrix(d.asDiagonal());
+    }
+    const auto r = static_cast<int>(a->size());
+    const auto c = static_cast<int>(a->get(0)->as_array()->size());
+    if ((rows >= 0 && r != rows) || (cols >= 0 && c != cols)) {
+      fail(n, key, fmt::format("expected {}, got {}x{}", want, r, c));
+    }
+    Matrix M(r, c);
+    for (int i = 0; i < r; ++i) {
+      const auto* row = a->get(static_cast<std::size_t>(i));
+      if (!row->is_array() || static_cast<int>(row->as_array()->size()) != c) {
+        fail(row, key, fmt::format("row {} does not have {} numbers", i + 1, c));
+      }
+      M.row(i) = vector_of(row, key, c).transpose();
+    }
+    if (!M.allFinite()) fail(n, key, "contains a non-finite number");
+    return M;
+  }
+  Matrix matrix_or(const std::string& key, int rows, int cols, const Matrix& def) {
+    auto m = opt_matrix(key, rows, cols);
+    return m ? *m : def;
+  }
+  std::optional<Matrix> opt_covariance(const std::string& key, int size) {
+    const auto* n = t_.get(key);
+    auto M = opt_matrix(key, size, size);
+    if (!M) return M;
+    if (!M->isApprox(M->transpose(), 1e-12)) fail(n, key, "a covariance must be symmetric");
+    Eigen::SelfAdjointEigenSolver<Matrix> es(*M);
+    if (es.eigenvalues().minCoeff() < -1e-12) {
+      fail(n, key, fmt::format("a covariance must be positive semi-definite (eigenvalue {:.3g})",
+                               es.eigenvalues().minCoeff()));
+    }
+    return M;
+  }
+
+  /// Poles: numbers, or [re, im] pairs.
+  std::optional<ComplexVector> opt_poles(const std::string& key) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    const auto* a = n->as_array();
+    if (!a) fail(n, key, "expected an array of poles (numbers or [re, im] pairs)");
+    ComplexVector out;
+    for (const auto& e : *a) {
+      if (e.is_number()) {
+        out.emplace_back(number(&e, key), 0.0);
+      } else if (const auto* pair = e.as_array(); pair && pair->size() == 2 &&
+                                                  pair->get(0)->is_number() &&
+                                                  pair->get(1)->is_number()) {
+        out.emplace_back(number(pair->get(0), key), number(pair->get(1), key));
+      } else {
+        fail(&e, key, "a pole is a number or an [re, im] pair");
+      }
+    }
+    return out;
+  }
+
+  std::optional<TableReader> opt_table(const std::string& key) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    const auto* t = n->as_table();
+    if (!t) fail(n, key, fmt::format("expected a table, got {}", type_name(*n)));
+    return TableReader(*t, full(key), file_);
+  }
+
+  /// Refuses keys nobody read.
+  void finish() const {
+    for (auto&& [k, v] : t_) {
+      const std::string key(k.str());
+      if (!used_.count(key)) {
+        throw ScenarioError(fmt::format("{}:{}: unknown key '{}'", file_, k.source().begin.line,
+                                        full(key)));
+      }
+    }
+  }
+  const std::string& file() const { return file_; }
+
+ private:
+  static std::string type_name(const toml::node& n) {
+    switch (n.type()) {
+      case toml::node_type::table: return "a table";
+      case toml::node_type::array: return "an array";
+      case toml::node_type::string: return "a string";
+      case toml::node_type::integer: return "an integer";
+      case toml::node_type::floating_point: return "a float";
+      case toml::node_type::boolean: return "a boolean";
+      default: return "a date/time";
+    }
+  }
+
+  const toml::table& t_;
+  std::string path_, file_;
+  std::set<std::string> used_;
+};
+
+const std::vector<std::string> kDetectorKinds = {"chi2", "cusum"};
+
+void read_plant(TableReader& r, Scenario& s) {
+  auto& p = s.plant;
+  p.model = r.opt_string("model", model_kinds()).value_or("");
+  if (p.model.empty()) r.fail(nullptr, "model", "required key is missing");
+  p.Ts = r.positive("Ts");
+
+  // Model parameters, validated against the model's own schema.
+  for (const auto& spec : model_parameters(p.model)) {
+    if (!spec.choices.empty()) {
+      if (auto c = r.opt_string(spec.name, spec.choices)) p.params[spec.name] = *c;
+    } else if (auto v = r.opt_vector(spec.name, static_cast<int>(spec.default_value.size()))) {
+      p.params[spec.name] = *v;
+    }
+  }
+  if (p.model == "linear") {
+    auto A = r.opt_matrix("A", -1, -1);
+    if (!A) r.fail(nullptr, "A", "required for model = \"linear\"");
+    const int n = static_cast<int>(A->rows());
+    if (A->cols() != n) r.fail(nullptr, "A", fmt::format("must be square, got {}x{}", n, A->cols()));
+    auto B = r.opt_matrix("B", n, -1);
+    if (!B) r.fail(nullptr, "B", "required for model = \"linear\"");
+    auto C = r.opt_matrix("C", -1, n);
+    if (!C) r.fail(nullptr, "C", "required for model = \"linear\"");
+    const int m = static_cast<int>(B->cols()), q = static_cast<int>(C->rows());
+    p.linear.A = *A;
+    p.linear.B = *B;
+    p.linear.C = *C;
+    p.linear.D = r.matrix_or("D", q, m, Matrix::Zero(q, m));
+    p.linear.discrete = r.opt_bool("discrete").value_or(false);
+    p.linear.Ts = p.Ts;
+  } else {
+    for (const char* k : {"A", "B", "C", "D", "discrete"}) {
+      if (r.has(k)) r.fail(r.find(k), k, "only for model = \"linear\"");
+    }
+  }
+  s.model = make_model(p.model, p.params, p.model == "linear" ? &p.linear : nullptr);
+  const int n = s.model->n(), m = s.model->m(), q = s.model->p();
+  const auto op = s.model->operating_point();
+
+  p.x0 = r.opt_vector("x0", n).value_or(op.x);
+  p.W = r.opt_covariance("W", n).value_or(Matrix::Zero(n, n));
+  p.V = r.opt_covariance("V", q).value_or(Matrix::Zero(q, q));
+  const double inf = std::numeric_limits<double>::infinity();
+  p.u_min = r.opt_vector("u_min", m).value_or(Vector::Constant(m, -inf));
+  p.u_max = r.opt_vector("u_max", m).value_or(Vector::Constant(m, inf));
+  for (int i = 0; i < m; ++i) {
+    if (!(p.u_min(i) < p.u_max(i))) {
+      r.fail(nullptr, "u_min", fmt::format("u_min[{}] = {} is not below u_max[{}] = {}", i,
+                                           p.u_min(i), i, p.u_max(i)));
+    }
+  }
+  const bool linear_model = s.model->is_linear();
+  p.integrator = r.opt_string("integrator", {"rk4", "exact"}).value_or(linear_model ? "exact" : "rk4");
+  if (s.model->discrete() && p.integrator == "rk4") p.integrator = "exact";
+  if (auto ss = r.opt_int("substeps")) {
+    if (*ss < 1 || *ss > 10000) r.fail(r.find("substeps"), "substeps", "must be 1..10000");
+    p.substeps = static_cast<int>(*ss);
+  }
+  std::string why;
+  if (!s.model->in_valid_region(p.x0, &why)) r.fail(nullptr, "x0", "outside the model's region: " + why);
+}
+
+PoleDomain read_domain(TableReader& r) {
+  auto d = r.opt_string("poles_domain", {"s", "z"});
+  return d && *d == "s" ? PoleDomain::kS : PoleDomain::kZ;
+}
+
+void read_controller(TableReader& r, Scenario& s) {
+  auto& c = s.controller;
+  const int n = s.model->n(), m = s.model->m(), q = s.model->p();
+  c.kind = r.opt_string("kind", {"lqr", "place"}).value_or("lqr");
+  if (c.kind == "lqr") {
+    c.Q = r.matrix_or("Q", n, n, Matrix::Identity(n, n));
+    c.R = r.matrix_or("R", m, m, Matrix::Identity(m, m));
+  } else {
+    auto poles = r.opt_poles("poles");
+    if (!poles) r.fail(nullptr, "poles", "required for kind = \"place\"");
+    if (static_cast<int>(poles->size()) != n) {
+      r.fail(r.find("poles"), "poles", fmt::format("expected {} poles, got {}", n, poles->size()));
+    }
+    c.poles = *poles;
+    c.Q = r.matrix_or("Q", n, n, Matrix::Identity(n, n));  // for the reported cost only
+    c.R = r.matrix_or("R", m, m, Matrix::Identity(m, m));
+  }
+  c.poles_domain = read_domain(r);
+  c.reference = r.opt_vector("reference", q).value_or(Vector());
+}
+
+void read_estimator(TableReader& r, Scenario& s) {
+  auto& e = s.estimator;
+  const int n = s.model->n(), q = s.model->p();
+  e.kind = r.opt_string("kind", {"kalman", "luenberger"}).value_or("kalman");
+  e.gain = r.opt_string("gain", {"time_varying", "steady"}).value_or("time_varying");
+  if (e.kind == "luenberger") {
+    auto poles = r.opt_poles("poles");
+    if (!poles) r.fail(nullptr, "poles", "required for kind = \"luenberger\"");
+    if (static_cast<int>(poles->size()) != n) {
+      r.fail(r.find("poles"), "poles", fmt::format("expected {} poles, got {}", n, poles->size()));
+    }
+    e.poles = *poles;
+    e.gain = "steady";
+  }
+  e.poles_domain = read_domain(r);
+  e.W = r.opt_covariance("W", n).value_or(s.plant.W);
+  e.V = r.opt_covariance("V", q).value_or(s.plant.V);
+  e.input = r.opt_string("input", {"applied", "commanded"}).value_or("applied");
+  e.x0 = r.opt_vector("x0", n).value_or(s.model->operating_point().x);
+  e.P0 = r.opt_covariance("P0", n).value_or(Matrix());
+}
+
+void read_monitor(TableReader& r, Scenario& s) {
+  auto& mo = s.monitor;
+  if (auto a = r.opt_double("alpha")) {
+    if (!(*a > 0.0 && *a < 0.5)) r.fail(r.find("alpha"), "alpha", fmt::format("must be in (0, 0.5), got {}", *a));
+    mo.alpha = *a;
+  }
+  if (auto d = r.opt_strings("detectors", kDetectorKinds)) mo.detectors = *d;
+  mo.cusum_bias = r.opt_double("cusum_bias");
+}
+
+void read_expect(TableReader& r, Scenario& s) {
+  auto& x = s.expect;
+  x.stable = r.opt_bool("stable");
+  x.max_cost = r.opt_double("max_cost");
+  const int n = s.model->n();
+  if (const auto* node = r.find("max_rms_estimation_error")) {
+    x.max_rms_estimation_error = node->is_number()
+        ? Vector::Constant(n, r.number(node, "max_rms_estimation_error"))
+        : r.vector_of(node, "max_rms_estimation_error", n);
+  }
+  x.max_false_alarm_rate = r.opt_double("max_false_alarm_rate");
+  x.false_alarms_calibrated = r.opt_double("false_alarms_calibrated");
+  if (x.false_alarms_calibrated && !(*x.false_alarms_calibrated > 0.5 && *x.false_alarms_calibrated < 1.0)) {
+    r.fail(r.find("false_alarms_calibrated"), "false_alarms_calibrated",
+           "is the confidence of the binomial interval, in (0.5, 1), e.g. 0.99");
+  }
+}
+
+Scenario parse(const toml::table& root, const std::string& source) {
+  Scenario s;
+  s.source = source;
+  TableReader top(root, "", source);
+  s.name = top.opt_string("name").value_or("unnamed");
+  if (auto seed = top.opt_int("seed")) {
+    if (*seed < 0) top.fail(top.find("seed"), "seed", "must be >= 0");
+    s.seed = static_cast<std::uint64_t>(*seed);
+  }
+  s.duration_s = top.positive("duration_s", 10.0);
+
+  auto plant = top.opt_table("plant");
+  if (!plant) top.fail(nullptr, "plant", "a [plant] table is required");
+  read_plant(*plant, s);
+  plant->finish();
+  if (s.duration_s < s.plant.Ts) top.fail(top.find("duration_s"), "duration_s", "shorter than one sample period");
+
+  struct Section {
+    const char* key;
+    void (*read)(TableReader&, Scenario&);
+  };
+  for (const Section sec : {Section{"controller", read_controller}, Section{"estimator", read_estimator},
+                            Section{"monitor", read_monitor}, Section{"expect", read_expect}}) {
+    if (auto t = top.opt_table(sec.key)) {
+      sec.read(*t, s);
+      t->finish();
+    } else {
+      toml::table empty;
+      TableReader e(empty, sec.key, source);
+      sec.read(e, s);
+    }
+  }
+  top.finish();
+  return s;
+}
+
+}  // namespace
+
+std::uint64_t Scenario::samples() const {
+  return static_cast<std::uint64_t>(std::floor(duration_s / plant.Ts + 1e-9));
+}
+
+Scenario load_scenario_string(const std::string& text, const std::string& source) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    throw ScenarioError(fmt::format("{}:{}: TOML syntax error: {}", source,
+                                    e.source().begin.line, e.description()));
+  }
+  try {
+    return parse(root, source);
+  } catch (const std::invalid_argument& e) {
+    // Model construction errors (e.g. an inconsistent linear model) carry no line.
+    throw ScenarioError(fmt::format("{}: {}", source, e.what()));
+  }
+}
+
+Scenario load_scenario_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ScenarioError(fmt::format("{}: cannot open scenario file", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return load_scenario_string(ss.str(), path);
+}
+
+const std::string& default_scenario_text() {
+  static const std::string text = kDefaultScenarioText;
+  return text;
+}
+
+Scenario default_scenario() {
+  return load_scenario_string(default_scenario_text(), "<built-in default: cart_pole>");
+}
+
+}  // namespace ncs

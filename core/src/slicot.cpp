@@ -1,0 +1,579 @@
+// Wrappers over SLICOT 5.0 (the Debian 12 libslicot) and one LAPACK routine.
+//
+// The argument lists below are those of the SLICOT 5.0 Fortran headers; for these four
+// routines they are unchanged up to the current SLICOT-Reference (5.8). SLICOT's own
+// argument checks end in LAPACK's reference XERBLA, which prints and STOPs the process,
+// so every size is validated here before the call and INFO < 0 is reported only for the
+// case where an application installs a returning XERBLA.
+#include "ncs/core/slicot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <initializer_list>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace {
+
+using fint = int;          // Fortran default INTEGER and LOGICAL: 4 bytes with gfortran on LP64
+using flen = std::size_t;  // gfortran >= 8 passes hidden CHARACTER lengths as size_t
+
+}  // namespace
+
+// Every argument by pointer; one hidden length per CHARACTER argument, appended in order.
+extern "C" {
+void sb02od_(const char* dico, const char* jobb, const char* fact, const char* uplo,
+             const char* jobl, const char* sort, const fint* n, const fint* m, const fint* p,
+             const double* a, const fint* lda, const double* b, const fint* ldb, double* q,
+             const fint* ldq, double* r, const fint* ldr, double* l, const fint* ldl, double* rcond,
+             double* x, const fint* ldx, double* alfar, double* alfai, double* beta, double* s,
+             const fint* lds, double* t, const fint* ldt, double* u, const fint* ldu,
+             const double* tol, fint* iwork, double* dwork, const fint* ldwork, fint* bwork,
+             fint* info, flen dico_len, flen jobb_len, flen fact_len, flen uplo_len, flen jobl_len,
+             flen sort_len);
+
+void sb01bd_(const char* dico, const fint* n, const fint* m, const fint* np, const double* alpha,
+             double* a, const fint* lda, const double* b, const fint* ldb, double* wr, double* wi,
+             fint* nfp, fint* nap, fint* nup, double* f, const fint* ldf, double* z,
+             const fint* ldz, const double* tol, double* dwork, const fint* ldwork, fint* iwarn,
+             fint* info, flen dico_len);
+
+void ab08nd_(const char* equil, const fint* n, const fint* m, const fint* p, const double* a,
+             const fint* lda, const double* b, const fint* ldb, const double* c, const fint* ldc,
+             const double* d, const fint* ldd, fint* nu, fint* rank, fint* dinfz, fint* nkror,
+             fint* nkrol, fint* infz, fint* kronr, fint* kronl, double* af, const fint* ldaf,
+             double* bf, const fint* ldbf, const double* tol, fint* iwork, double* dwork,
+             const fint* ldwork, fint* info, flen equil_len);
+
+void mb05od_(const char* balanc, const fint* n, const fint* ndiag, const double* delta, double* a,
+             const fint* lda, fint* mdig, fint* idig, fint* iwork, double* dwork,
+             const fint* ldwork, fint* iwarn, fint* info, flen balanc_len);
+
+void dggev_(const char* jobvl, const char* jobvr, const fint* n, double* a, const fint* lda,
+            double* b, const fint* ldb, double* alphar, double* alphai, double* beta, double* vl,
+            const fint* ldvl, double* vr, const fint* ldvr, double* work, const fint* lwork,
+            fint* info, flen jobvl_len, flen jobvr_len);
+}
+
+namespace ncs::slicot {
+namespace {
+
+using Index = Eigen::Index;
+
+constexpr flen kCharLen = 1;  // every mode argument is CHARACTER*1
+// Extra workspace per row/column of the problem so LAPACK's blocked kernels (DGEES, DGGES,
+// DGEQRF inside the SLICOT routines) can use their usual block size instead of the
+// unblocked minimum.
+constexpr Index kBlockSize = 64;
+// Relative tolerance for the symmetry of Q and R (they are read through one triangle only).
+constexpr double kSymmetryTol = 1e-10;
+// Imaginary parts below this (relative to max(1, |p|)) make a requested pole real, and
+// conjugate partners may differ by this much: poles computed in floating point pair up.
+constexpr double kConjugateTol = 1e-10;
+// Relative agreement required between eig(A + BF) and the requested poles.
+constexpr double kPlacementTol = 1e-6;
+// MB05OD: order of the diagonal Padé approximant; 9 is the routine's documented default.
+constexpr fint kPadeOrder = 9;
+// DGGEV minimum workspace is 8 N.
+constexpr Index kDggevWorkPerN = 8;
+
+// ---- argument validation -------------------------------------------------------------
+
+fint to_fint(Index value, std::string_view what) {
+  if (value > std::numeric_limits<fint>::max()) {
+    throw std::invalid_argument(std::string(what) +
+                                " is too large for a Fortran INTEGER: " + std::to_string(value));
+  }
+  return static_cast<fint>(value);
+}
+
+fint leading_dim(Index rows) { return to_fint(std::max<Index>(1, rows), "leading dimension"); }
+
+std::string shape(Index rows, Index cols) {
+  return std::to_string(rows) + "x" + std::to_string(cols);
+}
+
+void require_shape(std::string_view fn, std::string_view name, const Matrix& M, Index rows,
+                   Index cols) {
+  if (M.rows() != rows || M.cols() != cols) {
+    throw std::invalid_argument(std::string(fn) + ": " + std::string(name) + " must be " +
+                                shape(rows, cols) + ", got " + shape(M.rows(), M.cols()));
+  }
+  if (!M.allFinite()) {
+    throw std::invalid_argument(std::string(fn) + ": " + std::string(name) +
+                                " contains NaN or Inf");
+  }
+}
+
+void require_square(std::string_view fn, std::string_view name, const Matrix& M) {
+  if (M.rows() != M.cols()) {
+    throw std::invalid_argument(std::string(fn) + ": " + std::string(name) +
+                                " must be square, got " + shape(M.rows(), M.cols()));
+  }
+  require_shape(fn, name, M, M.rows(), M.cols());
+}
+
+void require_symmetric(std::string_view fn, std::string_view name, const Matrix& M) {
+  const double scale = std::max(1.0, M.lpNorm<Eigen::Infinity>());
+  if ((M - M.transpose()).lpNorm<Eigen::Infinity>() > kSymmetryTol * scale) {
+    throw std::invalid_argument(std::string(fn) + ": " + std::string(name) + " must be symmetric");
+  }
+}
+
+// ---- INFO reporting ------------------------------------------------------------------
+
+[[noreturn]] void throw_illegal_argument(std::string_view routine, fint info,
+                                         std::initializer_list<std::string_view> names) {
+  const auto position = static_cast<std::size_t>(-info);
+  const std::string name =
+      position <= names.size() ? std::string(names.begin()[position - 1]) : "?";
+  throw NumericalError(std::string(routine) + ": INFO=" + std::to_string(info) + ": argument " +
+                       std::to_string(position) + " (" + name +
+                       ") had an illegal value (a bug in the wrapper)");
+}
+
+[[noreturn]] void throw_info(std::string_view routine, fint info, std::string_view meaning) {
+  throw NumericalError(std::string(routine) + ": INFO=" + std::to_string(info) + ": " +
+                       std::string(meaning));
+}
+
+std::string format_complex(Complex z) {
+  std::ostringstream out;
+  out << z.real();
+  if (z.imag() != 0.0) out << (z.imag() < 0.0 ? "-" : "+") << std::abs(z.imag()) << "i";
+  return out.str();
+}
+
+std::string format_list(const ComplexVector& values) {
+  std::string text;
+  for (const Complex& z : values) text += (text.empty() ? "" : ", ") + format_complex(z);
+  return text;
+}
+
+ComplexVector eigenvalues(const Matrix& M) {
+  if (M.rows() == 0) return {};
+  const Eigen::EigenSolver<Matrix> solver(M, /*computeEigenvectors=*/false);
+  if (solver.info() != Eigen::Success) {
+    throw NumericalError("eigenvalue computation (Eigen real Schur) did not converge");
+  }
+  const Eigen::VectorXcd values = solver.eigenvalues();
+  return {values.begin(), values.end()};
+}
+
+// ---- pole placement helpers ----------------------------------------------------------
+
+double pole_scale(Complex p) { return std::max(1.0, std::abs(p)); }
+
+// Splits `poles` into SB01BD's WR/WI with each complex pair stored consecutively
+// (positive imaginary part first). Throws if the set is not closed under conjugation.
+std::pair<std::vector<double>, std::vector<double>> conjugate_ordered(const ComplexVector& poles) {
+  std::vector<double> wr;
+  std::vector<double> wi;
+  std::vector<bool> used(poles.size(), false);
+  for (std::size_t i = 0; i < poles.size(); ++i) {
+    const Complex p = poles[i];
+    if (!std::isfinite(p.real()) || !std::isfinite(p.imag())) {
+      throw std::invalid_argument("place_poles_sb01bd: pole " + std::to_string(i) +
+                                  " is not finite");
+    }
+    if (used[i]) continue;
+    used[i] = true;
+    if (std::abs(p.imag()) <= kConjugateTol * pole_scale(p)) {
+      wr.push_back(p.real());
+      wi.push_back(0.0);
+      continue;
+    }
+    std::size_t partner = poles.size();
+    for (std::size_t j = i + 1; j < poles.size() && partner == poles.size(); ++j) {
+      if (!used[j] && std::abs(poles[j] - std::conj(p)) <= kConjugateTol * pole_scale(p)) {
+        partner = j;
+      }
+    }
+    if (partner == poles.size()) {
+      throw std::invalid_argument(
+          "place_poles_sb01bd: poles are not closed under "
+          "conjugation: " +
+          format_complex(p) + " has no conjugate partner");
+    }
+    used[partner] = true;
+    const double im = std::abs(p.imag());
+    wr.insert(wr.end(), {p.real(), p.real()});
+    wi.insert(wi.end(), {im, -im});
+  }
+  return {wr, wi};
+}
+
+// Largest distance from a requested pole to its (greedily) matched achieved eigenvalue,
+// relative to the size of the requested set.
+double relative_mismatch(const ComplexVector& wanted, ComplexVector achieved) {
+  double scale = 1.0;
+  for (const Complex& p : wanted) scale = std::max(scale, std::abs(p));
+  double worst = 0.0;
+  for (const Complex& p : wanted) {
+    const auto nearest =
+        std::min_element(achieved.begin(), achieved.end(),
+                         [p](Complex x, Complex y) { return std::abs(x - p) < std::abs(y - p); });
+    worst = std::max(worst, std::abs(*nearest - p));
+    achieved.erase(nearest);
+  }
+  return worst / scale;
+}
+
+}  // namespace
+
+// ---- SB02OD: algebraic Riccati equations -----------------------------------------------
+
+RiccatiSolution solve_riccati(TimeDomain domain, const Matrix& A, const Matrix& B, const Matrix& Q,
+                              const Matrix& R) {
+  constexpr std::string_view kFn = "solve_riccati";
+  require_square(kFn, "A", A);
+  const Index n = A.rows();
+  const Index m = B.cols();
+  require_shape(kFn, "B", B, n, m);
+  require_shape(kFn, "Q", Q, n, n);
+  require_shape(kFn, "R", R, m, m);
+  require_symmetric(kFn, "Q", Q);
+  require_symmetric(kFn, "R", R);
+  const bool continuous = domain == TimeDomain::kContinuous;
+  // In the continuous case R⁻¹ enters the equation directly; the discrete case only needs
+  // R + BᵀXB invertible, which SB02OD itself detects.
+  if (continuous && Eigen::LLT<Matrix>(R).info() != Eigen::Success) {
+    throw DesignError("solve_riccati: R is singular or not positive definite");
+  }
+
+  const fint N = to_fint(n, "n");
+  const fint M = to_fint(m, "m");
+  const fint P = 0;  // only used when Q or R are given factored (FACT != 'N')
+  const Index nn = 2 * n;
+  const Index nnm = nn + m;
+  const fint lda = leading_dim(n);
+  const fint ldb = leading_dim(n);
+  const fint ldq = leading_dim(n);
+  const fint ldr = leading_dim(m);
+  const fint ldl = 1;  // L is not referenced with JOBL = 'Z'
+  const fint ldx = leading_dim(n);
+  const fint lds = leading_dim(nnm);
+  const fint ldt = leading_dim(nnm);
+  const fint ldu = leading_dim(nn);
+  // SB02OD's documented minimum LDWORK for JOBB = 'B'.
+  const Index min_work = std::max({7 * (nn + 1) + 16, 16 * n, nnm, 3 * m});
+  const fint ldwork = to_fint(min_work + kBlockSize * nnm, "SB02OD workspace");
+
+  // SB02OD scales Q and R in place (restoring them on exit): work on copies.
+  Matrix q = Q;
+  Matrix r = R;
+  double l_unused = 0.0;
+  Matrix x(n, n);
+  std::vector<double> alfar(std::max<Index>(1, nn));
+  std::vector<double> alfai(alfar.size());
+  std::vector<double> beta(alfar.size());
+  std::vector<double> s(static_cast<std::size_t>(lds) * std::max<Index>(1, nnm));
+  std::vector<double> t(static_cast<std::size_t>(ldt) * std::max<Index>(1, nn));
+  std::vector<double> u(static_cast<std::size_t>(ldu) * std::max<Index>(1, nn));
+  std::vector<fint> iwork(std::max<Index>({1, m, nn}));
+  std::vector<double> dwork(static_cast<std::size_t>(ldwork));
+  std::vector<fint> bwork(std::max<Index>(1, nn));
+  const double tol = 0.0;  // default: machine epsilon
+  double rcond = 0.0;
+  fint info = 0;
+
+  const char dico = continuous ? 'C' : 'D';
+  const char jobb = 'B';  // B and R given
+  const char fact = 'N';  // Q and R not factored
+  const char uplo = 'U';
+  const char jobl = 'Z';  // no cross term
+  const char sort = 'S';  // stable eigenvalues first
+  sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &N, &M, &P, A.data(), &lda, B.data(), &ldb,
+          q.data(), &ldq, r.data(), &ldr, &l_unused, &ldl, &rcond, x.data(), &ldx, alfar.data(),
+          alfai.data(), beta.data(), s.data(), &lds, t.data(), &ldt, u.data(), &ldu, &tol,
+          iwork.data(), dwork.data(), &ldwork, bwork.data(), &info, kCharLen, kCharLen, kCharLen,
+          kCharLen, kCharLen, kCharLen);
+
+  constexpr std::string_view kRoutine = "SB02OD";
+  switch (info) {
+    case 0:
+      break;
+    case 1:
+      throw_info(kRoutine, info,
+                 "the extended matrix pencil is singular, possibly due to rounding errors "
+                 "([B; R] is rank deficient, so R + BᵀXB cannot be inverted)");
+    case 2:
+      throw_info(kRoutine, info, "the QZ algorithm failed");
+    case 3:
+      throw_info(kRoutine, info, "reordering of the generalized eigenvalues failed");
+    case 4:
+      throw_info(kRoutine, info,
+                 "after reordering, roundoff changed some complex eigenvalues so that the "
+                 "leading ones no longer satisfy the stability condition (possibly due to "
+                 "scaling)");
+    case 5:
+      throw_info(kRoutine, info,
+                 "the stable deflating subspace does not have dimension n: eigenvalues on "
+                 "the stability boundary, (A, B) not stabilisable or (Q, A) not detectable");
+    case 6:
+      throw_info(kRoutine, info,
+                 "a singular matrix was encountered while computing X (no stabilising "
+                 "solution: check that (A, B) is stabilisable and (Q, A) detectable)");
+    default:
+      if (info < 0) {
+        throw_illegal_argument(
+            kRoutine, info,
+            {"DICO", "JOBB", "FACT",  "UPLO",  "JOBL",   "SORT",  "N",   "M", "P",   "A",
+             "LDA",  "B",    "LDB",   "Q",     "LDQ",    "R",     "LDR", "L", "LDL", "RCOND",
+             "X",    "LDX",  "ALFAR", "ALFAI", "BETA",   "S",     "LDS", "T", "LDT", "U",
+             "LDU",  "TOL",  "IWORK", "DWORK", "LDWORK", "BWORK", "INFO"});
+      }
+      throw_info(kRoutine, info, "undocumented error code");
+  }
+
+  RiccatiSolution solution;
+  solution.X = (x + x.transpose()) / 2.0;
+  solution.rcond = rcond;
+  solution.closed_loop_eigenvalues.reserve(static_cast<std::size_t>(n));
+  for (Index k = 0; k < n; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    solution.closed_loop_eigenvalues.push_back(Complex(alfar[i], alfai[i]) / beta[i]);
+  }
+  return solution;
+}
+
+// ---- SB01BD: pole placement ------------------------------------------------------------
+
+Matrix place_poles_sb01bd(TimeDomain domain, const Matrix& A, const Matrix& B,
+                          const ComplexVector& poles) {
+  constexpr std::string_view kFn = "place_poles_sb01bd";
+  require_square(kFn, "A", A);
+  const Index n = A.rows();
+  const Index m = B.cols();
+  require_shape(kFn, "B", B, n, m);
+  if (static_cast<Index>(poles.size()) != n) {
+    throw std::invalid_argument("place_poles_sb01bd: poles must have n = " + std::to_string(n) +
+                                " entries, got " + std::to_string(poles.size()));
+  }
+  auto [wr, wi] = conjugate_ordered(poles);
+  if (n == 0) return Matrix(m, 0);
+
+  // SB01BD keeps the eigenvalues with real part (continuous) or modulus (discrete) below
+  // ALPHA. Every eigenvalue must be assigned, so ALPHA goes strictly below all of them.
+  double alpha = 0.0;  // discrete: no modulus is < 0 (ALPHA >= 0 is required)
+  if (domain == TimeDomain::kContinuous) {
+    double min_real = std::numeric_limits<double>::infinity();
+    for (const Complex& lambda : eigenvalues(A)) min_real = std::min(min_real, lambda.real());
+    alpha = min_real - 1.0 - std::abs(min_real);
+  }
+
+  const fint N = to_fint(n, "n");
+  const fint M = to_fint(m, "m");
+  const fint NP = N;
+  const fint lda = leading_dim(n);
+  const fint ldb = leading_dim(n);
+  const fint ldf = leading_dim(m);
+  const fint ldz = leading_dim(n);
+  // SB01BD's documented minimum LDWORK.
+  const Index min_work = std::max({Index{1}, 5 * m, 5 * n, 2 * n + 4 * m});
+  const fint ldwork = to_fint(min_work + kBlockSize * n, "SB01BD workspace");
+
+  Matrix a = A;  // overwritten by Z'(A + BF)Z
+  std::vector<double> f(static_cast<std::size_t>(ldf) * static_cast<std::size_t>(n));
+  Matrix z(n, n);
+  std::vector<double> dwork(static_cast<std::size_t>(ldwork));
+  const double tol = 0.0;  // default: n·eps·max(‖A‖₁, ‖B‖₁)
+  fint nfp = 0;
+  fint nap = 0;
+  fint nup = 0;
+  fint iwarn = 0;  // count of ‖F‖ > 100‖A‖/‖B‖ steps: the result is still checked below
+  fint info = 0;
+  const char dico = domain == TimeDomain::kContinuous ? 'C' : 'D';
+  sb01bd_(&dico, &N, &M, &NP, &alpha, a.data(), &lda, B.data(), &ldb, wr.data(), wi.data(), &nfp,
+          &nap, &nup, f.data(), &ldf, z.data(), &ldz, &tol, dwork.data(), &ldwork, &iwarn, &info,
+          kCharLen);
+
+  // SB01BD leaves the uncontrollable eigenvalues it detected in the trailing NUP×NUP block.
+  const auto uncontrollable_error = [&] {
+    const Matrix block = a.bottomRightCorner(nup, nup);
+    return DesignError(
+        "place_poles_sb01bd: the requested poles cannot be assigned: "
+        "uncontrollable eigenvalue(s) of A that cannot be moved: " +
+        format_list(eigenvalues(block)));
+  };
+  constexpr std::string_view kRoutine = "SB01BD";
+  switch (info) {
+    case 0:
+      break;
+    case 1:
+      throw_info(kRoutine, info, "the reduction of A to real Schur form failed");
+    case 2:
+      throw_info(kRoutine, info,
+                 "reordering of the real Schur form of A, or of Z'(A + BF)Z, failed");
+    case 3:
+    case 4:
+      if (nup > 0) throw uncontrollable_error();
+      throw_info(kRoutine, info,
+                 info == 3 ? "fewer eigenvalues to assign than assignable ones"
+                           : "attempt to place a complex pair on a real eigenvalue");
+    default:
+      if (info < 0) {
+        throw_illegal_argument(kRoutine, info,
+                               {"DICO", "N",   "M",   "NP",    "ALPHA",  "A",     "LDA", "B",
+                                "LDB",  "WR",  "WI",  "NFP",   "NAP",    "NUP",   "F",   "LDF",
+                                "Z",    "LDZ", "TOL", "DWORK", "LDWORK", "IWARN", "INFO"});
+      }
+      throw_info(kRoutine, info, "undocumented error code");
+  }
+
+  Matrix F = Eigen::Map<const Matrix>(f.data(), ldf, n).topRows(m);
+  // Uncontrollable modes are acceptable only where the request happens to contain them,
+  // so the achieved spectrum, not NAP, decides.
+  const double mismatch = relative_mismatch(poles, eigenvalues(A + B * F));
+  if (mismatch > kPlacementTol) {
+    if (nup > 0) throw uncontrollable_error();
+    throw DesignError("place_poles_sb01bd: SB01BD assigned " + std::to_string(nap) + " of " +
+                      std::to_string(n) + " poles; eig(A + BF) misses the request by " +
+                      std::to_string(mismatch) + " (relative)");
+  }
+  return F;
+}
+
+// ---- AB08ND: invariant zeros -----------------------------------------------------------
+
+ComplexVector invariant_zeros(const Matrix& A, const Matrix& B, const Matrix& C, const Matrix& D) {
+  constexpr std::string_view kFn = "invariant_zeros";
+  require_square(kFn, "A", A);
+  const Index n = A.rows();
+  const Index m = B.cols();
+  const Index p = C.rows();
+  require_shape(kFn, "B", B, n, m);
+  require_shape(kFn, "C", C, p, n);
+  require_shape(kFn, "D", D, p, m);
+
+  const fint N = to_fint(n, "n");
+  const fint M = to_fint(m, "m");
+  const fint P = to_fint(p, "p");
+  const fint lda = leading_dim(n);
+  const fint ldb = leading_dim(n);
+  const fint ldc = leading_dim(p);
+  const fint ldd = leading_dim(p);
+  const fint ldaf = leading_dim(n + m);
+  const fint ldbf = leading_dim(n + p);
+  // AB08ND's documented minimum LDWORK (SLICOT 5.0 and later).
+  const Index min_work = std::max({Index{1}, std::min(p, m) + std::max(3 * m - 1, n),
+                                   std::min(p, n) + std::max({3 * p - 1, n + p, n + m}),
+                                   std::min(m, n) + std::max(3 * m - 1, n + m)});
+  const fint ldwork = to_fint(min_work + kBlockSize * (n + std::max(m, p)), "AB08ND workspace");
+
+  Matrix af(ldaf, std::max<Index>(1, n + std::min(p, m)));
+  Matrix bf(ldbf, std::max<Index>(1, n + m));
+  std::vector<fint> infz(std::max<Index>(1, n));
+  std::vector<fint> kronr(std::max(n, m) + 1);
+  std::vector<fint> kronl(std::max(n, p) + 1);
+  std::vector<fint> iwork(std::max<Index>({1, m, p}));
+  std::vector<double> dwork(static_cast<std::size_t>(ldwork));
+  const double tol = 0.0;  // default: sqrt((n+p)(n+m))·eps
+  fint nu = 0;
+  fint rank = 0;
+  fint dinfz = 0;
+  fint nkror = 0;
+  fint nkrol = 0;
+  fint info = 0;
+  const char equil = 'S';  // balance the compound matrix first
+  ab08nd_(&equil, &N, &M, &P, A.data(), &lda, B.data(), &ldb, C.data(), &ldc, D.data(), &ldd, &nu,
+          &rank, &dinfz, &nkror, &nkrol, infz.data(), kronr.data(), kronl.data(), af.data(), &ldaf,
+          bf.data(), &ldbf, &tol, iwork.data(), dwork.data(), &ldwork, &info, kCharLen);
+  if (info < 0) {
+    throw_illegal_argument(
+        "AB08ND", info,
+        {"EQUIL", "N",    "M",  "P",    "A",     "LDA",   "B",     "LDB",    "C",     "LDC",
+         "D",     "LDD",  "NU", "RANK", "DINFZ", "NKROR", "NKROL", "INFZ",   "KRONR", "KRONL",
+         "AF",    "LDAF", "BF", "LDBF", "TOL",   "IWORK", "DWORK", "LDWORK", "INFO"});
+  }
+  if (info != 0) throw_info("AB08ND", info, "undocumented error code");
+  if (nu == 0) return {};
+
+  // The zeros are the generalized eigenvalues of the NU×NU pencil (AF, BF).
+  Matrix a_pencil = af.topLeftCorner(nu, nu);
+  Matrix b_pencil = bf.topLeftCorner(nu, nu);
+  std::vector<double> alphar(static_cast<std::size_t>(nu));
+  std::vector<double> alphai(alphar.size());
+  std::vector<double> beta(alphar.size());
+  const fint ld_pencil = nu;
+  const fint ld_vectors = 1;  // no eigenvectors requested
+  double vectors_unused = 0.0;
+  const fint lwork = to_fint(kDggevWorkPerN * nu + kBlockSize * nu, "DGGEV workspace");
+  std::vector<double> work(static_cast<std::size_t>(lwork));
+  const char no_vectors = 'N';
+  dggev_(&no_vectors, &no_vectors, &nu, a_pencil.data(), &ld_pencil, b_pencil.data(), &ld_pencil,
+         alphar.data(), alphai.data(), beta.data(), &vectors_unused, &ld_vectors, &vectors_unused,
+         &ld_vectors, work.data(), &lwork, &info, kCharLen, kCharLen);
+  if (info < 0) {
+    throw_illegal_argument("DGGEV", info,
+                           {"JOBVL", "JOBVR", "N", "A", "LDA", "B", "LDB", "ALPHAR", "ALPHAI",
+                            "BETA", "VL", "LDVL", "VR", "LDVR", "WORK", "LWORK", "INFO"});
+  }
+  if (info > 0) {
+    throw_info("DGGEV", info, info <= nu ? "the QZ iteration failed" : "DHGEQZ or DTGEVC failed");
+  }
+
+  ComplexVector zeros;
+  const double eps = std::numeric_limits<double>::epsilon();
+  for (std::size_t k = 0; k < beta.size(); ++k) {
+    const Complex alpha(alphar[k], alphai[k]);
+    // |beta| <= eps·|alpha| means |zero| >= 1/eps: an infinite zero, not a finite one.
+    if (std::abs(beta[k]) > eps * std::abs(alpha)) zeros.push_back(alpha / beta[k]);
+  }
+  std::sort(zeros.begin(), zeros.end(), [](Complex x, Complex y) {
+    return x.real() != y.real() ? x.real() < y.real() : x.imag() < y.imag();
+  });
+  return zeros;
+}
+
+// ---- MB05OD: matrix exponential --------------------------------------------------------
+
+Matrix matrix_exponential(const Matrix& A, double t) {
+  constexpr std::string_view kFn = "matrix_exponential";
+  require_square(kFn, "A", A);
+  if (!std::isfinite(t)) throw std::invalid_argument("matrix_exponential: t is not finite");
+  const Index n = A.rows();
+  const fint N = to_fint(n, "n");
+  const fint lda = leading_dim(n);
+  // MB05OD's documented LDWORK; the routine is unblocked, so more would not help.
+  const Index min_work = n > 1 ? n * (2 * n + kPadeOrder + 1) + kPadeOrder : 1;
+  const fint ldwork = to_fint(min_work, "MB05OD workspace");
+
+  Matrix result = A;  // overwritten by e^{A t}
+  std::vector<fint> iwork(std::max<Index>(1, n));
+  std::vector<double> dwork(static_cast<std::size_t>(ldwork));
+  fint mdig = 0;
+  fint idig = 0;
+  fint iwarn = 0;  // accuracy warnings only: the exponential has been computed
+  fint info = 0;
+  const char balanc = 'S';  // balance (scale) A first
+  mb05od_(&balanc, &N, &kPadeOrder, &t, result.data(), &lda, &mdig, &idig, iwork.data(),
+          dwork.data(), &ldwork, &iwarn, &info, kCharLen);
+
+  constexpr std::string_view kRoutine = "MB05OD";
+  switch (info) {
+    case 0:
+      return result;
+    case 1:
+      throw_info(kRoutine, info,
+                 "the norm of A·t (after balancing) is too large for an accurate result");
+    case 2:
+      throw_info(kRoutine, info, "the denominator of the Padé approximant is exactly singular");
+    case 3:
+      throw_info(kRoutine, info, "the exponential would overflow (t too large)");
+    default:
+      if (info < 0) {
+        throw_illegal_argument(kRoutine, info,
+                               {"BALANC", "N", "NDIAG", "DELTA", "A", "LDA", "MDIG", "IDIG",
+                                "IWORK", "DWORK", "LDWORK", "IWARN", "INFO"});
+      }
+      throw_info(kRoutine, info, "undocumented error code");
+  }
+}
+
+}  // namespace ncs::slicot

@@ -1,0 +1,68 @@
+#include "ncs/core/system_design.hpp"
+
+#include <fmt/format.h>
+
+#include "ncs/core/slicot.hpp"
+
+namespace ncs {
+namespace {
+
+// Nx, Nu with x_ss = Nx r, u_ss = Nu r, C x_ss = r for the discrete model:
+// [A − I, B; C, D] [Nx; Nu] = [0; I].
+void reference_feedforward(const StateSpace& d, Matrix& Nx, Matrix& Nu) {
+  const int n = d.n(), m = d.m(), p = d.p();
+  Matrix Msys(n + p, n + m);
+  Msys << d.A - Matrix::Identity(n, n), d.B, d.C, d.D;
+  Matrix rhs = Matrix::Zero(n + p, p);
+  rhs.bottomRows(p) = Matrix::Identity(p, p);
+  const Matrix N = Msys.completeOrthogonalDecomposition().solve(rhs);
+  if ((Msys * N - rhs).norm() > 1e-8 * (1.0 + Msys.norm())) {
+    throw DesignError(
+        "controller.reference: no equilibrium reaches that set-point (the steady-state "
+        "equations [A − I, B; C, D][x; u] = [0; r] have no solution for every r)");
+  }
+  Nx = N.topRows(n);
+  Nu = N.bottomRows(m);
+}
+
+}  // namespace
+
+SystemDesign design_system(const Scenario& s) {
+  SystemDesign d;
+  d.op = s.model->operating_point();
+  d.model = s.model->linearization();
+  d.discrete = d.model.discrete() ? d.model : discretize_zoh(d.model, s.plant.Ts);
+  d.structure = analyze_structure(d.discrete.A, d.discrete.B, d.discrete.C, true);
+  d.structure_continuous =
+      analyze_structure(d.model.A, d.model.B, d.model.C, d.model.discrete());
+  d.invariant_zeros = slicot::invariant_zeros(d.model.A, d.model.B, d.model.C, d.model.D);
+  d.invariant_zeros_discrete =
+      slicot::invariant_zeros(d.discrete.A, d.discrete.B, d.discrete.C, d.discrete.D);
+
+  const auto& c = s.controller;
+  if (c.kind == "lqr") {
+    d.K = design_lqr(d.discrete, c.Q, c.R).K;
+  } else {
+    const auto poles = c.poles_domain == PoleDomain::kS ? poles_s_to_z(c.poles, s.plant.Ts) : c.poles;
+    if (!d.structure.stabilizable) {
+      throw DesignError("controller: (A, B) is not stabilisable:\n" +
+                        d.structure.describe_unstabilizable());
+    }
+    d.K = place(d.discrete.A, d.discrete.B, poles, true);
+  }
+  d.eig_controller = eigenvalues(d.discrete.A - d.discrete.B * d.K);
+  if (c.reference.size() > 0) reference_feedforward(d.discrete, d.Nx, d.Nu);
+
+  const auto& e = s.estimator;
+  if (e.kind == "kalman") {
+    d.observer = design_kalman(d.discrete, e.W, e.V);
+  } else {
+    const auto poles = e.poles_domain == PoleDomain::kS ? poles_s_to_z(e.poles, s.plant.Ts) : e.poles;
+    d.observer = design_luenberger(d.discrete, poles, e.W, e.V);
+  }
+  d.P0 = e.P0.size() > 0 ? e.P0 : d.observer.P_prior;
+  d.separation = check_separation(d.discrete, d.K, d.observer);
+  return d;
+}
+
+}  // namespace ncs
