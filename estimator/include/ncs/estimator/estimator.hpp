@@ -1,0 +1,62 @@
+// The estimator process's logic: event-driven state estimation with a residual monitor.
+// Samples arrive with their header; gaps mean lost samples (time update only), older or
+// repeated samples are discarded and counted.
+#pragma once
+
+#include <array>
+#include <optional>
+
+#include "ncs/core/system_design.hpp"
+#include "ncs/estimator/detectors.hpp"
+
+namespace ncs {
+
+/// What the estimator emits for each sample it accepts.
+struct EstimateUpdate {
+  SampleHeader header;
+  Vector x_hat;           ///< x̂_{k|k}, absolute units of the model
+  const Innovation* innovation = nullptr;  ///< valid until the next call
+  bool alarm = false;     ///< any detector in alarm at this sample
+  std::uint64_t missed_before = 0;  ///< samples lost between the previous one and this
+};
+
+struct EstimatorCounters {
+  std::uint64_t accepted = 0;
+  std::uint64_t missing = 0;     ///< gaps in k: time update only
+  std::uint64_t stale = 0;       ///< older than the newest accepted: discarded
+  std::uint64_t duplicate = 0;   ///< same k again: discarded
+  std::uint64_t malformed = 0;   ///< wrong sizes or non-finite values: discarded
+};
+
+class Estimator {
+ public:
+  Estimator(const Scenario& scenario, const SystemDesign& design);
+
+  /// A measurement y_k (absolute) with the input the plant reports having applied over
+  /// [t_{k−1}, t_k). Returns nothing when the sample is discarded.
+  std::optional<EstimateUpdate> on_measurement(const SampleHeader& h, const Vector& y,
+                                               const Vector& u_applied);
+  /// The controller's command for sample k (absolute): used for the prediction when the
+  /// scenario says "commanded", and to bridge lost samples.
+  void on_command(std::uint64_t k, const Vector& u);
+
+  const LinearObserver& observer() const { return observer_; }
+  const ResidualMonitor& monitor() const { return monitor_; }
+  const EstimatorCounters& counters() const { return counters_; }
+
+ private:
+  const Vector& command_for(std::uint64_t k) const;
+
+  OperatingPoint op_;
+  bool use_applied_;
+  LinearObserver observer_;
+  ResidualMonitor monitor_;
+  EstimatorCounters counters_;
+  std::optional<std::uint64_t> last_k_;
+  static constexpr std::size_t kCommandHistory = 256;
+  std::array<Vector, kCommandHistory> commands_;
+  std::array<std::uint64_t, kCommandHistory> command_k_{};
+  Vector y_dev_, u_dev_, x_abs_;
+};
+
+}  // namespace ncs

@@ -1,0 +1,58 @@
+// Linear observer in filter form with covariance: Kalman (time-varying or steady gain)
+// or Luenberger (fixed gain), with intermittent observations.
+#pragma once
+
+#include "ncs/core/design.hpp"
+
+namespace ncs {
+
+/// The residual of one measurement update: r_k = y_k − C x̂_{k|k−1}, S_k = C P_{k|k−1} Cᵀ + V.
+struct Innovation {
+  Vector r;
+  Matrix S;
+  double z = 0.0;   ///< r_kᵀ S_k⁻¹ r_k, χ²(p) under the nominal model
+  int dof = 0;      ///< p
+};
+
+class LinearObserver {
+ public:
+  enum class Gain {
+    kTimeVarying,  ///< M_k = P_{k|k−1} Cᵀ S_k⁻¹ (Kalman)
+    kFixed,        ///< M fixed (steady Kalman or Luenberger); P still propagated for the monitor
+  };
+
+  /// All quantities in deviations from the operating point. W, V: the filter's noise model.
+  LinearObserver(const StateSpace& discrete_model, const Matrix& W, const Matrix& V, Gain gain,
+                 const ObserverDesign& design, const Vector& x0, const Matrix& P0);
+
+  /// Time update k−1|k−1 → k|k−1 with the input held over [t_{k−1}, t_k).
+  void predict(const Vector& u);
+  /// Measurement update k|k−1 → k|k.
+  const Innovation& correct(const Vector& y);
+  /// No measurement at k (lost or discarded): x̂_{k|k} = x̂_{k|k−1}, P_{k|k} = P_{k|k−1}.
+  void skip();
+
+  const Vector& x_prior() const { return x_prior_; }
+  const Vector& x_post() const { return x_post_; }
+  const Matrix& P_prior() const { return P_prior_; }
+  const Matrix& P_post() const { return P_post_; }
+  const Innovation& innovation() const { return innov_; }
+  /// True while the covariance sits at the steady fixed point (the cheap path).
+  bool at_steady_state() const { return steady_; }
+
+ private:
+  void check_steady();
+
+  StateSpace d_;
+  Matrix W_, V_;
+  Gain gain_;
+  Matrix M_ss_, P_prior_ss_, P_post_ss_, S_ss_;
+  Eigen::LDLT<Matrix> S_ss_ldlt_;
+  Vector x_prior_, x_post_;
+  Matrix P_prior_, P_post_, M_;
+  bool steady_ = false;
+  Innovation innov_;
+  Matrix IMC_;  // scratch
+};
+
+}  // namespace ncs

@@ -1,0 +1,75 @@
+#include "ncs/estimator/observer.hpp"
+
+#include <stdexcept>
+
+namespace ncs {
+
+namespace {
+// P within this relative distance of the steady fixed point is taken as on it; the
+// fixed point is reached geometrically, so this costs at most a few extra updates.
+constexpr double kSteadyTolerance = 1e-12;
+}  // namespace
+
+LinearObserver::LinearObserver(const StateSpace& d, const Matrix& W, const Matrix& V, Gain gain,
+                               const ObserverDesign& design, const Vector& x0, const Matrix& P0)
+    : d_(d), W_(W), V_(V), gain_(gain), M_ss_(design.M), P_prior_ss_(design.P_prior) {
+  const auto n = d.A.rows();
+  if (x0.size() != n || P0.rows() != n || P0.cols() != n) {
+    throw std::invalid_argument("observer: x0/P0 do not match the model size");
+  }
+  const Matrix IMC = Matrix::Identity(n, n) - M_ss_ * d.C;
+  P_post_ss_ = IMC * P_prior_ss_ * IMC.transpose() + M_ss_ * V_ * M_ss_.transpose();
+  S_ss_ = d.C * P_prior_ss_ * d.C.transpose() + V_;
+  S_ss_ldlt_.compute(S_ss_);
+  x_prior_ = x0;
+  x_post_ = x0;
+  P_prior_ = P0;
+  P_post_ = P0;
+  M_ = M_ss_;
+  innov_.dof = static_cast<int>(d.C.rows());
+  innov_.r.resize(d.C.rows());
+  check_steady();
+}
+
+void LinearObserver::check_steady() {
+  const double scale = std::max(1e-300, P_prior_ss_.cwiseAbs().maxCoeff());
+  steady_ = (P_prior_ - P_prior_ss_).cwiseAbs().maxCoeff() <= kSteadyTolerance * scale;
+  if (steady_) P_prior_ = P_prior_ss_;
+}
+
+void LinearObserver::predict(const Vector& u) {
+  x_prior_.noalias() = d_.A * x_post_;
+  x_prior_.noalias() += d_.B * u;
+  if (steady_) return;  // P_{k|k−1} stays at the fixed point
+  P_prior_ = d_.A * P_post_ * d_.A.transpose() + W_;
+  P_prior_ = 0.5 * (P_prior_ + P_prior_.transpose());
+  check_steady();
+}
+
+const Innovation& LinearObserver::correct(const Vector& y) {
+  innov_.r.noalias() = y - d_.C * x_prior_;
+  if (steady_) {
+    innov_.S = S_ss_;
+    innov_.z = innov_.r.dot(S_ss_ldlt_.solve(innov_.r));
+    x_post_.noalias() = x_prior_ + M_ss_ * innov_.r;
+    P_post_ = P_post_ss_;
+    return innov_;
+  }
+  innov_.S = d_.C * P_prior_ * d_.C.transpose() + V_;
+  const Eigen::LDLT<Matrix> ldlt(innov_.S);
+  innov_.z = innov_.r.dot(ldlt.solve(innov_.r));
+  if (gain_ == Gain::kTimeVarying) M_ = ldlt.solve(d_.C * P_prior_).transpose();
+  x_post_.noalias() = x_prior_ + M_ * innov_.r;
+  // Joseph form: right for any gain, and keeps P symmetric positive semi-definite.
+  IMC_ = Matrix::Identity(d_.A.rows(), d_.A.rows()) - M_ * d_.C;
+  P_post_ = IMC_ * P_prior_ * IMC_.transpose() + M_ * V_ * M_.transpose();
+  return innov_;
+}
+
+void LinearObserver::skip() {
+  x_post_ = x_prior_;
+  P_post_ = P_prior_;
+  steady_ = false;  // the next prediction grows P away from the fixed point
+}
+
+}  // namespace ncs

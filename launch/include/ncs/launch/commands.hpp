@@ -1,0 +1,33 @@
+// The `ncs` subcommands as library functions, so tests run them without a shell.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <ostream>
+#include <string>
+
+namespace ncs {
+
+/// Exit codes shared by every command.
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitExpectationFailed = 1,  ///< the run worked, its [expect] block did not hold
+  kExitBadInput = 2,           ///< scenario or design refused; nothing ran
+  kExitRuntimeError = 3,
+};
+
+struct DesignCommand {
+  std::string scenario;  ///< empty: the built-in default
+  bool json = false;
+};
+int run_design(const DesignCommand& cmd, std::ostream& out, std::ostream& err);
+
+struct SimCommand {
+  std::string scenario;  ///< empty: the built-in default
+  std::optional<std::uint64_t> seed;
+  std::string out_dir;   ///< empty: runs/<scenario name>
+  bool quiet = false;
+};
+int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err);
+
+}  // namespace ncs

@@ -1,0 +1,67 @@
+// Scoring of a run from ground truth: control cost, estimation error, stability, alarms,
+// and the check of the scenario's [expect] block.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "ncs/core/system_design.hpp"
+
+namespace ncs {
+
+class RunEvaluator {
+ public:
+  RunEvaluator(const Scenario& scenario, const SystemDesign& design,
+               std::vector<std::string> detector_names);
+
+  /// One sample: true state x_k and the input applied over [t_k, t_{k+1}) (absolute).
+  void on_truth(std::uint64_t k, const Vector& x, const Vector& u_applied);
+  /// The estimate x̂_{k|k} the estimator produced for sample k (absolute).
+  void on_estimate(std::uint64_t k, const Vector& x, const Vector& x_hat);
+  /// Detector alarms at sample k (one flag per detector, in the constructor's order).
+  void on_alarms(std::uint64_t k, const std::vector<bool>& alarms);
+
+  struct Result {
+    std::uint64_t samples = 0;
+    bool stable = true;
+    std::string unstable_reason;
+    double cost = 0.0;
+    Vector rms_estimation_error, max_abs_state;
+    struct DetectorResult {
+      std::string name;
+      std::uint64_t alarms = 0, monitored = 0;
+      double false_alarm_rate = 0.0;
+      std::optional<double> first_alarm_s;
+    };
+    std::vector<DetectorResult> detectors;
+    std::vector<std::string> failures;  ///< failed expectations, human-readable
+    bool passed() const { return failures.empty(); }
+  };
+  /// Final figures with the [expect] checks applied.
+  Result finish() const;
+
+  static nlohmann::json to_json(const Result& r);
+
+ private:
+  const Scenario& s_;
+  Vector x_target_, u_target_;
+  Matrix Q_, R_;
+  double divergence_bound_ = 0.0;
+  std::uint64_t truth_samples_ = 0, estimate_samples_ = 0;
+  double cost_sum_ = 0.0;
+  Vector sq_err_sum_, max_abs_;
+  bool left_region_ = false;
+  std::string reason_;
+  Vector last_quarter_max_;
+  std::vector<std::string> names_;
+  std::vector<std::uint64_t> alarms_, monitored_;
+  std::vector<std::optional<double>> first_alarm_;
+  Vector dx_, du_, Qdx_, Rdu_;
+};
+
+/// Two-sided binomial interval [lo, hi] for the count of Bin(n, p) at `confidence`.
+std::pair<std::uint64_t, std::uint64_t> binomial_interval(std::uint64_t n, double p,
+                                                          double confidence);
+
+}  // namespace ncs

@@ -1,0 +1,173 @@
+#include "ncs/launch/design_report.hpp"
+
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "ncs/estimator/detectors.hpp"
+
+namespace ncs {
+
+namespace {
+
+nlohmann::json matrix_json(const Matrix& M) {
+  auto rows = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < M.rows(); ++i) {
+    auto row = nlohmann::json::array();
+    for (Eigen::Index j = 0; j < M.cols(); ++j) row.push_back(M(i, j));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+nlohmann::json vector_json(const Vector& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+nlohmann::json complex_json(const ComplexVector& zs) {
+  auto out = nlohmann::json::array();
+  for (const auto z : zs) out.push_back({z.real(), z.imag()});
+  return out;
+}
+
+nlohmann::json structure_json(const StructuralReport& s) {
+  auto modes = nlohmann::json::array();
+  for (const auto& m : s.modes) {
+    modes.push_back({{"eigenvalue", {m.eigenvalue.real(), m.eigenvalue.imag()}},
+                     {"stable", m.stable},
+                     {"controllable", m.controllable},
+                     {"observable", m.observable},
+                     {"pbh_rank_controllable", m.rank_controllable},
+                     {"pbh_rank_observable", m.rank_observable}});
+  }
+  return {{"rank_controllability", s.rank_controllability},
+          {"rank_observability", s.rank_observability},
+          {"controllable", s.controllable},
+          {"observable", s.observable},
+          {"stabilizable", s.stabilizable},
+          {"detectable", s.detectable},
+          {"modes", modes}};
+}
+
+std::string matrix_text(const Matrix& M, const std::string& indent = "    ") {
+  std::string out;
+  for (Eigen::Index i = 0; i < M.rows(); ++i) {
+    out += indent + "[";
+    for (Eigen::Index j = 0; j < M.cols(); ++j) out += fmt::format("{}{:12.6g}", j ? " " : "", M(i, j));
+    out += " ]\n";
+  }
+  return out;
+}
+
+std::string complex_text(const ComplexVector& zs) {
+  if (zs.empty()) return "(none)";
+  std::string out;
+  for (std::size_t i = 0; i < zs.size(); ++i) out += (i ? ", " : "") + format_complex(zs[i]);
+  return out;
+}
+
+}  // namespace
+
+nlohmann::json detector_thresholds(const Scenario& s) {
+  const ResidualMonitor mon(s.model->p(), s.monitor.alpha, s.monitor.detectors, s.monitor.cusum_bias);
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& d : mon.detectors()) {
+    j[d->name()] = {{"threshold", d->threshold()}, {"alpha", s.monitor.alpha}};
+    if (const auto* c = dynamic_cast<const CusumDetector*>(d.get())) j[d->name()]["bias"] = c->bias();
+  }
+  return j;
+}
+
+nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
+  nlohmann::json j;
+  j["scenario"] = s.name;
+  j["model"] = s.plant.model;
+  j["n"] = d.discrete.n();
+  j["m"] = d.discrete.m();
+  j["p"] = d.discrete.p();
+  j["Ts"] = s.plant.Ts;
+  j["continuous"] = !d.model.discrete();
+  j["operating_point"] = {{"x", vector_json(d.op.x)}, {"u", vector_json(d.op.u)}, {"y", vector_json(d.op.y)}};
+  if (!d.model.discrete()) {
+    j["A"] = matrix_json(d.model.A);
+    j["B"] = matrix_json(d.model.B);
+  }
+  j["Ad"] = matrix_json(d.discrete.A);
+  j["Bd"] = matrix_json(d.discrete.B);
+  j["C"] = matrix_json(d.discrete.C);
+  j["D"] = matrix_json(d.discrete.D);
+  j["controllable"] = d.structure.controllable;
+  j["observable"] = d.structure.observable;
+  j["stabilizable"] = d.structure.stabilizable;
+  j["detectable"] = d.structure.detectable;
+  j["structure"] = structure_json(d.structure);
+  j["structure_continuous"] = structure_json(d.structure_continuous);
+  j["invariant_zeros"] = complex_json(d.invariant_zeros);
+  j["invariant_zeros_discrete"] = complex_json(d.invariant_zeros_discrete);
+  j["controller"] = s.controller.kind;
+  j["estimator"] = s.estimator.kind;
+  j["K"] = matrix_json(d.K);
+  j["L"] = matrix_json(d.observer.L);
+  j["M"] = matrix_json(d.observer.M);
+  j["P_prior"] = matrix_json(d.observer.P_prior);
+  j["eig_open_loop"] = complex_json(eigenvalues(d.discrete.A));
+  j["eig_controller"] = complex_json(d.eig_controller);
+  j["eig_observer"] = complex_json(d.observer.eig);
+  j["eig_closed_loop"] = complex_json(d.separation.eig_joint);
+  j["separation_error"] = d.separation.error;
+  j["thresholds"] = detector_thresholds(s);
+  return j;
+}
+
+std::string design_to_text(const Scenario& s, const SystemDesign& d) {
+  std::ostringstream o;
+  const auto sn = s.model->state_names(), in = s.model->input_names(), on = s.model->output_names();
+  o << fmt::format("scenario {}  ({})\nplant {}: n = {}, m = {}, p = {}, Ts = {} s\n", s.name, s.source,
+                   s.plant.model, d.discrete.n(), d.discrete.m(), d.discrete.p(), s.plant.Ts);
+  o << fmt::format("  states  {}\n  inputs  {}\n  outputs {}\n", fmt::join(sn, ", "),
+                   fmt::join(in, ", "), fmt::join(on, ", "));
+  o << fmt::format("operating point x0 = [{:.6g}], u0 = [{:.6g}]\n", fmt::join(d.op.x, ", "),
+                   fmt::join(d.op.u, ", "));
+  if (!d.model.discrete()) {
+    o << "\ncontinuous model (linearised):\n  A =\n" << matrix_text(d.model.A) << "  B =\n"
+      << matrix_text(d.model.B);
+  }
+  o << fmt::format("\ndiscrete model (ZOH, Ts = {} s):\n  Ad =\n", s.plant.Ts) << matrix_text(d.discrete.A)
+    << "  Bd =\n" << matrix_text(d.discrete.B) << "  C =\n" << matrix_text(d.discrete.C);
+  auto structure = [&](const StructuralReport& r, const char* domain) {
+    o << fmt::format("\nstructure ({}): rank ctrb = {}/{}, rank obsv = {}/{} -> {}controllable, "
+                     "{}observable, {}stabilisable, {}detectable\n", domain,
+                     r.rank_controllability, r.n, r.rank_observability, r.n,
+                     r.controllable ? "" : "NOT ", r.observable ? "" : "NOT ",
+                     r.stabilizable ? "" : "NOT ", r.detectable ? "" : "NOT ");
+    o << "  PBH per eigenvalue:   eigenvalue        stable  ctrl(rank)  obsv(rank)\n";
+    for (const auto& m : r.modes) {
+      o << fmt::format("  {:>30}  {:>6}  {:>4} ({})    {:>4} ({})\n", format_complex(m.eigenvalue),
+                       m.stable ? "yes" : "NO", m.controllable ? "yes" : "NO", m.rank_controllable,
+                       m.observable ? "yes" : "NO", m.rank_observable);
+    }
+  };
+  if (!d.model.discrete()) structure(d.structure_continuous, "continuous");
+  structure(d.structure, "discrete");
+  o << "\ninvariant zeros (" << (d.model.discrete() ? "z" : "s") << "): " << complex_text(d.invariant_zeros) << "\n";
+  if (!d.model.discrete()) o << "invariant zeros (z): " << complex_text(d.invariant_zeros_discrete) << "\n";
+  o << fmt::format("\ncontroller ({}): u = -K x\n  K =\n", s.controller.kind) << matrix_text(d.K);
+  o << "  eig(A - BK) = " << complex_text(d.eig_controller) << "\n";
+  o << fmt::format("\nestimator ({}{}):\n", s.estimator.kind,
+                   s.estimator.kind == "kalman" ? ", " + s.estimator.gain + " gain" : "");
+  o << "  predictor gain L (x^[k+1|k] = A x^ + B u + L r):\n" << matrix_text(d.observer.L);
+  o << "  filter gain M    (x^[k|k] = x^[k|k-1] + M r, L = A M):\n" << matrix_text(d.observer.M);
+  o << "  eig(A - LC) = " << complex_text(d.observer.eig) << "\n";
+  o << "\njoint closed loop in (x, e): eig = " << complex_text(d.separation.eig_joint) << "\n";
+  o << fmt::format("separation check: max |eig(joint) - eig(A-BK) u eig(A-LC)| = {:.3g}\n", d.separation.error);
+  o << fmt::format("\nmonitor (alpha = {}):\n", s.monitor.alpha);
+  const auto thresholds = detector_thresholds(s);
+  for (const auto& [name, t] : thresholds.items()) {
+    o << fmt::format("  {:6} threshold {:.6g}", name, t["threshold"].get<double>());
+    if (t.contains("bias")) o << fmt::format("  (bias {:.6g})", t["bias"].get<double>());
+    o << "\n";
+  }
+  return o.str();
+}
+
+}  // namespace ncs

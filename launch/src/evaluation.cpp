@@ -1,0 +1,159 @@
+#include "ncs/launch/evaluation.hpp"
+
+#include <cmath>
+
+#include <boost/math/distributions/binomial.hpp>
+#include <fmt/format.h>
+
+namespace ncs {
+
+namespace {
+// A loop is called divergent when a state deviation grows past this multiple of where it
+// started (or of 1 when it starts at the set-point).
+constexpr double kDivergenceFactor = 1e3;
+}  // namespace
+
+std::pair<std::uint64_t, std::uint64_t> binomial_interval(std::uint64_t n, double p,
+                                                          double confidence) {
+  // Quantiles of a discrete distribution: round outward so the interval keeps its coverage.
+  using namespace boost::math::policies;
+  using outward = policy<discrete_quantile<integer_round_outwards>>;
+  const boost::math::binomial_distribution<double, outward> bin(static_cast<double>(n), p);
+  const double tail = 0.5 * (1.0 - confidence);
+  const auto lo = static_cast<std::uint64_t>(boost::math::quantile(bin, tail));
+  const auto hi =
+      static_cast<std::uint64_t>(boost::math::quantile(boost::math::complement(bin, tail)));
+  return {lo, hi};
+}
+
+RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
+                           std::vector<std::string> detector_names)
+    : s_(s), x_target_(d.op.x), u_target_(d.op.u), Q_(s.controller.Q), R_(s.controller.R),
+      names_(std::move(detector_names)) {
+  if (s.controller.reference.size() > 0) {
+    x_target_ += d.Nx * s.controller.reference;
+    u_target_ += d.Nu * s.controller.reference;
+  }
+  const int n = d.discrete.n();
+  sq_err_sum_ = Vector::Zero(n);
+  max_abs_ = Vector::Zero(n);
+  last_quarter_max_ = Vector::Zero(n);
+  divergence_bound_ = kDivergenceFactor * (1.0 + (s.plant.x0 - x_target_).cwiseAbs().maxCoeff());
+  alarms_.assign(names_.size(), 0);
+  monitored_.assign(names_.size(), 0);
+  first_alarm_.assign(names_.size(), std::nullopt);
+}
+
+void RunEvaluator::on_truth(std::uint64_t k, const Vector& x, const Vector& u) {
+  ++truth_samples_;
+  dx_ = x - x_target_;
+  du_ = u - u_target_;
+  Qdx_.noalias() = Q_ * dx_;
+  Rdu_.noalias() = R_ * du_;
+  cost_sum_ += dx_.dot(Qdx_) + du_.dot(Rdu_);
+  max_abs_ = max_abs_.cwiseMax(dx_.cwiseAbs());
+  if (!left_region_) {
+    if (!s_.model->in_valid_region(x)) {
+      std::string why;
+      s_.model->in_valid_region(x, &why);
+      left_region_ = true;
+      reason_ = fmt::format("at t = {:.3f} s: {}", static_cast<double>(k) * s_.plant.Ts, why);
+    } else if (dx_.cwiseAbs().maxCoeff() > divergence_bound_) {
+      left_region_ = true;
+      reason_ = fmt::format("at t = {:.3f} s: a state deviation exceeded {:.3g}",
+                            static_cast<double>(k) * s_.plant.Ts, divergence_bound_);
+    }
+  }
+}
+
+void RunEvaluator::on_estimate(std::uint64_t, const Vector& x, const Vector& x_hat) {
+  ++estimate_samples_;
+  sq_err_sum_ += (x - x_hat).cwiseAbs2();
+}
+
+void RunEvaluator::on_alarms(std::uint64_t k, const std::vector<bool>& alarms) {
+  for (std::size_t i = 0; i < alarms.size() && i < names_.size(); ++i) {
+    ++monitored_[i];
+    if (!alarms[i]) continue;
+    ++alarms_[i];
+    if (!first_alarm_[i]) first_alarm_[i] = static_cast<double>(k) * s_.plant.Ts;
+  }
+}
+
+RunEvaluator::Result RunEvaluator::finish() const {
+  Result r;
+  r.samples = truth_samples_;
+  r.stable = !left_region_ && std::isfinite(cost_sum_);
+  r.unstable_reason = reason_;
+  r.cost = truth_samples_ ? cost_sum_ / static_cast<double>(truth_samples_) : 0.0;
+  r.rms_estimation_error = estimate_samples_
+      ? Vector((sq_err_sum_ / static_cast<double>(estimate_samples_)).cwiseSqrt())
+      : Vector::Constant(sq_err_sum_.size(), std::nan(""));
+  r.max_abs_state = max_abs_;
+  for (std::size_t i = 0; i < names_.size(); ++i) {
+    Result::DetectorResult d;
+    d.name = names_[i];
+    d.alarms = alarms_[i];
+    d.monitored = monitored_[i];
+    d.false_alarm_rate = monitored_[i] ? static_cast<double>(alarms_[i]) / static_cast<double>(monitored_[i]) : 0.0;
+    d.first_alarm_s = first_alarm_[i];
+    r.detectors.push_back(d);
+  }
+
+  const auto& e = s_.expect;
+  if (e.stable && *e.stable != r.stable) {
+    r.failures.push_back(*e.stable ? "expected a stable loop, but it was not (" + r.unstable_reason + ")"
+                                   : "expected the loop to go unstable, but it stayed stable");
+  }
+  if (e.max_cost && !(r.cost <= *e.max_cost)) {
+    r.failures.push_back(fmt::format("cost {:.6g} exceeds max_cost {:.6g}", r.cost, *e.max_cost));
+  }
+  for (Eigen::Index i = 0; i < e.max_rms_estimation_error.size(); ++i) {
+    if (!(r.rms_estimation_error(i) <= e.max_rms_estimation_error(i))) {
+      r.failures.push_back(fmt::format("rms estimation error of {} is {:.6g} > {:.6g}",
+                                       s_.model->state_names()[static_cast<std::size_t>(i)],
+                                       r.rms_estimation_error(i), e.max_rms_estimation_error(i)));
+    }
+  }
+  for (const auto& d : r.detectors) {
+    if (e.max_false_alarm_rate && d.false_alarm_rate > *e.max_false_alarm_rate) {
+      r.failures.push_back(fmt::format("{} false-alarm rate {:.4g} exceeds {:.4g}", d.name,
+                                       d.false_alarm_rate, *e.max_false_alarm_rate));
+    }
+    if (e.false_alarms_calibrated) {
+      const auto [lo, hi] = binomial_interval(d.monitored, s_.monitor.alpha, *e.false_alarms_calibrated);
+      if (d.alarms < lo || d.alarms > hi) {
+        r.failures.push_back(fmt::format(
+            "{}: {} false alarms in {} samples, outside the {:g} % binomial interval [{}, {}] "
+            "of alpha = {:g}", d.name, d.alarms, d.monitored, 100 * *e.false_alarms_calibrated,
+            lo, hi, s_.monitor.alpha));
+      }
+    }
+  }
+  return r;
+}
+
+nlohmann::json RunEvaluator::to_json(const Result& r) {
+  auto vec = [](const Vector& v) {
+    std::vector<double> out(v.data(), v.data() + v.size());
+    return out;
+  };
+  nlohmann::json j;
+  j["samples"] = r.samples;
+  j["stable"] = r.stable;
+  if (!r.stable) j["unstable_reason"] = r.unstable_reason;
+  j["cost"] = r.cost;
+  j["rms_estimation_error"] = vec(r.rms_estimation_error);
+  j["max_abs_state"] = vec(r.max_abs_state);
+  auto& dets = j["detectors"] = nlohmann::json::object();
+  for (const auto& d : r.detectors) {
+    dets[d.name] = {{"false_alarms", d.alarms},
+                    {"false_alarm_rate", d.false_alarm_rate},
+                    {"monitored_samples", d.monitored},
+                    {"first_alarm_s", d.first_alarm_s ? nlohmann::json(*d.first_alarm_s) : nlohmann::json()}};
+  }
+  j["expect"] = {{"passed", r.passed()}, {"failures", r.failures}};
+  return j;
+}
+
+}  // namespace ncs

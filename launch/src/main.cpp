@@ -1,0 +1,34 @@
+// The `ncs` command: design, sim.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "ncs/launch/commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"ncs: networked-control and cyber-physical security testbed"};
+  app.require_subcommand(1);
+
+  ncs::DesignCommand design;
+  auto* d = app.add_subcommand("design", "Model, structure, zeros, gains and thresholds of a scenario");
+  d->add_option("scenario", design.scenario, "Scenario TOML file (default: built-in cart-pole)");
+  d->add_flag("--json", design.json, "Print JSON instead of text");
+
+  ncs::SimCommand sim;
+  std::uint64_t seed = 0;
+  auto* s = app.add_subcommand("sim", "Run a scenario in one process in virtual time");
+  s->add_option("scenario", sim.scenario, "Scenario TOML file (default: built-in cart-pole)");
+  auto* seed_opt = s->add_option("--seed", seed, "Random seed (default: the scenario's)");
+  s->add_option("--out", sim.out_dir, "Run directory (default: runs/<scenario name>)");
+  s->add_flag("--quiet,-q", sim.quiet, "Print nothing on success");
+
+  CLI11_PARSE(app, argc, argv);
+  if (*seed_opt) sim.seed = seed;
+  try {
+    if (*d) return ncs::run_design(design, std::cout, std::cerr);
+    return ncs::run_sim(sim, std::cout, std::cerr);
+  } catch (const std::exception& e) {
+    std::cerr << "ncs: " << e.what() << '\n';
+    return ncs::kExitRuntimeError;
+  }
+}
