@@ -1,0 +1,36 @@
+find_package(GTest REQUIRED)
+find_package(rapidcheck REQUIRED)
+include(GoogleTest)
+
+# One executable per area; every test case becomes a ctest entry labelled `unit`.
+function(ncs_unit_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE ncs::warnings GTest::gtest_main rapidcheck)
+  target_compile_definitions(${name} PRIVATE
+    NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+endfunction()
+
+ncs_unit_test(test_slicot unit/test_slicot.cpp)
+target_link_libraries(test_slicot PRIVATE ncs::core)
+
+ncs_unit_test(test_design unit/test_design.cpp)
+target_link_libraries(test_design PRIVATE ncs::core)
+ncs_unit_test(test_monitor unit/test_monitor.cpp)
+target_link_libraries(test_monitor PRIVATE ncs::estimator ncs::launch Boost::headers)
+ncs_unit_test(test_scenario unit/test_scenario.cpp)
+target_link_libraries(test_scenario PRIVATE ncs::core)
+ncs_unit_test(test_sim unit/test_sim.cpp)
+target_link_libraries(test_sim PRIVATE ncs::launch)
+
+# Every shipped scenario meets its own [expect] block in virtual time.
+file(GLOB NCS_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios/*.toml)
+foreach(file ${NCS_SCENARIOS})
+  get_filename_component(stem ${file} NAME_WE)
+  add_test(NAME scenario.sim.${stem}
+           COMMAND ncs sim ${file} --out ${CMAKE_CURRENT_BINARY_DIR}/runs/${stem})
+  add_test(NAME scenario.design.${stem} COMMAND ncs design ${file} --json)
+  set_tests_properties(scenario.sim.${stem} scenario.design.${stem} PROPERTIES LABELS unit)
+endforeach()
+ncs_unit_test(test_plant unit/test_plant.cpp)
+target_link_libraries(test_plant PRIVATE ncs::plant)
