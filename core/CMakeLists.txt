@@ -5,6 +5,7 @@ add_library(ncs_core
   src/design.cpp
   src/models.cpp
   src/random.cpp
+  src/impaired_link.cpp
   src/scenario.cpp
   src/system_design.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scenario.cpp
