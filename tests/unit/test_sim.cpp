@@ -5,6 +5,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <unistd.h>
 
 #include "ncs/launch/commands.hpp"
 #include "ncs/launch/simulation.hpp"
