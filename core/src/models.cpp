@@ -51,31 +51,25 @@ StateSpace numerical_linearization(const PlantModel& model, const Vector& x, con
 
 namespace {
 
-double scalar(const ParameterSet& ps, const std::string& kind, const std::string& name) {
-  auto it = ps.find(name);
-  if (it != ps.end()) return std::get<Vector>(it->second)(0);
+// The scenario's value, or the schema's default (already validated by the loader).
+ParameterValue parameter(const ParameterSet& ps, const std::string& kind, const std::string& name) {
+  if (auto it = ps.find(name); it != ps.end()) return it->second;
   for (const auto& spec : model_parameters(kind)) {
-    if (spec.name == name) return spec.default_value(0);
+    if (spec.name != name) continue;
+    if (spec.choices.empty()) return spec.default_value;
+    return spec.choices.front();
   }
   throw std::logic_error("no parameter " + name + " for " + kind);
 }
 
 Vector vec(const ParameterSet& ps, const std::string& kind, const std::string& name) {
-  auto it = ps.find(name);
-  if (it != ps.end()) return std::get<Vector>(it->second);
-  for (const auto& spec : model_parameters(kind)) {
-    if (spec.name == name) return spec.default_value;
-  }
-  throw std::logic_error("no parameter " + name + " for " + kind);
+  return std::get<Vector>(parameter(ps, kind, name));
 }
-
+double scalar(const ParameterSet& ps, const std::string& kind, const std::string& name) {
+  return vec(ps, kind, name)(0);
+}
 std::string choice(const ParameterSet& ps, const std::string& kind, const std::string& name) {
-  auto it = ps.find(name);
-  if (it != ps.end()) return std::get<std::string>(it->second);
-  for (const auto& spec : model_parameters(kind)) {
-    if (spec.name == name) return spec.choices.front();
-  }
-  throw std::logic_error("no parameter " + name + " for " + kind);
+  return std::get<std::string>(parameter(ps, kind, name));
 }
 
 Vector v(std::initializer_list<double> xs) {

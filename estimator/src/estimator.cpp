@@ -62,8 +62,7 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   out.innovation = &innov;
   out.header = h;
   if (out.alarm) out.header.flags |= kFlagAlarm;
-  x_abs_ = observer_.x_post() + op_.x;
-  out.x_hat = x_abs_;
+  out.x_hat = observer_.x_post() + op_.x;
   last_k_ = h.k;
   ++counters_.accepted;
   return out;

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <optional>
 
 #include <fmt/format.h>
 #include <fmt/ostream.h>
@@ -14,8 +15,27 @@ namespace ncs {
 
 namespace {
 
-Scenario load(const std::string& path) {
-  return path.empty() ? default_scenario() : load_scenario_file(path);
+struct Prepared {
+  Scenario scenario;
+  SystemDesign design;
+};
+
+// Loads and designs; a refusal is printed as "ncs <command>: ..." and gives nothing, so no
+// command starts on input it would reject.
+std::optional<Prepared> prepare(const std::string& path, const char* command, std::ostream& err) {
+  try {
+    Prepared p;
+    p.scenario = path.empty() ? default_scenario() : load_scenario_file(path);
+    p.design = design_system(p.scenario);
+    return p;
+  } catch (const ScenarioError& e) {
+    fmt::print(err, "ncs {}: {}\n", command, e.what());
+  } catch (const DesignError& e) {
+    fmt::print(err, "ncs {}: design refused: {}\n", command, e.what());
+  } catch (const NumericalError& e) {
+    fmt::print(err, "ncs {}: numerical failure: {}\n", command, e.what());
+  }
+  return std::nullopt;
 }
 
 void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Result& r,
@@ -38,41 +58,21 @@ void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Resul
 }  // namespace
 
 int run_design(const DesignCommand& cmd, std::ostream& out, std::ostream& err) {
-  try {
-    const Scenario s = load(cmd.scenario);
-    const SystemDesign d = design_system(s);
-    if (cmd.json) {
-      out << design_to_json(s, d).dump(2) << '\n';
-    } else {
-      out << design_to_text(s, d);
-    }
-    return kExitOk;
-  } catch (const ScenarioError& e) {
-    fmt::print(err, "ncs design: {}\n", e.what());
-  } catch (const DesignError& e) {
-    fmt::print(err, "ncs design: design refused: {}\n", e.what());
-  } catch (const NumericalError& e) {
-    fmt::print(err, "ncs design: numerical failure: {}\n", e.what());
+  const auto p = prepare(cmd.scenario, "design", err);
+  if (!p) return kExitBadInput;
+  if (cmd.json) {
+    out << design_to_json(p->scenario, p->design).dump(2) << '\n';
+  } else {
+    out << design_to_text(p->scenario, p->design);
   }
-  return kExitBadInput;
+  return kExitOk;
 }
 
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
-  Scenario s;
-  SystemDesign d;
-  try {
-    s = load(cmd.scenario);
-    d = design_system(s);
-  } catch (const ScenarioError& e) {
-    fmt::print(err, "ncs sim: {}\n", e.what());
-    return kExitBadInput;
-  } catch (const DesignError& e) {
-    fmt::print(err, "ncs sim: design refused: {}\n", e.what());
-    return kExitBadInput;
-  } catch (const NumericalError& e) {
-    fmt::print(err, "ncs sim: numerical failure: {}\n", e.what());
-    return kExitBadInput;
-  }
+  const auto p = prepare(cmd.scenario, "sim", err);
+  if (!p) return kExitBadInput;
+  const Scenario& s = p->scenario;
+  const SystemDesign& d = p->design;
   const std::uint64_t seed = cmd.seed.value_or(s.seed);
   const std::string dir = cmd.out_dir.empty() ? "runs/" + s.name : cmd.out_dir;
   try {

@@ -37,7 +37,6 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
   const int n = d.discrete.n();
   sq_err_sum_ = Vector::Zero(n);
   max_abs_ = Vector::Zero(n);
-  last_quarter_max_ = Vector::Zero(n);
   divergence_bound_ = kDivergenceFactor * (1.0 + (s.plant.x0 - x_target_).cwiseAbs().maxCoeff());
   alarms_.assign(names_.size(), 0);
   monitored_.assign(names_.size(), 0);

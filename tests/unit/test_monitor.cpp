@@ -69,57 +69,73 @@ struct NominalLoop {
 
 }  // namespace
 
-TEST(Monitor, ChiSquareFalseAlarmRateIsCalibrated) {
-  NominalLoop L;
-  LinearObserver obs(L.d, L.W, L.V, LinearObserver::Gain::kTimeVarying, L.o, Vector::Zero(2), L.o.P_prior);
-  ChiSquareDetector chi(2, 0.01);
-  std::mt19937_64 rng(12345);
-  std::normal_distribution<double> nd;
-  const Eigen::LLT<Matrix> w(L.W), v(L.V);
-  Vector x = Vector::Zero(2), u = Vector::Zero(1), xi(2);
-  const std::uint64_t N = 200000;
-  std::uint64_t alarms = 0;
-  for (std::uint64_t k = 0; k < N; ++k) {
-    xi << nd(rng), nd(rng);
-    const Vector y = L.d.C * x + v.matrixL() * xi;
-    if (k > 0) obs.predict(u);
-    alarms += chi.update(obs.correct(y).z) ? 1 : 0;
-    xi << nd(rng), nd(rng);
-    x = L.d.A * x + L.d.B * u + w.matrixL() * xi;
-  }
-  // 99 % two-sided binomial interval of Bin(N, α): a failure here has 1 % probability
-  // under a correct monitor; the seed is fixed so the test is deterministic.
-  const auto [lo, hi] = binomial_interval(N, 0.01, 0.99);
-  EXPECT_GE(alarms, lo);
-  EXPECT_LE(alarms, hi);
-}
-
-TEST(Monitor, ChiSquareStaysCalibratedUnderLoss) {
-  NominalLoop L;
-  LinearObserver obs(L.d, L.W, L.V, LinearObserver::Gain::kFixed, L.o, Vector::Zero(2), L.o.P_prior);
-  ChiSquareDetector chi(2, 0.01);
-  std::mt19937_64 rng(99);
-  std::normal_distribution<double> nd;
-  std::bernoulli_distribution lost(0.3);
-  const Eigen::LLT<Matrix> w(L.W), v(L.V);
-  Vector x = Vector::Zero(2), u = Vector::Zero(1), xi(2);
+// χ² alarms over `samples` steps of the nominal loop, each measurement lost with
+// probability `loss` (a lost one is a time update only).
+struct AlarmCount {
   std::uint64_t alarms = 0, updates = 0;
-  for (std::uint64_t k = 0; k < 200000; ++k) {
+};
+AlarmCount run_nominal(LinearObserver::Gain gain, double loss, std::uint64_t seed,
+                       std::uint64_t samples) {
+  NominalLoop L;
+  LinearObserver obs(L.d, L.W, L.V, gain, L.o, Vector::Zero(2), L.o.P_prior);
+  ChiSquareDetector chi(2, 0.01);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> nd;
+  std::bernoulli_distribution lost(loss);
+  const Eigen::LLT<Matrix> w(L.W), v(L.V);
+  Vector x = Vector::Zero(2), u = Vector::Zero(1), xi(2);
+  AlarmCount c;
+  for (std::uint64_t k = 0; k < samples; ++k) {
     xi << nd(rng), nd(rng);
     const Vector y = L.d.C * x + v.matrixL() * xi;
     if (k > 0) obs.predict(u);
-    if (lost(rng)) {
+    if (loss > 0.0 && lost(rng)) {
       obs.skip();
     } else {
-      ++updates;
-      alarms += chi.update(obs.correct(y).z) ? 1 : 0;
+      ++c.updates;
+      c.alarms += chi.update(obs.correct(y).z) ? 1 : 0;
     }
     xi << nd(rng), nd(rng);
     x = L.d.A * x + L.d.B * u + w.matrixL() * xi;
   }
-  const auto [lo, hi] = binomial_interval(updates, 0.01, 0.99);
-  EXPECT_GE(alarms, lo);
-  EXPECT_LE(alarms, hi);
+  return c;
+}
+
+TEST(Monitor, ChiSquareFalseAlarmRateIsCalibrated) {
+  const auto c = run_nominal(LinearObserver::Gain::kTimeVarying, 0.0, 12345, 200000);
+  // 99 % two-sided binomial interval of Bin(N, α): a failure here has 1 % probability
+  // under a correct monitor; the seed is fixed so the test is deterministic.
+  const auto [lo, hi] = binomial_interval(c.updates, 0.01, 0.99);
+  EXPECT_GE(c.alarms, lo);
+  EXPECT_LE(c.alarms, hi);
+}
+
+TEST(Monitor, ChiSquareStaysCalibratedUnderLoss) {
+  const auto c = run_nominal(LinearObserver::Gain::kFixed, 0.3, 99, 200000);
+  const auto [lo, hi] = binomial_interval(c.updates, 0.01, 0.99);
+  EXPECT_GE(c.alarms, lo);
+  EXPECT_LE(c.alarms, hi);
+}
+
+TEST(Observer, ReturnsToTheSteadyFixedPointAfterALoss) {
+  // The cheap steady path must be left on a lost sample and re-entered once P converges.
+  NominalLoop L;
+  LinearObserver obs(L.d, L.W, L.V, LinearObserver::Gain::kFixed, L.o, Vector::Zero(2), L.o.P_prior);
+  const Vector y = Vector::Zero(2), u = Vector::Zero(1);
+  obs.correct(y);
+  EXPECT_TRUE(obs.at_steady_state());
+  obs.predict(u);
+  obs.skip();
+  obs.predict(u);
+  EXPECT_FALSE(obs.at_steady_state());
+  EXPECT_GT(obs.P_prior().trace(), L.o.P_prior.trace());  // a loss makes the monitor wider
+  int steps = 0;
+  for (; !obs.at_steady_state() && steps < 1000; ++steps) {
+    obs.correct(y);
+    obs.predict(u);
+  }
+  EXPECT_LT(steps, 1000);
+  EXPECT_TRUE(obs.P_prior().isApprox(L.o.P_prior, 1e-12));
 }
 
 TEST(Monitor, OneSigmaBiasPerAxisIsCaught) {

@@ -31,6 +31,13 @@ std::string error_of(const std::string& text) {
   return "";
 }
 
+// kGood with one fragment replaced.
+std::string good_with(const std::string& from, const std::string& to) {
+  std::string t = kGood;
+  t.replace(t.find(from), from.size(), to);
+  return t;
+}
+
 void expect_error(const std::string& text, const std::string& prefix, const std::string& fragment) {
   const auto e = error_of(text);
   ASSERT_FALSE(e.empty()) << "accepted:\n" << text;
@@ -57,30 +64,18 @@ TEST(Scenario, UnknownKeyNamesPathAndLine) {
 }
 
 TEST(Scenario, WrongTypeNamesPathAndLine) {
-  std::string t = kGood;
-  t.replace(t.find("Ts = 0.1"), 8, "Ts = \"fast\"");
-  expect_error(t, "s.toml:6:", "plant.Ts: expected a number, got a string");
-  std::string t2 = kGood;
-  t2.replace(t2.find("kind = \"lqr\""), 12, "kind = \"pid\"");
-  expect_error(t2, "s.toml:10:", "controller.kind: 'pid' is not one of: lqr, place");
+  expect_error(good_with("Ts = 0.1", "Ts = \"fast\""), "s.toml:6:", "plant.Ts: expected a number, got a string");
+  expect_error(good_with("kind = \"lqr\"", "kind = \"pid\""), "s.toml:10:", "controller.kind: 'pid' is not one of: lqr, place");
 }
 
 TEST(Scenario, WrongMatrixSizeNamesPathAndLine) {
-  std::string t = kGood;
-  t.replace(t.find("Q = [[1.0, 0.0], [0.0, 1.0]]"), 28, "Q = [[1.0, 0.0, 0.0]]");
-  expect_error(t, "s.toml:11:", "controller.Q: expected a 2x2 matrix, got 1x3");
-  std::string t2 = kGood;
-  t2.replace(t2.find("V = [1e-2]"), 10, "V = [1e-2, 1e-2]");
-  expect_error(t2, "s.toml:8:", "plant.V: expected a 1x1 matrix");
+  expect_error(good_with("Q = [[1.0, 0.0], [0.0, 1.0]]", "Q = [[1.0, 0.0, 0.0]]"), "s.toml:11:", "controller.Q: expected a 2x2 matrix, got 1x3");
+  expect_error(good_with("V = [1e-2]", "V = [1e-2, 1e-2]"), "s.toml:8:", "plant.V: expected a 1x1 matrix");
 }
 
 TEST(Scenario, BadValuesAreRefused) {
-  std::string t = kGood;
-  t.replace(t.find("W = [1e-4, 1e-4]"), 16, "W = [[1.0, 2.0], [2.0, 1.0]]");
-  expect_error(t, "s.toml:7:", "positive semi-definite");
-  std::string t2 = kGood;
-  t2.replace(t2.find("Ts = 0.1"), 8, "Ts = -0.1");
-  expect_error(t2, "s.toml:6:", "plant.Ts: must be > 0");
+  expect_error(good_with("W = [1e-4, 1e-4]", "W = [[1.0, 2.0], [2.0, 1.0]]"), "s.toml:7:", "positive semi-definite");
+  expect_error(good_with("Ts = 0.1", "Ts = -0.1"), "s.toml:6:", "plant.Ts: must be > 0");
   expect_error("[plant]\nmodel = \"warp_drive\"\nTs = 0.1\n", "s.toml:2:", "plant.model: 'warp_drive' is not one of");
   expect_error("name = \"x\"\n", "s.toml:", "a [plant] table is required");
   expect_error("[plant\nmodel = 1\n", "s.toml:1:", "TOML syntax error");

@@ -28,6 +28,12 @@ fs::path temp_dir(const std::string& name) {
   return d;
 }
 
+fs::path write_scenario(const fs::path& dir, const std::string& text) {
+  const fs::path file = dir.string() + ".toml";
+  std::ofstream(file) << text;
+  return file;
+}
+
 std::string scenario(const std::string& file) { return std::string(NCS_SOURCE_DIR) + "/scenarios/" + file; }
 
 }  // namespace
@@ -68,14 +74,11 @@ TEST(Sim, SummaryHasTheDocumentedKeys) {
 
 TEST(Sim, FailedExpectationExitsNonZeroAndSaysWhich) {
   const auto dir = temp_dir("expect");
-  const auto file = dir.string() + ".toml";
-  {
-    std::ofstream f(file);
-    f << "name = \"tight\"\nduration_s = 2\n[plant]\nmodel = \"double_integrator\"\nTs = 0.1\nx0 = [1.0, 0.0]\n"
-         "W = [1e-4, 1e-4]\nV = [1e-2]\n[expect]\nmax_cost = 1e-9\n";
-  }
+  const auto file = write_scenario(dir,
+      "name = \"tight\"\nduration_s = 2\n[plant]\nmodel = \"double_integrator\"\nTs = 0.1\nx0 = [1.0, 0.0]\n"
+         "W = [1e-4, 1e-4]\nV = [1e-2]\n[expect]\nmax_cost = 1e-9\n");
   std::ostringstream out, err;
-  EXPECT_EQ(run_sim({file, std::nullopt, dir.string(), false}, out, err), kExitExpectationFailed);
+  EXPECT_EQ(run_sim({file.string(), std::nullopt, dir.string(), false}, out, err), kExitExpectationFailed);
   EXPECT_NE(out.str().find("expectation FAILED: cost"), std::string::npos) << out.str();
   fs::remove_all(dir);
   fs::remove(file);
@@ -83,17 +86,14 @@ TEST(Sim, FailedExpectationExitsNonZeroAndSaysWhich) {
 
 TEST(Design, UndetectableScenarioIsRefusedAndNothingRuns) {
   const auto dir = temp_dir("undetectable");
-  const auto file = dir.string() + ".toml";
-  {
-    std::ofstream f(file);
-    // The mode at s = 2 is unstable and invisible in y.
-    f << "[plant]\nmodel = \"linear\"\nTs = 0.1\nA = [[-1.0, 0.0], [0.0, 2.0]]\nB = [[1.0], [1.0]]\n"
-         "C = [[1.0, 0.0]]\nW = [1e-4, 1e-4]\nV = [1e-2]\n";
-  }
+  // The mode at s = 2 is unstable and invisible in y.
+  const auto file = write_scenario(dir,
+      "[plant]\nmodel = \"linear\"\nTs = 0.1\nA = [[-1.0, 0.0], [0.0, 2.0]]\nB = [[1.0], [1.0]]\n"
+         "C = [[1.0, 0.0]]\nW = [1e-4, 1e-4]\nV = [1e-2]\n");
   std::ostringstream out, err;
-  EXPECT_EQ(run_design({file, false}, out, err), kExitBadInput);
+  EXPECT_EQ(run_design({file.string(), false}, out, err), kExitBadInput);
   EXPECT_NE(err.str().find("not detectable"), std::string::npos) << err.str();
-  EXPECT_EQ(run_sim({file, std::nullopt, dir.string(), true}, out, err), kExitBadInput);
+  EXPECT_EQ(run_sim({file.string(), std::nullopt, dir.string(), true}, out, err), kExitBadInput);
   EXPECT_FALSE(fs::exists(dir)) << "a refused scenario must not start a run";
   fs::remove(file);
 }

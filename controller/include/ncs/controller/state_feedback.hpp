@@ -18,8 +18,6 @@ class StateFeedbackController {
   /// The command for an estimate x̂_{k|k} (absolute). Saturation is the plant's job.
   const Command& on_estimate(const SampleHeader& h, const Vector& x_hat);
 
-  const Matrix& gain() const { return K_; }
-
  private:
   Matrix K_;
   Vector x_target_, u_ff_;  ///< x⁰ + Nx r and u⁰ + Nu r, absolute

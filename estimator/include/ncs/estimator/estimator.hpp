@@ -56,7 +56,7 @@ class Estimator {
   static constexpr std::size_t kCommandHistory = 256;
   std::array<Vector, kCommandHistory> commands_;
   std::array<std::uint64_t, kCommandHistory> command_k_{};
-  Vector y_dev_, u_dev_, x_abs_;
+  Vector y_dev_, u_dev_;
 };
 
 }  // namespace ncs

@@ -36,7 +36,6 @@ class LinearObserver {
   const Vector& x_post() const { return x_post_; }
   const Matrix& P_prior() const { return P_prior_; }
   const Matrix& P_post() const { return P_post_; }
-  const Innovation& innovation() const { return innov_; }
   /// True while the covariance sits at the steady fixed point (the cheap path).
   bool at_steady_state() const { return steady_; }
 

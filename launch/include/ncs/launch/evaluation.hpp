@@ -53,7 +53,6 @@ class RunEvaluator {
   Vector sq_err_sum_, max_abs_;
   bool left_region_ = false;
   std::string reason_;
-  Vector last_quarter_max_;
   std::vector<std::string> names_;
   std::vector<std::uint64_t> alarms_, monitored_;
   std::vector<std::optional<double>> first_alarm_;

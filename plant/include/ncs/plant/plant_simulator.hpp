@@ -37,11 +37,8 @@ class PlantSimulator {
 
   std::int64_t time_ns() const { return t_ns_; }
   std::int64_t period_ns() const { return period_ns_; }
-  std::uint64_t next_k() const { return k_; }
   const Vector& state() const { return x_; }
   const Vector& applied_input() const { return u_; }
-  bool saturated() const { return saturated_; }
-  const PlantModel& model() const { return *model_; }
 
  private:
   void step_exact(double dt);
