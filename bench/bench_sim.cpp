@@ -19,10 +19,12 @@ void run(benchmark::State& state, const char* integrator) {
     samples += r.score.samples;
     benchmark::DoNotOptimize(r.score.cost);
   }
-  state.counters["samples_per_s"] = benchmark::Counter(static_cast<double>(samples), benchmark::Counter::kIsRate);
+  state.counters["samples_per_s"] =
+      benchmark::Counter(static_cast<double>(samples), benchmark::Counter::kIsRate);
   // kIsRate | kInvert turns a count into seconds per count; scaled by 1e-9 it reads in ns.
-  state.counters["ns_per_sample"] = benchmark::Counter(
-      static_cast<double>(samples) * 1e-9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_sample"] =
+      benchmark::Counter(static_cast<double>(samples) * 1e-9,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 void BM_SimCartPoleLinearPlant(benchmark::State& state) { run(state, "exact"); }

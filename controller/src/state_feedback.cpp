@@ -15,7 +15,8 @@ StateFeedbackController::StateFeedbackController(const Scenario& s, const System
 }
 
 const Command& StateFeedbackController::on_estimate(const SampleHeader& h, const Vector& x_hat) {
-  if (x_hat.size() != K_.cols()) throw std::invalid_argument("controller: estimate has the wrong size");
+  if (x_hat.size() != K_.cols())
+    throw std::invalid_argument("controller: estimate has the wrong size");
   dx_ = x_hat - x_target_;
   cmd_.u.noalias() = u_ff_ - K_ * dx_;
   cmd_.header = h;

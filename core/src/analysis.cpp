@@ -1,8 +1,8 @@
 #include "ncs/core/analysis.hpp"
 
-#include <limits>
-
 #include <fmt/format.h>
+
+#include <limits>
 
 #include "ncs/core/state_space.hpp"
 
@@ -29,8 +29,8 @@ static int rank_by_svd(const M& X, double rel_tol) {
   Eigen::JacobiSVD<M> svd(X);
   const auto& s = svd.singularValues();
   if (rel_tol < 0.0) {
-    rel_tol = static_cast<double>(std::max(X.rows(), X.cols())) *
-              std::numeric_limits<double>::epsilon();
+    rel_tol =
+        static_cast<double>(std::max(X.rows(), X.cols())) * std::numeric_limits<double>::epsilon();
   }
   const double tol = rel_tol * s(0);
   int r = 0;
@@ -87,9 +87,8 @@ std::string StructuralReport::describe_unstabilizable() const {
   std::string out;
   for (const auto& t : modes) {
     if (t.stable || t.controllable) continue;
-    out += fmt::format(
-        "mode λ = {} is unstable and uncontrollable: rank [A − λI, B] = {} < {}\n",
-        format_complex(t.eigenvalue), t.rank_controllable, n);
+    out += fmt::format("mode λ = {} is unstable and uncontrollable: rank [A − λI, B] = {} < {}\n",
+                       format_complex(t.eigenvalue), t.rank_controllable, n);
   }
   return out;
 }

@@ -49,8 +49,8 @@ LqrDesign design_lqr(const StateSpace& d, const Matrix& Q, const Matrix& R) {
 
 Matrix place(const Matrix& A, const Matrix& B, const ComplexVector& poles, bool discrete) {
   if (static_cast<Eigen::Index>(poles.size()) != A.rows()) {
-    throw DesignError(fmt::format("pole placement needs {} poles, {} given", A.rows(),
-                                  poles.size()));
+    throw DesignError(
+        fmt::format("pole placement needs {} poles, {} given", A.rows(), poles.size()));
   }
   const auto domain = discrete ? slicot::TimeDomain::kDiscrete : slicot::TimeDomain::kContinuous;
   return -slicot::place_poles_sb01bd(domain, A, B, poles);
@@ -75,8 +75,8 @@ Matrix ackermann(const Matrix& A, const Matrix& B, const ComplexVector& poles) {
   return en * lu.inverse() * phi.real();
 }
 
-Matrix steady_error_covariance(const Matrix& A, const Matrix& C, const Matrix& M,
-                               const Matrix& W, const Matrix& V) {
+Matrix steady_error_covariance(const Matrix& A, const Matrix& C, const Matrix& M, const Matrix& W,
+                               const Matrix& V) {
   // Discrete Lyapunov P = F P Fᵀ + G, F = A(I − MC), G = A M V Mᵀ Aᵀ + W, solved by the
   // Kronecker form: n ≤ ~20 here, so n² unknowns are cheap and exact.
   const auto n = A.rows();
@@ -104,8 +104,8 @@ ObserverDesign design_kalman(const StateSpace& d, const Matrix& W, const Matrix&
                       s.describe_undetectable());
   }
   // Dual problem: the a-priori covariance solves the DARE of (Aᵀ, Cᵀ, W, V).
-  const auto ric = slicot::solve_riccati(slicot::TimeDomain::kDiscrete, d.A.transpose(),
-                                         d.C.transpose(), W, V);
+  const auto ric =
+      slicot::solve_riccati(slicot::TimeDomain::kDiscrete, d.A.transpose(), d.C.transpose(), W, V);
   ObserverDesign o;
   o.P_prior = ric.X;
   const Matrix S = d.C * ric.X * d.C.transpose() + V;
@@ -115,8 +115,8 @@ ObserverDesign design_kalman(const StateSpace& d, const Matrix& W, const Matrix&
   return o;
 }
 
-ObserverDesign design_luenberger(const StateSpace& d, const ComplexVector& poles,
-                                 const Matrix& W, const Matrix& V) {
+ObserverDesign design_luenberger(const StateSpace& d, const ComplexVector& poles, const Matrix& W,
+                                 const Matrix& V) {
   d.validate("estimator model");
   const auto s = analyze_structure(d.A, d.B, d.C, true);
   if (!s.detectable) {

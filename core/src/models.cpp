@@ -1,11 +1,11 @@
 #include "ncs/core/models.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
-
-#include <fmt/format.h>
 
 namespace ncs {
 
@@ -220,7 +220,8 @@ class QuadrupleTank final : public PlantModel {
     g_ = scalar(ps, k, "g");
     h_max_ = scalar(ps, k, "h_max");
     // Setting-dependent defaults; explicit keys override them.
-    pump_gain_ = ps.count("pump_gain") ? vec(ps, k, "pump_gain") : (plus ? v({3.14, 3.29}) : v({3.33, 3.35}));
+    pump_gain_ = ps.count("pump_gain") ? vec(ps, k, "pump_gain")
+                                       : (plus ? v({3.14, 3.29}) : v({3.33, 3.35}));
     gamma_ = ps.count("gamma") ? vec(ps, k, "gamma") : (plus ? v({0.43, 0.34}) : v({0.70, 0.60}));
     v0_ = ps.count("v0") ? vec(ps, k, "v0") : (plus ? v({3.15, 3.15}) : v({3.00, 3.00}));
   }
@@ -287,8 +288,9 @@ class QuadrupleTank final : public PlantModel {
     if (!PlantModel::in_valid_region(x, why)) return false;
     for (int i = 0; i < 4; ++i) {
       if (x(i) <= 0.0 || x(i) >= h_max_) {
-        if (why) *why = fmt::format("tank {} {}: h = {:.3g} cm", i + 1,
-                                     x(i) <= 0.0 ? "ran empty" : "overflowed", x(i));
+        if (why)
+          *why = fmt::format("tank {} {}: h = {:.3g} cm", i + 1,
+                             x(i) <= 0.0 ? "ran empty" : "overflowed", x(i));
         return false;
       }
     }
@@ -312,7 +314,8 @@ class QuadrupleTank final : public PlantModel {
 // Double integrator: position [m], velocity [m/s]; input force [N] on mass [kg].
 class DoubleIntegrator final : public PlantModel {
  public:
-  explicit DoubleIntegrator(const ParameterSet& ps) : mass_(scalar(ps, "double_integrator", "mass")) {}
+  explicit DoubleIntegrator(const ParameterSet& ps)
+      : mass_(scalar(ps, "double_integrator", "mass")) {}
   std::string kind() const override { return "double_integrator"; }
   int n() const override { return 2; }
   int m() const override { return 1; }
@@ -340,7 +343,9 @@ class DoubleIntegrator final : public PlantModel {
     ss.D = Matrix::Zero(1, 1);
     return ss;
   }
-  std::vector<std::string> state_names() const override { return {"position [m]", "velocity [m/s]"}; }
+  std::vector<std::string> state_names() const override {
+    return {"position [m]", "velocity [m/s]"};
+  }
   std::vector<std::string> input_names() const override { return {"F [N]"}; }
   std::vector<std::string> output_names() const override { return {"position [m]"}; }
 
@@ -401,8 +406,7 @@ const std::vector<ParameterSpec>& model_parameters(const std::string& kind) {
        {num("M", "kg", "cart mass", v({0.5})), num("m", "kg", "pole mass", v({0.2})),
         num("l", "m", "hinge to pole centre of mass", v({0.3})),
         num("I", "kg m^2", "pole inertia about its centre of mass", v({0.006})),
-        num("b", "N s/m", "cart friction", v({0.1})),
-        num("g", "m/s^2", "gravity", v({9.81}))}},
+        num("b", "N s/m", "cart friction", v({0.1})), num("g", "m/s^2", "gravity", v({9.81}))}},
       {"dc_motor",
        {num("J", "kg m^2", "rotor inertia", v({0.01})),
         num("b", "N m s", "viscous friction", v({0.1})),
@@ -441,9 +445,10 @@ std::unique_ptr<PlantModel> make_model(const std::string& kind, const ParameterS
     if (!linear) throw std::invalid_argument("model 'linear' needs A, B, C (and D)");
     return std::make_unique<LinearModel>(*linear);
   }
-  throw std::invalid_argument(fmt::format("unknown plant model '{}' (known: cart_pole, "
-                                          "dc_motor, quadruple_tank, double_integrator, linear)",
-                                          kind));
+  throw std::invalid_argument(
+      fmt::format("unknown plant model '{}' (known: cart_pole, "
+                  "dc_motor, quadruple_tank, double_integrator, linear)",
+                  kind));
 }
 
 }  // namespace ncs

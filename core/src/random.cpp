@@ -37,7 +37,8 @@ GaussianNoise::GaussianNoise(const Matrix& cov) {
   }
   // Eigen-decomposition tolerates PSD (singular) covariances where Cholesky would not.
   Eigen::SelfAdjointEigenSolver<Matrix> es(0.5 * (cov + cov.transpose()));
-  if (es.eigenvalues().minCoeff() < -1e-12 * std::max(1.0, es.eigenvalues().cwiseAbs().maxCoeff())) {
+  if (es.eigenvalues().minCoeff() <
+      -1e-12 * std::max(1.0, es.eigenvalues().cwiseAbs().maxCoeff())) {
     throw std::invalid_argument("covariance is not positive semi-definite");
   }
   factor_ = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();

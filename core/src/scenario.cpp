@@ -1,13 +1,13 @@
 #include "ncs/core/scenario.hpp"
 
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
 #include <cmath>
 #include <fstream>
 #include <limits>
 #include <set>
 #include <sstream>
-
-#include <fmt/format.h>
-#include <toml++/toml.h>
 
 namespace ncs {
 
@@ -22,7 +22,8 @@ class TableReader {
   TableReader(const toml::table& t, std::string path, std::string file)
       : t_(t), path_(std::move(path)), file_(std::move(file)) {}
 
-  [[noreturn]] void fail(const toml::node* n, const std::string& key, const std::string& msg) const {
+  [[noreturn]] void fail(const toml::node* n, const std::string& key,
+                         const std::string& msg) const {
     const auto line = n ? n->source().begin.line : t_.source().begin.line;
     throw ScenarioError(fmt::format("{}:{}: {}: {}", file_, line, full(key), msg));
   }
@@ -76,8 +77,7 @@ class TableReader {
     if (!n) return std::nullopt;
     const auto* s = n->as_string();
     if (!s) fail(n, key, fmt::format("expected a string, got {}", type_name(*n)));
-    if (!choices.empty() &&
-        std::find(choices.begin(), choices.end(), s->get()) == choices.end()) {
+    if (!choices.empty() && std::find(choices.begin(), choices.end(), s->get()) == choices.end()) {
       fail(n, key, fmt::format("'{}' is not one of: {}", s->get(), fmt::join(choices, ", ")));
     }
     return s->get();
@@ -109,7 +109,8 @@ class TableReader {
   Vector vector_of(const toml::node* n, const std::string& key, int size) const {
     if (n->is_number() && size == 1) return Vector::Constant(1, number(n, key));
     const auto* a = n->as_array();
-    if (!a) fail(n, key, fmt::format("expected an array of {} numbers, got {}", size, type_name(*n)));
+    if (!a)
+      fail(n, key, fmt::format("expected an array of {} numbers, got {}", size, type_name(*n)));
     if (size >= 0 && static_cast<int>(a->size()) != size) {
       fail(n, key, fmt::format("expected {} numbers, got {}", size, a->size()));
     }
@@ -144,8 +145,9 @@ class TableReader {
     if (!a->get(0)->is_array()) {  // flat array: the diagonal
       const Vector d = vector_of(n, key, -1);
       if (rows >= 0 && (rows != cols || d.size() != rows)) {
-        fail(n, key, fmt::format("expected {}; a flat array of {} numbers is a {}x{} diagonal",
-                                 want, d.size(), d.size(), d.size()));
+        fail(n, key,
+             fmt::format("expected {}; a flat array of {} numbers is a {}x{} diagonal", want,
+                         d.size(), d.size(), d.size()));
       }
       return Matrix(d.asDiagonal());
     }
@@ -176,8 +178,9 @@ class TableReader {
     if (!M->isApprox(M->transpose(), 1e-12)) fail(n, key, "a covariance must be symmetric");
     Eigen::SelfAdjointEigenSolver<Matrix> es(*M);
     if (es.eigenvalues().minCoeff() < -1e-12) {
-      fail(n, key, fmt::format("a covariance must be positive semi-definite (eigenvalue {:.3g})",
-                               es.eigenvalues().minCoeff()));
+      fail(n, key,
+           fmt::format("a covariance must be positive semi-definite (eigenvalue {:.3g})",
+                       es.eigenvalues().minCoeff()));
     }
     return M;
   }
@@ -216,8 +219,8 @@ class TableReader {
     for (auto&& [k, v] : t_) {
       const std::string key(k.str());
       if (!used_.count(key)) {
-        throw ScenarioError(fmt::format("{}:{}: unknown key '{}'", file_, k.source().begin.line,
-                                        full(key)));
+        throw ScenarioError(
+            fmt::format("{}:{}: unknown key '{}'", file_, k.source().begin.line, full(key)));
       }
     }
   }
@@ -226,13 +229,20 @@ class TableReader {
  private:
   static std::string type_name(const toml::node& n) {
     switch (n.type()) {
-      case toml::node_type::table: return "a table";
-      case toml::node_type::array: return "an array";
-      case toml::node_type::string: return "a string";
-      case toml::node_type::integer: return "an integer";
-      case toml::node_type::floating_point: return "a float";
-      case toml::node_type::boolean: return "a boolean";
-      default: return "a date/time";
+      case toml::node_type::table:
+        return "a table";
+      case toml::node_type::array:
+        return "an array";
+      case toml::node_type::string:
+        return "a string";
+      case toml::node_type::integer:
+        return "an integer";
+      case toml::node_type::floating_point:
+        return "a float";
+      case toml::node_type::boolean:
+        return "a boolean";
+      default:
+        return "a date/time";
     }
   }
 
@@ -261,7 +271,8 @@ void read_plant(TableReader& r, Scenario& s) {
     auto A = r.opt_matrix("A", -1, -1);
     if (!A) r.fail(nullptr, "A", "required for model = \"linear\"");
     const int n = static_cast<int>(A->rows());
-    if (A->cols() != n) r.fail(nullptr, "A", fmt::format("must be square, got {}x{}", n, A->cols()));
+    if (A->cols() != n)
+      r.fail(nullptr, "A", fmt::format("must be square, got {}x{}", n, A->cols()));
     auto B = r.opt_matrix("B", n, -1);
     if (!B) r.fail(nullptr, "B", "required for model = \"linear\"");
     auto C = r.opt_matrix("C", -1, n);
@@ -290,19 +301,22 @@ void read_plant(TableReader& r, Scenario& s) {
   p.u_max = r.opt_vector("u_max", m).value_or(Vector::Constant(m, inf));
   for (int i = 0; i < m; ++i) {
     if (!(p.u_min(i) < p.u_max(i))) {
-      r.fail(nullptr, "u_min", fmt::format("u_min[{}] = {} is not below u_max[{}] = {}", i,
-                                           p.u_min(i), i, p.u_max(i)));
+      r.fail(
+          nullptr, "u_min",
+          fmt::format("u_min[{}] = {} is not below u_max[{}] = {}", i, p.u_min(i), i, p.u_max(i)));
     }
   }
   const bool linear_model = s.model->is_linear();
-  p.integrator = r.opt_string("integrator", {"rk4", "exact"}).value_or(linear_model ? "exact" : "rk4");
+  p.integrator =
+      r.opt_string("integrator", {"rk4", "exact"}).value_or(linear_model ? "exact" : "rk4");
   if (s.model->discrete() && p.integrator == "rk4") p.integrator = "exact";
   if (auto ss = r.opt_int("substeps")) {
     if (*ss < 1 || *ss > 10000) r.fail(r.find("substeps"), "substeps", "must be 1..10000");
     p.substeps = static_cast<int>(*ss);
   }
   std::string why;
-  if (!s.model->in_valid_region(p.x0, &why)) r.fail(nullptr, "x0", "outside the model's region: " + why);
+  if (!s.model->in_valid_region(p.x0, &why))
+    r.fail(nullptr, "x0", "outside the model's region: " + why);
 }
 
 PoleDomain read_domain(TableReader& r) {
@@ -356,7 +370,8 @@ void read_estimator(TableReader& r, Scenario& s) {
 void read_monitor(TableReader& r, Scenario& s) {
   auto& mo = s.monitor;
   if (auto a = r.opt_double("alpha")) {
-    if (!(*a > 0.0 && *a < 0.5)) r.fail(r.find("alpha"), "alpha", fmt::format("must be in (0, 0.5), got {}", *a));
+    if (!(*a > 0.0 && *a < 0.5))
+      r.fail(r.find("alpha"), "alpha", fmt::format("must be in (0, 0.5), got {}", *a));
     mo.alpha = *a;
   }
   if (auto d = r.opt_strings("detectors", kDetectorKinds)) mo.detectors = *d;
@@ -369,13 +384,14 @@ void read_expect(TableReader& r, Scenario& s) {
   x.max_cost = r.opt_double("max_cost");
   const int n = s.model->n();
   if (const auto* node = r.find("max_rms_estimation_error")) {
-    x.max_rms_estimation_error = node->is_number()
-        ? Vector::Constant(n, r.number(node, "max_rms_estimation_error"))
-        : r.vector_of(node, "max_rms_estimation_error", n);
+    x.max_rms_estimation_error =
+        node->is_number() ? Vector::Constant(n, r.number(node, "max_rms_estimation_error"))
+                          : r.vector_of(node, "max_rms_estimation_error", n);
   }
   x.max_false_alarm_rate = r.opt_double("max_false_alarm_rate");
   x.false_alarms_calibrated = r.opt_double("false_alarms_calibrated");
-  if (x.false_alarms_calibrated && !(*x.false_alarms_calibrated > 0.5 && *x.false_alarms_calibrated < 1.0)) {
+  if (x.false_alarms_calibrated &&
+      !(*x.false_alarms_calibrated > 0.5 && *x.false_alarms_calibrated < 1.0)) {
     r.fail(r.find("false_alarms_calibrated"), "false_alarms_calibrated",
            "is the confidence of the binomial interval, in (0.5, 1), e.g. 0.99");
   }
@@ -396,14 +412,16 @@ Scenario parse(const toml::table& root, const std::string& source) {
   if (!plant) top.fail(nullptr, "plant", "a [plant] table is required");
   read_plant(*plant, s);
   plant->finish();
-  if (s.duration_s < s.plant.Ts) top.fail(top.find("duration_s"), "duration_s", "shorter than one sample period");
+  if (s.duration_s < s.plant.Ts)
+    top.fail(top.find("duration_s"), "duration_s", "shorter than one sample period");
 
   struct Section {
     const char* key;
     void (*read)(TableReader&, Scenario&);
   };
-  for (const Section sec : {Section{"controller", read_controller}, Section{"estimator", read_estimator},
-                            Section{"monitor", read_monitor}, Section{"expect", read_expect}}) {
+  for (const Section sec :
+       {Section{"controller", read_controller}, Section{"estimator", read_estimator},
+        Section{"monitor", read_monitor}, Section{"expect", read_expect}}) {
     if (auto t = top.opt_table(sec.key)) {
       sec.read(*t, s);
       t->finish();
@@ -428,8 +446,8 @@ Scenario load_scenario_string(const std::string& text, const std::string& source
   try {
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    throw ScenarioError(fmt::format("{}:{}: TOML syntax error: {}", source,
-                                    e.source().begin.line, e.description()));
+    throw ScenarioError(fmt::format("{}:{}: TOML syntax error: {}", source, e.source().begin.line,
+                                    e.description()));
   }
   try {
     return parse(root, source);

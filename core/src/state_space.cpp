@@ -1,11 +1,11 @@
 #include "ncs/core/state_space.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <limits>
 #include <numeric>
 #include <sstream>
-
-#include <fmt/format.h>
 #include <unsupported/Eigen/MatrixFunctions>
 
 namespace ncs {
@@ -14,8 +14,8 @@ void StateSpace::validate(const std::string& where) const {
   const auto n_ = A.rows();
   auto need = [&](const Matrix& M, const char* name, Eigen::Index r, Eigen::Index c) {
     if (M.rows() != r || M.cols() != c) {
-      throw std::invalid_argument(fmt::format("{}: {} is {}x{}, expected {}x{}", where, name,
-                                              M.rows(), M.cols(), r, c));
+      throw std::invalid_argument(
+          fmt::format("{}: {} is {}x{}, expected {}x{}", where, name, M.rows(), M.cols(), r, c));
     }
   };
   if (A.rows() != A.cols()) {

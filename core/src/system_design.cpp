@@ -33,8 +33,7 @@ SystemDesign design_system(const Scenario& s) {
   d.model = s.model->linearization();
   d.discrete = d.model.discrete() ? d.model : discretize_zoh(d.model, s.plant.Ts);
   d.structure = analyze_structure(d.discrete.A, d.discrete.B, d.discrete.C, true);
-  d.structure_continuous =
-      analyze_structure(d.model.A, d.model.B, d.model.C, d.model.discrete());
+  d.structure_continuous = analyze_structure(d.model.A, d.model.B, d.model.C, d.model.discrete());
   d.invariant_zeros = slicot::invariant_zeros(d.model.A, d.model.B, d.model.C, d.model.D);
   d.invariant_zeros_discrete =
       slicot::invariant_zeros(d.discrete.A, d.discrete.B, d.discrete.C, d.discrete.D);
@@ -43,7 +42,8 @@ SystemDesign design_system(const Scenario& s) {
   if (c.kind == "lqr") {
     d.K = design_lqr(d.discrete, c.Q, c.R).K;
   } else {
-    const auto poles = c.poles_domain == PoleDomain::kS ? poles_s_to_z(c.poles, s.plant.Ts) : c.poles;
+    const auto poles =
+        c.poles_domain == PoleDomain::kS ? poles_s_to_z(c.poles, s.plant.Ts) : c.poles;
     if (!d.structure.stabilizable) {
       throw DesignError("controller: (A, B) is not stabilisable:\n" +
                         d.structure.describe_unstabilizable());
@@ -57,7 +57,8 @@ SystemDesign design_system(const Scenario& s) {
   if (e.kind == "kalman") {
     d.observer = design_kalman(d.discrete, e.W, e.V);
   } else {
-    const auto poles = e.poles_domain == PoleDomain::kS ? poles_s_to_z(e.poles, s.plant.Ts) : e.poles;
+    const auto poles =
+        e.poles_domain == PoleDomain::kS ? poles_s_to_z(e.poles, s.plant.Ts) : e.poles;
     d.observer = design_luenberger(d.discrete, poles, e.W, e.V);
   }
   d.P0 = e.P0.size() > 0 ? e.P0 : d.observer.P_prior;

@@ -1,13 +1,13 @@
 #include "ncs/estimator/detectors.hpp"
 
+#include <fmt/format.h>
+
+#include <boost/math/distributions/chi_squared.hpp>
 #include <cmath>
 #include <map>
 #include <mutex>
-#include <tuple>
 #include <stdexcept>
-
-#include <boost/math/distributions/chi_squared.hpp>
-#include <fmt/format.h>
+#include <tuple>
 
 namespace ncs {
 
@@ -17,7 +17,8 @@ double chi_square_threshold(int dof, double alpha) {
   return boost::math::quantile(boost::math::complement(boost::math::chi_squared(dof), alpha));
 }
 
-ChiSquareDetector::ChiSquareDetector(int dof, double alpha) : tau_(chi_square_threshold(dof, alpha)) {}
+ChiSquareDetector::ChiSquareDetector(int dof, double alpha)
+    : tau_(chi_square_threshold(dof, alpha)) {}
 
 bool ChiSquareDetector::update(double z) {
   z_ = z;

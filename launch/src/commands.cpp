@@ -1,11 +1,11 @@
 #include "ncs/launch/commands.hpp"
 
+#include <fmt/format.h>
+#include <fmt/ostream.h>
+
 #include <filesystem>
 #include <fstream>
 #include <optional>
-
-#include <fmt/format.h>
-#include <fmt/ostream.h>
 
 #include "ncs/core/slicot.hpp"
 #include "ncs/launch/design_report.hpp"

@@ -1,8 +1,8 @@
 #include "ncs/launch/design_report.hpp"
 
-#include <sstream>
-
 #include <fmt/format.h>
+
+#include <sstream>
 
 #include "ncs/estimator/detectors.hpp"
 
@@ -53,7 +53,8 @@ std::string matrix_text(const Matrix& M, const std::string& indent = "    ") {
   std::string out;
   for (Eigen::Index i = 0; i < M.rows(); ++i) {
     out += indent + "[";
-    for (Eigen::Index j = 0; j < M.cols(); ++j) out += fmt::format("{}{:12.6g}", j ? " " : "", M(i, j));
+    for (Eigen::Index j = 0; j < M.cols(); ++j)
+      out += fmt::format("{}{:12.6g}", j ? " " : "", M(i, j));
     out += " ]\n";
   }
   return out;
@@ -69,11 +70,13 @@ std::string complex_text(const ComplexVector& zs) {
 }  // namespace
 
 nlohmann::json detector_thresholds(const Scenario& s) {
-  const ResidualMonitor mon(s.model->p(), s.monitor.alpha, s.monitor.detectors, s.monitor.cusum_bias);
+  const ResidualMonitor mon(s.model->p(), s.monitor.alpha, s.monitor.detectors,
+                            s.monitor.cusum_bias);
   nlohmann::json j = nlohmann::json::object();
   for (const auto& d : mon.detectors()) {
     j[d->name()] = {{"threshold", d->threshold()}, {"alpha", s.monitor.alpha}};
-    if (const auto* c = dynamic_cast<const CusumDetector*>(d.get())) j[d->name()]["bias"] = c->bias();
+    if (const auto* c = dynamic_cast<const CusumDetector*>(d.get()))
+      j[d->name()]["bias"] = c->bias();
   }
   return j;
 }
@@ -87,7 +90,8 @@ nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
   j["p"] = d.discrete.p();
   j["Ts"] = s.plant.Ts;
   j["continuous"] = !d.model.discrete();
-  j["operating_point"] = {{"x", vector_json(d.op.x)}, {"u", vector_json(d.op.u)}, {"y", vector_json(d.op.y)}};
+  j["operating_point"] = {
+      {"x", vector_json(d.op.x)}, {"u", vector_json(d.op.u)}, {"y", vector_json(d.op.y)}};
   if (!d.model.discrete()) {
     j["A"] = matrix_json(d.model.A);
     j["B"] = matrix_json(d.model.B);
@@ -122,24 +126,29 @@ nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
 std::string design_to_text(const Scenario& s, const SystemDesign& d) {
   std::ostringstream o;
   const auto sn = s.model->state_names(), in = s.model->input_names(), on = s.model->output_names();
-  o << fmt::format("scenario {}  ({})\nplant {}: n = {}, m = {}, p = {}, Ts = {} s\n", s.name, s.source,
-                   s.plant.model, d.discrete.n(), d.discrete.m(), d.discrete.p(), s.plant.Ts);
+  o << fmt::format("scenario {}  ({})\nplant {}: n = {}, m = {}, p = {}, Ts = {} s\n", s.name,
+                   s.source, s.plant.model, d.discrete.n(), d.discrete.m(), d.discrete.p(),
+                   s.plant.Ts);
   o << fmt::format("  states  {}\n  inputs  {}\n  outputs {}\n", fmt::join(sn, ", "),
                    fmt::join(in, ", "), fmt::join(on, ", "));
   o << fmt::format("operating point x0 = [{:.6g}], u0 = [{:.6g}]\n", fmt::join(d.op.x, ", "),
                    fmt::join(d.op.u, ", "));
   if (!d.model.discrete()) {
-    o << "\ncontinuous model (linearised):\n  A =\n" << matrix_text(d.model.A) << "  B =\n"
+    o << "\ncontinuous model (linearised):\n  A =\n"
+      << matrix_text(d.model.A) << "  B =\n"
       << matrix_text(d.model.B);
   }
-  o << fmt::format("\ndiscrete model (ZOH, Ts = {} s):\n  Ad =\n", s.plant.Ts) << matrix_text(d.discrete.A)
-    << "  Bd =\n" << matrix_text(d.discrete.B) << "  C =\n" << matrix_text(d.discrete.C);
+  o << fmt::format("\ndiscrete model (ZOH, Ts = {} s):\n  Ad =\n", s.plant.Ts)
+    << matrix_text(d.discrete.A) << "  Bd =\n"
+    << matrix_text(d.discrete.B) << "  C =\n"
+    << matrix_text(d.discrete.C);
   auto structure = [&](const StructuralReport& r, const char* domain) {
-    o << fmt::format("\nstructure ({}): rank ctrb = {}/{}, rank obsv = {}/{} -> {}controllable, "
-                     "{}observable, {}stabilisable, {}detectable\n", domain,
-                     r.rank_controllability, r.n, r.rank_observability, r.n,
-                     r.controllable ? "" : "NOT ", r.observable ? "" : "NOT ",
-                     r.stabilizable ? "" : "NOT ", r.detectable ? "" : "NOT ");
+    o << fmt::format(
+        "\nstructure ({}): rank ctrb = {}/{}, rank obsv = {}/{} -> {}controllable, "
+        "{}observable, {}stabilisable, {}detectable\n",
+        domain, r.rank_controllability, r.n, r.rank_observability, r.n,
+        r.controllable ? "" : "NOT ", r.observable ? "" : "NOT ", r.stabilizable ? "" : "NOT ",
+        r.detectable ? "" : "NOT ");
     o << "  PBH per eigenvalue:   eigenvalue        stable  ctrl(rank)  obsv(rank)\n";
     for (const auto& m : r.modes) {
       o << fmt::format("  {:>30}  {:>6}  {:>4} ({})    {:>4} ({})\n", format_complex(m.eigenvalue),
@@ -149,8 +158,10 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
   };
   if (!d.model.discrete()) structure(d.structure_continuous, "continuous");
   structure(d.structure, "discrete");
-  o << "\ninvariant zeros (" << (d.model.discrete() ? "z" : "s") << "): " << complex_text(d.invariant_zeros) << "\n";
-  if (!d.model.discrete()) o << "invariant zeros (z): " << complex_text(d.invariant_zeros_discrete) << "\n";
+  o << "\ninvariant zeros (" << (d.model.discrete() ? "z" : "s")
+    << "): " << complex_text(d.invariant_zeros) << "\n";
+  if (!d.model.discrete())
+    o << "invariant zeros (z): " << complex_text(d.invariant_zeros_discrete) << "\n";
   o << fmt::format("\ncontroller ({}): u = -K x\n  K =\n", s.controller.kind) << matrix_text(d.K);
   o << "  eig(A - BK) = " << complex_text(d.eig_controller) << "\n";
   o << fmt::format("\nestimator ({}{}):\n", s.estimator.kind,
@@ -159,7 +170,8 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
   o << "  filter gain M    (x^[k|k] = x^[k|k-1] + M r, L = A M):\n" << matrix_text(d.observer.M);
   o << "  eig(A - LC) = " << complex_text(d.observer.eig) << "\n";
   o << "\njoint closed loop in (x, e): eig = " << complex_text(d.separation.eig_joint) << "\n";
-  o << fmt::format("separation check: max |eig(joint) - eig(A-BK) u eig(A-LC)| = {:.3g}\n", d.separation.error);
+  o << fmt::format("separation check: max |eig(joint) - eig(A-BK) u eig(A-LC)| = {:.3g}\n",
+                   d.separation.error);
   o << fmt::format("\nmonitor (alpha = {}):\n", s.monitor.alpha);
   const auto thresholds = detector_thresholds(s);
   for (const auto& [name, t] : thresholds.items()) {

@@ -1,9 +1,9 @@
 #include "ncs/launch/evaluation.hpp"
 
-#include <cmath>
+#include <fmt/format.h>
 
 #include <boost/math/distributions/binomial.hpp>
-#include <fmt/format.h>
+#include <cmath>
 
 namespace ncs {
 
@@ -28,7 +28,11 @@ std::pair<std::uint64_t, std::uint64_t> binomial_interval(std::uint64_t n, doubl
 
 RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
                            std::vector<std::string> detector_names)
-    : s_(s), x_target_(d.op.x), u_target_(d.op.u), Q_(s.controller.Q), R_(s.controller.R),
+    : s_(s),
+      x_target_(d.op.x),
+      u_target_(d.op.u),
+      Q_(s.controller.Q),
+      R_(s.controller.R),
       names_(std::move(detector_names)) {
   if (s.controller.reference.size() > 0) {
     x_target_ += d.Nx * s.controller.reference;
@@ -85,24 +89,26 @@ RunEvaluator::Result RunEvaluator::finish() const {
   r.stable = !left_region_ && std::isfinite(cost_sum_);
   r.unstable_reason = reason_;
   r.cost = truth_samples_ ? cost_sum_ / static_cast<double>(truth_samples_) : 0.0;
-  r.rms_estimation_error = estimate_samples_
-      ? Vector((sq_err_sum_ / static_cast<double>(estimate_samples_)).cwiseSqrt())
-      : Vector::Constant(sq_err_sum_.size(), std::nan(""));
+  r.rms_estimation_error =
+      estimate_samples_ ? Vector((sq_err_sum_ / static_cast<double>(estimate_samples_)).cwiseSqrt())
+                        : Vector::Constant(sq_err_sum_.size(), std::nan(""));
   r.max_abs_state = max_abs_;
   for (std::size_t i = 0; i < names_.size(); ++i) {
     Result::DetectorResult d;
     d.name = names_[i];
     d.alarms = alarms_[i];
     d.monitored = monitored_[i];
-    d.false_alarm_rate = monitored_[i] ? static_cast<double>(alarms_[i]) / static_cast<double>(monitored_[i]) : 0.0;
+    d.false_alarm_rate =
+        monitored_[i] ? static_cast<double>(alarms_[i]) / static_cast<double>(monitored_[i]) : 0.0;
     d.first_alarm_s = first_alarm_[i];
     r.detectors.push_back(d);
   }
 
   const auto& e = s_.expect;
   if (e.stable && *e.stable != r.stable) {
-    r.failures.push_back(*e.stable ? "expected a stable loop, but it was not (" + r.unstable_reason + ")"
-                                   : "expected the loop to go unstable, but it stayed stable");
+    r.failures.push_back(*e.stable
+                             ? "expected a stable loop, but it was not (" + r.unstable_reason + ")"
+                             : "expected the loop to go unstable, but it stayed stable");
   }
   if (e.max_cost && !(r.cost <= *e.max_cost)) {
     r.failures.push_back(fmt::format("cost {:.6g} exceeds max_cost {:.6g}", r.cost, *e.max_cost));
@@ -120,12 +126,14 @@ RunEvaluator::Result RunEvaluator::finish() const {
                                        d.false_alarm_rate, *e.max_false_alarm_rate));
     }
     if (e.false_alarms_calibrated) {
-      const auto [lo, hi] = binomial_interval(d.monitored, s_.monitor.alpha, *e.false_alarms_calibrated);
+      const auto [lo, hi] =
+          binomial_interval(d.monitored, s_.monitor.alpha, *e.false_alarms_calibrated);
       if (d.alarms < lo || d.alarms > hi) {
         r.failures.push_back(fmt::format(
             "{}: {} false alarms in {} samples, outside the {:g} % binomial interval [{}, {}] "
-            "of alpha = {:g}", d.name, d.alarms, d.monitored, 100 * *e.false_alarms_calibrated,
-            lo, hi, s_.monitor.alpha));
+            "of alpha = {:g}",
+            d.name, d.alarms, d.monitored, 100 * *e.false_alarms_calibrated, lo, hi,
+            s_.monitor.alpha));
       }
     }
   }
@@ -146,10 +154,11 @@ nlohmann::json RunEvaluator::to_json(const Result& r) {
   j["max_abs_state"] = vec(r.max_abs_state);
   auto& dets = j["detectors"] = nlohmann::json::object();
   for (const auto& d : r.detectors) {
-    dets[d.name] = {{"false_alarms", d.alarms},
-                    {"false_alarm_rate", d.false_alarm_rate},
-                    {"monitored_samples", d.monitored},
-                    {"first_alarm_s", d.first_alarm_s ? nlohmann::json(*d.first_alarm_s) : nlohmann::json()}};
+    dets[d.name] = {
+        {"false_alarms", d.alarms},
+        {"false_alarm_rate", d.false_alarm_rate},
+        {"monitored_samples", d.monitored},
+        {"first_alarm_s", d.first_alarm_s ? nlohmann::json(*d.first_alarm_s) : nlohmann::json()}};
   }
   j["expect"] = {{"passed", r.passed()}, {"failures", r.failures}};
   return j;

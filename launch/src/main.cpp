@@ -1,7 +1,6 @@
 // The `ncs` command: design, sim.
-#include <iostream>
-
 #include <CLI/CLI.hpp>
+#include <iostream>
 
 #include "ncs/launch/commands.hpp"
 
@@ -10,7 +9,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   ncs::DesignCommand design;
-  auto* d = app.add_subcommand("design", "Model, structure, zeros, gains and thresholds of a scenario");
+  auto* d =
+      app.add_subcommand("design", "Model, structure, zeros, gains and thresholds of a scenario");
   d->add_option("scenario", design.scenario, "Scenario TOML file (default: built-in cart-pole)");
   d->add_flag("--json", design.json, "Print JSON instead of text");
 

@@ -1,8 +1,8 @@
 #include "ncs/launch/simulation.hpp"
 
-#include <chrono>
-
 #include <fmt/format.h>
+
+#include <chrono>
 
 #include "ncs/controller/state_feedback.hpp"
 #include "ncs/estimator/estimator.hpp"
@@ -24,7 +24,8 @@ std::string timeseries_header(const Scenario& s, const std::vector<std::string>&
 namespace {
 
 void append(std::string& line, const Vector& v) {
-  for (Eigen::Index i = 0; i < v.size(); ++i) fmt::format_to(std::back_inserter(line), ",{:.10g}", v(i));
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    fmt::format_to(std::back_inserter(line), ",{:.10g}", v(i));
 }
 
 }  // namespace
@@ -76,7 +77,8 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
   }
   SimulationResult r;
   r.score = eval.finish();
-  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  r.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return r;
 }
 

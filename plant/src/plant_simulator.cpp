@@ -1,9 +1,9 @@
 #include "ncs/plant/plant_simulator.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <stdexcept>
-
-#include <fmt/format.h>
 
 namespace ncs {
 
@@ -31,7 +31,8 @@ PlantSimulator::PlantSimulator(std::shared_ptr<const PlantModel> model, const Pl
 
 bool PlantSimulator::apply(const Vector& u) {
   if (u.size() != model_->m()) {
-    throw std::invalid_argument(fmt::format("plant: input has {} entries, expected {}", u.size(), model_->m()));
+    throw std::invalid_argument(
+        fmt::format("plant: input has {} entries, expected {}", u.size(), model_->m()));
   }
   saturated_ = false;
   for (Eigen::Index i = 0; i < u.size(); ++i) {
@@ -96,8 +97,8 @@ void PlantSimulator::advance_to(std::int64_t t_ns) {
 const Measurement& PlantSimulator::sample() {
   const std::int64_t t_k = static_cast<std::int64_t>(k_) * period_ns_;
   if (t_ns_ != t_k) {
-    throw std::logic_error(fmt::format("plant: sample {} taken at t = {} ns, expected {} ns", k_,
-                                       t_ns_, t_k));
+    throw std::logic_error(
+        fmt::format("plant: sample {} taken at t = {} ns, expected {} ns", k_, t_ns_, t_k));
   }
   if (k_ > 0) {
     const double span = static_cast<double>(t_k - interval_start_ns_) * 1e-9;

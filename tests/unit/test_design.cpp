@@ -25,7 +25,8 @@ Matrix mat(int r, int c, std::initializer_list<double> xs) {
 
 TEST(Discretization, DoubleIntegratorClosedForm) {
   const double T = 0.1;
-  StateSpace c{mat(2, 2, {0, 1, 0, 0}), mat(2, 1, {0, 1}), mat(1, 2, {1, 0}), Matrix::Zero(1, 1), 0};
+  StateSpace c{mat(2, 2, {0, 1, 0, 0}), mat(2, 1, {0, 1}), mat(1, 2, {1, 0}), Matrix::Zero(1, 1),
+               0};
   const auto d = discretize_zoh(c, T);
   EXPECT_TRUE(d.A.isApprox(mat(2, 2, {1, T, 0, 1}), 1e-14));
   EXPECT_TRUE(d.B.isApprox(mat(2, 1, {T * T / 2, T}), 1e-14));
@@ -44,13 +45,15 @@ TEST(Discretization, FirstOrderLagClosedForm) {
 TEST(Discretization, ExponentialOfRotationGenerator) {
   const double w = 2.0, t = 0.3;
   const Matrix E = expm(mat(2, 2, {0, -w, w, 0}), t);
-  EXPECT_TRUE(E.isApprox(mat(2, 2, {std::cos(w * t), -std::sin(w * t), std::sin(w * t), std::cos(w * t)}), 1e-14));
+  EXPECT_TRUE(E.isApprox(
+      mat(2, 2, {std::cos(w * t), -std::sin(w * t), std::sin(w * t), std::cos(w * t)}), 1e-14));
   // Eigen's Padé and SLICOT's MB05OD agree.
   EXPECT_TRUE(E.isApprox(slicot::matrix_exponential(mat(2, 2, {0, -w, w, 0}), t), 1e-13));
 }
 
 TEST(Structure, ControllableAndObservable) {
-  const auto r = analyze_structure(mat(2, 2, {0, 1, 0, 0}), mat(2, 1, {0, 1}), mat(1, 2, {1, 0}), false);
+  const auto r =
+      analyze_structure(mat(2, 2, {0, 1, 0, 0}), mat(2, 1, {0, 1}), mat(1, 2, {1, 0}), false);
   EXPECT_TRUE(r.controllable);
   EXPECT_TRUE(r.observable);
   EXPECT_EQ(r.rank_controllability, 2);
@@ -59,7 +62,8 @@ TEST(Structure, ControllableAndObservable) {
 
 TEST(Structure, UncontrollableButStabilizable) {
   // Mode −3 is not reachable from u but stable; mode +1 is reachable.
-  const auto r = analyze_structure(mat(2, 2, {1, 0, 0, -3}), mat(2, 1, {1, 0}), mat(1, 2, {1, 1}), false);
+  const auto r =
+      analyze_structure(mat(2, 2, {1, 0, 0, -3}), mat(2, 1, {1, 0}), mat(1, 2, {1, 1}), false);
   EXPECT_FALSE(r.controllable);
   EXPECT_EQ(r.rank_controllability, 1);
   EXPECT_TRUE(r.stabilizable);
@@ -78,7 +82,8 @@ TEST(Structure, UnstableUnobservableModeIsUndetectableAndNamed) {
   EXPECT_FALSE(r.observable);
   EXPECT_FALSE(r.detectable);
   EXPECT_TRUE(r.stabilizable);
-  EXPECT_NE(r.describe_undetectable().find("λ = 2 "), std::string::npos) << r.describe_undetectable();
+  EXPECT_NE(r.describe_undetectable().find("λ = 2 "), std::string::npos)
+      << r.describe_undetectable();
   // The design refuses it and says which mode.
   const auto d = discretize_zoh({A, B, C, Matrix::Zero(1, 1), 0}, 0.1);
   try {
@@ -92,9 +97,11 @@ TEST(Structure, UnstableUnobservableModeIsUndetectableAndNamed) {
 }
 
 TEST(Design, LqrRefusesUnstabilizableAndSingularR) {
-  const StateSpace d{mat(2, 2, {1.2, 0, 0, 0.5}), mat(2, 1, {0, 1}), mat(1, 2, {1, 1}), Matrix::Zero(1, 1), 0.1};
+  const StateSpace d{mat(2, 2, {1.2, 0, 0, 0.5}), mat(2, 1, {0, 1}), mat(1, 2, {1, 1}),
+                     Matrix::Zero(1, 1), 0.1};
   EXPECT_THROW(design_lqr(d, Matrix::Identity(2, 2), Matrix::Identity(1, 1)), DesignError);
-  const StateSpace ok{mat(2, 2, {1.2, 0, 0, 0.5}), mat(2, 1, {1, 1}), mat(1, 2, {1, 1}), Matrix::Zero(1, 1), 0.1};
+  const StateSpace ok{mat(2, 2, {1.2, 0, 0, 0.5}), mat(2, 1, {1, 1}), mat(1, 2, {1, 1}),
+                      Matrix::Zero(1, 1), 0.1};
   EXPECT_THROW(design_lqr(ok, Matrix::Identity(2, 2), Matrix::Zero(1, 1)), DesignError);
   const auto lqr = design_lqr(ok, Matrix::Identity(2, 2), Matrix::Identity(1, 1));
   EXPECT_TRUE(is_stable(lqr.eig, true));
@@ -141,15 +148,17 @@ TEST(PolePlacement, MultiInputPlacesRequestedPoles) {
 }
 
 TEST(Observer, KalmanGainsAreConsistent) {
-  const StateSpace d = discretize_zoh({mat(2, 2, {0, 1, 0, 0}), mat(2, 1, {0, 1}), mat(1, 2, {1, 0}),
-                                       Matrix::Zero(1, 1), 0}, 0.1);
+  const StateSpace d = discretize_zoh(
+      {mat(2, 2, {0, 1, 0, 0}), mat(2, 1, {0, 1}), mat(1, 2, {1, 0}), Matrix::Zero(1, 1), 0}, 0.1);
   const Matrix W = 1e-3 * Matrix::Identity(2, 2), V = mat(1, 1, {1e-2});
   const auto o = design_kalman(d, W, V);
   EXPECT_TRUE(o.L.isApprox(d.A * o.M, 1e-12));
   // P solves the filter Riccati equation.
   const Matrix S = d.C * o.P_prior * d.C.transpose() + V;
-  const Matrix P_next = d.A * (o.P_prior - o.P_prior * d.C.transpose() * S.inverse() * d.C * o.P_prior) *
-                            d.A.transpose() + W;
+  const Matrix P_next =
+      d.A * (o.P_prior - o.P_prior * d.C.transpose() * S.inverse() * d.C * o.P_prior) *
+          d.A.transpose() +
+      W;
   EXPECT_LT((P_next - o.P_prior).norm() / o.P_prior.norm(), 1e-12);
   EXPECT_TRUE(is_stable(o.eig, true));
   // The Joseph-form fixed point for this M is the same P.
@@ -157,8 +166,8 @@ TEST(Observer, KalmanGainsAreConsistent) {
 }
 
 TEST(Observer, LuenbergerPlacesObserverPoles) {
-  const StateSpace d = discretize_zoh({mat(2, 2, {0, 1, 0, 0}), mat(2, 1, {0, 1}), mat(1, 2, {1, 0}),
-                                       Matrix::Zero(1, 1), 0}, 0.1);
+  const StateSpace d = discretize_zoh(
+      {mat(2, 2, {0, 1, 0, 0}), mat(2, 1, {0, 1}), mat(1, 2, {1, 0}), Matrix::Zero(1, 1), 0}, 0.1);
   const ComplexVector poles{{0.5, 0.1}, {0.5, -0.1}};
   const auto o = design_luenberger(d, poles, 1e-3 * Matrix::Identity(2, 2), Matrix::Identity(1, 1));
   EXPECT_LT(eigenvalue_set_distance(eigenvalues(d.A - o.L * d.C), poles), 1e-10);
@@ -171,7 +180,8 @@ TEST(Models, AnalyticLinearisationsMatchNumericalJacobians) {
     const auto op = model->operating_point();
     Vector f(model->n());
     model->dynamics(op.x, op.u, f);
-    EXPECT_LT(f.cwiseAbs().maxCoeff(), 1e-12) << kind << ": the operating point is not an equilibrium";
+    EXPECT_LT(f.cwiseAbs().maxCoeff(), 1e-12)
+        << kind << ": the operating point is not an equilibrium";
     const auto a = model->linearization();
     const auto n = numerical_linearization(*model, op.x, op.u);
     EXPECT_TRUE(a.A.isApprox(n.A, 1e-7)) << kind << "\n" << a.A << "\n" << n.A;
@@ -187,13 +197,15 @@ struct TankCase {
 };
 
 TEST(Models, QuadrupleTankTimeConstantsAndZeros) {
-  for (const TankCase& c : {TankCase{"P-", {12.4, 12.7, 1.8, 1.4}, {62.7, 90.3, 23.9, 30.0}, {-0.0580, -0.0172}},
-                            TankCase{"P+", {12.6, 13.0, 4.8, 4.9}, {63.2, 91.4, 39.0, 56.1}, {-0.0562, 0.0128}}}) {
+  for (const TankCase& c :
+       {TankCase{"P-", {12.4, 12.7, 1.8, 1.4}, {62.7, 90.3, 23.9, 30.0}, {-0.0580, -0.0172}},
+        TankCase{"P+", {12.6, 13.0, 4.8, 4.9}, {63.2, 91.4, 39.0, 56.1}, {-0.0562, 0.0128}}}) {
     const auto model = make_model("quadruple_tank", {{"setting", std::string(c.setting)}});
     Vector h0(4);
     for (int i = 0; i < 4; ++i) h0(i) = c.h0[static_cast<std::size_t>(i)];
     const auto ss = model->linearize(h0, model->operating_point().u);
-    for (int i = 0; i < 4; ++i) EXPECT_NEAR(-1.0 / ss.A(i, i), c.T[static_cast<std::size_t>(i)], 0.05) << c.setting;
+    for (int i = 0; i < 4; ++i)
+      EXPECT_NEAR(-1.0 / ss.A(i, i), c.T[static_cast<std::size_t>(i)], 0.05) << c.setting;
     auto z = slicot::invariant_zeros(ss.A, ss.B, ss.C, ss.D);
     ASSERT_EQ(z.size(), 2u) << c.setting;
     std::sort(z.begin(), z.end(), [](Complex a, Complex b) { return a.real() < b.real(); });

@@ -13,8 +13,8 @@ using namespace ncs;
 
 TEST(ChiSquare, ThresholdsMatchTheTable) {
   // REFERENCE.md §3, to the printed digits.
-  const double table[4][3] = {{3.841, 6.635, 10.83}, {5.991, 9.210, 13.82}, {7.815, 11.34, 16.27},
-                              {9.488, 13.28, 18.47}};
+  const double table[4][3] = {
+      {3.841, 6.635, 10.83}, {5.991, 9.210, 13.82}, {7.815, 11.34, 16.27}, {9.488, 13.28, 18.47}};
   const double alpha[3] = {0.05, 0.01, 0.001};
   for (int m = 1; m <= 4; ++m) {
     for (int j = 0; j < 3; ++j) {
@@ -120,7 +120,8 @@ TEST(Monitor, ChiSquareStaysCalibratedUnderLoss) {
 TEST(Observer, ReturnsToTheSteadyFixedPointAfterALoss) {
   // The cheap steady path must be left on a lost sample and re-entered once P converges.
   NominalLoop L;
-  LinearObserver obs(L.d, L.W, L.V, LinearObserver::Gain::kFixed, L.o, Vector::Zero(2), L.o.P_prior);
+  LinearObserver obs(L.d, L.W, L.V, LinearObserver::Gain::kFixed, L.o, Vector::Zero(2),
+                     L.o.P_prior);
   const Vector y = Vector::Zero(2), u = Vector::Zero(1);
   obs.correct(y);
   EXPECT_TRUE(obs.at_steady_state());

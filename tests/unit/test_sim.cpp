@@ -1,11 +1,11 @@
 // `ncs sim` and `ncs design` end to end: determinism, refused designs, run directories.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
-#include <unistd.h>
 
 #include "ncs/launch/commands.hpp"
 #include "ncs/launch/simulation.hpp"
@@ -23,7 +23,8 @@ std::string slurp(const fs::path& p) {
 }
 
 fs::path temp_dir(const std::string& name) {
-  const auto d = fs::temp_directory_path() / ("ncs-test-" + name + "-" + std::to_string(::getpid()));
+  const auto d =
+      fs::temp_directory_path() / ("ncs-test-" + name + "-" + std::to_string(::getpid()));
   fs::remove_all(d);
   return d;
 }
@@ -34,7 +35,9 @@ fs::path write_scenario(const fs::path& dir, const std::string& text) {
   return file;
 }
 
-std::string scenario(const std::string& file) { return std::string(NCS_SOURCE_DIR) + "/scenarios/" + file; }
+std::string scenario(const std::string& file) {
+  return std::string(NCS_SOURCE_DIR) + "/scenarios/" + file;
+}
 
 }  // namespace
 
@@ -56,29 +59,36 @@ TEST(Sim, SummaryHasTheDocumentedKeys) {
   std::ostringstream out, err;
   ASSERT_EQ(run_sim({"", std::nullopt, dir.string(), true}, out, err), kExitOk) << err.str();
   const auto j = nlohmann::json::parse(slurp(dir / "summary.json"));
-  for (const char* k : {"samples", "stable", "cost", "rms_estimation_error", "max_abs_state", "detectors", "expect"}) {
+  for (const char* k : {"samples", "stable", "cost", "rms_estimation_error", "max_abs_state",
+                        "detectors", "expect"}) {
     EXPECT_TRUE(j.contains(k)) << k;
   }
   EXPECT_EQ(j["samples"], 1000);
   for (const char* d : {"chi2", "cusum"}) {
     ASSERT_TRUE(j["detectors"].contains(d));
-    for (const char* k : {"false_alarms", "false_alarm_rate", "first_alarm_s"}) EXPECT_TRUE(j["detectors"][d].contains(k));
+    for (const char* k : {"false_alarms", "false_alarm_rate", "first_alarm_s"})
+      EXPECT_TRUE(j["detectors"][d].contains(k));
   }
   EXPECT_TRUE(j["expect"]["passed"].get<bool>());
   // The CSV has one row per sample plus the header, and the documented columns.
   const auto csv = slurp(dir / "timeseries.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1001);
-  EXPECT_EQ(csv.rfind("t,k,x1,x2,x3,x4,xhat1,xhat2,xhat3,xhat4,y1,y2,u1,chi2_stat,chi2_alarm,cusum_stat,cusum_alarm\n", 0), 0u);
+  EXPECT_EQ(csv.rfind("t,k,x1,x2,x3,x4,xhat1,xhat2,xhat3,xhat4,y1,y2,u1,chi2_stat,chi2_alarm,cusum_"
+                      "stat,cusum_alarm\n",
+                      0),
+            0u);
   fs::remove_all(dir);
 }
 
 TEST(Sim, FailedExpectationExitsNonZeroAndSaysWhich) {
   const auto dir = temp_dir("expect");
   const auto file = write_scenario(dir,
-      "name = \"tight\"\nduration_s = 2\n[plant]\nmodel = \"double_integrator\"\nTs = 0.1\nx0 = [1.0, 0.0]\n"
-         "W = [1e-4, 1e-4]\nV = [1e-2]\n[expect]\nmax_cost = 1e-9\n");
+                                   "name = \"tight\"\nduration_s = 2\n[plant]\nmodel = "
+                                   "\"double_integrator\"\nTs = 0.1\nx0 = [1.0, 0.0]\n"
+                                   "W = [1e-4, 1e-4]\nV = [1e-2]\n[expect]\nmax_cost = 1e-9\n");
   std::ostringstream out, err;
-  EXPECT_EQ(run_sim({file.string(), std::nullopt, dir.string(), false}, out, err), kExitExpectationFailed);
+  EXPECT_EQ(run_sim({file.string(), std::nullopt, dir.string(), false}, out, err),
+            kExitExpectationFailed);
   EXPECT_NE(out.str().find("expectation FAILED: cost"), std::string::npos) << out.str();
   fs::remove_all(dir);
   fs::remove(file);
@@ -87,9 +97,10 @@ TEST(Sim, FailedExpectationExitsNonZeroAndSaysWhich) {
 TEST(Design, UndetectableScenarioIsRefusedAndNothingRuns) {
   const auto dir = temp_dir("undetectable");
   // The mode at s = 2 is unstable and invisible in y.
-  const auto file = write_scenario(dir,
+  const auto file = write_scenario(
+      dir,
       "[plant]\nmodel = \"linear\"\nTs = 0.1\nA = [[-1.0, 0.0], [0.0, 2.0]]\nB = [[1.0], [1.0]]\n"
-         "C = [[1.0, 0.0]]\nW = [1e-4, 1e-4]\nV = [1e-2]\n");
+      "C = [[1.0, 0.0]]\nW = [1e-4, 1e-4]\nV = [1e-2]\n");
   std::ostringstream out, err;
   EXPECT_EQ(run_design({file.string(), false}, out, err), kExitBadInput);
   EXPECT_NE(err.str().find("not detectable"), std::string::npos) << err.str();
@@ -100,11 +111,30 @@ TEST(Design, UndetectableScenarioIsRefusedAndNothingRuns) {
 
 TEST(Design, JsonHasTheDocumentedKeys) {
   std::ostringstream out, err;
-  ASSERT_EQ(run_design({scenario("quadruple_tank_pplus.toml"), true}, out, err), kExitOk) << err.str();
+  ASSERT_EQ(run_design({scenario("quadruple_tank_pplus.toml"), true}, out, err), kExitOk)
+      << err.str();
   const auto j = nlohmann::json::parse(out.str());
-  for (const char* k : {"n", "m", "p", "Ts", "Ad", "Bd", "C", "controllable", "observable", "stabilizable",
-                        "detectable", "invariant_zeros", "invariant_zeros_discrete", "K", "L", "M",
-                        "eig_controller", "eig_observer", "eig_closed_loop", "separation_error", "thresholds"}) {
+  for (const char* k : {"n",
+                        "m",
+                        "p",
+                        "Ts",
+                        "Ad",
+                        "Bd",
+                        "C",
+                        "controllable",
+                        "observable",
+                        "stabilizable",
+                        "detectable",
+                        "invariant_zeros",
+                        "invariant_zeros_discrete",
+                        "K",
+                        "L",
+                        "M",
+                        "eig_controller",
+                        "eig_observer",
+                        "eig_closed_loop",
+                        "separation_error",
+                        "thresholds"}) {
     EXPECT_TRUE(j.contains(k)) << k;
   }
   EXPECT_LT(j["separation_error"].get<double>(), 1e-9);

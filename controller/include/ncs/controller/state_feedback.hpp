@@ -7,8 +7,8 @@
 namespace ncs {
 
 struct Command {
-  SampleHeader header;   ///< header of the estimate (so of the sensor sample) it answers
-  Vector u;              ///< commanded input, absolute units of the model
+  SampleHeader header;  ///< header of the estimate (so of the sensor sample) it answers
+  Vector u;             ///< commanded input, absolute units of the model
 };
 
 class StateFeedbackController {

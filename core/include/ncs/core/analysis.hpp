@@ -24,8 +24,8 @@ struct StructuralReport {
   int rank_observability = 0;    ///< rank [C; CA; …; CAⁿ⁻¹]
   bool controllable = false;
   bool observable = false;
-  bool stabilizable = false;  ///< every unstable mode controllable (PBH)
-  bool detectable = false;    ///< every unstable mode observable (PBH)
+  bool stabilizable = false;    ///< every unstable mode controllable (PBH)
+  bool detectable = false;      ///< every unstable mode observable (PBH)
   std::vector<ModeTest> modes;  ///< one row per eigenvalue of A (sorted)
 
   /// "mode λ = 2 (unstable) is unobservable: rank [A − λI; C] = 2 < 3", one per line.

@@ -9,9 +9,9 @@ namespace ncs {
 
 /// u = −K x with K from the discrete Riccati equation for J = Σ xᵀQx + uᵀRu.
 struct LqrDesign {
-  Matrix K;                ///< m×n state-feedback gain (u = −K x)
-  Matrix X;                ///< Riccati solution (cost-to-go matrix)
-  ComplexVector eig;       ///< eig(A − BK)
+  Matrix K;           ///< m×n state-feedback gain (u = −K x)
+  Matrix X;           ///< Riccati solution (cost-to-go matrix)
+  ComplexVector eig;  ///< eig(A − BK)
 };
 
 /// Refuses (DesignError) an unstabilisable (A, B) naming the mode, or R not positive definite.
@@ -27,10 +27,10 @@ Matrix ackermann(const Matrix& A, const Matrix& B, const ComplexVector& poles);
 ///   predictor gain L:  x̂_{k+1|k} = A x̂_{k|k−1} + B u_k + L (y_k − C x̂_{k|k−1}),  eig(A − LC)
 ///   filter gain M:     x̂_{k|k}   = x̂_{k|k−1} + M (y_k − C x̂_{k|k−1}),            L = A M
 struct ObserverDesign {
-  Matrix L;             ///< predictor gain, n×p
-  Matrix M;             ///< filter (measurement-update) gain, n×p
-  Matrix P_prior;       ///< steady a-priori error covariance under the design's W and V
-  ComplexVector eig;    ///< eig(A − LC): observer error dynamics
+  Matrix L;           ///< predictor gain, n×p
+  Matrix M;           ///< filter (measurement-update) gain, n×p
+  Matrix P_prior;     ///< steady a-priori error covariance under the design's W and V
+  ComplexVector eig;  ///< eig(A − LC): observer error dynamics
 };
 
 /// Steady-state Kalman filter from the dual Riccati equation. W: process noise covariance
@@ -44,17 +44,17 @@ ObserverDesign design_luenberger(const StateSpace& discrete_model, const Complex
                                  const Matrix& W, const Matrix& V);
 
 /// Fixed point of P⁺ = A (I−MC) P (I−MC)ᵀ Aᵀ + A M V Mᵀ Aᵀ + W (any stabilising M).
-Matrix steady_error_covariance(const Matrix& A, const Matrix& C, const Matrix& M,
-                               const Matrix& W, const Matrix& V);
+Matrix steady_error_covariance(const Matrix& A, const Matrix& C, const Matrix& M, const Matrix& W,
+                               const Matrix& V);
 
 /// The noise-free closed loop of plant, filter-form observer and u = −K x̂_{k|k}, built from
 /// the component equations in (x, x̂_{k|k−1}) and returned in (x, e = x − x̂_{k|k−1}).
 Matrix joint_closed_loop(const StateSpace& discrete_model, const Matrix& K, const Matrix& M);
 
 struct SeparationCheck {
-  ComplexVector eig_joint;     ///< eigenvalues of the 2n×2n joint matrix
-  ComplexVector eig_union;     ///< eig(A − BK) ∪ eig(A − LC)
-  double error = 0.0;          ///< largest matched distance between the two sets
+  ComplexVector eig_joint;  ///< eigenvalues of the 2n×2n joint matrix
+  ComplexVector eig_union;  ///< eig(A − BK) ∪ eig(A − LC)
+  double error = 0.0;       ///< largest matched distance between the two sets
 };
 SeparationCheck check_separation(const StateSpace& discrete_model, const Matrix& K,
                                  const ObserverDesign& observer);

@@ -21,8 +21,8 @@ struct ParameterSpec {
   std::string name;
   std::string unit;
   std::string doc;
-  Vector default_value;                 ///< numeric parameters
-  std::vector<std::string> choices;     ///< non-empty: a string parameter, first is default
+  Vector default_value;              ///< numeric parameters
+  std::vector<std::string> choices;  ///< non-empty: a string parameter, first is default
 };
 
 using ParameterValue = std::variant<Vector, std::string>;
@@ -60,7 +60,7 @@ class PlantModel {
   /// Physical constraints the integrator keeps (tank levels ≥ 0).
   virtual void project_state(Vector& /*x*/) const {}
 
-  virtual std::vector<std::string> state_names() const = 0;   ///< with units, "theta [rad]"
+  virtual std::vector<std::string> state_names() const = 0;  ///< with units, "theta [rad]"
   virtual std::vector<std::string> input_names() const = 0;
   virtual std::vector<std::string> output_names() const = 0;
 };

@@ -15,8 +15,8 @@ class RandomStream {
  public:
   RandomStream(std::uint64_t seed, std::string_view stream_name);
 
-  double uniform();                ///< U[0, 1)
-  double normal();                 ///< N(0, 1)
+  double uniform();  ///< U[0, 1)
+  double normal();   ///< N(0, 1)
   double exponential(double mean);
   bool bernoulli(double p);
   std::mt19937_64& engine() { return engine_; }

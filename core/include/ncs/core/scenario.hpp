@@ -20,52 +20,52 @@ class ScenarioError : public std::runtime_error {
 
 struct PlantConfig {
   std::string model;
-  double Ts = 0.0;               ///< sample period [s]
-  Vector x0;                     ///< initial state, absolute (default: the operating point)
+  double Ts = 0.0;  ///< sample period [s]
+  Vector x0;        ///< initial state, absolute (default: the operating point)
   ParameterSet params;
-  LinearModelMatrices linear;    ///< for model = "linear"
-  Matrix W;                      ///< discrete process-noise covariance at Ts (n×n)
-  Matrix V;                      ///< measurement-noise covariance (p×p)
-  Vector u_min, u_max;           ///< absolute input limits (±inf where not given)
+  LinearModelMatrices linear;  ///< for model = "linear"
+  Matrix W;                    ///< discrete process-noise covariance at Ts (n×n)
+  Matrix V;                    ///< measurement-noise covariance (p×p)
+  Vector u_min, u_max;         ///< absolute input limits (±inf where not given)
   /// "rk4" integrates f(x, u); "exact" steps the linearisation about the operating point
   /// exactly (ZOH), which makes a nonlinear plant its linear model. Default: exact for
   /// linear models, rk4 otherwise.
   std::string integrator;
-  int substeps = 4;              ///< RK4 steps per sample period (see test_plant)
+  int substeps = 4;  ///< RK4 steps per sample period (see test_plant)
 };
 
 enum class PoleDomain { kS, kZ };
 
 struct ControllerConfig {
-  std::string kind = "lqr";      ///< "lqr" | "place"
-  Matrix Q, R;                   ///< discrete-loop weights (lqr)
-  ComplexVector poles;           ///< requested eig(A − BK) (place)
+  std::string kind = "lqr";  ///< "lqr" | "place"
+  Matrix Q, R;               ///< discrete-loop weights (lqr)
+  ComplexVector poles;       ///< requested eig(A − BK) (place)
   PoleDomain poles_domain = PoleDomain::kZ;
-  Vector reference;              ///< output set-point, deviation from y⁰ (size p or empty)
+  Vector reference;  ///< output set-point, deviation from y⁰ (size p or empty)
 };
 
 struct EstimatorConfig {
-  std::string kind = "kalman";   ///< "kalman" | "luenberger"
+  std::string kind = "kalman";        ///< "kalman" | "luenberger"
   std::string gain = "time_varying";  ///< kalman: "time_varying" | "steady"
-  ComplexVector poles;           ///< luenberger: requested eig(A − LC)
+  ComplexVector poles;                ///< luenberger: requested eig(A − LC)
   PoleDomain poles_domain = PoleDomain::kZ;
-  Matrix W, V;                   ///< the filter's own noise model (default: the plant's)
-  std::string input = "applied"; ///< "applied" (TCP-like) | "commanded" (UDP-like)
-  Vector x0;                     ///< initial estimate, absolute (default: operating point)
-  Matrix P0;                     ///< covariance of the initial error (default: steady P)
+  Matrix W, V;                    ///< the filter's own noise model (default: the plant's)
+  std::string input = "applied";  ///< "applied" (TCP-like) | "commanded" (UDP-like)
+  Vector x0;                      ///< initial estimate, absolute (default: operating point)
+  Matrix P0;                      ///< covariance of the initial error (default: steady P)
 };
 
 struct MonitorConfig {
-  double alpha = 0.01;                       ///< target false-alarm probability per sample
+  double alpha = 0.01;  ///< target false-alarm probability per sample
   std::vector<std::string> detectors{"chi2", "cusum"};
-  std::optional<double> cusum_bias;          ///< reference b subtracted from z_k
+  std::optional<double> cusum_bias;  ///< reference b subtracted from z_k
 };
 
 /// Checked after a run; any failure makes `ncs sim`/`ncs run` exit non-zero.
 struct ExpectConfig {
   std::optional<bool> stable;
   std::optional<double> max_cost;
-  Vector max_rms_estimation_error;           ///< per state (empty: unchecked)
+  Vector max_rms_estimation_error;  ///< per state (empty: unchecked)
   std::optional<double> max_false_alarm_rate;
   /// Every detector's false-alarm rate inside the two-sided binomial interval of α at
   /// this confidence (e.g. 0.99); unset: unchecked.
@@ -73,7 +73,7 @@ struct ExpectConfig {
 };
 
 struct Scenario {
-  std::string source;            ///< file path or "<built-in default>"
+  std::string source;  ///< file path or "<built-in default>"
   std::string name;
   std::uint64_t seed = 1;
   double duration_s = 10.0;
@@ -83,7 +83,7 @@ struct Scenario {
   MonitorConfig monitor;
   ExpectConfig expect;
 
-  std::shared_ptr<const PlantModel> model;   ///< built and validated while loading
+  std::shared_ptr<const PlantModel> model;  ///< built and validated while loading
 
   std::uint64_t samples() const;
 };

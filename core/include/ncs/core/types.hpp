@@ -1,13 +1,12 @@
 // Common linear-algebra aliases and the small header every component sees.
 #pragma once
 
+#include <Eigen/Dense>
 #include <complex>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <Eigen/Dense>
 
 namespace ncs {
 
@@ -18,15 +17,15 @@ using ComplexVector = std::vector<Complex>;
 
 /// Metadata that travels with every sample: components see this, never a wire type.
 struct SampleHeader {
-  std::uint64_t k = 0;        ///< sample index; t_k = k * Ts
-  std::int64_t t_ns = 0;      ///< plant time of the sample [ns]
-  std::uint32_t flags = 0;    ///< SampleFlags bits
+  std::uint64_t k = 0;      ///< sample index; t_k = k * Ts
+  std::int64_t t_ns = 0;    ///< plant time of the sample [ns]
+  std::uint32_t flags = 0;  ///< SampleFlags bits
 };
 
 enum SampleFlags : std::uint32_t {
   kFlagNone = 0,
-  kFlagSaturated = 1u << 0,   ///< the plant clipped the applied input
-  kFlagAlarm = 1u << 2,       ///< a detector was in alarm when this was produced
+  kFlagSaturated = 1u << 0,  ///< the plant clipped the applied input
+  kFlagAlarm = 1u << 2,      ///< a detector was in alarm when this was produced
 };
 
 /// Thrown when a design cannot work (unstabilisable pair, unplaceable poles, singular R...).

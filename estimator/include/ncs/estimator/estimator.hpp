@@ -14,18 +14,18 @@ namespace ncs {
 /// What the estimator emits for each sample it accepts.
 struct EstimateUpdate {
   SampleHeader header;
-  Vector x_hat;           ///< x̂_{k|k}, absolute units of the model
+  Vector x_hat;                            ///< x̂_{k|k}, absolute units of the model
   const Innovation* innovation = nullptr;  ///< valid until the next call
-  bool alarm = false;     ///< any detector in alarm at this sample
-  std::uint64_t missed_before = 0;  ///< samples lost between the previous one and this
+  bool alarm = false;                      ///< any detector in alarm at this sample
+  std::uint64_t missed_before = 0;         ///< samples lost between the previous one and this
 };
 
 struct EstimatorCounters {
   std::uint64_t accepted = 0;
-  std::uint64_t missing = 0;     ///< gaps in k: time update only
-  std::uint64_t stale = 0;       ///< older than the newest accepted: discarded
-  std::uint64_t duplicate = 0;   ///< same k again: discarded
-  std::uint64_t malformed = 0;   ///< wrong sizes or non-finite values: discarded
+  std::uint64_t missing = 0;    ///< gaps in k: time update only
+  std::uint64_t stale = 0;      ///< older than the newest accepted: discarded
+  std::uint64_t duplicate = 0;  ///< same k again: discarded
+  std::uint64_t malformed = 0;  ///< wrong sizes or non-finite values: discarded
 };
 
 class Estimator {

@@ -10,8 +10,8 @@ namespace ncs {
 struct Innovation {
   Vector r;
   Matrix S;
-  double z = 0.0;   ///< r_kᵀ S_k⁻¹ r_k, χ²(p) under the nominal model
-  int dof = 0;      ///< p
+  double z = 0.0;  ///< r_kᵀ S_k⁻¹ r_k, χ²(p) under the nominal model
+  int dof = 0;     ///< p
 };
 
 class LinearObserver {

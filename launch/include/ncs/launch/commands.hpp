@@ -25,7 +25,7 @@ int run_design(const DesignCommand& cmd, std::ostream& out, std::ostream& err);
 struct SimCommand {
   std::string scenario;  ///< empty: the built-in default
   std::optional<std::uint64_t> seed;
-  std::string out_dir;   ///< empty: runs/<scenario name>
+  std::string out_dir;  ///< empty: runs/<scenario name>
   bool quiet = false;
 };
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err);

@@ -13,8 +13,8 @@ namespace ncs {
 /// What the plant emits at each sample instant t_k = k·Ts.
 struct Measurement {
   SampleHeader header;
-  Vector y;            ///< measured output, absolute units of the model
-  Vector u_applied;    ///< input applied over [t_{k−1}, t_k) (time average), absolute
+  Vector y;          ///< measured output, absolute units of the model
+  Vector u_applied;  ///< input applied over [t_{k−1}, t_k) (time average), absolute
 };
 
 class PlantSimulator {
