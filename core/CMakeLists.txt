@@ -20,7 +20,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
 target_include_directories(ncs_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_core
-  PUBLIC Eigen3::Eigen
+  PUBLIC Eigen3::Eigen Boost::headers
   PRIVATE ncs::warnings tomlplusplus::tomlplusplus fmt::fmt
           ${SLICOT_LIBRARY} LAPACK::LAPACK)
 # SLICOT is Fortran; link its runtime explicitly for the static archive case.

@@ -27,7 +27,10 @@ class TableReader {
     const auto line = n ? n->source().begin.line : t_.source().begin.line;
     throw ScenarioError(fmt::format("{}:{}: {}: {}", file_, line, full(key), msg));
   }
-  std::string full(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  std::string full(const std::string& key) const {
+    if (key.empty()) return path_;
+    return path_.empty() ? key : path_ + "." + key;
+  }
 
   const toml::node* find(const std::string& key) {
     used_.insert(key);
@@ -306,6 +309,11 @@ void read_plant(TableReader& r, Scenario& s) {
           fmt::format("u_min[{}] = {} is not below u_max[{}] = {}", i, p.u_min(i), i, p.u_max(i)));
     }
   }
+  p.actuation_timeout_s = r.opt_double("actuation_timeout_s").value_or(0.0);
+  if (!(p.actuation_timeout_s >= 0.0)) {
+    r.fail(r.find("actuation_timeout_s"), "actuation_timeout_s", "must be >= 0");
+  }
+  p.safe_u = r.opt_vector("safe_u", m).value_or(op.u);
   const bool linear_model = s.model->is_linear();
   p.integrator =
       r.opt_string("integrator", {"rk4", "exact"}).value_or(linear_model ? "exact" : "rk4");
@@ -397,6 +405,60 @@ void read_expect(TableReader& r, Scenario& s) {
   }
 }
 
+// [links.NAME] transport, channel and [links.NAME.impair] (times in ms, as netem users write them).
+void read_link(TableReader& r, LinkConfig& link, double Ts) {
+  link.transport = r.opt_string("transport", {"lcm"}).value_or(link.transport);
+  link.channel = r.opt_string("channel").value_or(link.channel);
+  auto& im = link.impair;
+  im.late_after_s = Ts;
+  auto imp = r.opt_table("impair");
+  if (!imp) return;
+  auto ms = [&](const char* key) { return imp->opt_double(key).value_or(0.0) * 1e-3; };
+  im.delay_s = ms("delay_ms");
+  im.jitter_s = ms("jitter_ms");
+  if (auto late = imp->opt_double("late_after_ms")) im.late_after_s = *late * 1e-3;
+  const auto kind =
+      imp->opt_string("jitter", {"uniform", "normal", "exponential"}).value_or("uniform");
+  im.jitter = kind == "normal"        ? JitterDistribution::kNormal
+              : kind == "exponential" ? JitterDistribution::kExponential
+                                      : JitterDistribution::kUniform;
+  im.loss = imp->opt_double("loss").value_or(0.0);
+  if (auto b = imp->opt_table("burst")) {
+    GilbertElliott ge;
+    ge.p_good_bad = b->opt_double("p_good_bad").value_or(ge.p_good_bad);
+    ge.p_bad_good = b->opt_double("p_bad_good").value_or(ge.p_bad_good);
+    ge.loss_good = b->opt_double("loss_good").value_or(ge.loss_good);
+    ge.loss_bad = b->opt_double("loss_bad").value_or(ge.loss_bad);
+    b->finish();
+    im.burst = ge;
+  }
+  im.duplicate = imp->opt_double("duplicate").value_or(0.0);
+  im.reorder = imp->opt_double("reorder").value_or(0.0);
+  im.rate_bps = imp->opt_double("rate_bps").value_or(0.0);
+  try {
+    im.validate();
+  } catch (const std::invalid_argument& e) {
+    // validate() names its field ("loss must be ...", "delay_s must be ..."): point at the
+    // scenario key it came from, which is in ms where the field is in s.
+    const std::string what = e.what();
+    std::string field = what.substr(0, what.find(' '));
+    if (field.size() > 2 && field.ends_with("_s"))
+      field = field.substr(0, field.size() - 2) + "_ms";
+    imp->fail(imp->has(field) ? imp->find(field) : nullptr, field, what.substr(what.find(' ') + 1));
+  }
+  imp->finish();
+}
+
+void read_links(TableReader& r, Scenario& s) {
+  for (LinkConfig* link : {&s.links.sensor, &s.links.estimate, &s.links.actuation}) {
+    link->impair.late_after_s = s.plant.Ts;
+    if (auto t = r.opt_table(link->name)) {
+      read_link(*t, *link, s.plant.Ts);
+      t->finish();
+    }
+  }
+}
+
 Scenario parse(const toml::table& root, const std::string& source) {
   Scenario s;
   s.source = source;
@@ -419,9 +481,9 @@ Scenario parse(const toml::table& root, const std::string& source) {
     const char* key;
     void (*read)(TableReader&, Scenario&);
   };
-  for (const Section sec :
-       {Section{"controller", read_controller}, Section{"estimator", read_estimator},
-        Section{"monitor", read_monitor}, Section{"expect", read_expect}}) {
+  for (const Section sec : {Section{"controller", read_controller},
+                            Section{"estimator", read_estimator}, Section{"monitor", read_monitor},
+                            Section{"links", read_links}, Section{"expect", read_expect}}) {
     if (auto t = top.opt_table(sec.key)) {
       sec.read(*t, s);
       t->finish();

@@ -62,7 +62,8 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   out.innovation = &innov;
   out.header = h;
   if (out.alarm) out.header.flags |= kFlagAlarm;
-  out.x_hat = observer_.x_post() + op_.x;
+  x_hat_ = observer_.x_post() + op_.x;
+  out.x_hat = &x_hat_;
   last_k_ = h.k;
   ++counters_.accepted;
   return out;

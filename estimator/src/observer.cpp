@@ -50,7 +50,8 @@ const Innovation& LinearObserver::correct(const Vector& y) {
   innov_.r.noalias() = y - d_.C * x_prior_;
   if (steady_) {
     innov_.S = S_ss_;
-    innov_.z = innov_.r.dot(S_ss_ldlt_.solve(innov_.r));
+    Sinv_r_ = S_ss_ldlt_.solve(innov_.r);
+    innov_.z = innov_.r.dot(Sinv_r_);
     x_post_.noalias() = x_prior_ + M_ss_ * innov_.r;
     P_post_ = P_post_ss_;
     return innov_;

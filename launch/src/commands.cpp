@@ -94,6 +94,9 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
     summary["duration_s"] = s.duration_s;
     summary["Ts"] = s.plant.Ts;
     summary["thresholds"] = detector_thresholds(s);
+    summary["links"] = r.links;
+    summary["end_to_end_latency_us"] = r.end_to_end_latency_us;
+    summary["counters"] = counters_json(r);
     summary["wall_time_s"] = r.wall_time_s;
     std::ofstream js(dir + "/summary.json", std::ios::binary);
     js << summary.dump(2) << '\n';

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <boost/math/distributions/binomial.hpp>
 #include <cmath>
 
@@ -12,6 +13,30 @@ namespace {
 // started (or of 1 when it starts at the set-point).
 constexpr double kDivergenceFactor = 1e3;
 }  // namespace
+
+nlohmann::json LatencyRecorder::summary_us() const {
+  if (ns_.empty()) return {{"p50", nullptr}, {"p99", nullptr}, {"max", nullptr}};
+  std::vector<std::int64_t> v = ns_;
+  // Nearest-rank percentiles: the value below which that share of samples falls.
+  auto rank = [&](double q) {
+    const auto i = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
+    return static_cast<double>(v[i]) * 1e-3;
+  };
+  const double p50 = rank(0.50), p99 = rank(0.99);
+  const double mx = static_cast<double>(*std::max_element(v.begin(), v.end())) * 1e-3;
+  return {{"p50", p50}, {"p99", p99}, {"max", mx}};
+}
+
+nlohmann::json link_json(const LinkCounters& c, const LatencyRecorder& latency) {
+  return {{"sent", c.sent},
+          {"delivered", c.delivered},
+          {"dropped", c.dropped},
+          {"duplicated", c.duplicated},
+          {"reordered", c.reordered},
+          {"late", c.late},
+          {"latency_us", latency.summary_us()}};
+}
 
 std::pair<std::uint64_t, std::uint64_t> binomial_interval(std::uint64_t n, double p,
                                                           double confidence) {

@@ -45,6 +45,23 @@ bool PlantSimulator::apply(const Vector& u) {
   return saturated_;
 }
 
+bool PlantSimulator::apply_command(std::uint64_t k, const Vector& u) {
+  if (u.size() != model_->m()) {
+    ++counters_.malformed;
+    return false;
+  }
+  if (last_command_k_ && k <= *last_command_k_) {
+    ++counters_.stale;
+    return false;
+  }
+  last_command_k_ = k;
+  last_command_ns_ = t_ns_;
+  safe_ = false;
+  ++counters_.applied;
+  apply(u);
+  return true;
+}
+
 void PlantSimulator::step_exact(double dt) {
   if (model_->discrete()) return;  // discrete models step in sample()
   const auto key = static_cast<std::int64_t>(std::llround(dt * 1e9));
@@ -57,7 +74,8 @@ void PlantSimulator::step_exact(double dt) {
   // Linear models are linearised about their operating point: step the deviation.
   tmp_ = x_ - op_.x;
   next_.noalias() = it->second.first * tmp_;
-  next_.noalias() += it->second.second * (u_ - op_.u);
+  du_ = u_ - op_.u;  // into scratch: inside the product it would be a heap temporary
+  next_.noalias() += it->second.second * du_;
   x_ = next_ + op_.x;
 }
 
@@ -102,7 +120,11 @@ const Measurement& PlantSimulator::sample() {
   }
   if (k_ > 0) {
     const double span = static_cast<double>(t_k - interval_start_ns_) * 1e-9;
-    meas_.u_applied = model_->discrete() ? u_ : Vector(u_integral_ / span);
+    if (model_->discrete()) {
+      meas_.u_applied = u_;
+    } else {
+      meas_.u_applied = u_integral_ / span;
+    }
     if (model_->discrete()) {
       model_->dynamics(x_, u_, next_);
       x_ = next_;
@@ -113,6 +135,13 @@ const Measurement& PlantSimulator::sample() {
       model_->project_state(x_);
     }
   }
+  // No command for too long: hold the safe input until commands come back.
+  const auto timeout_ns = static_cast<std::int64_t>(std::llround(cfg_.actuation_timeout_s * 1e9));
+  if (timeout_ns > 0 && !safe_ && t_k - last_command_ns_ > timeout_ns) {
+    safe_ = true;
+    ++counters_.safe_input;
+    apply(cfg_.safe_u);
+  }
   model_->output(x_, u_, meas_.y);
   if (!measurement_noise_.is_zero()) {
     measurement_noise_.sample(measurement_rng_, v_);
@@ -120,7 +149,8 @@ const Measurement& PlantSimulator::sample() {
   }
   meas_.header.k = k_;
   meas_.header.t_ns = t_k;
-  meas_.header.flags = saturated_ ? kFlagSaturated : kFlagNone;
+  meas_.header.flags =
+      (saturated_ ? kFlagSaturated : kFlagNone) | (safe_ ? kFlagSafeInput : kFlagNone);
   interval_start_ns_ = t_k;
   u_integral_.setZero();
   ++k_;

@@ -116,3 +116,25 @@ TEST(Scenario, DefaultScenarioLoads) {
   EXPECT_EQ(s.plant.model, "cart_pole");
   EXPECT_EQ(s.name, "cart_pole");
 }
+
+TEST(Scenario, LinksAreValidated) {
+  const std::string base = "[plant]\nmodel = \"double_integrator\"\nTs = 0.1\n";
+  expect_error(base + "[links.sensor.impair]\nloss = 1.5\n",
+               "s.toml:5:", "links.sensor.impair.loss: must be in [0, 1], got 1.5");
+  expect_error(base + "[links.sensor.impair]\nlost = 0.1\n",
+               "s.toml:5:", "unknown key 'links.sensor.impair.lost'");
+  expect_error(base + "[links.sensor]\ntransport = \"pigeon\"\n",
+               "s.toml:5:", "links.sensor.transport: 'pigeon' is not one of: lcm");
+  expect_error(base + "[links.radio]\nchannel = \"X\"\n", "s.toml:4:", "unknown key 'links.radio'");
+  const auto s = load_scenario_string(
+      base +
+          "[links.actuation.impair]\ndelay_ms = 20\njitter = \"normal\"\njitter_ms = 2\n"
+          "burst = { p_good_bad = 0.01, p_bad_good = 0.5 }\n",
+      "s.toml");
+  EXPECT_DOUBLE_EQ(s.links.actuation.impair.delay_s, 0.02);
+  EXPECT_EQ(s.links.actuation.impair.jitter, JitterDistribution::kNormal);
+  ASSERT_TRUE(s.links.actuation.impair.burst.has_value());
+  EXPECT_DOUBLE_EQ(s.links.actuation.impair.burst->p_bad_good, 0.5);
+  EXPECT_DOUBLE_EQ(s.links.sensor.impair.late_after_s, 0.1);  // defaults to Ts
+  EXPECT_EQ(s.links.sensor.channel, "NCS_SENSOR");
+}

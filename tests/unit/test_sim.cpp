@@ -143,3 +143,63 @@ TEST(Design, JsonHasTheDocumentedKeys) {
   for (const auto& z : j["invariant_zeros"]) rhp += z[0].get<double>() > 0 ? 1 : 0;
   EXPECT_EQ(rhp, 1);
 }
+
+namespace {
+
+SimulationResult simulate_text(const std::string& text) {
+  const Scenario s = load_scenario_string(text, "links.toml");
+  return simulate(s, design_system(s), {s.seed, nullptr});
+}
+
+const char* kDoubleIntegrator =
+    "duration_s = 20\n[plant]\nmodel = \"double_integrator\"\nTs = 0.01\nx0 = [0.5, 0.0]\n"
+    "W = [1e-8, 1e-6]\nV = [1e-6]\nactuation_timeout_s = 0.05\n[estimator]\nP0 = [0.5, 0.5]\n";
+
+}  // namespace
+
+TEST(SimLinks, ActuationDelayShowsInLatencyAndCost) {
+  const Scenario base = load_scenario_file(scenario("cart_pole.toml"));
+  const Scenario delayed = load_scenario_file(scenario("cart_pole_actuation_delay.toml"));
+  const auto r0 = simulate(base, design_system(base), {12, nullptr});
+  const auto r2 = simulate(delayed, design_system(delayed), {12, nullptr});
+  EXPECT_EQ(r2.end_to_end_latency_us["p50"].get<double>(), 20000.0);
+  EXPECT_EQ(r2.links["actuation"]["latency_us"]["max"].get<double>(), 20000.0);
+  EXPECT_EQ(r0.end_to_end_latency_us["max"].get<double>(), 0.0);
+  EXPECT_GT(r2.score.cost, r0.score.cost);  // the delay costs performance
+  EXPECT_TRUE(r2.score.stable);
+}
+
+TEST(SimLinks, LostActuationsTripTheSafeInput) {
+  const auto r =
+      simulate_text(std::string(kDoubleIntegrator) + "[links.actuation.impair]\nloss = 1.0\n");
+  EXPECT_EQ(r.links["actuation"]["dropped"].get<std::uint64_t>(),
+            r.links["actuation"]["sent"].get<std::uint64_t>());
+  EXPECT_EQ(r.plant.applied, 0u);
+  EXPECT_EQ(r.plant.safe_input, 1u);  // switched once, held from then on
+}
+
+TEST(SimLinks, DuplicatesAndReorderingAreDiscardedAndCounted) {
+  const auto r = simulate_text(std::string(kDoubleIntegrator) +
+                               "[links.sensor.impair]\ndelay_ms = 15\njitter_ms = 12\n"
+                               "reorder = 0.3\nduplicate = 0.2\n");
+  const auto& link = r.links["sensor"];
+  EXPECT_GT(link["duplicated"].get<std::uint64_t>(), 0u);
+  EXPECT_GT(link["reordered"].get<std::uint64_t>(), 0u);
+  // Every copy that arrived was accepted, or discarded with a reason; the few still in
+  // flight at the end (≤ 27 ms of delay at Ts = 10 ms, each possibly doubled) did not arrive.
+  const auto arrived = r.estimator.accepted + r.estimator.duplicate + r.estimator.stale;
+  EXPECT_LE(arrived, link["delivered"].get<std::uint64_t>());
+  EXPECT_GE(arrived + 6, link["delivered"].get<std::uint64_t>());
+  EXPECT_GT(r.estimator.duplicate, 0u);
+  EXPECT_GT(r.estimator.stale, 0u);
+  EXPECT_TRUE(r.score.stable);
+}
+
+TEST(SimLinks, SensorLossKeepsFalseAlarmsCalibrated) {
+  // The shipped scenario's [expect] holds the binomial check; here the counts add up too.
+  const Scenario s = load_scenario_file(scenario("cart_pole_sensor_loss.toml"));
+  const auto r = simulate(s, design_system(s), {s.seed, nullptr});
+  EXPECT_TRUE(r.score.passed()) << (r.score.failures.empty() ? "" : r.score.failures[0]);
+  EXPECT_EQ(r.estimator.accepted + r.estimator.missing, s.samples());
+  EXPECT_EQ(r.links["sensor"]["dropped"].get<std::uint64_t>(), r.estimator.missing);
+}

@@ -1,6 +1,7 @@
 // Seeded random streams: one independent stream per named consumer, reproducible per seed.
 #pragma once
 
+#include <boost/random/normal_distribution.hpp>
 #include <cstdint>
 #include <random>
 #include <string_view>
@@ -23,7 +24,9 @@ class RandomStream {
 
  private:
   std::mt19937_64 engine_;
-  std::normal_distribution<double> normal_{0.0, 1.0};
+  // Boost's ziggurat: about 3x faster than libstdc++'s polar method, and the plant draws
+  // n + p normals per sample.
+  boost::random::normal_distribution<double> normal_{0.0, 1.0};
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
 };
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "ncs/core/impaired_link.hpp"
 #include "ncs/core/models.hpp"
 
 namespace ncs {
@@ -32,6 +33,9 @@ struct PlantConfig {
   /// linear models, rk4 otherwise.
   std::string integrator;
   int substeps = 4;  ///< RK4 steps per sample period (see test_plant)
+  /// Apply safe_u when no actuation has arrived for this long [s] (0: never).
+  double actuation_timeout_s = 0.0;
+  Vector safe_u;  ///< absolute (default: the operating point's input)
 };
 
 enum class PoleDomain { kS, kZ };
@@ -72,6 +76,20 @@ struct ExpectConfig {
   std::optional<double> false_alarms_calibrated;
 };
 
+/// One named link of the loop and how it is impaired at its sender.
+struct LinkConfig {
+  std::string name;  ///< "sensor", "estimate" or "actuation"
+  std::string transport = "lcm";
+  std::string channel;      ///< LCM channel (default NCS_<NAME>)
+  ImpairmentConfig impair;  ///< late_after_s defaults to Ts
+};
+
+struct LinksConfig {
+  LinkConfig sensor{"sensor", "lcm", "NCS_SENSOR", {}};
+  LinkConfig estimate{"estimate", "lcm", "NCS_ESTIMATE", {}};
+  LinkConfig actuation{"actuation", "lcm", "NCS_ACTUATION", {}};
+};
+
 struct Scenario {
   std::string source;  ///< file path or "<built-in default>"
   std::string name;
@@ -81,6 +99,7 @@ struct Scenario {
   ControllerConfig controller;
   EstimatorConfig estimator;
   MonitorConfig monitor;
+  LinksConfig links;
   ExpectConfig expect;
 
   std::shared_ptr<const PlantModel> model;  ///< built and validated while loading

@@ -25,6 +25,7 @@ struct SampleHeader {
 enum SampleFlags : std::uint32_t {
   kFlagNone = 0,
   kFlagSaturated = 1u << 0,  ///< the plant clipped the applied input
+  kFlagSafeInput = 1u << 1,  ///< the plant applied its safe input (actuation timeout)
   kFlagAlarm = 1u << 2,      ///< a detector was in alarm when this was produced
 };
 

@@ -14,7 +14,7 @@ namespace ncs {
 /// What the estimator emits for each sample it accepts.
 struct EstimateUpdate {
   SampleHeader header;
-  Vector x_hat;                            ///< x̂_{k|k}, absolute units of the model
+  const Vector* x_hat = nullptr;           ///< x̂_{k|k}, absolute units; valid until the next call
   const Innovation* innovation = nullptr;  ///< valid until the next call
   bool alarm = false;                      ///< any detector in alarm at this sample
   std::uint64_t missed_before = 0;         ///< samples lost between the previous one and this
@@ -56,7 +56,7 @@ class Estimator {
   static constexpr std::size_t kCommandHistory = 256;
   std::array<Vector, kCommandHistory> commands_;
   std::array<std::uint64_t, kCommandHistory> command_k_{};
-  Vector y_dev_, u_dev_;
+  Vector y_dev_, u_dev_, x_hat_;
 };
 
 }  // namespace ncs

@@ -51,7 +51,8 @@ class LinearObserver {
   Matrix P_prior_, P_post_, M_;
   bool steady_ = false;
   Innovation innov_;
-  Matrix IMC_;  // scratch
+  Matrix IMC_;     // scratch
+  Vector Sinv_r_;  // scratch
 };
 
 }  // namespace ncs

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "ncs/core/impaired_link.hpp"
 #include "ncs/core/system_design.hpp"
 
 namespace ncs {
@@ -58,6 +59,21 @@ class RunEvaluator {
   std::vector<std::optional<double>> first_alarm_;
   Vector dx_, du_, Qdx_, Rdu_;
 };
+
+/// Latencies [ns] of one hop, summarised as percentiles in µs.
+class LatencyRecorder {
+ public:
+  void add(std::int64_t ns) { ns_.push_back(ns); }
+  std::size_t count() const { return ns_.size(); }
+  /// {"p50", "p99", "max"} in µs (nulls when empty).
+  nlohmann::json summary_us() const;
+
+ private:
+  std::vector<std::int64_t> ns_;
+};
+
+/// summary.json's links.NAME: the link's counters and its one-way latency.
+nlohmann::json link_json(const LinkCounters& counters, const LatencyRecorder& latency);
 
 /// Two-sided binomial interval [lo, hi] for the count of Bin(n, p) at `confidence`.
 std::pair<std::uint64_t, std::uint64_t> binomial_interval(std::uint64_t n, double p,

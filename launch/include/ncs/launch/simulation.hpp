@@ -5,7 +5,9 @@
 #include <ostream>
 #include <string>
 
+#include "ncs/estimator/estimator.hpp"
 #include "ncs/launch/evaluation.hpp"
+#include "ncs/plant/plant_simulator.hpp"
 
 namespace ncs {
 
@@ -16,8 +18,15 @@ struct SimulationOptions {
 
 struct SimulationResult {
   RunEvaluator::Result score;
+  nlohmann::json links;                  ///< name → counters and latency (link_json)
+  nlohmann::json end_to_end_latency_us;  ///< sensor sample → plant applies its command
+  EstimatorCounters estimator;
+  PlantCounters plant;
   double wall_time_s = 0.0;
 };
+
+/// summary.json's keys for the counters of the estimator and the plant.
+nlohmann::json counters_json(const SimulationResult& r);
 
 /// Runs the scenario for its duration, deterministically for a seed.
 SimulationResult simulate(const Scenario& scenario, const SystemDesign& design,

@@ -4,6 +4,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 
 #include "ncs/core/random.hpp"
 #include "ncs/core/scenario.hpp"
@@ -15,6 +16,13 @@ struct Measurement {
   SampleHeader header;
   Vector y;          ///< measured output, absolute units of the model
   Vector u_applied;  ///< input applied over [t_{k−1}, t_k) (time average), absolute
+};
+
+struct PlantCounters {
+  std::uint64_t applied = 0;     ///< commands applied
+  std::uint64_t stale = 0;       ///< commands answering an older sample than one applied
+  std::uint64_t malformed = 0;   ///< commands of the wrong size
+  std::uint64_t safe_input = 0;  ///< times the actuation timeout switched to safe_u
 };
 
 class PlantSimulator {
@@ -30,6 +38,11 @@ class PlantSimulator {
   /// Applies an input from now on (absolute units), clipped to [u_min, u_max].
   /// Returns true when it had to clip.
   bool apply(const Vector& u);
+
+  /// Applies the command computed from sample k, unless a command for the same or a newer
+  /// sample was already applied (reordered or duplicated delivery): counted and dropped.
+  bool apply_command(std::uint64_t k, const Vector& u);
+  const PlantCounters& counters() const { return counters_; }
 
   /// Samples y_k at the next sample instant; the caller must have advanced to it.
   /// Adds the process noise w_{k−1} for the interval just finished.
@@ -53,10 +66,14 @@ class PlantSimulator {
   std::uint64_t k_ = 0;
   Vector x_, u_, u_integral_;
   bool saturated_ = false;
+  bool safe_ = false;  ///< holding safe_u after an actuation timeout
+  std::int64_t last_command_ns_ = 0;
+  std::optional<std::uint64_t> last_command_k_;
+  PlantCounters counters_;
   bool exact_;
   // Exact ZOH maps (Φ, Γ) per step length; the sample period is hit almost always.
   std::map<std::int64_t, std::pair<Matrix, Matrix>> zoh_cache_;
-  Vector k1_, k2_, k3_, k4_, tmp_, w_, v_, next_;
+  Vector k1_, k2_, k3_, k4_, tmp_, w_, v_, next_, du_;
   RandomStream process_rng_, measurement_rng_;
   GaussianNoise process_noise_, measurement_noise_;
   Measurement meas_;
