@@ -26,6 +26,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(LAPACK REQUIRED)                # pulls BLAS as well
 find_library(SLICOT_LIBRARY NAMES slicot REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 
 # Warnings for project targets only (dependencies are included as SYSTEM).
 add_library(ncs_warnings INTERFACE)
@@ -40,7 +42,9 @@ if(NCS_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+add_subdirectory(msgs)
 add_subdirectory(core)
+add_subdirectory(core/transport)
 add_subdirectory(plant)
 add_subdirectory(estimator)
 add_subdirectory(controller)

@@ -36,3 +36,10 @@ ncs_unit_test(test_plant unit/test_plant.cpp)
 target_link_libraries(test_plant PRIVATE ncs::plant)
 ncs_unit_test(test_impaired_link unit/test_impaired_link.cpp)
 target_link_libraries(test_impaired_link PRIVATE ncs::core Boost::headers)
+ncs_unit_test(test_event_loop unit/test_event_loop.cpp)
+target_link_libraries(test_event_loop PRIVATE ncs::transport)
+
+# LCM over udpm; each test case moves itself into a private network namespace (root only).
+add_executable(test_lcm_bus lcm/test_lcm_bus.cpp)
+target_link_libraries(test_lcm_bus PRIVATE ncs::warnings ncs::transport GTest::gtest_main)
+gtest_discover_tests(test_lcm_bus PROPERTIES LABELS lcm DISCOVERY_TIMEOUT 60)

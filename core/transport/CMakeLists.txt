@@ -1,0 +1,13 @@
+# ncs::transport: event loop, LCM bus, private network namespace for tests and `ncs run`.
+add_library(ncs_transport
+  src/file_descriptor.cpp
+  src/event_loop.cpp
+  src/lcm_bus.cpp
+  src/netns.cpp
+)
+add_library(ncs::transport ALIAS ncs_transport)
+target_include_directories(ncs_transport PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(ncs_transport
+  PUBLIC ncs::msgs PkgConfig::LCM ncs::core
+  PRIVATE ncs::warnings fmt::fmt)

@@ -1,0 +1,136 @@
+// LCM instance with typed publish/subscribe that counts, per channel, what failed to decode.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace ncs::transport {
+
+class EventLoop;
+
+/// Per-channel totals since the bus was created. `received`, `decoded` and `decode_failures`
+/// count deliveries to subscriptions (a datagram seen by two subscriptions counts twice);
+/// received == decoded + decode_failures.
+struct ChannelCounters {
+  std::uint64_t received = 0;
+  std::uint64_t decoded = 0;
+  std::uint64_t decode_failures = 0;  ///< wrong fingerprint, truncated, trailing bytes
+  std::uint64_t published = 0;
+  std::uint64_t publish_failures = 0;  ///< encode or send failed
+};
+
+/// Owns one lcm::LCM. Typed subscriptions decode the datagram themselves, so a message that
+/// does not decode is counted instead of only printed (the stock wrapper's behaviour).
+/// Single-threaded: use it from the thread that runs the EventLoop it is attached to.
+class LcmBus {
+ public:
+  /// Host-only multicast (TTL 0); on one host it needs 224.0.0.0/4 routed to a multicast lo.
+  static constexpr const char* kDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
+
+  /// Throws std::runtime_error naming the URL when LCM cannot start (e.g. no multicast route).
+  explicit LcmBus(const std::string& url = kDefaultUrl);
+  /// Detaches from the loop it was attached to; that loop must still exist.
+  ~LcmBus();
+  LcmBus(const LcmBus&) = delete;
+  LcmBus& operator=(const LcmBus&) = delete;
+
+  [[nodiscard]] const std::string& url() const { return url_; }
+  /// Readable when at least one received message is queued.
+  [[nodiscard]] int fd();
+  /// Dispatches one queued message without blocking (handleTimeout(0)); rethrows what a
+  /// handler threw. Throws std::runtime_error if LCM reports an error.
+  void handle_ready();
+  /// Registers fd() with `loop` so handle_ready() runs when a message arrives.
+  void attach(EventLoop& loop);
+  void detach();
+
+  /// Encodes and sends `msg`; returns false (and counts publish_failures) on failure.
+  template <class Msg>
+  bool publish(const std::string& channel, const Msg& msg);
+  /// Sends raw bytes as they are, e.g. a foreign or truncated datagram in a test.
+  bool publish_bytes(const std::string& channel, const void* data, std::size_t size);
+
+  /// Calls `handler` for each datagram on `channel` (an LCM regular expression, anchored) that
+  /// decodes as Msg and uses every byte; anything else only increments decode_failures.
+  template <class Msg>
+  void subscribe(const std::string& channel,
+                 std::function<void(const Msg&, const lcm::ReceiveBuffer&)> handler);
+
+  /// Counters for `channel` exactly as passed to publish/subscribe (zeros when unknown).
+  [[nodiscard]] ChannelCounters counters(const std::string& channel) const;
+  [[nodiscard]] const std::map<std::string, ChannelCounters>& all_counters() const {
+    return counters_;
+  }
+
+  /// The underlying instance, for what this class does not wrap.
+  lcm::LCM& lcm() { return lcm_; }
+
+ private:
+  // Heap-allocated so its address, given to LCM as the C callback's context, stays valid.
+  struct RawSubscription {
+    LcmBus* bus = nullptr;
+    ChannelCounters* counters = nullptr;  // std::map nodes do not move
+    // Decodes, counts decoded or decode_failures, and calls the handler when it decoded.
+    std::function<void(const lcm::ReceiveBuffer&, ChannelCounters&)> deliver;
+  };
+
+  static void on_raw(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
+                     RawSubscription* sub);
+  void add_raw_subscription(
+      const std::string& channel,
+      std::function<void(const lcm::ReceiveBuffer&, ChannelCounters&)> deliver);
+
+  std::string url_;
+  lcm::LCM lcm_;
+  EventLoop* loop_ = nullptr;
+  std::map<std::string, ChannelCounters> counters_;
+  std::vector<std::unique_ptr<RawSubscription>> subscriptions_;
+  std::vector<std::uint8_t> encode_buffer_;  // reused, so steady publishing does not allocate
+  std::exception_ptr handler_error_;         // a handler must not throw through LCM's C frames
+};
+
+template <class Msg>
+bool LcmBus::publish(const std::string& channel, const Msg& msg) {
+  const int size = msg.getEncodedSize();
+  if (size < 0) {
+    ++counters_[channel].publish_failures;
+    return false;
+  }
+  encode_buffer_.resize(static_cast<std::size_t>(size));
+  if (msg.encode(encode_buffer_.data(), 0, size) != size) {
+    ++counters_[channel].publish_failures;
+    return false;
+  }
+  return publish_bytes(channel, encode_buffer_.data(), encode_buffer_.size());
+}
+
+template <class Msg>
+void LcmBus::subscribe(const std::string& channel,
+                       std::function<void(const Msg&, const lcm::ReceiveBuffer&)> handler) {
+  add_raw_subscription(channel, [handler = std::move(handler)](const lcm::ReceiveBuffer& rbuf,
+                                                               ChannelCounters& counters) {
+    Msg msg;
+    const int size = static_cast<int>(rbuf.data_size);
+    int used = -1;
+    try {
+      used = msg.decode(rbuf.data, 0, size);
+    } catch (const std::exception&) {
+      used = -1;  // a corrupt (negative) array length makes the generated code resize() throw
+    }
+    if (used < 0 || used != size) {
+      ++counters.decode_failures;
+      return;
+    }
+    ++counters.decoded;
+    handler(msg, rbuf);
+  });
+}
+
+}  // namespace ncs::transport
