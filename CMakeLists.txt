@@ -16,6 +16,8 @@ option(BUILD_TESTING "Build the tests" ON)
 option(NCS_BUILD_BENCH "Build the benchmarks in bench/" ON)
 
 include(GNUInstallDirs)
+# All executables side by side: `ncs run` starts ncs-plant & co. from its own folder.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -4,10 +4,13 @@ add_library(ncs_transport
   src/event_loop.cpp
   src/lcm_bus.cpp
   src/netns.cpp
+  src/translators.cpp
+  src/node.cpp
+  src/node_main.cpp
 )
 add_library(ncs::transport ALIAS ncs_transport)
 target_include_directories(ncs_transport PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_transport
   PUBLIC ncs::msgs PkgConfig::LCM ncs::core
-  PRIVATE ncs::warnings fmt::fmt)
+  PRIVATE ncs::warnings fmt::fmt CLI11::CLI11)

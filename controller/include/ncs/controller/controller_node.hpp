@@ -1,0 +1,27 @@
+// ncs-controller: state feedback on each estimate that arrives, commands over LCM.
+#pragma once
+
+#include "ncs/controller/state_feedback.hpp"
+#include "ncs/transport/node.hpp"
+#include "ncs/transport/node_main.hpp"
+#include "ncs/transport/translators.hpp"
+
+namespace ncs {
+
+class ControllerNode final : public transport::Node {
+ public:
+  explicit ControllerNode(const transport::NodeContext& ctx);
+
+ private:
+  void on_estimate(const ncs::estimate_t& msg);
+
+  const Scenario& s_;
+  transport::LcmBus& bus_;
+  StateFeedbackController controller_;
+  transport::ProcessNode node_;
+  transport::ImpairedPublisher actuation_;
+  std::uint64_t estimates_ = 0, malformed_ = 0;
+  transport::WireSample in_;
+};
+
+}  // namespace ncs

@@ -1,0 +1,71 @@
+// What every ncs-* process shares: the ready/start/stop handshake with the launcher, its
+// heartbeats with counters, and sending over an impaired link in real time.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "ncs/core/impaired_link.hpp"
+#include "ncs/core/scenario.hpp"
+#include "ncs/transport/event_loop.hpp"
+#include "ncs/transport/lcm_bus.hpp"
+
+namespace ncs::transport {
+
+using Counters = std::vector<std::pair<std::string, std::int64_t>>;
+
+/// The life cycle of protocol.hpp for one process.
+class ProcessNode {
+ public:
+  ProcessNode(std::string name, EventLoop& loop, LcmBus& bus);
+
+  /// Called once, when START arrives, with the CLOCK_MONOTONIC time of sample 0 [ns].
+  void on_start(std::function<void(std::int64_t t0_ns)> f) { on_start_ = std::move(f); }
+  /// The counters to report in heartbeats.
+  void counters(std::function<Counters()> f) { counters_ = std::move(f); }
+  /// Starts READY heartbeats: call after every subscription is in place.
+  void ready();
+  /// Reports DONE with the final counters and stops the loop.
+  void finish();
+  bool running() const;
+
+ private:
+  void beat();
+
+  std::string name_;
+  EventLoop& loop_;
+  LcmBus& bus_;
+  std::int8_t state_;
+  std::function<void(std::int64_t)> on_start_;
+  std::function<Counters()> counters_;
+};
+
+/// Sends messages over one link of the scenario, impaired at the sender: each copy is
+/// published at its delivery time (an event-loop timer), sent_ns stays the send time.
+class ImpairedPublisher {
+ public:
+  ImpairedPublisher(LcmBus& bus, EventLoop& loop, const LinkConfig& link, std::uint64_t seed);
+
+  template <class Msg>
+  void send(Msg msg, std::int64_t now_ns) {
+    msg.sent_ns = now_ns;
+    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(msg.getEncodedSize()));
+    msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    send_bytes(std::move(bytes), now_ns);
+  }
+  const LinkCounters& link_counters() const { return link_.counters(); }
+  /// "link.NAME.sent" ... for heartbeats.
+  void append_counters(Counters& out) const;
+
+ private:
+  void send_bytes(std::vector<std::uint8_t> bytes, std::int64_t now_ns);
+
+  LcmBus& bus_;
+  EventLoop& loop_;
+  std::string name_, channel_;
+  ImpairedLink link_;
+};
+
+}  // namespace ncs::transport

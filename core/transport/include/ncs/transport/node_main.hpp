@@ -1,0 +1,37 @@
+// The shared main() of every ncs-* process: parses --scenario/--lcm-url/--seed, loads and
+// designs the scenario, builds the node and runs its event loop.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+
+#include "ncs/core/system_design.hpp"
+#include "ncs/transport/event_loop.hpp"
+#include "ncs/transport/lcm_bus.hpp"
+
+namespace ncs::transport {
+
+struct NodeContext {
+  const Scenario& scenario;
+  const SystemDesign& design;
+  std::uint64_t seed;
+  EventLoop& loop;
+  LcmBus& bus;
+};
+
+/// A process's logic; it lives for the duration of the event loop.
+class Node {
+ public:
+  virtual ~Node() = default;
+};
+
+using NodeFactory = std::function<std::unique_ptr<Node>(const NodeContext&)>;
+
+/// Exit codes: 0 done, 2 bad scenario or design, 3 runtime failure (message on stderr).
+int node_main(int argc, char** argv, const char* name, const NodeFactory& make);
+
+/// Sum of decode failures over every channel the bus subscribed to.
+std::int64_t decode_failures(const LcmBus& bus);
+
+}  // namespace ncs::transport

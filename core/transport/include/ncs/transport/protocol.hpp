@@ -1,0 +1,31 @@
+// The run protocol every process speaks over LCM: channel names, the ready handshake and
+// the counters each process reports.
+#pragma once
+
+#include <cstdint>
+
+namespace ncs::transport {
+
+// Evaluation and control channels (the loop's own channels come from [links.NAME].channel).
+inline constexpr const char* kTruthChannel = "NCS_TRUTH";          // truth_t, plant → scoring
+inline constexpr const char* kResidualChannel = "NCS_RESIDUAL";    // residual_t, estimator →
+inline constexpr const char* kHeartbeatChannel = "NCS_HEARTBEAT";  // heartbeat_t, all → launcher
+inline constexpr const char* kControlChannel = "NCS_CONTROL";      // control_t, launcher → all
+
+// Handshake, with every step repeated until acknowledged (LCM is UDP):
+//  1. each process publishes heartbeat READY every kHeartbeatPeriodNs once it has subscribed;
+//  2. the launcher, once all are READY, publishes control START{t0_ns} every
+//     kHeartbeatPeriodNs until every process reports RUNNING; t0 is at least
+//     kStartLeadNs ahead, so sample 0 happens at the same instant for all;
+//  3. the plant takes samples k = 0..N at t0 + k·Ts and then reports DONE;
+//  4. the launcher publishes STOP; each process reports DONE with its final counters and
+//     exits 0. A process also stops cleanly on SIGINT/SIGTERM.
+inline constexpr std::int64_t kHeartbeatPeriodNs = 100'000'000;  // 100 ms
+inline constexpr std::int64_t kStartLeadNs = 200'000'000;        // 200 ms
+
+// Process names, as in heartbeat_t.process and as executables "ncs-<name>".
+inline constexpr const char* kPlant = "plant";
+inline constexpr const char* kEstimator = "estimator";
+inline constexpr const char* kController = "controller";
+
+}  // namespace ncs::transport

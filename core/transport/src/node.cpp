@@ -1,0 +1,93 @@
+#include "ncs/transport/node.hpp"
+
+#include <unistd.h>
+
+#include <memory>
+#include <ncs/control_t.hpp>
+#include <ncs/heartbeat_t.hpp>
+
+#include "ncs/transport/protocol.hpp"
+
+namespace ncs::transport {
+
+ProcessNode::ProcessNode(std::string name, EventLoop& loop, LcmBus& bus)
+    : name_(std::move(name)), loop_(loop), bus_(bus), state_(ncs::heartbeat_t::STARTING) {
+  bus_.subscribe<ncs::control_t>(
+      kControlChannel, [this](const ncs::control_t& c, const lcm::ReceiveBuffer&) {
+        if (c.command == ncs::control_t::START && state_ == ncs::heartbeat_t::READY) {
+          state_ = ncs::heartbeat_t::RUNNING;
+          beat();  // acknowledge at once, so the launcher stops repeating START
+          if (on_start_) on_start_(c.t0_ns);
+        } else if (c.command == ncs::control_t::STOP) {
+          finish();
+        }
+      });
+}
+
+bool ProcessNode::running() const { return state_ == ncs::heartbeat_t::RUNNING; }
+
+void ProcessNode::ready() {
+  state_ = ncs::heartbeat_t::READY;
+  beat();
+  loop_.add_periodic(monotonic_ns() + kHeartbeatPeriodNs, kHeartbeatPeriodNs,
+                     [this](std::uint64_t) { beat(); });
+}
+
+void ProcessNode::finish() {
+  if (state_ == ncs::heartbeat_t::DONE) return;
+  state_ = ncs::heartbeat_t::DONE;
+  beat();
+  loop_.stop();
+}
+
+void ProcessNode::beat() {
+  ncs::heartbeat_t hb;
+  hb.process = name_;
+  hb.pid = static_cast<std::int32_t>(::getpid());
+  hb.state = state_;
+  hb.sent_ns = monotonic_ns();
+  if (counters_) {
+    for (const auto& [name, value] : counters_()) {
+      hb.counter_name.push_back(name);
+      hb.counter.push_back(value);
+    }
+  }
+  hb.ncounters = static_cast<std::int16_t>(hb.counter.size());
+  bus_.publish(kHeartbeatChannel, hb);
+}
+
+ImpairedPublisher::ImpairedPublisher(LcmBus& bus, EventLoop& loop, const LinkConfig& link,
+                                     std::uint64_t seed)
+    : bus_(bus),
+      loop_(loop),
+      name_(link.name),
+      channel_(link.channel),
+      link_(link.impair, seed, link.name) {}
+
+void ImpairedPublisher::send_bytes(std::vector<std::uint8_t> bytes, std::int64_t now_ns) {
+  const auto d = link_.offer(now_ns, bytes.size());
+  if (d.copies == 0) return;
+  auto shared = std::make_shared<std::vector<std::uint8_t>>(std::move(bytes));
+  for (int c = 0; c < d.copies; ++c) {
+    const std::int64_t at = d.delivery_ns[static_cast<std::size_t>(c)];
+    if (at <= now_ns) {
+      bus_.publish_bytes(channel_, shared->data(), shared->size());
+    } else {
+      loop_.add_timer_at(
+          at, [this, shared] { bus_.publish_bytes(channel_, shared->data(), shared->size()); });
+    }
+  }
+}
+
+void ImpairedPublisher::append_counters(Counters& out) const {
+  const auto& c = link_.counters();
+  const std::string p = "link." + name_ + ".";
+  out.emplace_back(p + "sent", static_cast<std::int64_t>(c.sent));
+  out.emplace_back(p + "delivered", static_cast<std::int64_t>(c.delivered));
+  out.emplace_back(p + "dropped", static_cast<std::int64_t>(c.dropped));
+  out.emplace_back(p + "duplicated", static_cast<std::int64_t>(c.duplicated));
+  out.emplace_back(p + "reordered", static_cast<std::int64_t>(c.reordered));
+  out.emplace_back(p + "late", static_cast<std::int64_t>(c.late));
+}
+
+}  // namespace ncs::transport

@@ -1,0 +1,52 @@
+#include "ncs/transport/node_main.hpp"
+
+#include <fmt/format.h>
+
+#include <CLI/CLI.hpp>
+#include <iostream>
+#include <optional>
+
+namespace ncs::transport {
+
+std::int64_t decode_failures(const LcmBus& bus) {
+  std::int64_t total = 0;
+  for (const auto& [channel, c] : bus.all_counters())
+    total += static_cast<std::int64_t>(c.decode_failures);
+  return total;
+}
+
+int node_main(int argc, char** argv, const char* name, const NodeFactory& make) {
+  const std::string prog = fmt::format("ncs-{}", name);
+  CLI::App app{prog +
+               ": one process of an ncs-testbed scenario (started by `ncs run`, or by hand)"};
+  std::string scenario_path, url = LcmBus::kDefaultUrl;
+  std::optional<std::uint64_t> seed;
+  app.add_option("--scenario", scenario_path, "Scenario TOML file")->required();
+  app.add_option("--lcm-url", url, "LCM URL")->capture_default_str();
+  app.add_option("--seed", seed, "Random seed (default: the scenario's)");
+  CLI11_PARSE(app, argc, argv);
+
+  Scenario s;
+  SystemDesign d;
+  try {
+    s = load_scenario_file(scenario_path);
+    d = design_system(s);
+  } catch (const std::exception& e) {
+    std::cerr << prog << ": " << e.what() << '\n';
+    return 2;
+  }
+  try {
+    EventLoop loop;
+    LcmBus bus(url);
+    bus.attach(loop);
+    const NodeContext ctx{s, d, seed.value_or(s.seed), loop, bus};
+    const auto node = make(ctx);
+    loop.run();
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << prog << ": " << e.what() << '\n';
+    return 3;
+  }
+}
+
+}  // namespace ncs::transport

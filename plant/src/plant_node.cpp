@@ -1,0 +1,77 @@
+#include "ncs/plant/plant_node.hpp"
+
+#include "ncs/transport/protocol.hpp"
+#include "ncs/transport/translators.hpp"
+
+namespace ncs {
+
+PlantNode::PlantNode(const transport::NodeContext& c)
+    : s_(c.scenario),
+      loop_(c.loop),
+      bus_(c.bus),
+      sim_(c.scenario.model, c.scenario.plant, c.seed),
+      node_(transport::kPlant, c.loop, c.bus),
+      sensor_(c.bus, c.loop, c.scenario.links.sensor, c.seed) {
+  bus_.subscribe<ncs::actuation_t>(
+      s_.links.actuation.channel,
+      [this](const ncs::actuation_t& m, const lcm::ReceiveBuffer&) { on_actuation(m); });
+  node_.on_start([this](std::int64_t t0) { start(t0); });
+  node_.counters([this] {
+    const auto& pc = sim_.counters();
+    transport::Counters out{
+        {"samples", static_cast<std::int64_t>(samples_)},
+        {"deadline_misses", static_cast<std::int64_t>(deadline_misses_)},
+        {"commands_applied", static_cast<std::int64_t>(pc.applied)},
+        {"commands_stale", static_cast<std::int64_t>(pc.stale + early_commands_)},
+        {"commands_malformed", static_cast<std::int64_t>(pc.malformed + malformed_)},
+        {"safe_input", static_cast<std::int64_t>(pc.safe_input)},
+        {"decode_failures", transport::decode_failures(bus_)}};
+    sensor_.append_counters(out);
+    return out;
+  });
+  node_.ready();
+}
+
+void PlantNode::start(std::int64_t t0_ns) {
+  t0_ns_ = t0_ns;
+  // Sample k at t0 + k·Ts on absolute deadlines; a late callback reports the periods it
+  // missed, and those samples are taken at once (late) and counted.
+  loop_.add_periodic(t0_ns, sim_.period_ns(), [this](std::uint64_t missed) { tick(missed); });
+}
+
+void PlantNode::tick(std::uint64_t missed) {
+  deadline_misses_ += missed;
+  for (std::uint64_t i = 0; i <= missed && node_.running(); ++i) take_sample();
+}
+
+void PlantNode::take_sample() {
+  const std::int64_t t_k = static_cast<std::int64_t>(samples_) * sim_.period_ns();
+  sim_.advance_to(t_k);
+  const Measurement& meas = sim_.sample();
+  const std::int64_t now = transport::monotonic_ns();
+  sensor_.send(transport::to_sensor(meas.header, meas.y, meas.u_applied, now), now);
+  bus_.publish(transport::kTruthChannel,
+               transport::to_truth(meas.header, sim_.state(), meas.u_applied, now));
+  ++samples_;
+  // Sample N closes the interval of sample N − 1 (as in ncs sim), then the plant is done.
+  if (samples_ > s_.samples()) node_.finish();
+}
+
+void PlantNode::on_actuation(const ncs::actuation_t& msg) {
+  if (!transport::from_wire(msg, s_.model->m(), in_)) {
+    ++malformed_;
+    return;
+  }
+  if (!node_.running() || samples_ == 0) {
+    ++early_commands_;  // from a previous run, or before sample 0: no sample to answer
+    return;
+  }
+  // Integrate up to the arrival, but never past the next sample instant: that sample's
+  // deadline callback may simply not have run yet.
+  const std::int64_t next_sample = static_cast<std::int64_t>(samples_) * sim_.period_ns();
+  const std::int64_t now = std::min(transport::monotonic_ns() - t0_ns_, next_sample);
+  if (now > sim_.time_ns()) sim_.advance_to(now);
+  sim_.apply_command(in_.header.k, in_.a);
+}
+
+}  // namespace ncs

@@ -1,0 +1,87 @@
+// LCM translators: round trips, and malformed messages refused instead of trusted.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "ncs/transport/translators.hpp"
+
+using namespace ncs;
+using namespace ncs::transport;
+
+namespace {
+
+SampleHeader header(std::uint64_t k) {
+  SampleHeader h;
+  h.k = k;
+  h.t_ns = static_cast<std::int64_t>(k) * 10'000'000;
+  h.flags = kFlagSaturated;
+  return h;
+}
+
+// Encode and decode through the wire bytes, as a receiver sees them.
+template <class Msg>
+Msg through_wire(const Msg& in) {
+  std::vector<std::uint8_t> buf(static_cast<std::size_t>(in.getEncodedSize()));
+  EXPECT_EQ(in.encode(buf.data(), 0, static_cast<int>(buf.size())), static_cast<int>(buf.size()));
+  Msg out;
+  EXPECT_EQ(out.decode(buf.data(), 0, static_cast<int>(buf.size())), static_cast<int>(buf.size()));
+  return out;
+}
+
+}  // namespace
+
+TEST(Translators, SensorRoundTrip) {
+  const Vector y{{0.1, -0.2}}, u{{3.0}};
+  const auto msg = through_wire(to_sensor(header(42), y, u, 123));
+  WireSample s;
+  ASSERT_TRUE(from_wire(msg, 2, 1, s));
+  EXPECT_EQ(s.header.k, 42u);
+  EXPECT_EQ(s.header.t_ns, 420'000'000);
+  EXPECT_EQ(s.header.flags, kFlagSaturated);
+  EXPECT_EQ(s.sent_ns, 123);
+  EXPECT_EQ(s.a, y);
+  EXPECT_EQ(s.b, u);
+}
+
+TEST(Translators, EstimateActuationTruthRoundTrip) {
+  const Vector x{{1.0, 2.0, 3.0, 4.0}}, u{{-1.5}};
+  WireSample s;
+  ASSERT_TRUE(from_wire(through_wire(to_estimate(header(7), x, 1)), 4, s));
+  EXPECT_EQ(s.a, x);
+  ASSERT_TRUE(from_wire(through_wire(to_actuation(header(8), u, 2)), 1, s));
+  EXPECT_EQ(s.a, u);
+  EXPECT_EQ(s.header.k, 8u);
+  ASSERT_TRUE(from_wire(through_wire(to_truth(header(9), x, u, 3)), 4, 1, s));
+  EXPECT_EQ(s.a, x);
+  EXPECT_EQ(s.b, u);
+}
+
+TEST(Translators, WrongSizesAreMalformed) {
+  const Vector y{{0.1, -0.2}}, u{{3.0}};
+  WireSample s;
+  EXPECT_FALSE(from_wire(to_sensor(header(1), y, u, 0), 3, 1, s));  // a 3-output plant
+  EXPECT_FALSE(from_wire(to_sensor(header(1), y, u, 0), 2, 2, s));
+  EXPECT_FALSE(from_wire(to_actuation(header(1), y, 0), 1, s));
+  auto lying = to_sensor(header(1), y, u, 0);
+  lying.ny = 5;  // the length field disagrees with the array
+  EXPECT_FALSE(from_wire(lying, 5, 1, s));
+}
+
+TEST(Translators, NonFiniteValuesAndNegativeIndicesAreMalformed) {
+  WireSample s;
+  EXPECT_FALSE(from_wire(to_actuation(header(1), Vector{{std::nan("")}}, 0), 1, s));
+  EXPECT_FALSE(from_wire(to_estimate(header(1), Vector{{INFINITY, 0.0}}, 0), 2, s));
+  auto neg = to_actuation(header(1), Vector{{1.0}}, 0);
+  neg.k = -3;
+  EXPECT_FALSE(from_wire(neg, 1, s));
+}
+
+TEST(Translators, ResidualCarriesEveryDetector) {
+  const auto m = through_wire(
+      to_residual(header(5), 2.5, {{"chi2", 2.5, 9.21, false}, {"cusum", 6.0, 5.8, true}}, 9));
+  ASSERT_EQ(m.ndet, 2);
+  EXPECT_EQ(m.detector[1], "cusum");
+  EXPECT_TRUE(m.alarm[1]);
+  EXPECT_DOUBLE_EQ(m.threshold[0], 9.21);
+  EXPECT_DOUBLE_EQ(m.z, 2.5);
+}
