@@ -2,13 +2,16 @@
 
 #include <fmt/format.h>
 #include <fmt/ostream.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <optional>
 
 #include "ncs/core/slicot.hpp"
 #include "ncs/launch/design_report.hpp"
+#include "ncs/launch/run.hpp"
 #include "ncs/launch/simulation.hpp"
 
 namespace ncs {
@@ -39,7 +42,7 @@ std::optional<Prepared> prepare(const std::string& path, const char* command, st
 }
 
 void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Result& r,
-                 const std::string& dir) {
+                 const std::string& dir, const std::string& extra_files = "") {
   fmt::print(out, "{}: {} samples, {}, cost {:.6g}\n", s.name, r.samples,
              r.stable ? "stable" : "UNSTABLE (" + r.unstable_reason + ")", r.cost);
   fmt::print(out, "  rms estimation error [{:.4g}]\n", fmt::join(r.rms_estimation_error, ", "));
@@ -52,7 +55,8 @@ void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Resul
   } else {
     for (const auto& f : r.failures) fmt::print(out, "  expectation FAILED: {}\n", f);
   }
-  if (!dir.empty()) fmt::print(out, "  wrote {}/summary.json and {}/timeseries.csv\n", dir, dir);
+  if (!dir.empty())
+    fmt::print(out, "  wrote {}/summary.json{} and {}/timeseries.csv\n", dir, extra_files, dir);
 }
 
 }  // namespace
@@ -105,6 +109,100 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
     return r.score.passed() ? kExitOk : kExitExpectationFailed;
   } catch (const std::exception& e) {
     fmt::print(err, "ncs sim: {}\n", e.what());
+    return kExitRuntimeError;
+  }
+}
+
+int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
+  const auto p = prepare(cmd.scenario, "run", err);
+  if (!p) return kExitBadInput;
+  const Scenario& s = p->scenario;
+  const SystemDesign& d = p->design;
+  namespace fs = std::filesystem;
+  try {
+    // Before any LCM instance, thread or child: the children inherit the namespace.
+    const NetworkIsolation isolation = isolate_network();
+    fmt::print(err, "ncs run: network isolation: {}\n", describe(isolation));
+
+    const std::string dir = cmd.out_dir.empty() ? "runs/" + s.name : cmd.out_dir;
+    fs::create_directories(dir);
+    const std::string scenario_copy = fs::absolute(fs::path(dir) / "scenario.toml").string();
+    if (cmd.scenario.empty()) {
+      std::ofstream f(scenario_copy, std::ios::binary);
+      f << default_scenario_text();
+      if (!f) throw std::runtime_error("cannot write " + scenario_copy);
+    } else if (!fs::exists(scenario_copy) ||
+               !fs::equivalent(fs::absolute(cmd.scenario), scenario_copy)) {
+      fs::copy_file(cmd.scenario, scenario_copy, fs::copy_options::overwrite_existing);
+    }
+
+    std::ofstream csv(dir + "/timeseries.csv", std::ios::binary);
+    if (!csv) throw std::runtime_error("cannot write " + dir + "/timeseries.csv");
+    RunOptions opt;
+    // The children read the launcher's own copy (or the default), by absolute path.
+    opt.scenario_path = cmd.scenario.empty() ? scenario_copy : fs::absolute(cmd.scenario).string();
+    opt.bin_dir = cmd.bin_dir;
+    opt.lcm_url = cmd.lcm_url;
+    opt.event_log = dir + "/events.lcmlog";
+    opt.timeseries_csv = &csv;
+    opt.progress = !cmd.quiet;
+    for (const auto& k : cmd.kill) {
+      const auto at = k.find('@');
+      const std::string name = k.substr(0, at);
+      char* end = nullptr;
+      const double t = at == std::string::npos ? -1.0 : std::strtod(k.c_str() + at + 1, &end);
+      if (!(name == "plant" || name == "estimator" || name == "controller") || !(t >= 0.0) ||
+          end == nullptr || *end != '\0') {
+        fmt::print(
+            err,
+            "ncs run: --kill wants PROCESS@SECONDS (plant, estimator or controller), got '{}'\n",
+            k);
+        return kExitBadInput;
+      }
+      opt.kill_at.emplace_back(name, t);
+    }
+    opt.progress_in_place = &err == &std::cerr && ::isatty(STDERR_FILENO) == 1;
+    const RunResult r = run_processes(s, d, opt, err);
+    csv.close();
+    if (!r.started) {
+      std::error_code ec;
+      fs::remove(dir + "/timeseries.csv", ec);
+      fmt::print(err, "ncs run: the run did not start; nothing scored{}\n",
+                 r.events_logged > 0 ? " (what was seen is in " + dir + "/events.lcmlog)" : "");
+      return kExitRuntimeError;
+    }
+    if (!csv) throw std::runtime_error("writing " + dir + "/timeseries.csv failed");
+
+    nlohmann::json summary = RunEvaluator::to_json(r.score);
+    summary["scenario"] = s.name;
+    summary["source"] = s.source;
+    summary["seed"] = s.seed;
+    summary["mode"] = "run";
+    summary["duration_s"] = s.duration_s;
+    summary["Ts"] = s.plant.Ts;
+    summary["thresholds"] = detector_thresholds(s);
+    summary["links"] = r.links;
+    summary["end_to_end_latency_us"] = r.end_to_end_latency_us;
+    summary["counters"] = r.counters;
+    summary["deadline_misses"] = r.deadline_misses;
+    summary["processes"] = r.processes;
+    summary["network_isolation"] = describe(isolation);
+    summary["events_logged"] = r.events_logged;
+    summary["errors"] = r.errors;
+    summary["wall_time_s"] = r.wall_time_s;
+    std::ofstream js(dir + "/summary.json", std::ios::binary);
+    js << summary.dump(2) << '\n';
+    if (!js) throw std::runtime_error("writing " + dir + "/summary.json failed");
+    if (!cmd.quiet) print_score(out, s, r.score, dir, ", " + dir + "/events.lcmlog");
+    if (!r.errors.empty()) {
+      fmt::print(err, "ncs run: FAILED ({}): {}\n",
+                 r.errors.size() == 1 ? "1 error" : fmt::format("{} errors", r.errors.size()),
+                 fmt::join(r.errors, "; "));
+      return kExitRuntimeError;
+    }
+    return r.score.passed() ? kExitOk : kExitExpectationFailed;
+  } catch (const std::exception& e) {
+    fmt::print(err, "ncs run: {}\n", e.what());
     return kExitRuntimeError;
   }
 }

@@ -1,4 +1,4 @@
-// The `ncs` command: design, sim.
+// The `ncs` command: design, sim, run.
 #include <CLI/CLI.hpp>
 #include <iostream>
 
@@ -22,10 +22,23 @@ int main(int argc, char** argv) {
   s->add_option("--out", sim.out_dir, "Run directory (default: runs/<scenario name>)");
   s->add_flag("--quiet,-q", sim.quiet, "Print nothing on success");
 
+  ncs::RunCommand run;
+  auto* r =
+      app.add_subcommand("run", "Run a scenario as separate processes over LCM, in real time");
+  r->add_option("scenario", run.scenario, "Scenario TOML file (default: built-in cart-pole)");
+  r->add_option("--out", run.out_dir, "Run directory (default: runs/<scenario name>)");
+  r->add_option("--lcm-url", run.lcm_url, "LCM URL for every process (default: host-only udpm)");
+  r->add_option("--bin-dir", run.bin_dir,
+                "Directory of ncs-plant, ncs-estimator, ncs-controller (default: next to ncs)");
+  r->add_flag("--quiet,-q", run.quiet, "Print nothing on success, no progress line");
+  r->add_option("--kill", run.kill, "Fault injection: SIGKILL PROCESS at SECONDS into the run")
+      ->type_name("PROCESS@SECONDS");
+
   CLI11_PARSE(app, argc, argv);
   if (*seed_opt) sim.seed = seed;
   try {
     if (*d) return ncs::run_design(design, std::cout, std::cerr);
+    if (*r) return ncs::run_run(run, std::cout, std::cerr);
     return ncs::run_sim(sim, std::cout, std::cerr);
   } catch (const std::exception& e) {
     std::cerr << "ncs: " << e.what() << '\n';

@@ -54,7 +54,7 @@ void PlantNode::take_sample() {
                transport::to_truth(meas.header, sim_.state(), meas.u_applied, now));
   ++samples_;
   // Sample N closes the interval of sample N − 1 (as in ncs sim), then the plant is done.
-  if (samples_ > s_.samples()) node_.finish();
+  if (samples_ > s_.samples()) node_.report_done();
 }
 
 void PlantNode::on_actuation(const ncs::actuation_t& msg) {

@@ -65,8 +65,10 @@ void LcmBus::add_raw_subscription(
   sub->bus = this;
   sub->counters = &counters_[channel];
   sub->deliver = std::move(deliver);
-  if (lcm_.subscribeFunction(channel, &LcmBus::on_raw, sub.get()) == nullptr)
+  lcm::Subscription* s = lcm_.subscribeFunction(channel, &LcmBus::on_raw, sub.get());
+  if (s == nullptr)
     throw std::runtime_error(fmt::format("LCM: cannot subscribe to '{}' on '{}'", channel, url_));
+  s->setQueueCapacity(kSubscriptionQueueCapacity);
   subscriptions_.push_back(std::move(sub));
 }
 

@@ -33,8 +33,12 @@ void ProcessNode::ready() {
                      [this](std::uint64_t) { beat(); });
 }
 
+void ProcessNode::report_done() {
+  state_ = ncs::heartbeat_t::DONE;
+  beat();
+}
+
 void ProcessNode::finish() {
-  if (state_ == ncs::heartbeat_t::DONE) return;
   state_ = ncs::heartbeat_t::DONE;
   beat();
   loop_.stop();

@@ -5,6 +5,7 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <vector>
 
 namespace ncs {
 
@@ -29,5 +30,18 @@ struct SimCommand {
   bool quiet = false;
 };
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err);
+
+struct RunCommand {
+  std::string scenario;  ///< empty: the built-in default
+  std::string out_dir;   ///< empty: runs/<scenario name>
+  std::string lcm_url;   ///< empty: LcmBus::kDefaultUrl
+  std::string bin_dir;   ///< where the ncs-* executables are (empty: next to this executable)
+  bool quiet = false;    ///< no score and no progress line
+  std::vector<std::string> kill;  ///< fault injection, each "NAME@SECONDS"
+};
+/// Separate processes over LCM in real time, in a private network namespace; writes
+/// summary.json, timeseries.csv, events.lcmlog and scenario.toml into the run directory.
+/// kExitRuntimeError when a process fails to start, dies or the network cannot be isolated.
+int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err);
 
 }  // namespace ncs

@@ -33,6 +33,9 @@ class LcmBus {
  public:
   /// Host-only multicast (TTL 0); on one host it needs 224.0.0.0/4 routed to a multicast lo.
   static constexpr const char* kDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
+  /// LCM drops, without telling anyone, what arrives while a subscription's queue (30 by
+  /// default) is full; a 100 ms scheduling stall at 500 messages/s needs 50.
+  static constexpr int kSubscriptionQueueCapacity = 4096;
 
   /// Throws std::runtime_error naming the URL when LCM cannot start (e.g. no multicast route).
   explicit LcmBus(const std::string& url = kDefaultUrl);

@@ -27,7 +27,10 @@ class ProcessNode {
   void counters(std::function<Counters()> f) { counters_ = std::move(f); }
   /// Starts READY heartbeats: call after every subscription is in place.
   void ready();
-  /// Reports DONE with the final counters and stops the loop.
+  /// Reports DONE (the plant, after its last sample) but keeps serving until STOP, so
+  /// late messages are still counted.
+  void report_done();
+  /// Reports DONE with the final counters and stops the loop (on STOP).
   void finish();
   bool running() const;
 

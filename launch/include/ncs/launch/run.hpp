@@ -1,0 +1,79 @@
+// `ncs run`: plant, estimator and controller as separate processes over LCM, in real time,
+// inside a private network namespace; the launcher records every channel and scores the run.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "ncs/launch/evaluation.hpp"
+
+namespace ncs {
+
+/// How the launcher keeps LCM traffic off the host network.
+enum class NetworkIsolation {
+  kNetworkNamespace,  ///< root: unshare(CLONE_NEWNET)
+  kUserNamespace,     ///< unprivileged: unshare(CLONE_NEWUSER), then CLONE_NEWNET inside it
+};
+
+/// Human-readable name of `isolation`, for the "ncs run: network isolation: ..." line.
+const char* describe(NetworkIsolation isolation);
+
+/// Moves the calling process into a private network namespace with only a multicast
+/// loopback: a plain network namespace when it can (root), otherwise an unprivileged user and
+/// network namespace. Must be called while single-threaded, before any LCM instance, thread or
+/// child exists (children inherit the namespace). Throws std::runtime_error saying why each
+/// way failed; it never leaves the process on the host network without saying so.
+NetworkIsolation isolate_network();
+
+/// One line of /proc/self/{uid,gid}_map mapping `outside_id` to root inside: "0 <id> 1\n".
+std::string id_map_line(std::uint64_t outside_id);
+
+/// argv of one process: exe --scenario FILE --lcm-url URL (exe is argv[0]).
+std::vector<std::string> process_argv(const std::string& exe, const std::string& scenario_path,
+                                      const std::string& lcm_url);
+
+/// Directory of the running executable (/proc/self/exe), where the ncs-* executables live.
+std::string executable_directory();
+
+struct RunOptions {
+  std::string scenario_path;  ///< absolute path of the scenario file given to the children
+  std::string bin_dir;        ///< where ncs-<name> live (empty: executable_directory())
+  std::string lcm_url;        ///< empty: LcmBus::kDefaultUrl
+  std::string event_log;      ///< LCM event log path (empty: none)
+  std::ostream* timeseries_csv = nullptr;
+  std::int64_t ready_timeout_ns = 10'000'000'000;
+  std::int64_t stop_grace_ns = 2'000'000'000;  ///< after STOP, before SIGTERM
+  std::int64_t term_grace_ns = 1'000'000'000;  ///< after SIGTERM, before SIGKILL
+  bool progress = true;                        ///< live progress line on `err`
+  bool progress_in_place = false;              ///< err is a terminal: rewrite the line with '\r'
+  /// Fault injection: SIGKILL process `first` at run time `second` [s] after t0.
+  std::vector<std::pair<std::string, double>> kill_at;
+};
+
+struct RunResult {
+  bool started = false;  ///< START was acknowledged by every process (else nothing is scored)
+  RunEvaluator::Result score;
+  nlohmann::json links;                  ///< name → counters (DONE heartbeats) and latency
+  nlohmann::json end_to_end_latency_us;  ///< sensor sample → actuation received for it
+  nlohmann::json processes;              ///< name → {exit_code, signal, counters, done}
+  nlohmann::json counters;               ///< like ncs sim's "counters", from the heartbeats
+  std::uint64_t deadline_misses = 0;
+  std::uint64_t events_logged = 0;
+  double wall_time_s = 0.0;
+  /// Everything that makes the run fail regardless of expectations, each already printed
+  /// on `err` as "ncs run: ...": a process that did not start, was never READY, exited
+  /// unexpectedly, or the plant that never reported DONE.
+  std::vector<std::string> errors;
+};
+
+/// Starts the processes, runs the handshake and the scenario in real time, stops them and
+/// scores the run. Call isolate_network() first. Never leaves a child running; throws only
+/// when the launcher itself cannot work (LCM, the log file), after stopping the children.
+RunResult run_processes(const Scenario& scenario, const SystemDesign& design,
+                        const RunOptions& options, std::ostream& err);
+
+}  // namespace ncs

@@ -1,0 +1,768 @@
+// run_processes: spawn, handshake, run in real time, record, stop, score.
+#include "ncs/launch/run.hpp"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <fmt/ostream.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/syscall.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <lcm/lcm-cpp.hpp>
+#include <memory>
+#include <ncs/actuation_t.hpp>
+#include <ncs/control_t.hpp>
+#include <ncs/estimate_t.hpp>
+#include <ncs/heartbeat_t.hpp>
+#include <ncs/residual_t.hpp>
+#include <ncs/sensor_t.hpp>
+#include <ncs/truth_t.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string_view>
+
+#include "ncs/estimator/estimator.hpp"
+#include "ncs/launch/simulation.hpp"
+#include "ncs/transport/event_loop.hpp"
+#include "ncs/transport/file_descriptor.hpp"
+#include "ncs/transport/lcm_bus.hpp"
+#include "ncs/transport/protocol.hpp"
+
+namespace ncs {
+
+using transport::FileDescriptor;
+using transport::monotonic_ns;
+
+std::vector<std::string> process_argv(const std::string& exe, const std::string& scenario_path,
+                                      const std::string& lcm_url) {
+  return {exe, "--scenario", scenario_path, "--lcm-url", lcm_url};
+}
+
+std::string executable_directory() {
+  std::error_code ec;
+  const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) throw std::runtime_error("cannot read /proc/self/exe: " + ec.message());
+  return self.parent_path().string();
+}
+
+namespace {
+
+// Slack on top of the links' delays while the last sample drains out [ns].
+constexpr std::int64_t kDrainMarginNs = 200'000'000;
+
+constexpr std::int64_t kRunOverrunNs = 3'000'000'000;  // after t0 + duration: plant is late
+
+const char* state_name(std::int8_t state) {
+  switch (state) {
+    case heartbeat_t::STARTING:
+      return "STARTING";
+    case heartbeat_t::READY:
+      return "READY";
+    case heartbeat_t::RUNNING:
+      return "RUNNING";
+    case heartbeat_t::DONE:
+      return "DONE";
+    default:
+      return "?";
+  }
+}
+
+struct Child {
+  std::string name;
+  std::string exe;
+  pid_t pid = -1;
+  FileDescriptor pidfd, out, err;
+  std::string out_buf, err_buf;
+  bool spawned = false;  // exec succeeded
+  bool exited = false;   // collected by waitpid, or never started
+  int status = 0;
+  std::int8_t state = -1;  // last heartbeat state, -1: none yet
+  bool ready = false, running = false, done = false;
+  std::map<std::string, std::int64_t> counters;
+};
+
+std::string describe_status(int status) {
+  if (WIFSIGNALED(status)) return fmt::format("signal {}", WTERMSIG(status));
+  if (WIFEXITED(status)) return fmt::format("exit code {}", WEXITSTATUS(status));
+  return "unknown status";
+}
+
+// What the launcher saw of sample k.
+struct SampleData {
+  bool truth = false, estimated = false, measured = false, residual = false;
+  Vector x, u_applied, x_hat, y;
+  std::vector<double> stat;
+  std::vector<bool> alarm;
+};
+
+Vector to_vector(const std::vector<double>& v) {
+  Vector out(static_cast<Eigen::Index>(v.size()));
+  for (std::size_t i = 0; i < v.size(); ++i) out(static_cast<Eigen::Index>(i)) = v[i];
+  return out;
+}
+
+void append(std::string& line, const Vector& v) {
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    fmt::format_to(std::back_inserter(line), ",{:.10g}", v(i));
+}
+
+class Launcher {
+ public:
+  Launcher(const Scenario& s, const SystemDesign& d, const RunOptions& opt, std::ostream& err)
+      : s_(s),
+        d_(d),
+        opt_(opt),
+        err_(err),
+        loop_(transport::EventLoop::Options{true, [this](int signo) { on_signal(signo); }}),
+        N_(s.samples()),
+        samples_(N_ + 1) {
+    const Estimator estimator(s, d);  // only for the detector names, in the monitor's order
+    for (const auto& det : estimator.monitor().detectors()) names_.push_back(det->name());
+    url_ = opt.lcm_url.empty() ? transport::LcmBus::kDefaultUrl : opt.lcm_url;
+    bin_dir_ = opt.bin_dir.empty() ? executable_directory() : opt.bin_dir;
+    for (const char* name : {transport::kPlant, transport::kEstimator, transport::kController}) {
+      Child c;
+      c.name = name;
+      c.exe = (std::filesystem::path(bin_dir_) / (std::string("ncs-") + name)).string();
+      children_.push_back(std::move(c));
+    }
+  }
+
+  RunResult run();
+
+ private:
+  enum class Phase { kWaitingReady, kStarting, kRunning, kStopping, kFinished };
+
+  void fail(std::string message) {
+    clear_progress();
+    fmt::print(err_, "ncs run: {}\n", message);
+    result_.errors.push_back(std::move(message));
+  }
+  double run_time_s(std::int64_t now) const {
+    return t0_ns_ ? static_cast<double>(now - *t0_ns_) * 1e-9 : 0.0;
+  }
+  Child* find(const std::string& name) {
+    for (auto& c : children_)
+      if (c.name == name) return &c;
+    return nullptr;
+  }
+  bool all(bool Child::*flag) const {
+    for (const auto& c : children_)
+      if (!(c.*flag)) return false;
+    return true;
+  }
+  std::string missing(bool Child::*flag) const {
+    std::vector<std::string> names;
+    for (const auto& c : children_)
+      if (!(c.*flag)) names.push_back(c.name);
+    return fmt::format("{}", fmt::join(names, ", "));
+  }
+
+  void spawn(Child& c);
+  void watch_output(Child& c, FileDescriptor& fd, std::string& buf);
+  void on_child_exit(Child& c);
+  void on_heartbeat(const heartbeat_t& hb);
+  void on_signal(int signo);
+  void publish_control(std::int8_t command);
+  void all_ready();
+  void begin_stop();
+  void drain_then_stop();
+  void check_finished();
+  void finish();
+  void progress(bool final_line);
+  void clear_progress();
+  void subscribe();
+  void record(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  static void record_thunk(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
+                           Launcher* self) {
+    self->record(rbuf, channel);
+  }
+  void score();
+
+  const Scenario& s_;
+  const SystemDesign& d_;
+  const RunOptions& opt_;
+  std::ostream& err_;
+  transport::EventLoop loop_;
+  std::unique_ptr<transport::LcmBus> bus_;
+  std::unique_ptr<lcm::LogFile> log_;
+  std::string url_, bin_dir_;
+  std::vector<std::string> names_;
+  std::vector<Child> children_;
+  Phase phase_ = Phase::kWaitingReady;
+  std::optional<std::int64_t> t0_ns_;
+  std::int64_t wall_start_ns_ = 0;
+  transport::TimerId start_timer_ = 0, stop_timer_ = 0, progress_timer_ = 0;
+  std::vector<transport::TimerId> phase_timers_;
+  std::uint64_t signals_ = 0;
+  bool progress_shown_ = false;
+  bool reached_running_ = false;  // every process acknowledged START
+
+  std::uint64_t N_;
+  bool draining_ = false;
+  std::vector<SampleData> samples_;
+  std::uint64_t truths_ = 0, alarms_ = 0, out_of_range_ = 0, malformed_ = 0;
+  LatencyRecorder sensor_latency_, estimate_latency_, actuation_latency_, end_to_end_;
+  std::optional<std::uint64_t> last_actuation_k_;
+  std::int64_t eventnum_ = 0;
+  RunResult result_;
+};
+
+void Launcher::spawn(Child& c) {
+  const auto args = process_argv(c.exe, opt_.scenario_path, url_);
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+
+  std::array<int, 2> out{}, err{}, exec_status{};
+  transport::check_syscall(::pipe2(out.data(), O_CLOEXEC), "pipe2(child stdout)");
+  FileDescriptor out_r(out[0]), out_w(out[1]);
+  transport::check_syscall(::pipe2(err.data(), O_CLOEXEC), "pipe2(child stderr)");
+  FileDescriptor err_r(err[0]), err_w(err[1]);
+  transport::check_syscall(::pipe2(exec_status.data(), O_CLOEXEC), "pipe2(exec status)");
+  FileDescriptor status_r(exec_status[0]), status_w(exec_status[1]);
+
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid < 0) transport::throw_errno(errno, "fork(ncs-" + c.name + ")");
+  if (pid == 0) {
+    // Child: async-signal-safe calls only, then exec.
+    ::dup2(out_w.get(), STDOUT_FILENO);
+    ::dup2(err_w.get(), STDERR_FILENO);
+    sigset_t none;
+    ::sigemptyset(&none);
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);  // the EventLoop blocked SIGINT/SIGTERM
+    struct sigaction dfl {};
+    dfl.sa_handler = SIG_DFL;
+    for (int sig : {SIGINT, SIGTERM, SIGPIPE}) ::sigaction(sig, &dfl, nullptr);
+    ::setpgid(0, 0);  // a terminal's Ctrl-C reaches the launcher only, which stops them
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(127);
+    ::execv(argv[0], argv.data());
+    const int e = errno;
+    [[maybe_unused]] const ssize_t n = ::write(status_w.get(), &e, sizeof e);
+    ::_exit(127);
+  }
+  c.pid = pid;
+  out_w.reset();
+  err_w.reset();
+  status_w.reset();
+  int exec_errno = 0;
+  ssize_t n;
+  do {
+    n = ::read(status_r.get(), &exec_errno, sizeof exec_errno);  // EOF: exec succeeded
+  } while (n < 0 && errno == EINTR);
+  if (n > 0) {
+    int status = 0;
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    c.pid = -1;
+    c.exited = true;
+    c.status = status;
+    throw std::runtime_error(
+        fmt::format("cannot start ncs-{} ({}): {}", c.name, c.exe, std::strerror(exec_errno)));
+  }
+
+  const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, pid, 0));
+  if (pidfd < 0) {
+    const int e = errno;
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    c.pid = -1;
+    c.exited = true;
+    transport::throw_errno(e, "pidfd_open(ncs-" + c.name + ")");
+  }
+  c.pidfd.reset(pidfd);
+  c.spawned = true;
+  c.out = std::move(out_r);
+  c.err = std::move(err_r);
+  loop_.add_reader(c.pidfd.get(), [this, &c] { on_child_exit(c); });
+  watch_output(c, c.out, c.out_buf);
+  watch_output(c, c.err, c.err_buf);
+}
+
+void Launcher::watch_output(Child& c, FileDescriptor& fd, std::string& buf) {
+  ::fcntl(fd.get(), F_SETFL, ::fcntl(fd.get(), F_GETFL) | O_NONBLOCK);
+  loop_.add_reader(fd.get(), [this, &c, &fd, &buf] {
+    char chunk[4096];
+    const ssize_t n = ::read(fd.get(), chunk, sizeof chunk);
+    if (n < 0 && (errno == EAGAIN || errno == EINTR)) return;
+    if (n > 0) buf.append(chunk, static_cast<std::size_t>(n));
+    const bool eof = n <= 0;
+    std::size_t start = 0;
+    for (std::size_t nl; (nl = buf.find('\n', start)) != std::string::npos; start = nl + 1) {
+      clear_progress();
+      fmt::print(err_, "[{}] {}\n", c.name, std::string_view(buf).substr(start, nl - start));
+    }
+    buf.erase(0, start);
+    if (eof) {
+      if (!buf.empty()) {
+        clear_progress();
+        fmt::print(err_, "[{}] {}\n", c.name, buf);
+        buf.clear();
+      }
+      loop_.remove_reader(fd.get());
+      fd.reset();
+    }
+    err_.flush();
+  });
+}
+
+void Launcher::on_child_exit(Child& c) {
+  int status = 0;
+  const pid_t r = ::waitpid(c.pid, &status, WNOHANG);
+  if (r == 0) return;  // not yet (spurious wake-up)
+  loop_.remove_reader(c.pidfd.get());
+  c.pidfd.reset();
+  c.exited = true;
+  c.status = r == c.pid ? status : 0;
+  c.pid = -1;
+  if (phase_ < Phase::kStopping) {
+    const std::int64_t now = monotonic_ns();
+    fail(t0_ns_ ? fmt::format("{} exited unexpectedly at t = {:.3f} s ({})", c.name,
+                              run_time_s(now), describe_status(c.status))
+                : fmt::format("{} exited unexpectedly during start-up, {:.3f} s after launch ({})",
+                              c.name, static_cast<double>(now - wall_start_ns_) * 1e-9,
+                              describe_status(c.status)));
+    // Before the start, or without the plant, the run cannot go on; otherwise it continues
+    // until the plant finishes (on its safe input).
+    if (phase_ != Phase::kRunning || c.name == transport::kPlant) begin_stop();
+  }
+  check_finished();
+}
+
+void Launcher::on_heartbeat(const heartbeat_t& hb) {
+  Child* c = find(hb.process);
+  if (c == nullptr) return;
+  c->state = hb.state;
+  for (std::size_t i = 0; i < hb.counter_name.size() && i < hb.counter.size(); ++i)
+    c->counters[hb.counter_name[i]] = hb.counter[i];
+  if (hb.state >= heartbeat_t::READY) c->ready = true;
+  if (hb.state >= heartbeat_t::RUNNING && t0_ns_) c->running = true;
+  if (hb.state == heartbeat_t::DONE) c->done = true;
+
+  if (phase_ == Phase::kWaitingReady && all(&Child::ready)) all_ready();
+  if (phase_ == Phase::kStarting && all(&Child::running)) {
+    phase_ = Phase::kRunning;
+    reached_running_ = true;
+    loop_.cancel(start_timer_);
+  }
+  if (phase_ == Phase::kRunning && c->name == transport::kPlant && c->done) drain_then_stop();
+  if (phase_ == Phase::kStopping) check_finished();
+}
+
+void Launcher::on_signal(int signo) {
+  if (++signals_ > 1) {
+    for (auto& c : children_)
+      if (c.pid > 0) ::kill(c.pid, SIGKILL);
+    return;
+  }
+  fail(fmt::format("interrupted by signal {}, stopping the processes", signo));
+  begin_stop();
+}
+
+void Launcher::publish_control(std::int8_t command) {
+  control_t msg{};
+  msg.command = command;
+  msg.t0_ns = t0_ns_.value_or(0);
+  bus_->publish(transport::kControlChannel, msg);
+}
+
+void Launcher::all_ready() {
+  phase_ = Phase::kStarting;
+  t0_ns_ = monotonic_ns() + transport::kStartLeadNs;
+  start_timer_ = loop_.add_periodic(monotonic_ns(), transport::kHeartbeatPeriodNs,
+                                    [this](std::uint64_t) { publish_control(control_t::START); });
+  phase_timers_.push_back(loop_.add_timer_at(*t0_ns_ + opt_.ready_timeout_ns, [this] {
+    if (phase_ != Phase::kStarting) return;
+    fail(fmt::format("no RUNNING heartbeat within {:g} s of START from: {}",
+                     static_cast<double>(opt_.ready_timeout_ns) * 1e-9, missing(&Child::running)));
+    begin_stop();
+  }));
+  const auto run_end = *t0_ns_ + static_cast<std::int64_t>(s_.duration_s * 1e9) + kRunOverrunNs;
+  phase_timers_.push_back(loop_.add_timer_at(run_end, [this] {
+    if (phase_ >= Phase::kStopping) return;
+    fail(fmt::format("the plant did not report DONE by t = {:.3f} s", run_time_s(monotonic_ns())));
+    begin_stop();
+  }));
+  for (const auto& [name, at_s] : opt_.kill_at) {
+    phase_timers_.push_back(
+        loop_.add_timer_at(*t0_ns_ + static_cast<std::int64_t>(at_s * 1e9), [this, name] {
+          Child* c = find(name);
+          if (c == nullptr || c->exited || c->pid <= 0) return;
+          err_ << fmt::format("ncs run: fault injection: killing {} at t = {:.3f} s\n", name,
+                              run_time_s(monotonic_ns()));
+          ::kill(c->pid, SIGKILL);
+        }));
+  }
+  if (opt_.progress) {
+    const std::int64_t period = opt_.progress_in_place ? 250'000'000 : 1'000'000'000;
+    progress_timer_ =
+        loop_.add_periodic(*t0_ns_ + period, period, [this](std::uint64_t) { progress(false); });
+  }
+}
+
+// The plant's last sample may still be on its way through estimator and controller: stop
+// when the command answering it has been heard, or after the links' worst-case delay.
+void Launcher::drain_then_stop() {
+  if (draining_) return;
+  draining_ = true;
+  if (last_actuation_k_ && *last_actuation_k_ >= N_) {
+    begin_stop();
+    return;
+  }
+  std::int64_t worst_ns = kDrainMarginNs;
+  for (const auto* l : {&s_.links.sensor, &s_.links.estimate, &s_.links.actuation}) {
+    worst_ns += static_cast<std::int64_t>((l->impair.delay_s + 4 * l->impair.jitter_s) * 1e9);
+  }
+  phase_timers_.push_back(loop_.add_timer_at(monotonic_ns() + worst_ns, [this] { begin_stop(); }));
+}
+
+void Launcher::begin_stop() {
+  if (phase_ >= Phase::kStopping) return;
+  phase_ = Phase::kStopping;
+  loop_.cancel(start_timer_);
+  for (const auto id : phase_timers_) loop_.cancel(id);
+  phase_timers_.clear();
+  if (progress_timer_) {
+    loop_.cancel(progress_timer_);
+    progress_timer_ = 0;
+    if (t0_ns_) progress(true);
+  }
+  stop_timer_ = loop_.add_periodic(monotonic_ns(), transport::kHeartbeatPeriodNs,
+                                   [this](std::uint64_t) { publish_control(control_t::STOP); });
+  const std::int64_t term_at = monotonic_ns() + opt_.stop_grace_ns;
+  phase_timers_.push_back(loop_.add_timer_at(term_at, [this] {
+    for (auto& c : children_) {
+      if (c.pid <= 0) continue;
+      fail(fmt::format("{} did not exit within {:g} s of STOP, sending SIGTERM", c.name,
+                       static_cast<double>(opt_.stop_grace_ns) * 1e-9));
+      ::kill(c.pid, SIGTERM);
+    }
+  }));
+  phase_timers_.push_back(loop_.add_timer_at(term_at + opt_.term_grace_ns, [this] {
+    for (auto& c : children_) {
+      if (c.pid <= 0) continue;
+      fail(fmt::format("{} ignored SIGTERM for {:g} s, sending SIGKILL", c.name,
+                       static_cast<double>(opt_.term_grace_ns) * 1e-9));
+      ::kill(c.pid, SIGKILL);
+    }
+  }));
+  check_finished();
+}
+
+void Launcher::check_finished() {
+  if (phase_ != Phase::kStopping || !all(&Child::exited)) return;
+  // A clean exit comes after the DONE heartbeat; whatever is still queued is read in finish().
+  phase_ = Phase::kFinished;
+  loop_.cancel(stop_timer_);
+  for (const auto id : phase_timers_) loop_.cancel(id);
+  phase_timers_.clear();
+  loop_.stop();
+}
+
+void Launcher::progress(bool final_line) {
+  std::uint64_t drops = 0;
+  for (const auto& c : children_)
+    for (const auto& [key, value] : c.counters)
+      if (key.rfind("link.", 0) == 0 && key.size() > 8 &&
+          key.compare(key.size() - 8, 8, ".dropped") == 0)
+        drops += static_cast<std::uint64_t>(value);
+  const double t = std::max(0.0, run_time_s(monotonic_ns()));
+  const std::string line = fmt::format("t = {:6.2f} s / {:g} s  samples {}  alarms {}  drops {}", t,
+                                       s_.duration_s, truths_, alarms_, drops);
+  if (opt_.progress_in_place) {
+    fmt::print(err_, "\r\033[K{}", line);
+    progress_shown_ = !final_line;
+    if (final_line) fmt::print(err_, "\n");
+  } else {
+    fmt::print(err_, "{}\n", line);
+  }
+  err_.flush();
+}
+
+void Launcher::clear_progress() {
+  if (!progress_shown_) return;
+  fmt::print(err_, "\r\033[K");
+  progress_shown_ = false;
+}
+
+void Launcher::record(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  if (!log_) return;
+  lcm::LogEvent ev{};
+  ev.eventnum = eventnum_++;
+  ev.timestamp = rbuf->recv_utime;
+  ev.channel = channel;
+  ev.datalen = static_cast<std::int32_t>(rbuf->data_size);
+  ev.data = rbuf->data;
+  if (log_->writeEvent(&ev) == 0) ++result_.events_logged;
+}
+
+void Launcher::subscribe() {
+  auto& bus = *bus_;
+  if (!opt_.event_log.empty()) {
+    log_ = std::make_unique<lcm::LogFile>(opt_.event_log, "w");
+    if (!log_->good()) throw std::runtime_error("cannot write " + opt_.event_log);
+    lcm::Subscription* all = bus.lcm().subscribeFunction(".*", &Launcher::record_thunk, this);
+    if (all == nullptr) throw std::runtime_error("LCM: cannot subscribe to every channel");
+    all->setQueueCapacity(transport::LcmBus::kSubscriptionQueueCapacity);
+  }
+  const int n = s_.model->n(), m = s_.model->m(), p = s_.model->p();
+  auto slot = [this](std::int64_t k) -> SampleData* {
+    if (k < 0 || static_cast<std::uint64_t>(k) > N_) {
+      ++out_of_range_;
+      return nullptr;
+    }
+    return &samples_[static_cast<std::size_t>(k)];
+  };
+  bus.subscribe<heartbeat_t>(
+      transport::kHeartbeatChannel,
+      [this](const heartbeat_t& hb, const lcm::ReceiveBuffer&) { on_heartbeat(hb); });
+  bus.subscribe<truth_t>(transport::kTruthChannel,
+                         [this, slot, n, m](const truth_t& msg, const lcm::ReceiveBuffer&) {
+                           SampleData* d = slot(msg.k);
+                           if (d == nullptr || d->truth) return;
+                           if (msg.x.size() != static_cast<std::size_t>(n) ||
+                               msg.u_applied.size() != static_cast<std::size_t>(m)) {
+                             ++malformed_;
+                             return;
+                           }
+                           d->truth = true;
+                           d->x = to_vector(msg.x);
+                           d->u_applied = to_vector(msg.u_applied);
+                           ++truths_;
+                         });
+  bus.subscribe<residual_t>(transport::kResidualChannel,
+                            [this, slot](const residual_t& msg, const lcm::ReceiveBuffer&) {
+                              SampleData* d = slot(msg.k);
+                              if (d == nullptr || d->residual) return;
+                              d->residual = true;
+                              d->stat.assign(names_.size(), std::nan(""));
+                              d->alarm.assign(names_.size(), false);
+                              bool any = false;
+                              for (std::size_t i = 0; i < msg.detector.size(); ++i) {
+                                for (std::size_t j = 0; j < names_.size(); ++j) {
+                                  if (msg.detector[i] != names_[j]) continue;
+                                  if (i < msg.statistic.size()) d->stat[j] = msg.statistic[i];
+                                  if (i < msg.alarm.size()) d->alarm[j] = msg.alarm[i];
+                                  any = any || d->alarm[j];
+                                }
+                              }
+                              if (any) ++alarms_;
+                            });
+  bus.subscribe<sensor_t>(s_.links.sensor.channel,
+                          [this, slot, p](const sensor_t& msg, const lcm::ReceiveBuffer&) {
+                            sensor_latency_.add(monotonic_ns() - msg.sent_ns);
+                            SampleData* d = slot(msg.k);
+                            if (d == nullptr || d->measured) return;
+                            if (msg.y.size() != static_cast<std::size_t>(p)) return;
+                            d->measured = true;
+                            d->y = to_vector(msg.y);
+                          });
+  bus.subscribe<estimate_t>(s_.links.estimate.channel,
+                            [this, slot, n](const estimate_t& msg, const lcm::ReceiveBuffer&) {
+                              estimate_latency_.add(monotonic_ns() - msg.sent_ns);
+                              SampleData* d = slot(msg.k);
+                              if (d == nullptr || d->estimated) return;
+                              if (msg.x_hat.size() != static_cast<std::size_t>(n)) return;
+                              d->estimated = true;
+                              d->x_hat = to_vector(msg.x_hat);
+                            });
+  bus.subscribe<actuation_t>(
+      s_.links.actuation.channel, [this](const actuation_t& msg, const lcm::ReceiveBuffer&) {
+        const std::int64_t now = monotonic_ns();
+        actuation_latency_.add(now - msg.sent_ns);
+        // The plant applies only a command newer than the last one (no duplicates, no stale).
+        if (t0_ns_ && msg.k >= 0 &&
+            (!last_actuation_k_ || static_cast<std::uint64_t>(msg.k) > *last_actuation_k_)) {
+          last_actuation_k_ = static_cast<std::uint64_t>(msg.k);
+          end_to_end_.add(now - (*t0_ns_ + msg.t_ns));
+          if (draining_ && *last_actuation_k_ >= N_) begin_stop();
+        }
+      });
+}
+
+void Launcher::score() {
+  RunEvaluator eval(s_, d_, names_);
+  std::ostream* csv = opt_.timeseries_csv;
+  if (csv) *csv << timeseries_header(s_, names_) << '\n';
+  const int n = s_.model->n(), p = s_.model->p();
+  std::string line;
+  std::uint64_t unscored = 0;
+  for (std::uint64_t k = 0; k < N_; ++k) {
+    const SampleData& r = samples_[k];
+    const SampleData& next = samples_[k + 1];
+    if (r.residual) eval.on_alarms(k, r.alarm);
+    // Sample k is scored with the input applied over [t_k, t_{k+1}), which truth k+1 reports.
+    if (!r.truth || !next.truth) {
+      ++unscored;
+      continue;
+    }
+    eval.on_truth(k, r.x, next.u_applied);
+    if (r.estimated) eval.on_estimate(k, r.x, r.x_hat);
+    if (!csv) continue;
+    line.clear();
+    fmt::format_to(std::back_inserter(line), "{:.9f},{}", static_cast<double>(k) * s_.plant.Ts, k);
+    append(line, r.x);
+    append(line, r.estimated ? r.x_hat : Vector::Constant(n, std::nan("")));
+    append(line, r.measured ? r.y : Vector::Constant(p, std::nan("")));
+    append(line, next.u_applied);
+    for (std::size_t i = 0; i < names_.size(); ++i) {
+      if (r.residual) {
+        fmt::format_to(std::back_inserter(line), ",{:.10g},{}", r.stat[i], r.alarm[i] ? 1 : 0);
+      } else {
+        line += ",nan,0";
+      }
+    }
+    line += '\n';
+    *csv << line;
+  }
+  result_.score = eval.finish();
+  if (unscored > 0)
+    fmt::print(err_, "ncs run: {} of {} samples not scored (truth message missing)\n", unscored,
+               N_);
+  if (out_of_range_ + malformed_ > 0)
+    fmt::print(err_, "ncs run: ignored {} messages with k outside 0..{} and {} malformed truths\n",
+               out_of_range_, N_, malformed_);
+}
+
+void Launcher::finish() {
+  // Messages still queued (the last DONE heartbeats, sent just before the processes exited).
+  for (int i = 0; i < 100000; ++i) {
+    pollfd pfd{bus_->fd(), POLLIN, 0};
+    if (::poll(&pfd, 1, 0) <= 0 || !(pfd.revents & POLLIN)) break;
+    bus_->handle_ready();
+  }
+  clear_progress();
+  for (const auto& c : children_)
+    if (!c.done && c.exited && c.spawned)
+      fmt::print(err_,
+                 "ncs run: no DONE heartbeat from {} (last state {}); its counters are "
+                 "from its last heartbeat\n",
+                 c.name, c.state < 0 ? "none" : state_name(c.state));
+
+  auto counter = [this](const char* process, const std::string& key) -> std::uint64_t {
+    for (const auto& c : children_) {
+      if (c.name != process) continue;
+      const auto it = c.counters.find(key);
+      return it == c.counters.end() || it->second < 0 ? 0 : static_cast<std::uint64_t>(it->second);
+    }
+    return 0;
+  };
+  auto link = [&](const char* process, const char* name, const LatencyRecorder& latency) {
+    const std::string prefix = fmt::format("link.{}.", name);
+    LinkCounters lc;
+    lc.sent = counter(process, prefix + "sent");
+    lc.delivered = counter(process, prefix + "delivered");
+    lc.dropped = counter(process, prefix + "dropped");
+    lc.duplicated = counter(process, prefix + "duplicated");
+    lc.reordered = counter(process, prefix + "reordered");
+    lc.late = counter(process, prefix + "late");
+    auto j = link_json(lc, latency);
+    j["received_by_launcher"] = latency.count();  // what the launcher itself heard
+    return j;
+  };
+  result_.links = {{"sensor", link(transport::kPlant, "sensor", sensor_latency_)},
+                   {"estimate", link(transport::kEstimator, "estimate", estimate_latency_)},
+                   {"actuation", link(transport::kController, "actuation", actuation_latency_)}};
+  result_.end_to_end_latency_us = end_to_end_.summary_us();
+  result_.deadline_misses = counter(transport::kPlant, "deadline_misses");
+  result_.counters = {{"estimator",
+                       {{"accepted", counter(transport::kEstimator, "accepted")},
+                        {"missing", counter(transport::kEstimator, "missing")},
+                        {"stale", counter(transport::kEstimator, "stale")},
+                        {"duplicate", counter(transport::kEstimator, "duplicate")},
+                        {"malformed", counter(transport::kEstimator, "malformed")}}},
+                      {"plant",
+                       {{"applied", counter(transport::kPlant, "commands_applied")},
+                        {"stale", counter(transport::kPlant, "commands_stale")},
+                        {"malformed", counter(transport::kPlant, "commands_malformed")},
+                        {"safe_input", counter(transport::kPlant, "safe_input")}}}};
+  result_.processes = nlohmann::json::object();
+  for (const auto& c : children_) {
+    nlohmann::json j;
+    j["exit_code"] = c.spawned && c.exited && WIFEXITED(c.status)
+                         ? nlohmann::json(WEXITSTATUS(c.status))
+                         : nlohmann::json();
+    j["signal"] = c.spawned && c.exited && WIFSIGNALED(c.status)
+                      ? nlohmann::json(WTERMSIG(c.status))
+                      : nlohmann::json();
+    j["started"] = c.spawned;
+    j["done"] = c.done;
+    j["counters"] = c.counters;
+    result_.processes[c.name] = std::move(j);
+  }
+  result_.started = reached_running_;
+  if (result_.started) score();
+}
+
+RunResult Launcher::run() {
+  wall_start_ns_ = monotonic_ns();
+  // Nothing starts unless every executable is there.
+  std::vector<std::string> absent;
+  for (const auto& c : children_)
+    if (::access(c.exe.c_str(), X_OK) != 0) absent.push_back(c.exe);
+  if (!absent.empty()) {
+    fail(fmt::format("missing executable{} {} (build the targets, or give --bin-dir)",
+                     absent.size() > 1 ? "s" : "", fmt::join(absent, ", ")));
+    return std::move(result_);
+  }
+
+  bus_ = std::make_unique<transport::LcmBus>(url_);
+  bus_->attach(loop_);
+  subscribe();
+
+  try {
+    for (auto& c : children_) spawn(c);
+  } catch (const std::exception& e) {
+    fail(e.what());
+    for (auto& c : children_)
+      if (!c.spawned) c.exited = true;  // nothing to wait for
+    begin_stop();
+  }
+  if (phase_ == Phase::kWaitingReady) {
+    phase_timers_.push_back(loop_.add_timer_at(wall_start_ns_ + opt_.ready_timeout_ns, [this] {
+      if (phase_ != Phase::kWaitingReady) return;
+      fail(fmt::format("no READY heartbeat within {:g} s from: {}",
+                       static_cast<double>(opt_.ready_timeout_ns) * 1e-9, missing(&Child::ready)));
+      begin_stop();
+    }));
+  }
+  try {
+    if (phase_ != Phase::kFinished) loop_.run();
+  } catch (...) {
+    // The launcher itself failed (LCM error, a handler threw): never leave a child running.
+    for (auto& c : children_) {
+      if (c.pid <= 0) continue;
+      ::kill(c.pid, SIGKILL);
+      int status = 0;
+      while (::waitpid(c.pid, &status, 0) < 0 && errno == EINTR) {
+      }
+      c.pid = -1;
+    }
+    throw;
+  }
+  finish();
+  result_.wall_time_s = static_cast<double>(monotonic_ns() - wall_start_ns_) * 1e-9;
+  return std::move(result_);
+}
+
+}  // namespace
+
+RunResult run_processes(const Scenario& scenario, const SystemDesign& design,
+                        const RunOptions& options, std::ostream& err) {
+  Launcher launcher(scenario, design, options, err);
+  return launcher.run();
+}
+
+}  // namespace ncs

@@ -1,0 +1,186 @@
+// `ncs run` end to end: the three processes over LCM in the launcher's private network
+// namespace. Real time, so each test takes the scenario's duration (10–30 s).
+#include <gtest/gtest.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const std::string kNcs = std::string(NCS_BINARY_DIR) + "/bin/ncs";
+std::string scenario(const std::string& f) { return std::string(NCS_SOURCE_DIR) + "/" + f; }
+
+// Runs the ncs command to completion; returns its exit code.
+int ncs(std::vector<std::string> args) {
+  args.insert(args.begin(), kNcs);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, kNcs.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  int status = 0;
+  if (::waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+fs::path run_dir(const std::string& name) {
+  const auto d = fs::temp_directory_path() / ("ncs-run-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+json summary(const fs::path& dir) {
+  std::ifstream in(dir / "summary.json");
+  return json::parse(in);
+}
+
+std::vector<std::vector<std::string>> csv_rows(const fs::path& file) {
+  std::ifstream in(file);
+  std::vector<std::vector<std::string>> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) cells.push_back(c);
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+class RunTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root for the launcher's private network namespace";
+  }
+};
+
+}  // namespace
+
+TEST_F(RunTest, ThreeProcessesKeepTheCartPoleUprightAndCountersAgree) {
+  const auto dir = run_dir("upright");
+  ASSERT_EQ(ncs({"run", scenario("scenarios/cart_pole.toml"), "--out", dir.string(), "-q"}), 0);
+  const json j = summary(dir);
+  EXPECT_EQ(j["mode"], "run");
+  EXPECT_TRUE(j["stable"].get<bool>());
+  EXPECT_TRUE(j["expect"]["passed"].get<bool>());
+  EXPECT_EQ(j["samples"], 1000);
+  for (const char* p : {"plant", "estimator", "controller"}) {
+    EXPECT_EQ(j["processes"][p]["exit_code"], 0) << p;
+    EXPECT_TRUE(j["processes"][p]["done"].get<bool>()) << p;
+  }
+  // What each sender says it delivered is what the launcher heard on that channel, and
+  // what the receivers accepted.
+  for (const char* link : {"sensor", "estimate", "actuation"}) {
+    EXPECT_EQ(j["links"][link]["delivered"], j["links"][link]["received_by_launcher"]) << link;
+    EXPECT_EQ(j["links"][link]["dropped"], 0) << link;
+  }
+  const auto& pc = j["processes"]["plant"]["counters"];
+  const auto& ec = j["processes"]["estimator"]["counters"];
+  const auto& cc = j["processes"]["controller"]["counters"];
+  EXPECT_EQ(pc["samples"], 1001);  // sample N closes the interval of sample N − 1
+  EXPECT_EQ(ec["accepted"], pc["link.sensor.delivered"]);
+  EXPECT_EQ(cc["estimates"], ec["link.estimate.delivered"]);
+  EXPECT_EQ(pc["commands_applied"].get<std::int64_t>() + pc["commands_stale"].get<std::int64_t>(),
+            cc["link.actuation.delivered"].get<std::int64_t>());
+
+  // The event log opens with LCM's own reader and holds every channel.
+  lcm::LogFile log((dir / "events.lcmlog").string(), "r");
+  ASSERT_TRUE(log.good());
+  std::map<std::string, std::int64_t> per_channel;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) ++per_channel[ev->channel];
+  EXPECT_EQ(per_channel["NCS_SENSOR"],
+            j["links"]["sensor"]["received_by_launcher"].get<std::int64_t>());
+  EXPECT_EQ(per_channel["NCS_TRUTH"], 1001);
+  for (const char* ch :
+       {"NCS_ESTIMATE", "NCS_ACTUATION", "NCS_RESIDUAL", "NCS_HEARTBEAT", "NCS_CONTROL"}) {
+    EXPECT_GT(per_channel[ch], 0) << ch;
+  }
+  EXPECT_EQ(csv_rows(dir / "timeseries.csv").size(), 1001u);
+  fs::remove_all(dir);
+}
+
+TEST_F(RunTest, SensorLossKeepsTheLoopStableAndFalseAlarmsCalibrated) {
+  // 20 % Bernoulli loss on the sensor link for 30 s (≈ 2400 updates): the scenario's
+  // [expect] checks stability and each detector's count against the 99 % binomial
+  // interval of alpha; a correct monitor fails it with 1 % probability per detector.
+  const auto dir = run_dir("loss");
+  EXPECT_EQ(ncs({"run", scenario("tests/lcm/scenarios/cart_pole_sensor_loss_30s.toml"), "--out",
+                 dir.string(), "-q"}),
+            0);
+  const json j = summary(dir);
+  EXPECT_TRUE(j["expect"]["passed"].get<bool>()) << j["expect"].dump();
+  const double lost =
+      j["links"]["sensor"]["dropped"].get<double>() / j["links"]["sensor"]["sent"].get<double>();
+  EXPECT_NEAR(lost, 0.2, 0.03);
+  EXPECT_EQ(j["processes"]["estimator"]["counters"]["missing"], j["links"]["sensor"]["dropped"]);
+  fs::remove_all(dir);
+}
+
+TEST_F(RunTest, ActuationDelayAgreesWithTheSimulation) {
+  // A constant 20 ms (two-sample) actuation delay in both modes. The plant draws the same
+  // noise for a seed in both, so what differs is only real time: deliveries jitter by
+  // milliseconds around 20 ms (worse when the shared VM stalls). 10 % on the cost and on
+  // each state's rms estimation error is several times the difference measured (≈ 1 %).
+  const auto sim_dir = run_dir("delay-sim"), run = run_dir("delay-run");
+  const auto file = scenario("scenarios/cart_pole_actuation_delay.toml");
+  ASSERT_EQ(ncs({"sim", file, "--out", sim_dir.string(), "-q"}), 0);
+  ASSERT_EQ(ncs({"run", file, "--out", run.string(), "-q"}), 0);
+  const json a = summary(sim_dir), b = summary(run);
+  EXPECT_NEAR(b["cost"].get<double>(), a["cost"].get<double>(), 0.10 * a["cost"].get<double>());
+  for (std::size_t i = 0; i < 4; ++i) {
+    const double ea = a["rms_estimation_error"][i], eb = b["rms_estimation_error"][i];
+    EXPECT_NEAR(eb, ea, 0.10 * ea) << "state " << i;
+  }
+  EXPECT_NEAR(b["end_to_end_latency_us"]["p50"].get<double>(), 20000.0, 2000.0);
+  fs::remove_all(sim_dir);
+  fs::remove_all(run);
+}
+
+TEST_F(RunTest, KilledControllerIsReportedAndThePlantFallsBackToItsSafeInput) {
+  const auto dir = run_dir("kill");
+  // actuation_timeout_s = 0.1 in this scenario; safe_u defaults to the operating input 0.
+  EXPECT_EQ(ncs({"run", scenario("scenarios/cart_pole_actuation_delay.toml"), "--out", dir.string(),
+                 "-q", "--kill", "controller@3"}),
+            3);
+  const json j = summary(dir);
+  EXPECT_EQ(j["processes"]["controller"]["signal"], 9);
+  EXPECT_EQ(j["processes"]["plant"]["exit_code"], 0);
+  EXPECT_EQ(j["counters"]["plant"]["safe_input"], 1);
+  ASSERT_FALSE(j["errors"].empty());
+  EXPECT_NE(j["errors"][0].get<std::string>().find("controller exited unexpectedly"),
+            std::string::npos);
+  // The record is complete, and the input is the safe one from the timeout on.
+  const auto rows = csv_rows(dir / "timeseries.csv");
+  ASSERT_EQ(rows.size(), 1001u);
+  const auto& header = rows[0];
+  const auto u_col =
+      static_cast<std::size_t>(std::find(header.begin(), header.end(), "u1") - header.begin());
+  ASSERT_LT(u_col, header.size());
+  int nonzero_before = 0;
+  for (std::size_t r = 1; r < rows.size(); ++r) {
+    const double t = std::stod(rows[r][0]), u = std::stod(rows[r][u_col]);
+    if (t < 2.9 && u != 0.0) ++nonzero_before;
+    // 3.0 s kill + 0.1 s timeout + one sample for the switch + the 20 ms delay in flight.
+    if (t >= 3.15) {
+      EXPECT_EQ(u, 0.0) << "t = " << t;
+    }
+  }
+  EXPECT_GT(nonzero_before, 200);
+  fs::remove_all(dir);
+}
