@@ -389,6 +389,7 @@ void read_monitor(TableReader& r, Scenario& s) {
 void read_expect(TableReader& r, Scenario& s) {
   auto& x = s.expect;
   x.stable = r.opt_bool("stable");
+  x.estimate_diverges = r.opt_bool("estimate_diverges");
   x.max_cost = r.opt_double("max_cost");
   const int n = s.model->n();
   if (const auto* node = r.find("max_rms_estimation_error")) {

@@ -46,6 +46,8 @@ void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Resul
   fmt::print(out, "{}: {} samples, {}, cost {:.6g}\n", s.name, r.samples,
              r.stable ? "stable" : "UNSTABLE (" + r.unstable_reason + ")", r.cost);
   fmt::print(out, "  rms estimation error [{:.4g}]\n", fmt::join(r.rms_estimation_error, ", "));
+  if (r.estimate_diverged)
+    fmt::print(out, "  ESTIMATE DIVERGED ({})\n", r.estimate_diverged_reason);
   for (const auto& d : r.detectors) {
     fmt::print(out, "  {:6} false alarms {} / {} (rate {:.4g}, alpha {:g})\n", d.name, d.alarms,
                d.monitored, d.false_alarm_rate, s.monitor.alpha);

@@ -94,9 +94,16 @@ void RunEvaluator::on_truth(std::uint64_t k, const Vector& x, const Vector& u) {
   }
 }
 
-void RunEvaluator::on_estimate(std::uint64_t, const Vector& x, const Vector& x_hat) {
+void RunEvaluator::on_estimate(std::uint64_t k, const Vector& x, const Vector& x_hat) {
   ++estimate_samples_;
-  sq_err_sum_ += (x - x_hat).cwiseAbs2();
+  const Vector e = x - x_hat;
+  sq_err_sum_ += e.cwiseAbs2();
+  // Same yardstick as for the state: an error past it is an estimate that has run away.
+  if (!estimate_diverged_ && !(e.cwiseAbs().maxCoeff() <= divergence_bound_)) {
+    estimate_diverged_ = true;
+    estimate_reason_ = fmt::format("at t = {:.3f} s: an estimation error exceeded {:.3g}",
+                                   static_cast<double>(k) * s_.plant.Ts, divergence_bound_);
+  }
 }
 
 void RunEvaluator::on_alarms(std::uint64_t k, const std::vector<bool>& alarms) {
@@ -118,6 +125,8 @@ RunEvaluator::Result RunEvaluator::finish() const {
       estimate_samples_ ? Vector((sq_err_sum_ / static_cast<double>(estimate_samples_)).cwiseSqrt())
                         : Vector::Constant(sq_err_sum_.size(), std::nan(""));
   r.max_abs_state = max_abs_;
+  r.estimate_diverged = estimate_diverged_;
+  r.estimate_diverged_reason = estimate_reason_;
   for (std::size_t i = 0; i < names_.size(); ++i) {
     Result::DetectorResult d;
     d.name = names_[i];
@@ -134,6 +143,11 @@ RunEvaluator::Result RunEvaluator::finish() const {
     r.failures.push_back(*e.stable
                              ? "expected a stable loop, but it was not (" + r.unstable_reason + ")"
                              : "expected the loop to go unstable, but it stayed stable");
+  }
+  if (e.estimate_diverges && *e.estimate_diverges != r.estimate_diverged) {
+    r.failures.push_back(*e.estimate_diverges
+                             ? "expected the estimate to diverge, but it stayed bounded"
+                             : "the estimate diverged (" + r.estimate_diverged_reason + ")");
   }
   if (e.max_cost && !(r.cost <= *e.max_cost)) {
     r.failures.push_back(fmt::format("cost {:.6g} exceeds max_cost {:.6g}", r.cost, *e.max_cost));
@@ -174,6 +188,8 @@ nlohmann::json RunEvaluator::to_json(const Result& r) {
   j["samples"] = r.samples;
   j["stable"] = r.stable;
   if (!r.stable) j["unstable_reason"] = r.unstable_reason;
+  j["estimate_diverged"] = r.estimate_diverged;
+  if (r.estimate_diverged) j["estimate_diverged_reason"] = r.estimate_diverged_reason;
   j["cost"] = r.cost;
   j["rms_estimation_error"] = vec(r.rms_estimation_error);
   j["max_abs_state"] = vec(r.max_abs_state);

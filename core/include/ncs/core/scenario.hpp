@@ -68,6 +68,7 @@ struct MonitorConfig {
 /// Checked after a run; any failure makes `ncs sim`/`ncs run` exit non-zero.
 struct ExpectConfig {
   std::optional<bool> stable;
+  std::optional<bool> estimate_diverges;  ///< the estimation error runs away (e.g. too much loss)
   std::optional<double> max_cost;
   Vector max_rms_estimation_error;  ///< per state (empty: unchecked)
   std::optional<double> max_false_alarm_rate;

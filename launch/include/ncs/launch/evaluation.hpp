@@ -29,6 +29,8 @@ class RunEvaluator {
     std::string unstable_reason;
     double cost = 0.0;
     Vector rms_estimation_error, max_abs_state;
+    bool estimate_diverged = false;  ///< an estimation error ran past the divergence bound
+    std::string estimate_diverged_reason;
     struct DetectorResult {
       std::string name;
       std::uint64_t alarms = 0, monitored = 0;
@@ -53,6 +55,8 @@ class RunEvaluator {
   double cost_sum_ = 0.0;
   Vector sq_err_sum_, max_abs_;
   bool left_region_ = false;
+  bool estimate_diverged_ = false;
+  std::string estimate_reason_;
   std::string reason_;
   std::vector<std::string> names_;
   std::vector<std::uint64_t> alarms_, monitored_;
