@@ -1,3 +1,9 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_sim bench_sim.cpp)
 target_link_libraries(bench_sim PRIVATE ncs::launch ncs::warnings benchmark::benchmark)
+
+# Whole-loop latency (not Google Benchmark: one long real-time run).
+add_executable(bench_latency bench_latency.cpp)
+target_link_libraries(bench_latency PRIVATE ncs::launch ncs::transport ncs::warnings CLI11::CLI11 fmt::fmt)
+target_compile_definitions(bench_latency PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(bench_latency ncs ncs-plant ncs-estimator ncs-controller)
