@@ -16,6 +16,7 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
   node_.counters([this] {
     transport::Counters out{{"estimates", static_cast<std::int64_t>(estimates_)},
                             {"malformed", static_cast<std::int64_t>(malformed_)},
+                            {"outside_run", static_cast<std::int64_t>(outside_run_)},
                             {"decode_failures", transport::decode_failures(bus_)}};
     actuation_.append_counters(out);
     return out;
@@ -24,7 +25,10 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
 }
 
 void ControllerNode::on_estimate(const ncs::estimate_t& msg) {
-  if (!node_.running()) return;
+  if (!node_.running()) {
+    ++outside_run_;  // before START or after STOP: not part of this run
+    return;
+  }
   if (!transport::from_wire(msg, s_.model->n(), in_)) {
     ++malformed_;
     return;

@@ -27,6 +27,7 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
                             {"stale", static_cast<std::int64_t>(e.stale)},
                             {"duplicate", static_cast<std::int64_t>(e.duplicate)},
                             {"malformed", static_cast<std::int64_t>(e.malformed + malformed_)},
+                            {"outside_run", static_cast<std::int64_t>(outside_run_)},
                             {"decode_failures", transport::decode_failures(bus_)}};
     estimate_.append_counters(out);
     return out;
@@ -35,7 +36,10 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
 }
 
 void EstimatorNode::on_sensor(const ncs::sensor_t& msg) {
-  if (!node_.running()) return;
+  if (!node_.running()) {
+    ++outside_run_;  // before START or after STOP: not part of this run
+    return;
+  }
   if (!transport::from_wire(msg, s_.model->p(), s_.model->m(), in_)) {
     ++malformed_;
     return;

@@ -20,7 +20,7 @@ class ControllerNode final : public transport::Node {
   StateFeedbackController controller_;
   transport::ProcessNode node_;
   transport::ImpairedPublisher actuation_;
-  std::uint64_t estimates_ = 0, malformed_ = 0;
+  std::uint64_t estimates_ = 0, malformed_ = 0, outside_run_ = 0;
   transport::WireSample in_;
 };
 

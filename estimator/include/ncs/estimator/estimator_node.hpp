@@ -21,7 +21,7 @@ class EstimatorNode final : public transport::Node {
   Estimator estimator_;
   transport::ProcessNode node_;
   transport::ImpairedPublisher estimate_;
-  std::uint64_t malformed_ = 0;
+  std::uint64_t malformed_ = 0, outside_run_ = 0;
   transport::WireSample in_;
   std::vector<transport::DetectorState> detectors_;
 };
