@@ -41,6 +41,30 @@ std::optional<Prepared> prepare(const std::string& path, const char* command, st
   return std::nullopt;
 }
 
+// The summary.json keys both modes share, then the mode's own; written in one place.
+nlohmann::json summary_json(const Scenario& s, std::uint64_t seed, const char* mode,
+                            const RunEvaluator::Result& score, const nlohmann::json& links,
+                            const nlohmann::json& end_to_end, const nlohmann::json& counters) {
+  nlohmann::json j = RunEvaluator::to_json(score);
+  j["scenario"] = s.name;
+  j["source"] = s.source;
+  j["seed"] = seed;
+  j["mode"] = mode;
+  j["duration_s"] = s.duration_s;
+  j["Ts"] = s.plant.Ts;
+  j["thresholds"] = detector_thresholds(s);
+  j["links"] = links;
+  j["end_to_end_latency_us"] = end_to_end;
+  j["counters"] = counters;
+  return j;
+}
+
+void write_summary(const std::string& dir, const nlohmann::json& summary) {
+  std::ofstream js(dir + "/summary.json", std::ios::binary);
+  js << summary.dump(2) << '\n';
+  if (!js) throw std::runtime_error("writing " + dir + "/summary.json failed");
+}
+
 void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Result& r,
                  const std::string& dir, const std::string& extra_files = "") {
   fmt::print(out, "{}: {} samples, {}, cost {:.6g}\n", s.name, r.samples,
@@ -92,21 +116,10 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
     csv.close();
     if (!csv) throw std::runtime_error("writing " + dir + "/timeseries.csv failed");
 
-    nlohmann::json summary = RunEvaluator::to_json(r.score);
-    summary["scenario"] = s.name;
-    summary["source"] = s.source;
-    summary["seed"] = seed;
-    summary["mode"] = "sim";
-    summary["duration_s"] = s.duration_s;
-    summary["Ts"] = s.plant.Ts;
-    summary["thresholds"] = detector_thresholds(s);
-    summary["links"] = r.links;
-    summary["end_to_end_latency_us"] = r.end_to_end_latency_us;
-    summary["counters"] = counters_json(r);
+    nlohmann::json summary =
+        summary_json(s, seed, "sim", r.score, r.links, r.end_to_end_latency_us, counters_json(r));
     summary["wall_time_s"] = r.wall_time_s;
-    std::ofstream js(dir + "/summary.json", std::ios::binary);
-    js << summary.dump(2) << '\n';
-    if (!js) throw std::runtime_error("writing " + dir + "/summary.json failed");
+    write_summary(dir, summary);
     if (!cmd.quiet) print_score(out, s, r.score, dir);
     return r.score.passed() ? kExitOk : kExitExpectationFailed;
   } catch (const std::exception& e) {
@@ -175,26 +188,15 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
     }
     if (!csv) throw std::runtime_error("writing " + dir + "/timeseries.csv failed");
 
-    nlohmann::json summary = RunEvaluator::to_json(r.score);
-    summary["scenario"] = s.name;
-    summary["source"] = s.source;
-    summary["seed"] = s.seed;
-    summary["mode"] = "run";
-    summary["duration_s"] = s.duration_s;
-    summary["Ts"] = s.plant.Ts;
-    summary["thresholds"] = detector_thresholds(s);
-    summary["links"] = r.links;
-    summary["end_to_end_latency_us"] = r.end_to_end_latency_us;
-    summary["counters"] = r.counters;
+    nlohmann::json summary =
+        summary_json(s, s.seed, "run", r.score, r.links, r.end_to_end_latency_us, r.counters);
     summary["deadline_misses"] = r.deadline_misses;
     summary["processes"] = r.processes;
     summary["network_isolation"] = describe(isolation);
     summary["events_logged"] = r.events_logged;
     summary["errors"] = r.errors;
     summary["wall_time_s"] = r.wall_time_s;
-    std::ofstream js(dir + "/summary.json", std::ios::binary);
-    js << summary.dump(2) << '\n';
-    if (!js) throw std::runtime_error("writing " + dir + "/summary.json failed");
+    write_summary(dir, summary);
     if (!cmd.quiet) print_score(out, s, r.score, dir, ", " + dir + "/events.lcmlog");
     if (!r.errors.empty()) {
       fmt::print(err, "ncs run: FAILED ({}): {}\n",
