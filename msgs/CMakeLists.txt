@@ -41,3 +41,22 @@ add_library(ncs::msgs ALIAS ncs_msgs)
 target_include_directories(ncs_msgs SYSTEM INTERFACE $<BUILD_INTERFACE:${NCS_MSGS_INCLUDE_DIR}>)
 target_link_libraries(ncs_msgs INTERFACE PkgConfig::LCM)
 add_dependencies(ncs_msgs ncs_msgs_cpp)
+
+# C types too: LCM's C log reader decodes the event log with them (tests/lcm/read_log.c).
+set(NCS_MSGS_C_DIR ${CMAKE_CURRENT_BINARY_DIR}/c)
+set(NCS_MSGS_C_SOURCES "")
+foreach(file ${NCS_LCM_FILES})
+  get_filename_component(type ${file} NAME_WE)
+  list(APPEND NCS_MSGS_C_SOURCES ${NCS_MSGS_C_DIR}/ncs_${type}.c)
+endforeach()
+add_custom_command(
+  OUTPUT ${NCS_MSGS_C_SOURCES}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${NCS_MSGS_C_DIR}
+  COMMAND ${LCM_GEN} -c --c-cpath ${NCS_MSGS_C_DIR} --c-hpath ${NCS_MSGS_C_DIR} ${NCS_LCM_FILES}
+  DEPENDS ${NCS_LCM_FILES}
+  COMMENT "lcm-gen: C types for msgs/*.lcm"
+  VERBATIM)
+add_library(ncs_msgs_c STATIC ${NCS_MSGS_C_SOURCES})
+add_library(ncs::msgs_c ALIAS ncs_msgs_c)
+target_include_directories(ncs_msgs_c SYSTEM PUBLIC ${NCS_MSGS_C_DIR})
+target_link_libraries(ncs_msgs_c PUBLIC PkgConfig::LCM)

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
@@ -112,6 +113,18 @@ TEST_F(RunTest, ThreeProcessesKeepTheCartPoleUprightAndCountersAgree) {
     EXPECT_GT(per_channel[ch], 0) << ch;
   }
   EXPECT_EQ(csv_rows(dir / "timeseries.csv").size(), 1001u);
+
+  // LCM's C reader with the C types generated from msgs/ decodes the same events.
+  const std::string reader = std::string(NCS_BINARY_DIR) + "/bin/read_log";
+  const std::string cmd = reader + " " + (dir / "events.lcmlog").string() + " > " + (dir / "c.txt").string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  std::ifstream c_out(dir / "c.txt");
+  std::string channel;
+  std::int64_t events = 0, decoded = 0;
+  while (c_out >> channel >> events >> decoded) {
+    EXPECT_EQ(events, per_channel[channel]) << channel;
+    EXPECT_EQ(decoded, events) << channel;
+  }
   fs::remove_all(dir);
 }
 
