@@ -1,0 +1,125 @@
+// SampleChannel over Cyclone DDS: one keyless topic per link (types in msgs/ncs.idl), QoS
+// from the scenario, received data signalled to the EventLoop through an eventfd.
+#pragma once
+
+#include <dds/dds.h>
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ncs/dds/entity.hpp"
+#include "ncs/dds/participant.hpp"
+#include "ncs/dds/qos.hpp"
+#include "ncs/transport/event_loop.hpp"
+#include "ncs/transport/file_descriptor.hpp"
+#include "ncs/transport/sample_channel.hpp"
+
+namespace ncs::dds {
+
+using transport::SampleKind;
+using transport::SampleShape;
+using transport::WireSample;
+
+/// What a DDS channel counted since it was opened.
+struct DdsChannelCounters {
+  std::uint64_t published = 0;
+  std::uint64_t publish_failures = 0;         ///< dds_write refused the sample
+  std::uint64_t received = 0;                 ///< valid samples taken from the reader
+  std::uint64_t delivered = 0;                ///< well-formed, handed to the handlers
+  std::uint64_t malformed = 0;                ///< wrong sizes, NaN/inf, negative k or t_ns
+  std::uint64_t not_alive_notices = 0;        ///< instance-state changes (a writer went away)
+  std::uint64_t deadline_missed = 0;          ///< requested-deadline-missed total (reader)
+  std::uint64_t offered_deadline_missed = 0;  ///< offered-deadline-missed total (writer)
+  std::uint64_t sample_lost = 0;              ///< sample-lost total (gaps the reader saw)
+  std::uint64_t sample_rejected = 0;          ///< sample-rejected total (resource limits)
+};
+
+/// One end of a link. The writer exists from construction, so peers discover it before the
+/// run starts; subscribe() creates the reader and drops that writer (a loop link's receiver
+/// never sends; a later send() makes a new one). Single-threaded like the EventLoop it uses;
+/// only the Cyclone listener runs on Cyclone's thread, and it only writes the eventfd.
+class DdsSampleChannel final : public transport::SampleChannel {
+ public:
+  /// `topic` empty: link.dds.topic. Throws DdsError naming the topic when an entity cannot
+  /// be created.
+  DdsSampleChannel(std::shared_ptr<Participant> participant, const LinkConfig& link,
+                   SampleKind kind, SampleShape shape, transport::EventLoop& loop,
+                   std::string topic = {});
+  ~DdsSampleChannel() override;
+  DdsSampleChannel(const DdsSampleChannel&) = delete;
+  DdsSampleChannel& operator=(const DdsSampleChannel&) = delete;
+
+  bool send(const WireSample& sample) override;
+  void subscribe(Handler handler) override;
+  [[nodiscard]] std::size_t wire_bytes(const WireSample& sample) const override;
+  [[nodiscard]] std::uint64_t rejected() const override { return counters_.malformed; }
+  /// malformed, publish_failures, deadline_missed, offered_deadline_missed, sample_lost,
+  /// sample_rejected, not_alive_notices.
+  void append_counters(const std::string& prefix, transport::Counters& out) const override;
+
+  /// Called in the event loop with the requested-deadline-missed total whenever it grows.
+  void on_deadline_missed(std::function<void(std::uint64_t total)> handler);
+
+  /// Waits until this end sees `count` peers: matched writers once subscribed, otherwise
+  /// matched readers. Returns false on timeout [ns].
+  bool wait_for_peers(std::uint32_t count, std::int64_t timeout_ns);
+  [[nodiscard]] std::uint32_t peers() const;
+
+  [[nodiscard]] DdsChannelCounters counters() const;
+  [[nodiscard]] const std::string& topic_name() const { return topic_name_; }
+  [[nodiscard]] const LinkQos& qos() const { return qos_; }
+  [[nodiscard]] dds_entity_t writer() const { return writer_.get(); }
+  [[nodiscard]] dds_entity_t reader() const { return reader_.get(); }
+  [[nodiscard]] bool subscribed() const { return reader_.valid(); }
+
+ private:
+  static void on_data_available(dds_entity_t reader, void* self);
+  static void on_requested_deadline_missed(dds_entity_t reader,
+                                           dds_requested_deadline_missed_status_t status,
+                                           void* self);
+  void signal() noexcept;
+  void make_writer();
+  void drain();
+  void take_all();
+  bool check_and_deliver(const void* sample);
+
+  std::shared_ptr<Participant> participant_;
+  transport::EventLoop& loop_;
+  std::string link_name_;
+  SampleKind kind_;
+  SampleShape shape_;
+  LinkQos qos_;
+  std::string topic_name_;
+  std::string what_;  // "topic NAME (link L)", for messages
+  Entity topic_;
+  Entity writer_;
+  Entity reader_;
+  transport::FileDescriptor eventfd_;
+  std::vector<Handler> handlers_;
+  std::function<void(std::uint64_t)> deadline_handler_;
+  std::atomic<std::uint64_t> deadline_total_{0};  // written by the listener
+  std::atomic<std::uint64_t> signal_failures_{0};
+  std::uint64_t deadline_reported_ = 0;
+  mutable DdsChannelCounters counters_;
+  WireSample in_;
+};
+
+/// open_sample_channel()'s "dds" branch: the process participant of link.dds.domain_id,
+/// `topic_override` (non-empty) replacing link.dds.topic. The channel is registered for
+/// wait_for_discovery() for as long as it lives.
+std::unique_ptr<DdsSampleChannel> open_dds_sample_channel(const LinkConfig& link, SampleKind kind,
+                                                          SampleShape shape,
+                                                          transport::EventLoop& loop,
+                                                          const std::string& topic_override = {});
+
+/// Blocks until every open DDS channel of this process sees at least one peer (see
+/// DdsSampleChannel::wait_for_peers), up to `timeout_ns` [ns] in all. Call after every
+/// channel is open and subscribed, before reporting ready. Throws std::runtime_error naming
+/// the topics still without a peer.
+void wait_for_discovery(std::int64_t timeout_ns);
+
+}  // namespace ncs::dds

@@ -1,0 +1,311 @@
+// DdsSampleChannel over Cyclone DDS inside a private network namespace: round trip of each
+// sample kind, malformed samples counted, deadline misses counted, QoS choices in effect.
+// Two participants in one process stand for two processes (ignore-local is per participant).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ncs/dds/config.hpp"
+#include "ncs/dds/discovery.hpp"
+#include "ncs/dds/participant.hpp"
+#include "ncs/dds/sample_channel.hpp"
+#include "ncs/transport/event_loop.hpp"
+#include "ncs/transport/netns.hpp"
+
+using namespace ncs;
+using namespace ncs::dds;
+using transport::EventLoop;
+using transport::monotonic_ns;
+
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;        // [ns]
+constexpr std::int64_t kGuardNs = 5000 * kMs;  // a test that waits this long has failed
+constexpr SampleShape kShape{2, 1, 2};         // n, m, p
+
+LinkConfig dds_link(const std::string& name, const std::string& topic) {
+  LinkConfig l;
+  l.name = name;
+  l.transport = "dds";
+  l.dds.topic = topic;
+  l.dds.reliability = name == "events" ? "reliable" : "best_effort";
+  return l;
+}
+
+WireSample sample(std::uint64_t k, Vector a, Vector b = {}) {
+  WireSample s;
+  s.header.k = k;
+  s.header.t_ns = static_cast<std::int64_t>(k) * 10 * kMs;
+  s.header.flags = 5;
+  s.a = std::move(a);
+  s.b = std::move(b);
+  s.sent_ns = monotonic_ns();
+  return s;
+}
+
+Vector vec(std::initializer_list<double> v) {
+  Vector out(static_cast<Eigen::Index>(v.size()));
+  Eigen::Index i = 0;
+  for (double x : v) out(i++) = x;
+  return out;
+}
+
+// Blocks, on a waitset, until `status` is raised on `entity` (e.g. offered-incompatible-QoS).
+bool wait_status(dds_entity_t entity, std::uint32_t status, std::int64_t timeout_ns) {
+  check(dds_set_status_mask(entity, status), "dds_set_status_mask(test)");
+  Entity ws(dds_create_waitset(check(dds_get_participant(entity), "dds_get_participant")),
+            "dds_create_waitset(test)");
+  check(dds_waitset_attach(ws.get(), entity, 0), "dds_waitset_attach(test)");
+  std::uint32_t raised = 0;
+  const std::int64_t end = monotonic_ns() + timeout_ns;
+  while (monotonic_ns() < end) {
+    check(dds_read_status(entity, &raised, status), "dds_read_status(test)");
+    if (raised != 0) break;
+    check(dds_waitset_wait(ws.get(), nullptr, 0, end - monotonic_ns()), "dds_waitset_wait(test)");
+  }
+  check(dds_waitset_detach(ws.get(), entity), "dds_waitset_detach(test)");
+  return raised != 0;
+}
+
+// Every test runs in its own process (gtest_discover_tests), first leaves the host's network
+// namespace, then creates the loop before any Cyclone thread exists.
+class DdsChannelTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (::geteuid() != 0)
+      GTEST_SKIP() << "needs root: DDS tests run only inside a private network namespace";
+    if (!transport::can_create_network_namespace())
+      GTEST_SKIP() << "unshare(CLONE_NEWNET) is not permitted here (needs CAP_SYS_ADMIN)";
+    transport::enter_private_network_namespace();
+    loop_ = std::make_unique<EventLoop>();
+    domain_ = Domain::open(0, network_from_environment());
+    publisher_ = std::make_shared<Participant>(domain_);
+    subscriber_ = std::make_shared<Participant>(domain_);
+    loop_->add_timer_at(monotonic_ns() + kGuardNs, [this] {
+      guard_fired_ = true;
+      loop_->stop();
+    });
+  }
+  void TearDown() override {
+    EXPECT_FALSE(guard_fired_) << "the test waited " << kGuardNs / kMs << " ms and gave up";
+  }
+
+  // A connected writer end and reader end of `l`, discovery complete.
+  std::pair<std::unique_ptr<DdsSampleChannel>, std::unique_ptr<DdsSampleChannel>> pair(
+      const LinkConfig& writer_link, const LinkConfig& reader_link, SampleKind kind,
+      std::vector<WireSample>& received) {
+    auto w = std::make_unique<DdsSampleChannel>(publisher_, writer_link, kind, kShape, *loop_);
+    auto r = std::make_unique<DdsSampleChannel>(subscriber_, reader_link, kind, kShape, *loop_);
+    r->subscribe([&received](const WireSample& s) { received.push_back(s); });
+    EXPECT_TRUE(w->wait_for_peers(1, kGuardNs)) << w->topic_name();
+    EXPECT_TRUE(r->wait_for_peers(1, kGuardNs)) << r->topic_name();
+    return {std::move(w), std::move(r)};
+  }
+
+  std::unique_ptr<EventLoop> loop_;
+  std::shared_ptr<Domain> domain_;
+  std::shared_ptr<Participant> publisher_, subscriber_;
+  bool guard_fired_ = false;
+};
+
+}  // namespace
+
+TEST_F(DdsChannelTest, ConfigurationUsesTheNamespacesMulticastLoopback) {
+  const NetworkConfig net = network_from_environment();
+  EXPECT_EQ(net.interface, "lo");
+  EXPECT_TRUE(net.multicast);
+  EXPECT_TRUE(in_private_network_namespace());
+  EXPECT_NE(domain_->config_xml().find("name=\"lo\""), std::string::npos);
+}
+
+TEST_F(DdsChannelTest, EachSampleKindRoundTripsWithItsValuesIntact) {
+  struct Case {
+    SampleKind kind;
+    const char* name;
+    WireSample sent;
+  };
+  const double tiny = std::numeric_limits<double>::denorm_min();
+  const std::vector<Case> cases = {
+      {SampleKind::kSensor, "sensor", sample(7, vec({0.25, -1.5e300}), vec({3.0}))},
+      {SampleKind::kEstimate, "estimate", sample(8, vec({tiny, -0.0}))},
+      {SampleKind::kActuation, "actuation", sample(9, vec({-20.0 / 3.0}))},
+  };
+  for (const auto& c : cases) {
+    std::vector<WireSample> received;
+    auto [w, r] = pair(dds_link(c.name, std::string("rt_") + c.name),
+                       dds_link(c.name, std::string("rt_") + c.name), c.kind, received);
+    loop_->add_timer_at(monotonic_ns(), [&, &wr = w] { EXPECT_TRUE(wr->send(c.sent)); });
+    const auto poll = loop_->add_periodic(monotonic_ns(), kMs, [&](std::uint64_t) {
+      if (!received.empty()) loop_->stop();
+    });
+    loop_->run();
+    loop_->cancel(poll);
+    ASSERT_EQ(received.size(), 1u) << c.name;
+    const WireSample& got = received[0];
+    EXPECT_EQ(got.header.k, c.sent.header.k);
+    EXPECT_EQ(got.header.t_ns, c.sent.header.t_ns);
+    EXPECT_EQ(got.header.flags, c.sent.header.flags);
+    EXPECT_EQ(got.sent_ns, c.sent.sent_ns);
+    ASSERT_EQ(got.a.size(), c.sent.a.size());
+    for (Eigen::Index i = 0; i < got.a.size(); ++i) {
+      EXPECT_EQ(got.a(i), c.sent.a(i)) << c.name << " a" << i;
+      EXPECT_EQ(std::signbit(got.a(i)), std::signbit(c.sent.a(i)));
+    }
+    ASSERT_EQ(got.b.size(), c.sent.b.size());
+    for (Eigen::Index i = 0; i < got.b.size(); ++i) EXPECT_EQ(got.b(i), c.sent.b(i));
+    const DdsChannelCounters rc = r->counters(), wc = w->counters();
+    EXPECT_EQ(wc.published, 1u);
+    EXPECT_EQ(rc.received, 1u);
+    EXPECT_EQ(rc.delivered, 1u);
+    EXPECT_EQ(rc.malformed, 0u);
+    EXPECT_EQ(r->writer(), 0) << "a receiving end holds no writer";
+  }
+}
+
+TEST_F(DdsChannelTest, MalformedSamplesAreCountedAndNeverReachTheHandler) {
+  std::vector<WireSample> received;
+  // Reliable, so every sample arrives and the count is exact.
+  LinkConfig l = dds_link("sensor", "malformed_sensor");
+  l.dds.reliability = "reliable";
+  l.dds.history_depth = 16;
+  auto [w, r] = pair(l, l, SampleKind::kSensor, received);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<WireSample> bad = {
+      sample(1, vec({1.0, 2.0, 3.0}), vec({0.0})),  // three outputs, p = 2
+      sample(2, vec({1.0, nan}), vec({0.0})),       // NaN
+      sample(3, vec({1.0, 2.0}), vec({inf})),       // inf in u_applied
+      sample(4, vec({1.0, 2.0}), Vector{}),         // u_applied missing
+  };
+  WireSample negative_t = sample(5, vec({1.0, 2.0}), vec({0.0}));
+  negative_t.header.t_ns = -1;
+  bad.push_back(negative_t);
+  loop_->add_timer_at(monotonic_ns(), [&, &wr = w] {
+    for (const auto& s : bad) EXPECT_TRUE(wr->send(s));
+    EXPECT_TRUE(wr->send(sample(42, vec({1.0, 2.0}), vec({0.5}))));
+  });
+  const auto poll = loop_->add_periodic(monotonic_ns(), kMs, [&, &rr = r](std::uint64_t) {
+    if (rr->counters().received >= 6) loop_->stop();
+  });
+  loop_->run();
+  loop_->cancel(poll);
+  ASSERT_EQ(received.size(), 1u);
+  EXPECT_EQ(received[0].header.k, 42u);
+  const DdsChannelCounters c = r->counters();
+  EXPECT_EQ(c.received, 6u);
+  EXPECT_EQ(c.malformed, 5u);
+  EXPECT_EQ(r->rejected(), 5u);
+  transport::Counters out;
+  r->append_counters("link.sensor.", out);
+  EXPECT_NE(std::find(out.begin(), out.end(),
+                      std::pair<std::string, std::int64_t>{"link.sensor.malformed", 5}),
+            out.end());
+}
+
+TEST_F(DdsChannelTest, MissedDeadlinesAreCountedOnBothEnds) {
+  std::vector<WireSample> received;
+  LinkConfig l = dds_link("actuation", "deadline_actuation");
+  l.dds.deadline_s = 0.02;
+  auto [w, r] = pair(l, l, SampleKind::kActuation, received);
+  std::uint64_t reported = 0;
+  r->on_deadline_missed([&](std::uint64_t total) {
+    reported = total;
+    if (total >= 3) loop_->stop();
+  });
+  // One sample, then silence: the reader's 20 ms deadline lapses again and again.
+  loop_->add_timer_at(monotonic_ns(),
+                      [&, &wr = w] { EXPECT_TRUE(wr->send(sample(1, vec({0.1})))); });
+  loop_->run();
+  EXPECT_EQ(received.size(), 1u);
+  EXPECT_GE(reported, 3u);
+  EXPECT_GE(r->counters().deadline_missed, 3u);
+  EXPECT_GE(w->counters().offered_deadline_missed, 1u);
+
+  // Without a deadline nothing is counted over the same silence.
+  std::vector<WireSample> received2;
+  auto [w2, r2] = pair(dds_link("actuation", "no_deadline"), dds_link("actuation", "no_deadline"),
+                       SampleKind::kActuation, received2);
+  std::uint64_t reported2 = 0;
+  r2->on_deadline_missed([&](std::uint64_t total) { reported2 = total; });
+  r->on_deadline_missed([&](std::uint64_t total) {
+    if (total >= reported + 3) loop_->stop();  // the first link's clock times the silence
+  });
+  loop_->add_timer_at(monotonic_ns(),
+                      [&, &wr = w2] { EXPECT_TRUE(wr->send(sample(1, vec({0.1})))); });
+  loop_->run();
+  EXPECT_EQ(reported2, 0u);
+  EXPECT_EQ(r2->counters().deadline_missed, 0u);
+}
+
+TEST_F(DdsChannelTest, IncompatibleReliabilityDoesNotMatch) {
+  // A best-effort writer cannot serve a reader that requests reliable: DDS refuses the match
+  // and says so on both ends.
+  LinkConfig offered = dds_link("sensor", "qos_reliability");
+  LinkConfig requested = offered;
+  requested.dds.reliability = "reliable";
+  DdsSampleChannel w(publisher_, offered, SampleKind::kSensor, kShape, *loop_);
+  DdsSampleChannel r(subscriber_, requested, SampleKind::kSensor, kShape, *loop_);
+  r.subscribe([](const WireSample&) {});
+  ASSERT_TRUE(wait_status(w.writer(), DDS_OFFERED_INCOMPATIBLE_QOS_STATUS, kGuardNs));
+  dds_offered_incompatible_qos_status_t st{};
+  check(dds_get_offered_incompatible_qos_status(w.writer(), &st), "status");
+  EXPECT_EQ(st.last_policy_id, static_cast<uint32_t>(DDS_RELIABILITY_QOS_POLICY_ID));
+  EXPECT_EQ(w.peers(), 0u);
+  EXPECT_EQ(r.peers(), 0u);
+}
+
+TEST_F(DdsChannelTest, HistoryDepthDecidesWhatABacklogKeeps) {
+  // Reliable, so dds_wait_for_acks proves the reader holds all it will get before the loop
+  // takes: keep-last-1 keeps the newest of five, keep-last-8 all five.
+  for (const int depth : {1, 8}) {
+    LinkConfig l = dds_link("sensor", "depth_" + std::to_string(depth));
+    l.dds.reliability = "reliable";
+    l.dds.history_depth = depth;
+    std::vector<WireSample> received;
+    auto [w, r] = pair(l, l, SampleKind::kSensor, received);
+    for (std::uint64_t k = 1; k <= 5; ++k)
+      ASSERT_TRUE(w->send(sample(k, vec({1.0, 2.0}), vec({0.0}))));
+    check(dds_wait_for_acks(w->writer(), kGuardNs), "dds_wait_for_acks");
+    loop_->run_until(monotonic_ns());  // the eventfd is readable: one dispatch takes them all
+    const std::vector<std::uint64_t> want =
+        depth == 1 ? std::vector<std::uint64_t>{5} : std::vector<std::uint64_t>{1, 2, 3, 4, 5};
+    std::vector<std::uint64_t> got;
+    for (const auto& s : received) got.push_back(s.header.k);
+    EXPECT_EQ(got, want) << "depth " << depth;
+  }
+}
+
+TEST_F(DdsChannelTest, PartitionsSeparateEndpointsOnOneTopic) {
+  LinkConfig a = dds_link("estimate", "partitioned");
+  a.dds.partition = "run_a";
+  LinkConfig b = a;
+  b.dds.partition = "run_b";
+  DdsSampleChannel w(publisher_, a, SampleKind::kEstimate, kShape, *loop_);
+  // Announced before reader_a, so once reader_a has matched, reader_b's announcement (same
+  // participant, same reliable discovery stream) has been processed too.
+  DdsSampleChannel reader_b(subscriber_, b, SampleKind::kEstimate, kShape, *loop_);
+  reader_b.subscribe([](const WireSample&) {});
+  DdsSampleChannel reader_a(subscriber_, a, SampleKind::kEstimate, kShape, *loop_);
+  reader_a.subscribe([](const WireSample&) {});
+  ASSERT_TRUE(w.wait_for_peers(1, kGuardNs));
+  ASSERT_TRUE(reader_a.wait_for_peers(1, kGuardNs));
+  EXPECT_EQ(w.peers(), 1u);
+  EXPECT_EQ(reader_b.peers(), 0u);
+}
+
+TEST_F(DdsChannelTest, DiscoveryWaitNamesTheTopicWithoutPeers) {
+  const auto lonely = std::make_unique<DdsSampleChannel>(
+      publisher_, dds_link("sensor", "nobody_reads_this"), SampleKind::kSensor, kShape, *loop_);
+  try {
+    wait_for_discovery(200 * kMs);
+    ADD_FAILURE() << "no reader exists, the wait must time out";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("nobody_reads_this (no reader)"), std::string::npos)
+        << e.what();
+  }
+}
