@@ -38,6 +38,8 @@ ncs_unit_test(test_impaired_link unit/test_impaired_link.cpp)
 target_link_libraries(test_impaired_link PRIVATE ncs::core Boost::headers)
 ncs_unit_test(test_event_loop unit/test_event_loop.cpp)
 target_link_libraries(test_event_loop PRIVATE ncs::transport)
+ncs_unit_test(test_detectors unit/test_detectors.cpp)
+target_link_libraries(test_detectors PRIVATE ncs::estimator ncs::controller ncs::launch Boost::headers)
 
 # LCM over udpm; each test case moves itself into a private network namespace (root only).
 add_executable(test_lcm_bus lcm/test_lcm_bus.cpp)
@@ -62,4 +64,3 @@ target_compile_definitions(test_run PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR
 add_dependencies(test_run ncs ncs-plant ncs-estimator ncs-controller read_log)
 gtest_discover_tests(test_run PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
-add_subdirectory(dds)

@@ -254,7 +254,8 @@ class TableReader {
   std::set<std::string> used_;
 };
 
-const std::vector<std::string> kDetectorKinds = {"chi2", "cusum"};
+const std::vector<std::string> kDetectorKinds = {"chi2",      "cusum",    "window_chi2", "mewma",
+                                                 "watermark", "sequence", "arrival",     "auth"};
 
 void read_plant(TableReader& r, Scenario& s) {
   auto& p = s.plant;
@@ -351,6 +352,25 @@ void read_controller(TableReader& r, Scenario& s) {
   }
   c.poles_domain = read_domain(r);
   c.reference = r.opt_vector("reference", q).value_or(Vector());
+  if (auto sigma = r.opt_double("watermark_sigma")) {
+    if (!(*sigma >= 0.0) || !std::isfinite(*sigma)) {
+      r.fail(r.find("watermark_sigma"), "watermark_sigma",
+             fmt::format("must be >= 0 (input units), got {}", *sigma));
+    }
+    c.watermark_sigma = *sigma;
+  }
+  if (auto seed = r.opt_int("watermark_seed")) {
+    if (*seed < 0) r.fail(r.find("watermark_seed"), "watermark_seed", "must be >= 0");
+    c.watermark_seed = static_cast<std::uint64_t>(*seed);
+  } else {
+    c.watermark_seed = s.seed ^ 0x5761746572ull;  // private to the loop, not the attacker
+  }
+  c.on_alarm = r.opt_string("on_alarm", {"ignore", "hold", "safe"}).value_or("ignore");
+  if (auto hold = r.opt_double("alarm_hold_s")) {
+    if (!(*hold >= 0.0) || !std::isfinite(*hold))
+      r.fail(r.find("alarm_hold_s"), "alarm_hold_s", fmt::format("must be >= 0, got {}", *hold));
+    c.alarm_hold_s = *hold;
+  }
 }
 
 void read_estimator(TableReader& r, Scenario& s) {
@@ -383,7 +403,49 @@ void read_monitor(TableReader& r, Scenario& s) {
     mo.alpha = *a;
   }
   if (auto d = r.opt_strings("detectors", kDetectorKinds)) mo.detectors = *d;
+  for (std::size_t i = 0; i < mo.detectors.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      if (mo.detectors[i] == mo.detectors[j]) {
+        r.fail(r.find("detectors"), "detectors",
+               fmt::format("'{}' is listed twice", mo.detectors[i]));
+      }
+    }
+  }
   mo.cusum_bias = r.opt_double("cusum_bias");
+  if (mo.cusum_bias && !(*mo.cusum_bias > s.model->p())) {
+    r.fail(r.find("cusum_bias"), "cusum_bias",
+           fmt::format("must exceed the residual's mean p = {} or the statistic drifts up, got {}",
+                       s.model->p(), *mo.cusum_bias));
+  }
+  auto count = [&](const char* key, int def, int min) {
+    const auto v = r.opt_int(key);
+    if (!v) return def;
+    if (*v < min || *v > 1000000)
+      r.fail(r.find(key), key, fmt::format("must be {}..1000000, got {}", min, *v));
+    return static_cast<int>(*v);
+  };
+  mo.window = count("window", mo.window, 1);
+  mo.watermark_window = count("watermark_window", mo.window, 1);
+  mo.max_missing = count("max_missing", mo.max_missing, 0);
+  if (auto l = r.opt_double("mewma_lambda")) {
+    if (!(*l > 0.0 && *l <= 1.0))
+      r.fail(r.find("mewma_lambda"), "mewma_lambda", fmt::format("must be in (0, 1], got {}", *l));
+    mo.mewma_lambda = *l;
+  }
+  mo.max_interarrival_s = 5.0 * s.plant.Ts;
+  if (auto g = r.opt_double("max_interarrival_s")) {
+    if (!(*g > 0.0) || !std::isfinite(*g)) {
+      r.fail(r.find("max_interarrival_s"), "max_interarrival_s",
+             fmt::format("must be > 0 [s], got {}", *g));
+    }
+    mo.max_interarrival_s = *g;
+  }
+  const bool watermark_test =
+      std::find(mo.detectors.begin(), mo.detectors.end(), "watermark") != mo.detectors.end();
+  if (watermark_test && !(s.controller.watermark_sigma > 0.0)) {
+    r.fail(r.find("detectors"), "detectors",
+           "the watermark test needs an excitation: set [controller] watermark_sigma > 0");
+  }
 }
 
 void read_expect(TableReader& r, Scenario& s) {
@@ -408,52 +470,8 @@ void read_expect(TableReader& r, Scenario& s) {
 
 // [links.NAME] transport, channel and [links.NAME.impair] (times in ms, as netem users write them).
 void read_link(TableReader& r, LinkConfig& link, double Ts) {
-  link.transport = r.opt_string("transport", {"lcm", "dds"}).value_or(link.transport);
+  link.transport = r.opt_string("transport", {"lcm"}).value_or(link.transport);
   link.channel = r.opt_string("channel").value_or(link.channel);
-  // [links.NAME.dds] (docs/dds.md): topic, partition, domain and QoS of a DDS link.
-  if (auto dds = r.opt_table("dds")) {
-    if (link.transport != "dds")
-      r.fail(r.find("dds"), "dds",
-             fmt::format("only for transport = \"dds\" (this link is \"{}\")", link.transport));
-    auto& d = link.dds;
-    d.topic = dds->opt_string("topic").value_or(d.topic);
-    const auto name_ok = [](const std::string& n, bool allow_empty) {
-      if (n.empty()) return allow_empty;
-      if (n.size() > 200 || std::isdigit(static_cast<unsigned char>(n[0]))) return false;
-      return std::all_of(n.begin(), n.end(), [](char c) {
-        return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '/';
-      });
-    };
-    if (!name_ok(d.topic, false))
-      dds->fail(dds->find("topic"), "topic",
-                fmt::format("'{}' is not a topic name (letters, digits, '_' and '/', not "
-                            "starting with a digit)", d.topic));
-    d.partition = dds->opt_string("partition").value_or(d.partition);
-    if (!name_ok(d.partition, true))
-      dds->fail(dds->find("partition"), "partition",
-                fmt::format("'{}' is not a partition name (letters, digits, '_' and '/')",
-                            d.partition));
-    if (auto id = dds->opt_int("domain_id")) {
-      if (*id < 0 || *id > 232)
-        dds->fail(dds->find("domain_id"), "domain_id", fmt::format("{} is outside 0..232", *id));
-      d.domain_id = static_cast<int>(*id);
-    }
-    d.reliability =
-        dds->opt_string("reliability", {"best_effort", "reliable"}).value_or(d.reliability);
-    if (auto depth = dds->opt_int("history_depth")) {
-      if (*depth < 1 || *depth > 10000)
-        dds->fail(dds->find("history_depth"), "history_depth",
-                  fmt::format("{} is outside 1..10000", *depth));
-      d.history_depth = static_cast<int>(*depth);
-    }
-    if (auto deadline = dds->opt_double("deadline_s")) {
-      if (!(*deadline >= 0.0) || !std::isfinite(*deadline))
-        dds->fail(dds->find("deadline_s"), "deadline_s",
-                  fmt::format("must be >= 0 (0: no deadline), got {}", *deadline));
-      d.deadline_s = *deadline;
-    }
-    dds->finish();
-  }
   auto& im = link.impair;
   im.late_after_s = Ts;
   auto imp = r.opt_table("impair");

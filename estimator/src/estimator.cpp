@@ -9,7 +9,9 @@ Estimator::Estimator(const Scenario& s, const SystemDesign& d)
                 s.estimator.gain == "steady" ? LinearObserver::Gain::kFixed
                                              : LinearObserver::Gain::kTimeVarying,
                 d.observer, s.estimator.x0 - d.op.x, d.P0),
-      monitor_(d.discrete.p(), s.monitor.alpha, s.monitor.detectors, s.monitor.cusum_bias) {
+      monitor_(s.monitor, d.discrete.p(), s.plant.Ts),
+      watermark_(s.controller.watermark_seed, s.controller.watermark_sigma, d.discrete.m()),
+      CB_(d.discrete.C * d.discrete.B) {
   for (auto& c : commands_) c = op_.u;
   command_k_.fill(~0ull);
 }
@@ -21,12 +23,26 @@ void Estimator::on_command(std::uint64_t k, const Vector& u) {
 }
 
 const Vector& Estimator::command_for(std::uint64_t k) const {
-  const auto i = k % kCommandHistory;
-  return command_k_[i] == k ? commands_[i] : op_.u;  // unknown: assume the nominal input
+  // A lost sample produces no command, so the plant keeps the previous one: search back.
+  const Vector* best = nullptr;
+  std::uint64_t best_k = 0;
+  for (std::size_t i = 0; i < kCommandHistory; ++i) {
+    const std::uint64_t j = command_k_[i];
+    if (j != ~0ull && j <= k && (!best || j > best_k)) {
+      best = &commands_[i];
+      best_k = j;
+    }
+  }
+  return best ? *best : op_.u;  // nothing known: assume the nominal input
 }
 
+bool Estimator::on_tick(std::int64_t now_ns) { return monitor_.on_tick(now_ns); }
+
+void Estimator::on_auth_failure() { monitor_.on_auth_failure(); }
+
 std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, const Vector& y,
-                                                        const Vector& u_applied) {
+                                                        const Vector& u_applied,
+                                                        std::int64_t arrival_ns) {
   if (y.size() != op_.y.size() || u_applied.size() != op_.u.size() || !y.allFinite() ||
       !u_applied.allFinite()) {
     ++counters_.malformed;
@@ -34,10 +50,12 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   }
   if (last_k_ && h.k == *last_k_) {
     ++counters_.duplicate;
+    monitor_.on_discarded();
     return std::nullopt;
   }
   if (last_k_ && h.k < *last_k_) {
     ++counters_.stale;
+    monitor_.on_discarded();
     return std::nullopt;
   }
   EstimateUpdate out;
@@ -58,7 +76,19 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   }
   y_dev_ = y - op_.y;
   const Innovation& innov = observer_.correct(y_dev_);
-  out.alarm = monitor_.update(innov);
+  MonitorSample sample;
+  sample.innovation = &innov;
+  sample.k = h.k;
+  sample.arrival_ns = arrival_ns;
+  sample.missed_before = out.missed_before;
+  if (watermark_.enabled() && h.k > 0) {
+    // The prediction used an input carrying e_{k−1}; a measurement that no longer responds
+    // to it (replay) leaves −C B e_{k−1} in r_k. See WatermarkDetector.
+    watermark_.excitation(h.k - 1, excitation_);
+    watermark_response_.noalias() = CB_ * excitation_;
+    sample.watermark_response = &watermark_response_;
+  }
+  out.alarm = monitor_.update(sample);
   out.innovation = &innov;
   out.header = h;
   if (out.alarm) out.header.flags |= kFlagAlarm;

@@ -44,7 +44,7 @@ void EstimatorNode::on_sensor(const ncs::sensor_t& msg) {
     ++malformed_;
     return;
   }
-  const auto est = estimator_.on_measurement(in_.header, in_.a, in_.b);
+  const auto est = estimator_.on_measurement(in_.header, in_.a, in_.b, transport::monotonic_ns());
   if (!est) return;
   const std::int64_t now = transport::monotonic_ns();
   estimate_.send(transport::to_estimate(est->header, *est->x_hat, now), now);

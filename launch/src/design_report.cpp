@@ -70,13 +70,36 @@ std::string complex_text(const ComplexVector& zs) {
 }  // namespace
 
 nlohmann::json detector_thresholds(const Scenario& s) {
-  const ResidualMonitor mon(s.model->p(), s.monitor.alpha, s.monitor.detectors,
-                            s.monitor.cusum_bias);
+  const ResidualMonitor mon(s.monitor, s.model->p(), s.plant.Ts);
   nlohmann::json j = nlohmann::json::object();
   for (const auto& d : mon.detectors()) {
-    j[d->name()] = {{"threshold", d->threshold()}, {"alpha", s.monitor.alpha}};
-    if (const auto* c = dynamic_cast<const CusumDetector*>(d.get()))
-      j[d->name()]["bias"] = c->bias();
+    auto& e = j[d->name()];
+    e = {{"threshold", d->threshold()},
+         {"alarm_when", d->alarms_below() ? "below" : "above"},
+         {"alpha_calibrated", d->alpha_calibrated()},
+         {"alarm_memory", d->alarm_memory()}};
+    if (d->alpha_calibrated()) e["alpha"] = s.monitor.alpha;
+    if (const auto* c = dynamic_cast<const CusumDetector*>(d.get())) e["bias"] = c->bias();
+    if (const auto* w = dynamic_cast<const WindowChiSquareDetector*>(d.get()))
+      e["window"] = w->window();
+    if (const auto* m = dynamic_cast<const MewmaDetector*>(d.get())) {
+      const auto& c = m->calibration();
+      e["lambda"] = c.lambda;
+      e["calibration"] = {{"method", "monte_carlo"},
+                          {"arl", c.arl},
+                          {"arl_std_error", c.arl_std_error},
+                          {"target_arl", 1.0 / c.alpha},
+                          {"paths", c.paths},
+                          {"path_length", c.path_length},
+                          {"seed", c.seed},
+                          {"source", c.source},
+                          {"cache_file", c.cache_file},
+                          {"cache_note", c.cache_note}};
+    }
+    if (const auto* w = dynamic_cast<const WatermarkDetector*>(d.get())) {
+      e["window"] = w->alarm_memory();
+      e["sigma"] = s.controller.watermark_sigma;
+    }
   }
   return j;
 }
@@ -175,8 +198,24 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
   o << fmt::format("\nmonitor (alpha = {}):\n", s.monitor.alpha);
   const auto thresholds = detector_thresholds(s);
   for (const auto& [name, t] : thresholds.items()) {
-    o << fmt::format("  {:6} threshold {:.6g}", name, t["threshold"].get<double>());
+    o << fmt::format("  {:11} threshold {:.6g}{}", name, t["threshold"].get<double>(),
+                     t["alarm_when"] == "below" ? " (alarm below)" : "");
     if (t.contains("bias")) o << fmt::format("  (bias {:.6g})", t["bias"].get<double>());
+    if (t.contains("window")) o << fmt::format("  (window {})", t["window"].get<int>());
+    if (!t["alpha_calibrated"].get<bool>()) o << "  (fixed limit, not from alpha)";
+    if (t.contains("calibration")) {
+      const auto& c = t["calibration"];
+      o << fmt::format(
+          "\n              lambda {:.6g}; Monte Carlo: ARL {:.1f} +- {:.1f} (target {:.1f})"
+          " from {} paths, {}",
+          t["lambda"].get<double>(), c["arl"].get<double>(), c["arl_std_error"].get<double>(),
+          c["target_arl"].get<double>(), c["paths"].get<int>(),
+          c["source"].get<std::string>() == "disk" ? "loaded from the cache" : "computed");
+      if (!c["cache_file"].get<std::string>().empty())
+        o << fmt::format("\n              cache {}", c["cache_file"].get<std::string>());
+      if (!c["cache_note"].get<std::string>().empty())
+        o << fmt::format("\n              note: {}", c["cache_note"].get<std::string>());
+    }
     o << "\n";
   }
   return o.str();

@@ -150,7 +150,7 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
     switch (ev.hop) {
       case Hop::kSensor: {
         sensor_latency.add(latency);
-        const auto est = estimator.on_measurement(msg.header, msg.a, msg.b);
+        const auto est = estimator.on_measurement(msg.header, msg.a, msg.b, ev.t_ns);
         if (!est) break;
         const std::uint64_t k = est->header.k;
         const auto& dets = estimator.monitor().detectors();

@@ -1,8 +1,12 @@
 // The controller process's logic: certainty-equivalent state feedback on the estimate,
-// u = u⁰ + Nu r − K (x̂ − x⁰ − Nx r), with set-point feedforward.
+// u = u⁰ + Nu r − K (x̂ − x⁰ − Nx r), with set-point feedforward, the private watermark
+// excitation e_k added to every command, and the scenario's reaction to monitor alarms.
 #pragma once
 
+#include <optional>
+
 #include "ncs/core/system_design.hpp"
+#include "ncs/core/watermark.hpp"
 
 namespace ncs {
 
@@ -13,15 +17,40 @@ struct Command {
 
 class StateFeedbackController {
  public:
+  enum class AlarmReaction { kIgnore, kHold, kSafe };
+
   StateFeedbackController(const Scenario& scenario, const SystemDesign& design);
 
-  /// The command for an estimate x̂_{k|k} (absolute). Saturation is the plant's job.
+  /// The command for an estimate x̂_{k|k} (absolute): feedback, or the alarm reaction when
+  /// an alarm is active (the estimate's kFlagAlarm, or on_alarm()), plus e_k. Saturation
+  /// is the plant's job.
   const Command& on_estimate(const SampleHeader& h, const Vector& x_hat);
+  /// An alarm report from the monitor's alarm channel for the sample at t_ns (plant time
+  /// [ns], the clock of SampleHeader::t_ns): active = any detector in alarm.
+  void on_alarm(bool active, std::int64_t t_ns);
+  /// The command the reaction dictates at h without a new estimate (e.g. when the alarm
+  /// comes while the sensor link is down): hold or safe input plus e_k; with "ignore" or
+  /// no alarm active, the last command again.
+  const Command& react(const SampleHeader& h);
+
+  /// True when the alarm reaction is in force at plant time t_ns.
+  bool reacting(std::int64_t t_ns) const;
+  AlarmReaction reaction() const { return reaction_; }
+  const WatermarkGenerator& watermark() const { return watermark_; }
 
  private:
+  void finish(const SampleHeader& h);  // adds e_k and stamps the header
+
   Matrix K_;
   Vector x_target_, u_ff_;  ///< x⁰ + Nx r and u⁰ + Nu r, absolute
-  Vector dx_;
+  Vector safe_u_;           ///< the plant's safe input, absolute
+  AlarmReaction reaction_;
+  std::int64_t hold_ns_;
+  WatermarkGenerator watermark_;
+  bool channel_alarm_ = false;                 // the latest on_alarm() report
+  std::optional<std::int64_t> last_alarm_ns_;  // plant time of the latest alarm seen
+  Vector u_normal_;  ///< the last feedback command issued outside an alarm (no e)
+  Vector dx_, e_;
   Command cmd_;
 };
 

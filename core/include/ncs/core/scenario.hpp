@@ -46,6 +46,14 @@ struct ControllerConfig {
   ComplexVector poles;       ///< requested eig(A − BK) (place)
   PoleDomain poles_domain = PoleDomain::kZ;
   Vector reference;  ///< output set-point, deviation from y⁰ (size p or empty)
+  /// Physical watermark: σ of the private excitation e_k ~ N(0, σ² I) added to every
+  /// command, absolute input units (0: off); e_k is a function of (watermark_seed, k).
+  double watermark_sigma = 0.0;
+  std::uint64_t watermark_seed = 0;  ///< private; default derived from the scenario seed
+  /// Reaction to a monitor alarm: "ignore", "hold" (keep the last command issued before
+  /// the alarm) or "safe" (the plant's safe_u).
+  std::string on_alarm = "ignore";
+  double alarm_hold_s = 0.0;  ///< stay in the reaction this long after the last alarm [s]
 };
 
 struct EstimatorConfig {
@@ -63,6 +71,11 @@ struct MonitorConfig {
   double alpha = 0.01;  ///< target false-alarm probability per sample
   std::vector<std::string> detectors{"chi2", "cusum"};
   std::optional<double> cusum_bias;  ///< reference b subtracted from z_k
+  int window = 10;                   ///< window_chi2: samples summed
+  int watermark_window = 0;          ///< watermark: samples correlated (0: `window`)
+  double mewma_lambda = 0.2;         ///< mewma: EWMA weight of the newest sample, (0, 1]
+  int max_missing = 5;               ///< sequence: longest tolerated run of lost/stale samples
+  double max_interarrival_s = 0.0;   ///< arrival: longest tolerated gap [s] (0: 5·Ts)
 };
 
 /// Checked after a run; any failure makes `ncs sim`/`ncs run` exit non-zero.
@@ -77,40 +90,18 @@ struct ExpectConfig {
   std::optional<double> false_alarms_calibrated;
 };
 
-/// `[links.NAME.dds]` keys for transport = "dds" (docs/dds.md).
-struct DdsLinkConfig {
-  std::string topic;      ///< DDS topic name (default ncs_<name>)
-  std::string partition;  ///< DDS partition ("": the default partition)
-  int domain_id = 0;      ///< 0..232 (the range of the RTPS port mapping)
-  /// "best_effort", "reliable", or "" for the link's default: best_effort for sensor,
-  /// estimate and actuation (a late sample is worthless), reliable for alarms and events.
-  std::string reliability;
-  int history_depth = 1;    ///< KEEP_LAST depth, >= 1
-  double deadline_s = 0.0;  ///< DEADLINE period [s], offered and requested; 0: none
-};
-
 /// One named link of the loop and how it is impaired at its sender.
 struct LinkConfig {
   std::string name;  ///< "sensor", "estimate" or "actuation"
   std::string transport = "lcm";
   std::string channel;      ///< LCM channel (default NCS_<NAME>)
   ImpairmentConfig impair;  ///< late_after_s defaults to Ts
-  DdsLinkConfig dds;        ///< transport = "dds" only
 };
 
-/// A link with its default name, LCM channel and DDS topic.
-inline LinkConfig default_link(const std::string& name, const std::string& channel) {
-  LinkConfig l;
-  l.name = name;
-  l.channel = channel;
-  l.dds.topic = "ncs_" + name;
-  return l;
-}
-
 struct LinksConfig {
-  LinkConfig sensor = default_link("sensor", "NCS_SENSOR");
-  LinkConfig estimate = default_link("estimate", "NCS_ESTIMATE");
-  LinkConfig actuation = default_link("actuation", "NCS_ACTUATION");
+  LinkConfig sensor{"sensor", "lcm", "NCS_SENSOR", {}};
+  LinkConfig estimate{"estimate", "lcm", "NCS_ESTIMATE", {}};
+  LinkConfig actuation{"actuation", "lcm", "NCS_ACTUATION", {}};
 };
 
 struct Scenario {

@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "ncs/core/system_design.hpp"
+#include "ncs/core/watermark.hpp"
 #include "ncs/estimator/detectors.hpp"
 
 namespace ncs {
@@ -33,24 +34,38 @@ class Estimator {
   Estimator(const Scenario& scenario, const SystemDesign& design);
 
   /// A measurement y_k (absolute) with the input the plant reports having applied over
-  /// [t_{k−1}, t_k). Returns nothing when the sample is discarded.
+  /// [t_{k−1}, t_k), received at arrival_ns (when it reached the estimator [ns]; any
+  /// monotonic clock, the same one on_tick() uses: in ncs sim the delivery time).
+  /// Returns nothing when the sample is discarded.
   std::optional<EstimateUpdate> on_measurement(const SampleHeader& h, const Vector& y,
-                                               const Vector& u_applied);
+                                               const Vector& u_applied, std::int64_t arrival_ns);
   /// The controller's command for sample k (absolute): used for the prediction when the
   /// scenario says "commanded", and to bridge lost samples.
   void on_command(std::uint64_t k, const Vector& u);
+  /// Time passes (now_ns in the arrival clock): lets the network detectors see silence,
+  /// e.g. a DoS. Call it once per sample period; true when a detector is in alarm, and
+  /// monitor().alarms() then holds this tick's flags.
+  bool on_tick(std::int64_t now_ns);
+  /// The transport rejected a sensor frame that failed authentication (counted by the
+  /// "auth" detector, which alarms at the next sample or tick).
+  void on_auth_failure();
 
   const LinearObserver& observer() const { return observer_; }
   const ResidualMonitor& monitor() const { return monitor_; }
   const EstimatorCounters& counters() const { return counters_; }
 
  private:
+  /// The input the plant applied over [t_k, t_{k+1}) as far as the estimator knows: the
+  /// command for k, else the newest earlier one (the plant holds its last command).
   const Vector& command_for(std::uint64_t k) const;
 
   OperatingPoint op_;
   bool use_applied_;
   LinearObserver observer_;
   ResidualMonitor monitor_;
+  WatermarkGenerator watermark_;
+  Matrix CB_;  ///< one-step response of y to an input step, C B (p×m)
+  Vector excitation_, watermark_response_;
   EstimatorCounters counters_;
   std::optional<std::uint64_t> last_k_;
   static constexpr std::size_t kCommandHistory = 256;
