@@ -64,3 +64,4 @@ target_compile_definitions(test_run PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR
 add_dependencies(test_run ncs ncs-plant ncs-estimator ncs-controller read_log)
 gtest_discover_tests(test_run PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+add_subdirectory(dds)

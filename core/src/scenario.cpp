@@ -470,8 +470,52 @@ void read_expect(TableReader& r, Scenario& s) {
 
 // [links.NAME] transport, channel and [links.NAME.impair] (times in ms, as netem users write them).
 void read_link(TableReader& r, LinkConfig& link, double Ts) {
-  link.transport = r.opt_string("transport", {"lcm"}).value_or(link.transport);
+  link.transport = r.opt_string("transport", {"lcm", "dds"}).value_or(link.transport);
   link.channel = r.opt_string("channel").value_or(link.channel);
+  // [links.NAME.dds] (docs/dds.md): topic, partition, domain and QoS of a DDS link.
+  if (auto dds = r.opt_table("dds")) {
+    if (link.transport != "dds")
+      r.fail(r.find("dds"), "dds",
+             fmt::format("only for transport = \"dds\" (this link is \"{}\")", link.transport));
+    auto& d = link.dds;
+    d.topic = dds->opt_string("topic").value_or(d.topic);
+    const auto name_ok = [](const std::string& n, bool allow_empty) {
+      if (n.empty()) return allow_empty;
+      if (n.size() > 200 || std::isdigit(static_cast<unsigned char>(n[0]))) return false;
+      return std::all_of(n.begin(), n.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '/';
+      });
+    };
+    if (!name_ok(d.topic, false))
+      dds->fail(dds->find("topic"), "topic",
+                fmt::format("'{}' is not a topic name (letters, digits, '_' and '/', not "
+                            "starting with a digit)", d.topic));
+    d.partition = dds->opt_string("partition").value_or(d.partition);
+    if (!name_ok(d.partition, true))
+      dds->fail(dds->find("partition"), "partition",
+                fmt::format("'{}' is not a partition name (letters, digits, '_' and '/')",
+                            d.partition));
+    if (auto id = dds->opt_int("domain_id")) {
+      if (*id < 0 || *id > 232)
+        dds->fail(dds->find("domain_id"), "domain_id", fmt::format("{} is outside 0..232", *id));
+      d.domain_id = static_cast<int>(*id);
+    }
+    d.reliability =
+        dds->opt_string("reliability", {"best_effort", "reliable"}).value_or(d.reliability);
+    if (auto depth = dds->opt_int("history_depth")) {
+      if (*depth < 1 || *depth > 10000)
+        dds->fail(dds->find("history_depth"), "history_depth",
+                  fmt::format("{} is outside 1..10000", *depth));
+      d.history_depth = static_cast<int>(*depth);
+    }
+    if (auto deadline = dds->opt_double("deadline_s")) {
+      if (!(*deadline >= 0.0) || !std::isfinite(*deadline))
+        dds->fail(dds->find("deadline_s"), "deadline_s",
+                  fmt::format("must be >= 0 (0: no deadline), got {}", *deadline));
+      d.deadline_s = *deadline;
+    }
+    dds->finish();
+  }
   auto& im = link.impair;
   im.late_after_s = Ts;
   auto imp = r.opt_table("impair");

@@ -90,18 +90,40 @@ struct ExpectConfig {
   std::optional<double> false_alarms_calibrated;
 };
 
+/// `[links.NAME.dds]` keys for transport = "dds" (docs/dds.md).
+struct DdsLinkConfig {
+  std::string topic;      ///< DDS topic name (default ncs_<name>)
+  std::string partition;  ///< DDS partition ("": the default partition)
+  int domain_id = 0;      ///< 0..232 (the range of the RTPS port mapping)
+  /// "best_effort", "reliable", or "" for the link's default: best_effort for sensor,
+  /// estimate and actuation (a late sample is worthless), reliable for alarms and events.
+  std::string reliability;
+  int history_depth = 1;    ///< KEEP_LAST depth, >= 1
+  double deadline_s = 0.0;  ///< DEADLINE period [s], offered and requested; 0: none
+};
+
 /// One named link of the loop and how it is impaired at its sender.
 struct LinkConfig {
   std::string name;  ///< "sensor", "estimate" or "actuation"
   std::string transport = "lcm";
   std::string channel;      ///< LCM channel (default NCS_<NAME>)
   ImpairmentConfig impair;  ///< late_after_s defaults to Ts
+  DdsLinkConfig dds;        ///< transport = "dds" only
 };
 
+/// A link with its default name, LCM channel and DDS topic.
+inline LinkConfig default_link(const std::string& name, const std::string& channel) {
+  LinkConfig l;
+  l.name = name;
+  l.channel = channel;
+  l.dds.topic = "ncs_" + name;
+  return l;
+}
+
 struct LinksConfig {
-  LinkConfig sensor{"sensor", "lcm", "NCS_SENSOR", {}};
-  LinkConfig estimate{"estimate", "lcm", "NCS_ESTIMATE", {}};
-  LinkConfig actuation{"actuation", "lcm", "NCS_ACTUATION", {}};
+  LinkConfig sensor = default_link("sensor", "NCS_SENSOR");
+  LinkConfig estimate = default_link("estimate", "NCS_ESTIMATE");
+  LinkConfig actuation = default_link("actuation", "NCS_ACTUATION");
 };
 
 struct Scenario {
