@@ -76,4 +76,23 @@ void StateFeedbackController::finish(const SampleHeader& h) {
   }
 }
 
+double watermark_cost_increase(const SystemDesign& d, const Matrix& Q, const Matrix& R,
+                               double sigma) {
+  const Matrix& A = d.discrete.A;
+  const Matrix& B = d.discrete.B;
+  const auto n = A.rows();
+  if (Q.rows() != n || Q.cols() != n || R.rows() != B.cols() || R.cols() != B.cols())
+    throw std::invalid_argument("watermark_cost_increase: Q or R has the wrong size");
+  const Matrix F = A - B * d.K;
+  // Discrete Lyapunov equation by its Kronecker form: the loop models are small.
+  const Matrix I = Matrix::Identity(n * n, n * n);
+  Matrix FkF(n * n, n * n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j) FkF.block(i * n, j * n, n, n) = F(i, j) * F;
+  const Matrix BBt = sigma * sigma * B * B.transpose();
+  const Vector x = (I - FkF).partialPivLu().solve(Eigen::Map<const Vector>(BBt.data(), n * n));
+  const Matrix X = Eigen::Map<const Matrix>(x.data(), n, n);
+  return (Q * X).trace() + (R * d.K * X * d.K.transpose()).trace() + sigma * sigma * R.trace();
+}
+
 }  // namespace ncs

@@ -77,7 +77,8 @@ nlohmann::json detector_thresholds(const Scenario& s) {
     e = {{"threshold", d->threshold()},
          {"alarm_when", d->alarms_below() ? "below" : "above"},
          {"alpha_calibrated", d->alpha_calibrated()},
-         {"alarm_memory", d->alarm_memory()}};
+         {"alarm_memory", d->alarm_memory()},
+         {"alarm_dispersion", d->alarm_dispersion()}};
     if (d->alpha_calibrated()) e["alpha"] = s.monitor.alpha;
     if (const auto* c = dynamic_cast<const CusumDetector*>(d.get())) e["bias"] = c->bias();
     if (const auto* w = dynamic_cast<const WindowChiSquareDetector*>(d.get()))
@@ -203,6 +204,10 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
     if (t.contains("bias")) o << fmt::format("  (bias {:.6g})", t["bias"].get<double>());
     if (t.contains("window")) o << fmt::format("  (window {})", t["window"].get<int>());
     if (!t["alpha_calibrated"].get<bool>()) o << "  (fixed limit, not from alpha)";
+    if (t["alarm_dispersion"].get<double>() > 1.0) {
+      o << fmt::format("  (alarms cluster: count variance x{:.3g})",
+                       t["alarm_dispersion"].get<double>());
+    }
     if (t.contains("calibration")) {
       const auto& c = t["calibration"];
       o << fmt::format(

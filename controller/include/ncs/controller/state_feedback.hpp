@@ -54,4 +54,15 @@ class StateFeedbackController {
   Command cmd_;
 };
 
+/// The increase of the per-sample cost E[Δxᵀ Q Δx + Δuᵀ R Δu] (deviations from the
+/// target) that the watermark e_k ~ N(0, σ² I) causes in the loop u = −K x̂ + e, in the
+/// LQG setting: the estimator knows e, so the estimation error does not depend on it, and
+/// the e-driven part of the state obeys δx_{k+1} = (A − BK) δx_k + B e_k. With
+/// X = F X Fᵀ + σ² B Bᵀ, F = A − BK, the increase is tr(Q X) + tr(R K X Kᵀ) + σ² tr(R)
+/// (for the LQR gain of the same Q, R this equals Mo & Sinopoli's σ² tr(R + Bᵀ P B)).
+/// Assumes a command every sample, applied over the whole period. Input units squared
+/// times the weights.
+double watermark_cost_increase(const SystemDesign& design, const Matrix& Q, const Matrix& R,
+                               double sigma);
+
 }  // namespace ncs

@@ -62,8 +62,25 @@ class Detector {
   /// Alarms more than this many samples apart are independent under H0 (1: each sample's
   /// alarm is independent of the others; cusum/mewma alarms are a renewal process, also 1).
   virtual int alarm_memory() const { return 1; }
+  /// Var(false-alarm count) / (n α (1 − α)) for long nominal runs: 1 for independent
+  /// alarms (chi2; cusum and mewma, whose near-geometric run lengths make it ≈ 1), > 1
+  /// for the windowed detectors whose alarms cluster. Widen a binomial interval by its
+  /// square root (false_alarm_rate_interval()).
+  virtual double alarm_dispersion() const { return 1.0; }
   virtual void reset() = 0;
 };
+
+/// Two-sided interval for a detector's false-alarm rate over n monitored samples at
+/// `confidence` (normal approximation with the detector's alarm_dispersion()).
+std::pair<double, double> false_alarm_rate_interval(const Detector& detector, std::uint64_t n,
+                                                    double alpha, double confidence);
+/// alarm_dispersion() of window_chi2: from the autocorrelation of the alarm indicator of a
+/// long seeded run of i.i.d. χ²_p (computed once per (p, α, W) per process).
+double window_chi2_dispersion(int dof, double alpha, int window);
+/// alarm_dispersion() of the watermark test for a constant per-sample v: the window
+/// statistics are Gaussian with correlation (W − j)/W at lag j, so the alarm indicators'
+/// correlations follow from the bivariate normal orthant probability (numerical).
+double watermark_dispersion(double alpha, int window);
 
 /// Alarm when z_k > τ with P(χ²_p > τ) = α.
 class ChiSquareDetector final : public Detector {
@@ -115,9 +132,11 @@ class WindowChiSquareDetector final : public Detector {
   double threshold() const override;  ///< τ_n for the current fill n (τ_W when full)
   int window() const { return static_cast<int>(z_.size()); }
   int alarm_memory() const override { return window(); }
+  double alarm_dispersion() const override { return dispersion_; }
   void reset() override;
 
  private:
+  double dispersion_;
   std::vector<double> tau_;  // τ_n, n = 1..W
   std::vector<double> z_;    // ring buffer
   std::size_t next_ = 0, fill_ = 0;
@@ -202,10 +221,11 @@ class WatermarkDetector final : public Detector {
   double threshold() const override { return -z_alpha_; }
   bool alarms_below() const override { return true; }
   int alarm_memory() const override { return static_cast<int>(q_.size()); }
+  double alarm_dispersion() const override { return dispersion_; }
   void reset() override;
 
  private:
-  double z_alpha_;
+  double z_alpha_, dispersion_;
   std::vector<double> q_, v_;  // ring buffers
   std::size_t next_ = 0;
   double sum_q_ = 0.0, sum_v_ = 0.0, t_ = 0.0;
