@@ -340,23 +340,39 @@ TEST(FalseAlarms, WatermarkStatisticIsStandardNormalUnderH0) {
   EXPECT_NEAR(var, 1.0, 0.15);
 }
 
-TEST(FalseAlarms, SimulateWithLossKeepsChiSquareCusumAndMewmaCalibrated) {
-  // The same check through ncs::simulate() (impaired links in virtual time).
-  const Scenario s =
-      load_scenario_string(loop_scenario("", "applied", R"(["chi2", "cusum", "mewma"])") +
-                               "[links.sensor.impair]\nloss = 0.2\n",
-                           "loop-sim");
+TEST(FalseAlarms, SimulateWithLossKeepsEveryResidualDetectorCalibrated) {
+  // The same check through ncs::simulate() (impaired links in virtual time, the
+  // controller adding the watermark, the estimator regenerating it): each detector's rate
+  // inside its 99 % interval — binomial for independent or renewal alarms, widened by the
+  // detector's dispersion for the windowed ones.
+  const Scenario s = load_scenario_string(
+      loop_scenario("", "applied", R"(["chi2", "cusum", "window_chi2", "mewma", "watermark"])") +
+          "[links.sensor.impair]\nloss = 0.2\n",
+      "loop-sim");
   Scenario longer = s;
-  longer.duration_s = 800.0;  // 80 000 samples
+  longer.duration_s = 1000.0;  // 100 000 samples
   const SystemDesign d = design_system(longer);
+  const Estimator reference(longer, d);
   SimulationOptions opt;
   opt.seed = 31;
   const auto r = simulate(longer, d, opt);
-  for (const auto& det : r.score.detectors) {
-    const auto [lo, hi] = binomial_interval(det.monitored, 0.01, 0.99);
-    EXPECT_GE(det.alarms, lo) << det.name;
-    EXPECT_LE(det.alarms, hi) << det.name;
-    EXPECT_GT(det.monitored, 60000u);
+  ASSERT_EQ(r.score.detectors.size(), 5u);
+  for (std::size_t i = 0; i < r.score.detectors.size(); ++i) {
+    const auto& det = r.score.detectors[i];
+    const Detector& model = *reference.monitor().detectors()[i];
+    ASSERT_EQ(det.name, model.name());
+    EXPECT_GT(det.monitored, 75000u);
+    RecordProperty("rate_" + det.name, std::to_string(det.false_alarm_rate));
+    if (model.alarm_dispersion() == 1.0) {
+      const auto [lo, hi] = binomial_interval(det.monitored, 0.01, 0.99);
+      EXPECT_GE(det.alarms, lo) << det.name;
+      EXPECT_LE(det.alarms, hi) << det.name;
+    } else {
+      const auto [lo, hi] = false_alarm_rate_interval(model, det.monitored, 0.01, 0.99);
+      const double rate = static_cast<double>(det.alarms) / static_cast<double>(det.monitored);
+      EXPECT_GE(rate, lo) << det.name;
+      EXPECT_LE(rate, hi) << det.name;
+    }
   }
 }
 
