@@ -5,6 +5,6 @@ target_link_libraries(ncs_controller PUBLIC ncs::core PRIVATE ncs::warnings)
 
 add_library(ncs_controller_node src/controller_node.cpp)
 add_library(ncs::controller_node ALIAS ncs_controller_node)
-target_link_libraries(ncs_controller_node PUBLIC ncs::controller ncs::transport PRIVATE ncs::warnings)
+target_link_libraries(ncs_controller_node PUBLIC ncs::controller ncs::links PRIVATE ncs::warnings)
 add_executable(ncs-controller src/main.cpp)
 target_link_libraries(ncs-controller PRIVATE ncs::controller_node ncs::warnings)

@@ -5,6 +5,6 @@ target_link_libraries(ncs_estimator PUBLIC ncs::core PRIVATE ncs::warnings fmt::
 
 add_library(ncs_estimator_node src/estimator_node.cpp)
 add_library(ncs::estimator_node ALIAS ncs_estimator_node)
-target_link_libraries(ncs_estimator_node PUBLIC ncs::estimator ncs::transport PRIVATE ncs::warnings)
+target_link_libraries(ncs_estimator_node PUBLIC ncs::estimator ncs::links PRIVATE ncs::warnings)
 add_executable(ncs-estimator src/main.cpp)
 target_link_libraries(ncs-estimator PRIVATE ncs::estimator_node ncs::warnings)

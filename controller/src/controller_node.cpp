@@ -9,13 +9,16 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
       bus_(c.bus),
       controller_(c.scenario, c.design),
       node_(transport::kController, c.loop, c.bus),
-      actuation_(c.bus, c.loop, c.scenario.links.actuation, c.seed) {
-  bus_.subscribe<ncs::estimate_t>(
-      s_.links.estimate.channel,
-      [this](const ncs::estimate_t& m, const lcm::ReceiveBuffer&) { on_estimate(m); });
+      estimate_channel_(transport::open_sample_channel(
+          c.scenario.links.estimate, transport::SampleKind::kEstimate, c.channels())),
+      actuation_channel_(transport::open_sample_channel(
+          c.scenario.links.actuation, transport::SampleKind::kActuation, c.channels(),
+          transport::sender_channel(c.scenario, c.scenario.links.actuation))),
+      actuation_(*actuation_channel_, c.loop, c.scenario.links.actuation, c.seed) {
+  estimate_channel_->subscribe([this](const transport::WireSample& m) { on_estimate(m); });
   node_.counters([this] {
     transport::Counters out{{"estimates", static_cast<std::int64_t>(estimates_)},
-                            {"malformed", static_cast<std::int64_t>(malformed_)},
+                            {"malformed", static_cast<std::int64_t>(estimate_channel_->rejected())},
                             {"outside_run", static_cast<std::int64_t>(outside_run_)},
                             {"decode_failures", transport::decode_failures(bus_)}};
     actuation_.append_counters(out);
@@ -24,19 +27,15 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
   node_.ready();
 }
 
-void ControllerNode::on_estimate(const ncs::estimate_t& msg) {
+void ControllerNode::on_estimate(const transport::WireSample& msg) {
   if (!node_.running()) {
     ++outside_run_;  // before START or after STOP: not part of this run
     return;
   }
-  if (!transport::from_wire(msg, s_.model->n(), in_)) {
-    ++malformed_;
-    return;
-  }
   ++estimates_;
-  const Command& cmd = controller_.on_estimate(in_.header, in_.a);
+  const Command& cmd = controller_.on_estimate(msg.header, msg.a);
   const std::int64_t now = transport::monotonic_ns();
-  actuation_.send(transport::to_actuation(cmd.header, cmd.u, now), now);
+  actuation_.send({cmd.header, cmd.u, Vector(), now}, now);
 }
 
 }  // namespace ncs

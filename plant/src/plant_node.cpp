@@ -11,10 +11,13 @@ PlantNode::PlantNode(const transport::NodeContext& c)
       bus_(c.bus),
       sim_(c.scenario.model, c.scenario.plant, c.seed),
       node_(transport::kPlant, c.loop, c.bus),
-      sensor_(c.bus, c.loop, c.scenario.links.sensor, c.seed) {
-  bus_.subscribe<ncs::actuation_t>(
-      s_.links.actuation.channel,
-      [this](const ncs::actuation_t& m, const lcm::ReceiveBuffer&) { on_actuation(m); });
+      sensor_channel_(transport::open_sample_channel(
+          c.scenario.links.sensor, transport::SampleKind::kSensor, c.channels(),
+          transport::sender_channel(c.scenario, c.scenario.links.sensor))),
+      actuation_channel_(transport::open_sample_channel(
+          c.scenario.links.actuation, transport::SampleKind::kActuation, c.channels())),
+      sensor_(*sensor_channel_, c.loop, c.scenario.links.sensor, c.seed) {
+  actuation_channel_->subscribe([this](const transport::WireSample& m) { on_actuation(m); });
   node_.on_start([this](std::int64_t t0) { start(t0); });
   node_.counters([this] {
     const auto& pc = sim_.counters();
@@ -23,7 +26,8 @@ PlantNode::PlantNode(const transport::NodeContext& c)
         {"deadline_misses", static_cast<std::int64_t>(deadline_misses_)},
         {"commands_applied", static_cast<std::int64_t>(pc.applied)},
         {"commands_stale", static_cast<std::int64_t>(pc.stale + early_commands_)},
-        {"commands_malformed", static_cast<std::int64_t>(pc.malformed + malformed_)},
+        {"commands_malformed",
+         static_cast<std::int64_t>(pc.malformed + actuation_channel_->rejected())},
         {"safe_input", static_cast<std::int64_t>(pc.safe_input)},
         {"decode_failures", transport::decode_failures(bus_)}};
     sensor_.append_counters(out);
@@ -49,7 +53,7 @@ void PlantNode::take_sample() {
   sim_.advance_to(t_k);
   const Measurement& meas = sim_.sample();
   const std::int64_t now = transport::monotonic_ns();
-  sensor_.send(transport::to_sensor(meas.header, meas.y, meas.u_applied, now), now);
+  sensor_.send({meas.header, meas.y, meas.u_applied, now}, now);
   bus_.publish(transport::kTruthChannel,
                transport::to_truth(meas.header, sim_.state(), meas.u_applied, now));
   ++samples_;
@@ -57,11 +61,7 @@ void PlantNode::take_sample() {
   if (samples_ > s_.samples()) node_.report_done();
 }
 
-void PlantNode::on_actuation(const ncs::actuation_t& msg) {
-  if (!transport::from_wire(msg, s_.model->m(), in_)) {
-    ++malformed_;
-    return;
-  }
+void PlantNode::on_actuation(const transport::WireSample& msg) {
   if (!node_.running() || samples_ == 0) {
     ++early_commands_;  // from a previous run, or before sample 0: no sample to answer
     return;
@@ -71,7 +71,7 @@ void PlantNode::on_actuation(const ncs::actuation_t& msg) {
   const std::int64_t next_sample = static_cast<std::int64_t>(samples_) * sim_.period_ns();
   const std::int64_t now = std::min(transport::monotonic_ns() - t0_ns_, next_sample);
   if (now > sim_.time_ns()) sim_.advance_to(now);
-  sim_.apply_command(in_.header.k, in_.a);
+  sim_.apply_command(msg.header.k, msg.a);
 }
 
 }  // namespace ncs

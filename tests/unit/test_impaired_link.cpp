@@ -18,7 +18,10 @@
 
 using namespace ncs;
 
-// Counts heap allocations so the hot-path test can check offer() makes none.
+// Counts heap allocations so the hot-path test can check offer() makes none. The replaced
+// new/delete pair malloc with free, which GCC at -O3 misreads through Boost's inlined
+// exception clones as a mismatch.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 namespace {
 std::atomic<long> g_allocations{0};
 }

@@ -60,25 +60,21 @@ void ProcessNode::beat() {
   bus_.publish(kHeartbeatChannel, hb);
 }
 
-ImpairedPublisher::ImpairedPublisher(LcmBus& bus, EventLoop& loop, const LinkConfig& link,
-                                     std::uint64_t seed)
-    : bus_(bus),
-      loop_(loop),
-      name_(link.name),
-      channel_(link.channel),
-      link_(link.impair, seed, link.name) {}
+ImpairedPublisher::ImpairedPublisher(SampleChannel& channel, EventLoop& loop,
+                                     const LinkConfig& link, std::uint64_t seed)
+    : channel_(channel), loop_(loop), name_(link.name), link_(link.impair, seed, link.name) {}
 
-void ImpairedPublisher::send_bytes(std::vector<std::uint8_t> bytes, std::int64_t now_ns) {
-  const auto d = link_.offer(now_ns, bytes.size());
+void ImpairedPublisher::send(WireSample sample, std::int64_t now_ns) {
+  sample.sent_ns = now_ns;
+  const auto d = link_.offer(now_ns, channel_.wire_bytes(sample));
   if (d.copies == 0) return;
-  auto shared = std::make_shared<std::vector<std::uint8_t>>(std::move(bytes));
+  auto shared = std::make_shared<WireSample>(std::move(sample));
   for (int c = 0; c < d.copies; ++c) {
     const std::int64_t at = d.delivery_ns[static_cast<std::size_t>(c)];
     if (at <= now_ns) {
-      bus_.publish_bytes(channel_, shared->data(), shared->size());
+      channel_.send(*shared);
     } else {
-      loop_.add_timer_at(
-          at, [this, shared] { bus_.publish_bytes(channel_, shared->data(), shared->size()); });
+      loop_.add_timer_at(at, [this, shared] { channel_.send(*shared); });
     }
   }
 }
@@ -92,6 +88,7 @@ void ImpairedPublisher::append_counters(Counters& out) const {
   out.emplace_back(p + "duplicated", static_cast<std::int64_t>(c.duplicated));
   out.emplace_back(p + "reordered", static_cast<std::int64_t>(c.reordered));
   out.emplace_back(p + "late", static_cast<std::int64_t>(c.late));
+  channel_.append_counters(p, out);
 }
 
 }  // namespace ncs::transport

@@ -1,4 +1,4 @@
-// ncs-controller: state feedback on each estimate that arrives, commands over LCM.
+// ncs-controller: state feedback on each estimate that arrives, commands over the actuation link.
 #pragma once
 
 #include "ncs/controller/state_feedback.hpp"
@@ -13,15 +13,15 @@ class ControllerNode final : public transport::Node {
   explicit ControllerNode(const transport::NodeContext& ctx);
 
  private:
-  void on_estimate(const ncs::estimate_t& msg);
+  void on_estimate(const transport::WireSample& msg);
 
   const Scenario& s_;
   transport::LcmBus& bus_;
   StateFeedbackController controller_;
   transport::ProcessNode node_;
+  std::unique_ptr<transport::SampleChannel> estimate_channel_, actuation_channel_;
   transport::ImpairedPublisher actuation_;
-  std::uint64_t estimates_ = 0, malformed_ = 0, outside_run_ = 0;
-  transport::WireSample in_;
+  std::uint64_t estimates_ = 0, outside_run_ = 0;
 };
 
 }  // namespace ncs

@@ -1,4 +1,4 @@
-// ncs-estimator: the Estimator and its residual monitor, event-driven over LCM.
+// ncs-estimator: the Estimator and its residual monitor, event-driven over its links.
 #pragma once
 
 #include "ncs/estimator/estimator.hpp"
@@ -13,16 +13,17 @@ class EstimatorNode final : public transport::Node {
   explicit EstimatorNode(const transport::NodeContext& ctx);
 
  private:
-  void on_sensor(const ncs::sensor_t& msg);
-  void on_actuation(const ncs::actuation_t& msg);
+  void on_sensor(const transport::WireSample& msg);
+  void on_actuation(const transport::WireSample& msg);
 
   const Scenario& s_;
   transport::LcmBus& bus_;
   Estimator estimator_;
   transport::ProcessNode node_;
+  std::unique_ptr<transport::SampleChannel> sensor_channel_, estimate_channel_,
+      actuation_channel_;
   transport::ImpairedPublisher estimate_;
-  std::uint64_t malformed_ = 0, outside_run_ = 0;
-  transport::WireSample in_;
+  std::uint64_t outside_run_ = 0;
   std::vector<transport::DetectorState> detectors_;
 };
 

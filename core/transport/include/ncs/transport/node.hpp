@@ -11,10 +11,9 @@
 #include "ncs/core/scenario.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/lcm_bus.hpp"
+#include "ncs/transport/sample_channel.hpp"
 
 namespace ncs::transport {
-
-using Counters = std::vector<std::pair<std::string, std::int64_t>>;
 
 /// The life cycle of protocol.hpp for one process.
 class ProcessNode {
@@ -45,29 +44,22 @@ class ProcessNode {
   std::function<Counters()> counters_;
 };
 
-/// Sends messages over one link of the scenario, impaired at the sender: each copy is
-/// published at its delivery time (an event-loop timer), sent_ns stays the send time.
+/// Sends samples over one link of the scenario, impaired at the sender: each copy goes on
+/// the wire at its delivery time (an event-loop timer); sent_ns stays the send time.
 class ImpairedPublisher {
  public:
-  ImpairedPublisher(LcmBus& bus, EventLoop& loop, const LinkConfig& link, std::uint64_t seed);
+  ImpairedPublisher(SampleChannel& channel, EventLoop& loop, const LinkConfig& link,
+                    std::uint64_t seed);
 
-  template <class Msg>
-  void send(Msg msg, std::int64_t now_ns) {
-    msg.sent_ns = now_ns;
-    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(msg.getEncodedSize()));
-    msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
-    send_bytes(std::move(bytes), now_ns);
-  }
+  void send(WireSample sample, std::int64_t now_ns);
   const LinkCounters& link_counters() const { return link_.counters(); }
-  /// "link.NAME.sent" ... for heartbeats.
+  /// "link.NAME.sent" ... and the channel's own counters, for heartbeats.
   void append_counters(Counters& out) const;
 
  private:
-  void send_bytes(std::vector<std::uint8_t> bytes, std::int64_t now_ns);
-
-  LcmBus& bus_;
+  SampleChannel& channel_;
   EventLoop& loop_;
-  std::string name_, channel_;
+  std::string name_;
   ImpairedLink link_;
 };
 

@@ -9,6 +9,7 @@
 #include "ncs/core/system_design.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/lcm_bus.hpp"
+#include "ncs/transport/sample_channel.hpp"
 
 namespace ncs::transport {
 
@@ -18,6 +19,8 @@ struct NodeContext {
   std::uint64_t seed;
   EventLoop& loop;
   LcmBus& bus;
+
+  ChannelContext channels() const { return {scenario, loop, bus}; }
 };
 
 /// A process's logic; it lives for the duration of the event loop.

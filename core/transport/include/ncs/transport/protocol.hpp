@@ -3,6 +3,9 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
+
+#include "ncs/core/scenario.hpp"
 
 namespace ncs::transport {
 
@@ -11,6 +14,7 @@ inline constexpr const char* kTruthChannel = "NCS_TRUTH";          // truth_t, p
 inline constexpr const char* kResidualChannel = "NCS_RESIDUAL";    // residual_t, estimator →
 inline constexpr const char* kHeartbeatChannel = "NCS_HEARTBEAT";  // heartbeat_t, all → launcher
 inline constexpr const char* kControlChannel = "NCS_CONTROL";      // control_t, launcher → all
+inline constexpr const char* kAttackChannel = "NCS_ATTACK";        // attack_t, attacker → scoring
 
 // Handshake, with every step repeated until acknowledged (LCM is UDP):
 //  1. each process publishes heartbeat READY every kHeartbeatPeriodNs once it has subscribed;
@@ -27,5 +31,19 @@ inline constexpr std::int64_t kStartLeadNs = 200'000'000;        // 200 ms
 inline constexpr const char* kPlant = "plant";
 inline constexpr const char* kEstimator = "estimator";
 inline constexpr const char* kController = "controller";
+inline constexpr const char* kAttacker = "attacker";
+
+/// A link a man-in-the-middle attacker sits on: its sender publishes here, and only the
+/// attacker forwards to the link's own channel (a compromised gateway between segments).
+inline bool intercepted(const Scenario& s, const LinkConfig& link) {
+  if (!s.attack || s.attack->spoofs()) return false;
+  return &link == &s.links.sensor ? s.attack->on_sensor_link()
+                                  : &link == &s.links.actuation && s.attack->on_actuation_link();
+}
+inline std::string upstream_channel(const LinkConfig& link) { return link.channel + "_UPSTREAM"; }
+/// The channel the link's sender publishes on.
+inline std::string sender_channel(const Scenario& s, const LinkConfig& link) {
+  return intercepted(s, link) ? upstream_channel(link) : link.channel;
+}
 
 }  // namespace ncs::transport

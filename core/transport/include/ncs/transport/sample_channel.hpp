@@ -1,0 +1,70 @@
+// One end of a loop link (sensor, estimate or actuation) over its transport: LCM, CAN or
+// DDS. Nodes and the attacker see only WireSamples; wire types stay inside each transport.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "ncs/core/scenario.hpp"
+#include "ncs/transport/translators.hpp"
+
+namespace ncs::transport {
+
+class EventLoop;
+class LcmBus;
+
+using Counters = std::vector<std::pair<std::string, std::int64_t>>;
+
+/// What a link carries: sensor = (y, u_applied), estimate = x̂, actuation = u.
+enum class SampleKind { kSensor, kEstimate, kActuation };
+
+/// The vector sizes a channel checks every received sample against.
+struct SampleShape {
+  int n = 0;  ///< states
+  int m = 0;  ///< inputs
+  int p = 0;  ///< outputs
+};
+
+class SampleChannel {
+ public:
+  using Handler = std::function<void(const WireSample&)>;
+  virtual ~SampleChannel() = default;
+
+  /// Puts one sample on the wire now (impairments are applied before, by ImpairedPublisher).
+  /// Returns false, and counts it, when the transport refused it.
+  virtual bool send(const WireSample& sample) = 0;
+  /// Calls `handler` for every well-formed sample received; anything else is counted and
+  /// dropped. May be called more than once (every handler sees every sample).
+  virtual void subscribe(Handler handler) = 0;
+  /// Bytes the sample occupies on the wire, for a link's bandwidth cap (a CAN frame's
+  /// stuffed bit length / 8, an LCM datagram's size, ...).
+  [[nodiscard]] virtual std::size_t wire_bytes(const WireSample& sample) const = 0;
+  /// Samples that arrived but were not handed on: malformed (sizes, NaN), and for
+  /// authenticated links failed or stale MACs. Nodes report it as their "malformed".
+  [[nodiscard]] virtual std::uint64_t rejected() const = 0;
+  /// Transport-level counters ("malformed", "decode_failures", "auth_failures", ...), each
+  /// name prefixed with `prefix`.
+  virtual void append_counters(const std::string& prefix, Counters& out) const = 0;
+};
+
+/// What a transport may need to open a channel.
+struct ChannelContext {
+  const Scenario& scenario;
+  EventLoop& loop;
+  LcmBus& bus;
+};
+
+/// Opens `link` for `kind` over link.transport; throws std::runtime_error naming the link
+/// when the transport cannot be opened (no such CAN interface, DDS domain refused, ...).
+/// `channel_override`, when not empty, replaces the link's LCM channel (the attacker's
+/// man-in-the-middle position moves the plant's sensor link to a channel of its own).
+std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, SampleKind kind,
+                                                   const ChannelContext& ctx,
+                                                   const std::string& channel_override = {});
+
+}  // namespace ncs::transport
