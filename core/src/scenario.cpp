@@ -448,6 +448,83 @@ void read_monitor(TableReader& r, Scenario& s) {
   }
 }
 
+void read_attack(TableReader& r, Scenario& s) {
+  AttackConfig a;
+  const int n = s.model->n(), m = s.model->m(), q = s.model->p();
+  const auto kind = r.opt_string("kind", {"bias", "ramp", "surge", "replay", "stealthy",
+                                          "zero_dynamics", "covert", "dos", "delay"});
+  if (!kind) r.fail(nullptr, "kind", "required: which attack to run");
+  a.kind = *kind;
+  const bool actuator_kind = a.kind == "zero_dynamics";
+  a.position = r.opt_string("position", {"mitm", "inject", "compromised_sensor", "actuator"})
+                   .value_or(actuator_kind ? "actuator" : "mitm");
+  a.start_s = r.opt_double("start_s").value_or(0.0);
+  if (!(a.start_s >= 0.0 && a.start_s < s.duration_s))
+    r.fail(r.find("start_s"), "start_s", fmt::format("must be in [0, duration_s = {})", s.duration_s));
+  a.duration_s = r.opt_double("duration_s").value_or(s.duration_s - a.start_s);
+  if (!(a.duration_s > 0.0)) r.fail(r.find("duration_s"), "duration_s", "must be > 0");
+  if (auto k = r.opt_table("knows")) {
+    a.knows.model = k->opt_bool("model").value_or(true);
+    a.knows.kalman_gain = k->opt_bool("kalman_gain").value_or(true);
+    a.knows.detector = k->opt_string("detector", {"chi2", "cusum"}).value_or("");
+    a.knows.threshold = k->opt_bool("threshold").value_or(true);
+    a.knows.keys = k->opt_bool("keys").value_or(a.position == "compromised_sensor");
+    k->finish();
+  } else {
+    a.knows.keys = a.position == "compromised_sensor";
+  }
+  const int bias_size = a.kind == "covert" ? m : q;
+  a.bias = r.opt_vector("bias", bias_size).value_or(Vector::Zero(bias_size));
+  a.ramp_in_s = r.opt_double("ramp_in_s").value_or(0.0);
+  a.slope = r.opt_vector("slope", q).value_or(Vector::Zero(q));
+  a.surge_s = r.opt_double("surge_s").value_or(0.0);
+  a.record_s = r.opt_double("record_s").value_or(a.duration_s);
+  a.direction = r.opt_vector("direction", n).value_or(Vector());
+  a.margin = r.opt_double("margin").value_or(0.95);
+  a.magnitude = r.opt_double("magnitude").value_or(0.0);
+  a.model_error = r.opt_double("model_error").value_or(0.0);
+  a.link = r.opt_string("link", {"sensor", "actuation"}).value_or("sensor");
+  a.delay_s = r.opt_double("delay_ms").value_or(0.0) * 1e-3;
+  if (const auto* node = r.find("sweep")) {
+    const Vector f = r.vector_of(node, "sweep", -1);
+    if (f.size() == 0 || !(f.minCoeff() >= 0.0)) r.fail(node, "sweep", "needs factors >= 0");
+    a.sweep.assign(f.data(), f.data() + f.size());
+  }
+
+  auto need = [&](bool ok, const char* key, const std::string& why) {
+    if (!ok) r.fail(r.has(key) ? r.find(key) : nullptr, key, why);
+  };
+  need(a.ramp_in_s >= 0.0 && a.surge_s >= 0.0 && a.delay_s >= 0.0, "ramp_in_s",
+       "times must be >= 0");
+  need(a.margin > 0.0 && a.margin < 1.0, "margin", "must be in (0, 1)");
+  const bool shaping = a.kind == "stealthy" || a.kind == "surge";
+  if (shaping) {
+    need(a.direction.size() == n && a.direction.norm() > 0.0, "direction",
+         fmt::format("{} needs a non-zero state direction of {} entries", a.kind, n));
+    need(a.knows.model && a.knows.kalman_gain, "knows",
+         a.kind + " needs knows.model and knows.kalman_gain: it runs its own estimator copy");
+    need(!a.knows.detector.empty() && a.knows.threshold, "knows",
+         a.kind + " needs knows.detector and knows.threshold: it shapes that statistic");
+  }
+  if (a.kind == "surge") need(a.surge_s > 0.0, "surge_s", "surge needs surge_s > 0");
+  if (a.kind == "zero_dynamics" || a.kind == "covert")
+    need(a.knows.model, "knows", a.kind + " needs knows.model");
+  if (a.kind == "zero_dynamics") {
+    need(a.position == "actuator" || a.position == "inject", "position",
+         "zero_dynamics acts on the actuation link: position \"actuator\" or \"inject\"");
+    need(a.magnitude > 0.0, "magnitude", "zero_dynamics needs magnitude > 0");
+  }
+  if (a.kind == "covert") need(a.position == "mitm", "position",
+                               "covert needs the mitm position on both sensor and actuation links");
+  if (a.kind == "replay") need(a.record_s > 0.0 && a.record_s <= a.start_s + 1e-12, "record_s",
+                               "replay records record_s seconds before start_s: 0 < record_s <= start_s");
+  if (a.kind == "delay") need(a.delay_s > 0.0, "delay_ms", "delay needs delay_ms > 0");
+  if (a.position == "actuator" && a.kind != "zero_dynamics" && a.kind != "dos" &&
+      a.kind != "delay")
+    r.fail(r.find("position"), "position", a.kind + " alters sensor values, not the actuator");
+  s.attack = a;
+}
+
 void read_expect(TableReader& r, Scenario& s) {
   auto& x = s.expect;
   x.stable = r.opt_bool("stable");
@@ -461,6 +538,21 @@ void read_expect(TableReader& r, Scenario& s) {
   }
   x.max_false_alarm_rate = r.opt_double("max_false_alarm_rate");
   x.false_alarms_calibrated = r.opt_double("false_alarms_calibrated");
+  const auto& detectors = s.monitor.detectors;
+  x.detected = r.opt_strings("detected", detectors).value_or(std::vector<std::string>{});
+  x.not_detected = r.opt_strings("not_detected", detectors).value_or(std::vector<std::string>{});
+  x.within_alpha = r.opt_strings("within_alpha", detectors).value_or(std::vector<std::string>{});
+  x.max_detection_delay_s = r.opt_double("max_detection_delay_s");
+  x.min_state_deviation = r.opt_vector("min_state_deviation", n).value_or(Vector());
+  x.max_state_deviation = r.opt_vector("max_state_deviation", n).value_or(Vector());
+  const bool attack_keys = !x.detected.empty() || !x.not_detected.empty() ||
+                           !x.within_alpha.empty() || x.max_detection_delay_s ||
+                           x.min_state_deviation.size() > 0;
+  if (attack_keys && !s.attack) {
+    r.fail(nullptr, "detected",
+           "detection expectations (detected, not_detected, within_alpha, "
+           "max_detection_delay_s, min_state_deviation) need an [attack] table");
+  }
   if (x.false_alarms_calibrated &&
       !(*x.false_alarms_calibrated > 0.5 && *x.false_alarms_calibrated < 1.0)) {
     r.fail(r.find("false_alarms_calibrated"), "false_alarms_calibrated",
@@ -470,8 +562,54 @@ void read_expect(TableReader& r, Scenario& s) {
 
 // [links.NAME] transport, channel and [links.NAME.impair] (times in ms, as netem users write them).
 void read_link(TableReader& r, LinkConfig& link, double Ts) {
-  link.transport = r.opt_string("transport", {"lcm", "dds"}).value_or(link.transport);
+  link.transport = r.opt_string("transport", {"lcm", "can", "dds"}).value_or(link.transport);
   link.channel = r.opt_string("channel").value_or(link.channel);
+  // CAN keys (docs/can.md); refused on other transports so a typo'd transport is not silent.
+  if (link.transport != "can") {
+    for (const char* key : {"iface", "id", "fd", "protection", "key_file", "data_id", "scale"}) {
+      if (r.has(key))
+        r.fail(r.find(key), key, fmt::format("only for transport = \"can\" (this link is \"{}\")",
+                                             link.transport));
+    }
+  } else {
+    auto& can = link.can;
+    can.iface = r.opt_string("iface").value_or(can.iface);
+    if (can.iface.empty() || can.iface.size() >= 16 || can.iface.find('/') != std::string::npos)
+      r.fail(r.find("iface"), "iface", fmt::format("'{}' is not an interface name", can.iface));
+    can.fd = r.opt_bool("fd").value_or(can.fd);
+    // Default blocks: actuation first (lowest id wins arbitration), FD blocks 0x80 higher so
+    // one DBC describes both layouts.
+    const std::uint32_t block = link.name == "actuation" ? 0x100 : link.name == "sensor" ? 0x110 : 0x120;
+    can.base_id = block + (can.fd ? 0x80u : 0u);
+    if (auto id = r.opt_int("id")) {
+      if (*id < 0 || *id > 0x7FF - 15)
+        r.fail(r.find("id"), "id",
+               fmt::format("{} is outside 0..{} (an 11-bit id block of 16 ids)", *id, 0x7FF - 15));
+      can.base_id = static_cast<std::uint32_t>(*id);
+    }
+    can.data_id = can.base_id;
+    if (auto data_id = r.opt_int("data_id")) {
+      if (*data_id < 0 || *data_id > 0xFFFF - 15)
+        r.fail(r.find("data_id"), "data_id", fmt::format("{} is outside 0..{}", *data_id, 0xFFFF - 15));
+      can.data_id = static_cast<std::uint32_t>(*data_id);
+    }
+    const auto protection =
+        r.opt_string("protection", {"none", "e2e", "secoc"}).value_or("none");
+    can.protection = protection == "e2e"     ? CanProtection::kE2e
+                     : protection == "secoc" ? CanProtection::kSecoc
+                                             : CanProtection::kNone;
+    can.key_file = r.opt_string("key_file").value_or("");
+    if (can.protection == CanProtection::kSecoc && can.key_file.empty())
+      r.fail(nullptr, "key_file", "required with protection = \"secoc\"");
+    if (can.protection != CanProtection::kSecoc && !can.key_file.empty())
+      r.fail(r.find("key_file"), "key_file", "only used with protection = \"secoc\"");
+    if (auto scale = r.opt_double("scale")) {
+      if (can.fd) r.fail(r.find("scale"), "scale", "CAN FD links carry float32, not scaled int16");
+      if (!(*scale > 0.0) || !std::isfinite(*scale))
+        r.fail(r.find("scale"), "scale", fmt::format("must be > 0, got {}", *scale));
+      can.scale = *scale;
+    }
+  }
   // [links.NAME.dds] (docs/dds.md): topic, partition, domain and QoS of a DDS link.
   if (auto dds = r.opt_table("dds")) {
     if (link.transport != "dds")
@@ -557,10 +695,31 @@ void read_link(TableReader& r, LinkConfig& link, double Ts) {
 }
 
 void read_links(TableReader& r, Scenario& s) {
+  std::vector<const LinkConfig*> can_links;
   for (LinkConfig* link : {&s.links.sensor, &s.links.estimate, &s.links.actuation}) {
     link->impair.late_after_s = s.plant.Ts;
     if (auto t = r.opt_table(link->name)) {
       read_link(*t, *link, s.plant.Ts);
+      if (link->transport == "can") {
+        auto& can = link->can;
+        // A relative key file is relative to the scenario file, like an #include.
+        if (!can.key_file.empty() && can.key_file.front() != '/') {
+          const auto slash = s.source.rfind('/');
+          if (slash != std::string::npos) can.key_file = s.source.substr(0, slash + 1) + can.key_file;
+        }
+        if (!can.key_file.empty() && !std::ifstream(can.key_file))
+          t->fail(t->find("key_file"), "key_file", fmt::format("cannot read '{}'", can.key_file));
+        for (const LinkConfig* other : can_links) {
+          if (other->can.iface == can.iface && other->can.base_id < can.base_id + 16 &&
+              can.base_id < other->can.base_id + 16) {
+            t->fail(t->has("id") ? t->find("id") : nullptr, "id",
+                    fmt::format("ids 0x{:03X}..0x{:03X} on {} overlap link {}'s 0x{:03X}..0x{:03X}",
+                                can.base_id, can.base_id + 15, can.iface, other->name,
+                                other->can.base_id, other->can.base_id + 15));
+          }
+        }
+        can_links.push_back(link);
+      }
       t->finish();
     }
   }
@@ -590,7 +749,7 @@ Scenario parse(const toml::table& root, const std::string& source) {
   };
   for (const Section sec : {Section{"controller", read_controller},
                             Section{"estimator", read_estimator}, Section{"monitor", read_monitor},
-                            Section{"links", read_links}, Section{"expect", read_expect}}) {
+                            Section{"links", read_links}}) {
     if (auto t = top.opt_table(sec.key)) {
       sec.read(*t, s);
       t->finish();
@@ -600,6 +759,19 @@ Scenario parse(const toml::table& root, const std::string& source) {
       sec.read(e, s);
     }
   }
+  // [attack] is optional; [expect] comes last because its keys refer to the attack.
+  if (auto t = top.opt_table("attack")) {
+    read_attack(*t, s);
+    t->finish();
+  }
+  if (auto t = top.opt_table("expect")) {
+    read_expect(*t, s);
+    t->finish();
+  } else {
+    toml::table empty;
+    TableReader e(empty, "expect", source);
+    read_expect(e, s);
+  }
   top.finish();
   return s;
 }
@@ -608,6 +780,34 @@ Scenario parse(const toml::table& root, const std::string& source) {
 
 std::uint64_t Scenario::samples() const {
   return static_cast<std::uint64_t>(std::floor(duration_s / plant.Ts + 1e-9));
+}
+
+AttackConfig AttackConfig::scaled(double f) const {
+  AttackConfig a = *this;
+  a.bias *= f;
+  a.slope *= f;
+  a.magnitude *= f;
+  a.model_error *= f;
+  a.delay_s *= f;
+  return a;
+}
+
+bool AttackConfig::on_sensor_link() const {
+  if (kind == "dos" || kind == "delay") return link == "sensor";
+  return kind != "zero_dynamics" && position != "actuator";
+}
+
+bool AttackConfig::on_actuation_link() const {
+  if (kind == "dos" || kind == "delay") return link == "actuation";
+  return kind == "zero_dynamics" || kind == "covert";
+}
+
+std::pair<std::uint64_t, std::uint64_t> Scenario::attack_window() const {
+  if (!attack) return {0, 0};
+  const auto first = static_cast<std::uint64_t>(std::ceil(attack->start_s / plant.Ts - 1e-9));
+  const auto last = static_cast<std::uint64_t>(
+      std::ceil((attack->start_s + attack->duration_s) / plant.Ts - 1e-9));
+  return {first, std::min(last, samples())};
 }
 
 Scenario load_scenario_string(const std::string& text, const std::string& source) {

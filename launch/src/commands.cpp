@@ -56,6 +56,15 @@ nlohmann::json summary_json(const Scenario& s, std::uint64_t seed, const char* m
   j["links"] = links;
   j["end_to_end_latency_us"] = end_to_end;
   j["counters"] = counters;
+  if (s.attack) {
+    const auto& a = *s.attack;
+    j["attack"] = {{"kind", a.kind},
+                   {"position", a.position},
+                   {"start_s", a.start_s},
+                   {"duration_s", a.duration_s},
+                   {"impact", j["impact"]}};
+    j.erase("impact");
+  }
   return j;
 }
 
@@ -72,9 +81,23 @@ void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Resul
   fmt::print(out, "  rms estimation error [{:.4g}]\n", fmt::join(r.rms_estimation_error, ", "));
   if (r.estimate_diverged)
     fmt::print(out, "  ESTIMATE DIVERGED ({})\n", r.estimate_diverged_reason);
+  if (r.attacked) {
+    fmt::print(out, "  attack {} ({}) from {:g} s: max state deviation [{:.4g}], max estimation bias [{:.4g}]\n",
+               s.attack->kind, s.attack->position, s.attack->start_s,
+               fmt::join(r.max_state_deviation, ", "), fmt::join(r.max_estimation_bias, ", "));
+  }
   for (const auto& d : r.detectors) {
-    fmt::print(out, "  {:6} false alarms {} / {} (rate {:.4g}, alpha {:g})\n", d.name, d.alarms,
+    fmt::print(out, "  {:11} false alarms {} / {} (rate {:.4g}, alpha {:g})", d.name, d.alarms,
                d.monitored, d.false_alarm_rate, s.monitor.alpha);
+    if (r.attacked) {
+      if (d.detection_delay_s) {
+        fmt::print(out, "; detected after {:.3f} s ({} alarms in {} attacked samples)",
+                   *d.detection_delay_s, d.window_alarms, d.window_monitored);
+      } else {
+        fmt::print(out, "; attack not detected");
+      }
+    }
+    fmt::print(out, "\n");
   }
   if (r.passed()) {
     fmt::print(out, "  expectations: passed\n");

@@ -69,7 +69,13 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
   divergence_bound_ = kDivergenceFactor * (1.0 + (s.plant.x0 - x_target_).cwiseAbs().maxCoeff());
   alarms_.assign(names_.size(), 0);
   monitored_.assign(names_.size(), 0);
+  window_alarms_.assign(names_.size(), 0);
+  window_monitored_.assign(names_.size(), 0);
   first_alarm_.assign(names_.size(), std::nullopt);
+  first_detection_.assign(names_.size(), std::nullopt);
+  std::tie(attack_first_, attack_last_) = s.attack_window();
+  max_deviation_ = Vector::Zero(n);
+  max_bias_ = Vector::Zero(n);
 }
 
 void RunEvaluator::on_truth(std::uint64_t k, const Vector& x, const Vector& u) {
@@ -80,6 +86,7 @@ void RunEvaluator::on_truth(std::uint64_t k, const Vector& x, const Vector& u) {
   Rdu_.noalias() = R_ * du_;
   cost_sum_ += dx_.dot(Qdx_) + du_.dot(Rdu_);
   max_abs_ = max_abs_.cwiseMax(dx_.cwiseAbs());
+  if (s_.attack && k >= attack_first_) max_deviation_ = max_deviation_.cwiseMax(dx_.cwiseAbs());
   if (!left_region_) {
     if (!s_.model->in_valid_region(x)) {
       std::string why;
@@ -98,6 +105,7 @@ void RunEvaluator::on_estimate(std::uint64_t k, const Vector& x, const Vector& x
   ++estimate_samples_;
   const Vector e = x - x_hat;
   sq_err_sum_ += e.cwiseAbs2();
+  if (s_.attack && k >= attack_first_) max_bias_ = max_bias_.cwiseMax(e.cwiseAbs());
   // Same yardstick as for the state: an error past it is an estimate that has run away.
   if (!estimate_diverged_ && !(e.cwiseAbs().maxCoeff() <= divergence_bound_)) {
     estimate_diverged_ = true;
@@ -107,11 +115,20 @@ void RunEvaluator::on_estimate(std::uint64_t k, const Vector& x, const Vector& x
 }
 
 void RunEvaluator::on_alarms(std::uint64_t k, const std::vector<bool>& alarms) {
+  const bool in_window = s_.attack && k >= attack_first_ && k < attack_last_;
   for (std::size_t i = 0; i < alarms.size() && i < names_.size(); ++i) {
+    const double t = static_cast<double>(k) * s_.plant.Ts;
+    if (s_.attack && alarms[i] && k >= attack_first_ && !first_detection_[i])
+      first_detection_[i] = t - s_.attack->start_s;
+    if (in_window) {
+      ++window_monitored_[i];
+      window_alarms_[i] += alarms[i] ? 1 : 0;
+      continue;
+    }
     ++monitored_[i];
     if (!alarms[i]) continue;
     ++alarms_[i];
-    if (!first_alarm_[i]) first_alarm_[i] = static_cast<double>(k) * s_.plant.Ts;
+    if (!first_alarm_[i]) first_alarm_[i] = t;
   }
 }
 
@@ -135,8 +152,15 @@ RunEvaluator::Result RunEvaluator::finish() const {
     d.false_alarm_rate =
         monitored_[i] ? static_cast<double>(alarms_[i]) / static_cast<double>(monitored_[i]) : 0.0;
     d.first_alarm_s = first_alarm_[i];
+    d.window_alarms = window_alarms_[i];
+    d.window_monitored = window_monitored_[i];
+    // A detection is an alarm inside the window; its delay counts from the start.
+    if (d.window_alarms > 0) d.detection_delay_s = first_detection_[i];
     r.detectors.push_back(d);
   }
+  r.attacked = s_.attack.has_value();
+  r.max_state_deviation = max_deviation_;
+  r.max_estimation_bias = max_bias_;
 
   const auto& e = s_.expect;
   if (e.stable && *e.stable != r.stable) {
@@ -176,7 +200,59 @@ RunEvaluator::Result RunEvaluator::finish() const {
       }
     }
   }
+  if (r.attacked) check_attack(r);
   return r;
+}
+
+void RunEvaluator::check_attack(Result& r) const {
+  const auto& e = s_.expect;
+  auto find = [&](const std::string& name) -> const Result::DetectorResult& {
+    for (const auto& d : r.detectors)
+      if (d.name == name) return d;
+    throw std::logic_error("unknown detector " + name);  // the scenario loader checked names
+  };
+  for (const auto& name : e.detected) {
+    const auto& d = find(name);
+    if (d.window_alarms == 0) {
+      r.failures.push_back(fmt::format("{} did not detect the {} attack ({} samples in the window)",
+                                       name, s_.attack->kind, d.window_monitored));
+    } else if (e.max_detection_delay_s && !(*d.detection_delay_s <= *e.max_detection_delay_s)) {
+      r.failures.push_back(fmt::format("{} detected after {:.3f} s > max_detection_delay_s {:.3f}",
+                                       name, *d.detection_delay_s, *e.max_detection_delay_s));
+    }
+  }
+  for (const auto& name : e.not_detected) {
+    const auto& d = find(name);
+    if (d.window_alarms > 0) {
+      r.failures.push_back(fmt::format("{} alarmed {} times inside the attack window, expected none",
+                                       name, d.window_alarms));
+    }
+  }
+  const double confidence = e.false_alarms_calibrated.value_or(0.99);
+  for (const auto& name : e.within_alpha) {
+    const auto& d = find(name);
+    const auto hi = binomial_interval(d.window_monitored, s_.monitor.alpha, confidence).second;
+    if (d.window_alarms > hi) {
+      r.failures.push_back(fmt::format(
+          "{}: {} alarms in {} attacked samples, above the {:g} % binomial bound {} of alpha = {:g}",
+          name, d.window_alarms, d.window_monitored, 100 * confidence, hi, s_.monitor.alpha));
+    }
+  }
+  const auto& names = s_.model->state_names();
+  for (Eigen::Index i = 0; i < e.min_state_deviation.size(); ++i) {
+    if (!(r.max_state_deviation(i) >= e.min_state_deviation(i))) {
+      r.failures.push_back(fmt::format("the attack moved {} by at most {:.4g} < min_state_deviation {:.4g}",
+                                       names[static_cast<std::size_t>(i)], r.max_state_deviation(i),
+                                       e.min_state_deviation(i)));
+    }
+  }
+  for (Eigen::Index i = 0; i < e.max_state_deviation.size(); ++i) {
+    if (!(r.max_state_deviation(i) <= e.max_state_deviation(i))) {
+      r.failures.push_back(fmt::format("the attack moved {} by {:.4g} > max_state_deviation {:.4g}",
+                                       names[static_cast<std::size_t>(i)], r.max_state_deviation(i),
+                                       e.max_state_deviation(i)));
+    }
+  }
 }
 
 nlohmann::json RunEvaluator::to_json(const Result& r) {
@@ -195,11 +271,22 @@ nlohmann::json RunEvaluator::to_json(const Result& r) {
   j["max_abs_state"] = vec(r.max_abs_state);
   auto& dets = j["detectors"] = nlohmann::json::object();
   for (const auto& d : r.detectors) {
-    dets[d.name] = {
+    auto& dj = dets[d.name] = {
         {"false_alarms", d.alarms},
         {"false_alarm_rate", d.false_alarm_rate},
         {"monitored_samples", d.monitored},
         {"first_alarm_s", d.first_alarm_s ? nlohmann::json(*d.first_alarm_s) : nlohmann::json()}};
+    if (r.attacked) {
+      dj["detected"] = d.window_alarms > 0;
+      dj["detection_delay_s"] =
+          d.detection_delay_s ? nlohmann::json(*d.detection_delay_s) : nlohmann::json();
+      dj["attack_window_alarms"] = d.window_alarms;
+      dj["attack_window_samples"] = d.window_monitored;
+    }
+  }
+  if (r.attacked) {
+    j["impact"] = {{"max_state_deviation", vec(r.max_state_deviation)},
+                   {"max_estimation_bias", vec(r.max_estimation_bias)}};
   }
   j["expect"] = {{"passed", r.passed()}, {"failures", r.failures}};
   return j;

@@ -6,7 +6,9 @@
 #include <deque>
 #include <functional>
 #include <queue>
+#include <utility>
 
+#include "ncs/attacker/attacker.hpp"
 #include "ncs/controller/state_feedback.hpp"
 #include "ncs/estimator/estimator.hpp"
 #include "ncs/plant/plant_simulator.hpp"
@@ -46,7 +48,13 @@ nlohmann::json counters_json(const SimulationResult& r) {
            {{"applied", p.applied},
             {"stale", p.stale},
             {"malformed", p.malformed},
-            {"safe_input", p.safe_input}}}};
+            {"safe_input", p.safe_input}}},
+          {"attacker",
+           {{"dropped", r.attack.dropped},
+            {"held", r.attack.held},
+            {"spoofed", r.attack.spoofed},
+            {"rejected_sensor", r.attack.rejected_sensor},
+            {"rejected_actuation", r.attack.rejected_actuation}}}};
 }
 
 namespace {
@@ -56,7 +64,8 @@ namespace {
 std::size_t sensor_bytes(int p, int m) { return 8 + 24 + 4 + 2 + 8 * p + 2 + 8 * m; }
 std::size_t vector_bytes(int n) { return 8 + 24 + 4 + 2 + 8 * n; }
 
-enum class Hop : std::uint8_t { kSensor, kEstimate, kActuation };
+// kSensorHeld / kActuationHeld: a sample the attacker delays, past the attacker already.
+enum class Hop : std::uint8_t { kSensor, kEstimate, kActuation, kSensorHeld, kActuationHeld };
 
 // A message in flight; payloads live in a pool so nothing allocates per sample.
 struct Event {
@@ -144,46 +153,132 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
     }
   };
 
+  // The estimator's side of the sensor link (after the attacker, if any).
+  auto estimator_receives = [&](const Payload& msg, std::int64_t t) {
+    if (msg.header.flags & kFlagAuthFailure) estimator.on_auth_failure();
+    const auto est = estimator.on_measurement(msg.header, msg.a, msg.b, t);
+    if (!est) return;
+    const std::uint64_t k = est->header.k;
+    const auto& dets = estimator.monitor().detectors();
+    eval.on_alarms(k, estimator.monitor().alarms());
+    if (SampleRecord* r = record(k)) {
+      r->x_hat = *est->x_hat;
+      r->estimated = true;
+      for (std::size_t i = 0; i < dets.size(); ++i) {
+        r->stat[i] = dets[i]->statistic();
+        r->alarm[i] = estimator.monitor().alarms()[i];
+      }
+      eval.on_estimate(k, r->x, *est->x_hat);
+    }
+    send(estimate_link, Hop::kEstimate, t, vector_bytes(n), [&](Payload& out) {
+      out.header = est->header;
+      out.a = *est->x_hat;
+    });
+  };
+  std::uint32_t plant_flags = 0;  // raised on the plant's next sensor sample
+  auto plant_receives = [&](const Payload& msg, std::int64_t t) {
+    plant.advance_to(t);
+    if (plant.apply_command(msg.header.k, msg.a)) end_to_end.add(t - msg.header.t_ns);
+  };
+  auto send_command = [&](const Command& cmd, std::int64_t t) {
+    estimator.on_command(cmd.header.k, cmd.u);
+    send(actuation_link, Hop::kActuation, t, vector_bytes(m), [&](Payload& out) {
+      out.header = cmd.header;
+      out.a = cmd.u;
+    });
+  };
+
+  std::optional<Attacker> attacker;
+  if (s.attack) attacker.emplace(s, d);
+  AttackCounters attack_counters;
+  auto hold = [&](Hop hop, std::int64_t at, const Payload& msg) {
+    std::uint32_t slot;
+    if (free_slots.empty()) {
+      slot = static_cast<std::uint32_t>(pool.size());
+      pool.emplace_back();
+    } else {
+      slot = free_slots.back();
+      free_slots.pop_back();
+    }
+    pool[slot] = msg;
+    queue.push(Event{at, seq++, hop, slot});
+  };
+  Payload spoof;
+  // The attacker's side of a link: returns after handing the sample (or not) onwards.
+  auto intercept = [&](Payload& msg, std::int64_t t, bool sensor) {
+    const LinkConfig& link = sensor ? s.links.sensor : s.links.actuation;
+    auto receive = [&](const Payload& sample) {
+      sensor ? estimator_receives(sample, t) : plant_receives(sample, t);
+    };
+    auto rejected = [&] {
+      // The receiver's MAC check fails: counted there, and a network-level alarm source.
+      if (sensor) {
+        ++attack_counters.rejected_sensor;
+        estimator.on_auth_failure();
+      } else {
+        ++attack_counters.rejected_actuation;
+        plant_flags |= kFlagAuthFailure;
+      }
+    };
+    spoof = msg;
+    const AttackVerdict v = sensor ? attacker->on_sensor(spoof.header, spoof.a, spoof.b)
+                                   : attacker->on_actuation(spoof.header, spoof.a);
+    const bool authentic = !v.tampered || attacker->authenticates_on(link);
+    switch (v.action) {
+      case AttackVerdict::Action::kDrop:
+        ++attack_counters.dropped;
+        return;
+      case AttackVerdict::Action::kHold:
+        ++attack_counters.held;
+        hold(sensor ? Hop::kSensorHeld : Hop::kActuationHeld, t + v.hold_ns, msg);
+        return;
+      case AttackVerdict::Action::kForward:
+        if (!authentic) return rejected();  // a gateway without keys: the sample is lost
+        return receive(spoof);
+      case AttackVerdict::Action::kSpoof:
+        ++attack_counters.spoofed;
+        if (sensor) {
+          // The spoof races ahead of the genuine sample, which then arrives as a duplicate.
+          if (authentic) receive(spoof); else rejected();
+          return receive(msg);
+        }
+        // A command the plant takes as the newest one: the genuine k + 1 will be stale.
+        receive(msg);
+        spoof.header.k += 1;
+        if (authentic) receive(spoof); else rejected();
+        return;
+    }
+  };
+
   deliver = [&](const Event& ev) {
     Payload& msg = pool[ev.slot];
     const std::int64_t latency = ev.t_ns - msg.sent_ns;
     switch (ev.hop) {
-      case Hop::kSensor: {
+      case Hop::kSensor:
         sensor_latency.add(latency);
-        const auto est = estimator.on_measurement(msg.header, msg.a, msg.b, ev.t_ns);
-        if (!est) break;
-        const std::uint64_t k = est->header.k;
-        const auto& dets = estimator.monitor().detectors();
-        eval.on_alarms(k, estimator.monitor().alarms());
-        if (SampleRecord* r = record(k)) {
-          r->x_hat = *est->x_hat;
-          r->estimated = true;
-          for (std::size_t i = 0; i < dets.size(); ++i) {
-            r->stat[i] = dets[i]->statistic();
-            r->alarm[i] = estimator.monitor().alarms()[i];
-          }
-          eval.on_estimate(k, r->x, *est->x_hat);
+        if (attacker && attacker->position().sensor) {
+          intercept(msg, ev.t_ns, true);
+        } else {
+          estimator_receives(msg, ev.t_ns);
         }
-        send(estimate_link, Hop::kEstimate, ev.t_ns, vector_bytes(n), [&](Payload& out) {
-          out.header = est->header;
-          out.a = *est->x_hat;
-        });
         break;
-      }
-      case Hop::kEstimate: {
+      case Hop::kSensorHeld:
+        estimator_receives(msg, ev.t_ns);
+        break;
+      case Hop::kEstimate:
         estimate_latency.add(latency);
-        const Command& cmd = controller.on_estimate(msg.header, msg.a);
-        estimator.on_command(cmd.header.k, cmd.u);
-        send(actuation_link, Hop::kActuation, ev.t_ns, vector_bytes(m), [&](Payload& out) {
-          out.header = cmd.header;
-          out.a = cmd.u;
-        });
+        send_command(controller.on_estimate(msg.header, msg.a), ev.t_ns);
         break;
-      }
       case Hop::kActuation:
         actuation_latency.add(latency);
-        plant.advance_to(ev.t_ns);
-        if (plant.apply_command(msg.header.k, msg.a)) end_to_end.add(ev.t_ns - msg.header.t_ns);
+        if (attacker && attacker->position().actuation) {
+          intercept(msg, ev.t_ns, false);
+        } else {
+          plant_receives(msg, ev.t_ns);
+        }
+        break;
+      case Hop::kActuationHeld:
+        plant_receives(msg, ev.t_ns);
         break;
     }
     free_slots.push_back(ev.slot);
@@ -224,13 +319,25 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
     const Measurement& meas = plant.sample();  // x_k, including the process noise w_{k−1}
     if (k > 0) score(k - 1, meas.u_applied);
     if (k == N) break;
+    // Silence is news too: the network-level detectors look at the clock once a period.
+    if (k > 0 && estimator.on_tick(t_k)) {
+      SampleRecord* prev = record(k - 1);
+      if (prev && !prev->estimated) eval.on_alarms(k - 1, estimator.monitor().alarms());
+      controller.on_alarm(true, t_k);
+      if (controller.reaction() != StateFeedbackController::AlarmReaction::kIgnore) {
+        SampleHeader h = meas.header;
+        send_command(controller.react(h), t_k);
+      }
+    }
     SampleRecord& r = history[k % kHistory];
     r.k = k;
     r.x = plant.state();
     r.y = meas.y;
     r.estimated = false;
+    const std::uint32_t flags = std::exchange(plant_flags, 0u);  // raised since the last sample
     send(sensor_link, Hop::kSensor, t_k, sensor_bytes(p, m), [&](Payload& out) {
       out.header = meas.header;
+      out.header.flags |= flags;
       out.a = meas.y;
       out.b = meas.u_applied;
     });
@@ -244,6 +351,7 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
   r.end_to_end_latency_us = end_to_end.summary_us();
   r.estimator = estimator.counters();
   r.plant = plant.counters();
+  r.attack = attack_counters;
   r.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return r;

@@ -88,6 +88,39 @@ struct ExpectConfig {
   /// Every detector's false-alarm rate inside the two-sided binomial interval of α at
   /// this confidence (e.g. 0.99); unset: unchecked.
   std::optional<double> false_alarms_calibrated;
+
+  // With an [attack]: alarms inside the attack window count as detections, alarms outside
+  // it as false alarms (and only those are checked against the keys above).
+  std::vector<std::string> detected;  ///< each must alarm inside the attack window
+  /// Each must stay silent inside the window: its statistic never crosses its threshold.
+  std::vector<std::string> not_detected;
+  /// Each may alarm inside the window no more often than α allows: at most the upper end of
+  /// the binomial interval at `false_alarms_calibrated` (0.99 if unset) — the honest
+  /// verdict for an attack no residual can see.
+  std::vector<std::string> within_alpha;
+  std::optional<double> max_detection_delay_s;  ///< for every detector in `detected`
+  /// Largest |x_i − x_target_i| from the attack start on, per state, lower and upper bounds
+  /// (empty: unchecked); states in model units.
+  Vector min_state_deviation, max_state_deviation;
+};
+
+/// One named link of the loop and how it is impaired at its sender.
+/// How a CAN link protects its frames (docs/can.md).
+enum class CanProtection {
+  kNone,   ///< no protection field content
+  kE2e,    ///< AUTOSAR E2E profile 1 style: alive counter + CRC-8 (SAE J1850) with data id
+  kSecoc,  ///< AUTOSAR SecOC style: 8-bit truncated freshness + 24-bit truncated AES-128-CMAC
+};
+
+/// `[links.NAME]` keys for transport = "can" (layout in msgs/ncs.dbc).
+struct CanLinkConfig {
+  std::string iface = "vcan0";  ///< SocketCAN interface
+  bool fd = false;              ///< CAN FD frames (float32 signals) instead of classic (int16)
+  std::uint32_t base_id = 0;    ///< first 11-bit id of the link's block of 16 ids
+  std::uint32_t data_id = 0;    ///< E2E/SecOC data id of the first frame (default: base_id)
+  CanProtection protection = CanProtection::kNone;
+  std::string key_file;  ///< secoc: 128-bit key as 32 hex digits (resolved path)
+  double scale = 1e-3;   ///< classic frames: value of one int16 step [signal units]
 };
 
 /// `[links.NAME.dds]` keys for transport = "dds" (docs/dds.md).
@@ -102,12 +135,12 @@ struct DdsLinkConfig {
   double deadline_s = 0.0;  ///< DEADLINE period [s], offered and requested; 0: none
 };
 
-/// One named link of the loop and how it is impaired at its sender.
 struct LinkConfig {
   std::string name;  ///< "sensor", "estimate" or "actuation"
   std::string transport = "lcm";
   std::string channel;      ///< LCM channel (default NCS_<NAME>)
   ImpairmentConfig impair;  ///< late_after_s defaults to Ts
+  CanLinkConfig can;        ///< transport = "can" only
   DdsLinkConfig dds;        ///< transport = "dds" only
 };
 
@@ -126,6 +159,50 @@ struct LinksConfig {
   LinkConfig actuation = default_link("actuation", "NCS_ACTUATION");
 };
 
+/// An attack by the ncs-attacker process (or its copy in `ncs sim`), from start_s for
+/// duration_s. Signals are in the units of the signal they alter.
+struct AttackConfig {
+  /// "bias" | "ramp" | "surge" | "replay" | "stealthy" | "zero_dynamics" | "covert" |
+  /// "dos" | "delay"
+  std::string kind;
+  /// "mitm" (gateway on the sensor link; covert: on sensor and actuation links), "inject"
+  /// (spoofed samples beside the genuine ones), "compromised_sensor" (holds the keys),
+  /// "actuator" (on the actuation link).
+  std::string position = "mitm";
+  double start_s = 0.0;     ///< [s]
+  double duration_s = 0.0;  ///< [s]; 0: until the end of the run
+  struct Knowledge {
+    bool model = true;        ///< (A, B, C) of the linearisation
+    bool kalman_gain = true;  ///< the estimator's gain and noise model
+    std::string detector;     ///< the detector it tunes against ("" : none)
+    bool threshold = true;    ///< that detector's threshold
+    bool keys = false;        ///< authentication keys of the links it touches
+  } knows;
+  Vector bias;           ///< bias, surge: offset added to y (p); covert: to u (m)
+  double ramp_in_s = 0;  ///< bias: reach the full offset linearly over this time [s]
+  Vector slope;          ///< ramp: dy/dt (p) [units/s]
+  double surge_s = 0.0;  ///< surge: full offset this long, then held under the threshold
+  double record_s = 0.0;        ///< replay: length of the window recorded before start_s [s]
+  Vector direction;             ///< stealthy, surge: state direction to push x̂ along (n)
+  double margin = 0.95;         ///< stealthy, surge: fraction of the known threshold used
+  double magnitude = 0.0;       ///< zero_dynamics: |actuator injection| at start_s
+  double model_error = 0.0;     ///< covert: relative error of the attacker's B matrix
+  std::string link = "sensor";  ///< dos, delay: "sensor" or "actuation"
+  double delay_s = 0.0;         ///< delay: added hold time [s]
+  /// `ncs experiments`: rerun with the attack's size (bias, slope, magnitude, model_error,
+  /// delay) scaled by each factor and report each run; plain runs ignore it.
+  std::vector<double> sweep;
+
+  /// The same attack with its size scaled by `factor` (see sweep).
+  AttackConfig scaled(double factor) const;
+
+  /// The links the attacker intercepts or spoofs on.
+  bool on_sensor_link() const;
+  bool on_actuation_link() const;
+  /// inject: genuine samples still flow; otherwise the attacker is the only way through.
+  bool spoofs() const { return position == "inject"; }
+};
+
 struct Scenario {
   std::string source;  ///< file path or "<built-in default>"
   std::string name;
@@ -137,10 +214,13 @@ struct Scenario {
   MonitorConfig monitor;
   LinksConfig links;
   ExpectConfig expect;
+  std::optional<AttackConfig> attack;
 
   std::shared_ptr<const PlantModel> model;  ///< built and validated while loading
 
   std::uint64_t samples() const;
+  /// The attack window in samples, [first, last) (empty without an attack).
+  std::pair<std::uint64_t, std::uint64_t> attack_window() const;
 };
 
 Scenario load_scenario_file(const std::string& path);

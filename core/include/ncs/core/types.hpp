@@ -27,6 +27,9 @@ enum SampleFlags : std::uint32_t {
   kFlagSaturated = 1u << 0,  ///< the plant clipped the applied input
   kFlagSafeInput = 1u << 1,  ///< the plant applied its safe input (actuation timeout)
   kFlagAlarm = 1u << 2,      ///< a detector was in alarm when this was produced
+  /// The plant rejected actuation samples that failed authentication since its previous
+  /// sample: how the estimator's network-level detector hears of an attack it cannot see.
+  kFlagAuthFailure = 1u << 3,
 };
 
 /// Thrown when a design cannot work (unstabilisable pair, unplaceable poles, singular R...).

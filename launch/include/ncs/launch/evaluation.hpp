@@ -36,8 +36,15 @@ class RunEvaluator {
       std::uint64_t alarms = 0, monitored = 0;
       double false_alarm_rate = 0.0;
       std::optional<double> first_alarm_s;
+      // With an attack: alarms inside its window are detections, the rest false alarms
+      // (alarms and monitored then count outside the window only).
+      std::uint64_t window_alarms = 0, window_monitored = 0;
+      std::optional<double> detection_delay_s;  ///< first alarm at or after the start − start
     };
     std::vector<DetectorResult> detectors;
+    bool attacked = false;
+    /// From the attack start on, per state: max |x − x_target| and max |x̂ − x|.
+    Vector max_state_deviation, max_estimation_bias;
     std::vector<std::string> failures;  ///< failed expectations, human-readable
     bool passed() const { return failures.empty(); }
   };
@@ -47,6 +54,7 @@ class RunEvaluator {
   static nlohmann::json to_json(const Result& r);
 
  private:
+  void check_attack(Result& r) const;
   const Scenario& s_;
   Vector x_target_, u_target_;
   Matrix Q_, R_;
@@ -59,7 +67,10 @@ class RunEvaluator {
   std::string estimate_reason_;
   std::string reason_;
   std::vector<std::string> names_;
-  std::vector<std::uint64_t> alarms_, monitored_;
+  std::vector<std::uint64_t> alarms_, monitored_, window_alarms_, window_monitored_;
+  std::vector<std::optional<double>> first_detection_;
+  std::uint64_t attack_first_ = 0, attack_last_ = 0;
+  Vector max_deviation_, max_bias_;
   std::vector<std::optional<double>> first_alarm_;
   Vector dx_, du_, Qdx_, Rdu_;
 };

@@ -16,12 +16,20 @@ struct SimulationOptions {
   std::ostream* timeseries_csv = nullptr;  ///< null: no time series (benchmarks)
 };
 
+/// What the attacker did to the samples it intercepted.
+struct AttackCounters {
+  std::uint64_t dropped = 0, held = 0, spoofed = 0;
+  std::uint64_t rejected_sensor = 0;     ///< tampered sensor samples failing authentication
+  std::uint64_t rejected_actuation = 0;  ///< the same on the actuation link
+};
+
 struct SimulationResult {
   RunEvaluator::Result score;
   nlohmann::json links;                  ///< name → counters and latency (link_json)
   nlohmann::json end_to_end_latency_us;  ///< sensor sample → plant applies its command
   EstimatorCounters estimator;
   PlantCounters plant;
+  AttackCounters attack;
   double wall_time_s = 0.0;
 };
 
