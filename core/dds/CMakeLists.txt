@@ -17,6 +17,7 @@ add_library(ncs_dds
   src/qos.cpp
   src/discovery.cpp
   src/sample_channel.cpp
+  src/lcm_mirror.cpp
 )
 add_library(ncs::dds ALIAS ncs_dds)
 target_include_directories(ncs_dds PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
@@ -26,5 +27,5 @@ target_link_libraries(ncs_dds
 
 # The one factory the nodes call (core/transport/src/sample_channel.cpp) opens "dds" links.
 if(TARGET ncs_links)
-  target_link_libraries(ncs_links PRIVATE ncs::dds)
+  target_link_libraries(ncs_links PUBLIC ncs::dds)
 endif()

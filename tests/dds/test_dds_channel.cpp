@@ -261,7 +261,8 @@ TEST_F(DdsChannelTest, IncompatibleReliabilityDoesNotMatch) {
 
 TEST_F(DdsChannelTest, HistoryDepthDecidesWhatABacklogKeeps) {
   // Reliable, so dds_wait_for_acks proves the reader holds all it will get before the loop
-  // takes: keep-last-1 keeps the newest of five, keep-last-8 all five.
+  // takes: keep-last-1 hands on the newest of five (and counts four superseded), keep-last-8
+  // all five.
   for (const int depth : {1, 8}) {
     LinkConfig l = dds_link("sensor", "depth_" + std::to_string(depth));
     l.dds.reliability = "reliable";
@@ -277,6 +278,9 @@ TEST_F(DdsChannelTest, HistoryDepthDecidesWhatABacklogKeeps) {
     std::vector<std::uint64_t> got;
     for (const auto& s : received) got.push_back(s.header.k);
     EXPECT_EQ(got, want) << "depth " << depth;
+    // What KEEP_LAST left out is counted: 5 = delivered + superseded.
+    EXPECT_EQ(r->counters().delivered, want.size());
+    EXPECT_EQ(r->counters().superseded, 5 - want.size());
   }
 }
 

@@ -7,6 +7,7 @@
 #include "ncs/core/scenario.hpp"
 #include "ncs/dds/config.hpp"
 #include "ncs/dds/qos.hpp"
+#include "ncs/dds/sample_channel.hpp"
 
 using namespace ncs;
 using namespace ncs::dds;
@@ -164,4 +165,16 @@ TEST(DdsScenario, BadKeysNameFileLineAndKey) {
   EXPECT_NE(error_of("[links.sensor.dds]\ntopic = \"x\"\n")
                 .find("links.sensor.dds: only for transport = \"dds\""),
             std::string::npos);
+}
+
+TEST(DdsTopic, AnAttackersChannelOverrideMapsOntoTheTopic) {
+  LinkConfig l;
+  l.name = "sensor";
+  l.channel = "NCS_SENSOR";
+  EXPECT_EQ(topic_for(l, ""), "ncs_sensor");
+  EXPECT_EQ(topic_for(l, "NCS_SENSOR"), "ncs_sensor");
+  EXPECT_EQ(topic_for(l, "NCS_SENSOR_UPSTREAM"), "ncs_sensor_upstream");
+  l.dds.topic = "rt/plant/y";
+  EXPECT_EQ(topic_for(l, "NCS_SENSOR_UPSTREAM"), "rt/plant/y_upstream");
+  EXPECT_EQ(topic_for(l, "elsewhere"), "elsewhere");
 }

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <mutex>
@@ -89,7 +90,9 @@ DdsSampleChannel::DdsSampleChannel(std::shared_ptr<Participant> participant, con
       kind_(kind),
       shape_(shape),
       qos_(link_qos(link)),
-      topic_name_(topic.empty() ? link.dds.topic : std::move(topic)) {
+      topic_name_(!topic.empty()            ? std::move(topic)
+                  : !link.dds.topic.empty() ? link.dds.topic
+                                            : "ncs_" + link.name) {
   if (!participant_) throw std::invalid_argument("DdsSampleChannel: no participant");
   if (topic_name_.empty())
     throw std::invalid_argument(fmt::format("link {}: empty DDS topic name", link_name_));
@@ -172,7 +175,9 @@ void DdsSampleChannel::subscribe(Handler handler) {
   eventfd_ = transport::FileDescriptor(transport::check_syscall(
       ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC), fmt::format("eventfd({})", what_)));
   loop_.add_reader(eventfd_.get(), [this] { drain(); });
-  const QosPtr qos = endpoint_qos(qos_);
+  LinkQos reader_qos = qos_;
+  reader_qos.history_depth = std::max(qos_.history_depth, kReaderBacklog);
+  const QosPtr qos = endpoint_qos(reader_qos);
   const ListenerPtr listener = make_listener(this);
   dds_lset_data_available(listener.get(), &DdsSampleChannel::on_data_available);
   dds_lset_requested_deadline_missed(listener.get(),
@@ -222,6 +227,7 @@ void DdsSampleChannel::drain() {
 
 void DdsSampleChannel::take_all() {
   constexpr int kBatch = 16;
+  std::size_t pending = 0;
   for (;;) {
     std::array<void*, kBatch> samples{};  // null: Cyclone lends its own buffers
     std::array<dds_sample_info_t, kBatch> infos{};
@@ -234,43 +240,50 @@ void DdsSampleChannel::take_all() {
         continue;
       }
       ++counters_.received;
-      if (!check_and_deliver(samples[static_cast<std::size_t>(i)])) ++counters_.malformed;
+      if (pending == pending_.size()) pending_.emplace_back();
+      if (decode(samples[static_cast<std::size_t>(i)], pending_[pending])) {
+        ++pending;
+      } else {
+        ++counters_.malformed;
+      }
     }
     if (n > 0)
       check(dds_return_loan(reader_.get(), samples.data(), n),
             fmt::format("dds_return_loan({})", what_));
-    if (n < kBatch) return;
+    if (n < kBatch) break;
+  }
+  // KEEP_LAST depth: of a backlog only the newest `depth` samples are handed on, as the
+  // QoS asks; the reader holds more so the older ones are counted, not silently lost.
+  const auto depth = static_cast<std::size_t>(qos_.history_depth);
+  const std::size_t first = pending > depth ? pending - depth : 0;
+  counters_.superseded += first;
+  for (std::size_t i = first; i < pending; ++i) {
+    ++counters_.delivered;
+    for (const auto& h : handlers_) h(pending_[i]);
   }
 }
 
-bool DdsSampleChannel::check_and_deliver(const void* sample) {
-  bool ok = false;
+bool DdsSampleChannel::decode(const void* sample, WireSample& out) const {
   switch (kind_) {
     case SampleKind::kSensor: {
       const auto& m = *static_cast<const ncs_dds_SensorSample*>(sample);
-      ok = header_checked(m.k, m.t_ns, m.flags, m.sent_ns, in_) &&
-           copy_checked(m.y, shape_.p, in_.a) && copy_checked(m.u_applied, shape_.m, in_.b);
-      break;
+      return header_checked(m.k, m.t_ns, m.flags, m.sent_ns, out) &&
+             copy_checked(m.y, shape_.p, out.a) && copy_checked(m.u_applied, shape_.m, out.b);
     }
     case SampleKind::kEstimate: {
       const auto& m = *static_cast<const ncs_dds_EstimateSample*>(sample);
-      ok = header_checked(m.k, m.t_ns, m.flags, m.sent_ns, in_) &&
-           copy_checked(m.x_hat, shape_.n, in_.a);
-      in_.b.resize(0);
-      break;
+      out.b.resize(0);
+      return header_checked(m.k, m.t_ns, m.flags, m.sent_ns, out) &&
+             copy_checked(m.x_hat, shape_.n, out.a);
     }
     case SampleKind::kActuation: {
       const auto& m = *static_cast<const ncs_dds_ActuationSample*>(sample);
-      ok = header_checked(m.k, m.t_ns, m.flags, m.sent_ns, in_) &&
-           copy_checked(m.u, shape_.m, in_.a);
-      in_.b.resize(0);
-      break;
+      out.b.resize(0);
+      return header_checked(m.k, m.t_ns, m.flags, m.sent_ns, out) &&
+             copy_checked(m.u, shape_.m, out.a);
     }
   }
-  if (!ok) return false;
-  ++counters_.delivered;
-  for (const auto& h : handlers_) h(in_);
-  return true;
+  return false;
 }
 
 std::size_t DdsSampleChannel::wire_bytes(const WireSample& s) const {
@@ -321,6 +334,7 @@ void DdsSampleChannel::append_counters(const std::string& prefix, transport::Cou
   add("offered_deadline_missed", c.offered_deadline_missed);
   add("sample_lost", c.sample_lost);
   add("sample_rejected", c.sample_rejected);
+  add("superseded", c.superseded);
   add("not_alive_notices", c.not_alive_notices);
   add("signal_failures", signal_failures_.load(std::memory_order_relaxed));
 }
@@ -336,13 +350,25 @@ std::uint32_t DdsSampleChannel::peers() const {
   return writer_.valid() ? matched_readers(writer_.get(), what_) : 0;
 }
 
+std::string topic_for(const LinkConfig& link, const std::string& channel_override) {
+  const std::string topic = link.dds.topic.empty() ? "ncs_" + link.name : link.dds.topic;
+  if (channel_override.empty() || channel_override == link.channel) return topic;
+  if (!link.channel.empty() && channel_override.starts_with(link.channel)) {
+    std::string suffix = channel_override.substr(link.channel.size());
+    std::transform(suffix.begin(), suffix.end(), suffix.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return topic + suffix;
+  }
+  return channel_override;
+}
+
 std::unique_ptr<DdsSampleChannel> open_dds_sample_channel(const LinkConfig& link, SampleKind kind,
                                                           SampleShape shape,
                                                           transport::EventLoop& loop,
-                                                          const std::string& topic_override) {
+                                                          const std::string& channel_override) {
   try {
     return std::make_unique<DdsSampleChannel>(process_participant(link.dds.domain_id), link, kind,
-                                              shape, loop, topic_override);
+                                              shape, loop, topic_for(link, channel_override));
   } catch (const std::exception& e) {
     throw std::runtime_error(fmt::format("link {}: cannot open DDS: {}", link.name, e.what()));
   }

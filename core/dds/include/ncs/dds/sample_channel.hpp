@@ -27,10 +27,13 @@ using transport::WireSample;
 /// What a DDS channel counted since it was opened.
 struct DdsChannelCounters {
   std::uint64_t published = 0;
-  std::uint64_t publish_failures = 0;         ///< dds_write refused the sample
-  std::uint64_t received = 0;                 ///< valid samples taken from the reader
-  std::uint64_t delivered = 0;                ///< well-formed, handed to the handlers
-  std::uint64_t malformed = 0;                ///< wrong sizes, NaN/inf, negative k or t_ns
+  std::uint64_t publish_failures = 0;  ///< dds_write refused the sample
+  std::uint64_t received = 0;          ///< valid samples taken from the reader
+  std::uint64_t delivered = 0;         ///< well-formed, handed to the handlers
+  std::uint64_t malformed = 0;         ///< wrong sizes, NaN/inf, negative k or t_ns
+  /// Well-formed but older than the newest history_depth samples of one backlog: KEEP_LAST
+  /// drops them by design; counted so the sender's count always adds up.
+  std::uint64_t superseded = 0;
   std::uint64_t not_alive_notices = 0;        ///< instance-state changes (a writer went away)
   std::uint64_t deadline_missed = 0;          ///< requested-deadline-missed total (reader)
   std::uint64_t offered_deadline_missed = 0;  ///< offered-deadline-missed total (writer)
@@ -44,8 +47,12 @@ struct DdsChannelCounters {
 /// only the Cyclone listener runs on Cyclone's thread, and it only writes the eventfd.
 class DdsSampleChannel final : public transport::SampleChannel {
  public:
-  /// `topic` empty: link.dds.topic. Throws DdsError naming the topic when an entity cannot
-  /// be created.
+  /// The reader keeps at least this many samples, so a backlog beyond history_depth is
+  /// counted as superseded rather than overwritten unseen.
+  static constexpr int kReaderBacklog = 64;
+
+  /// `topic` empty: link.dds.topic (empty too: ncs_<link>). Throws DdsError naming the topic when
+  /// an entity cannot be created.
   DdsSampleChannel(std::shared_ptr<Participant> participant, const LinkConfig& link,
                    SampleKind kind, SampleShape shape, transport::EventLoop& loop,
                    std::string topic = {});
@@ -58,7 +65,7 @@ class DdsSampleChannel final : public transport::SampleChannel {
   [[nodiscard]] std::size_t wire_bytes(const WireSample& sample) const override;
   [[nodiscard]] std::uint64_t rejected() const override { return counters_.malformed; }
   /// malformed, publish_failures, deadline_missed, offered_deadline_missed, sample_lost,
-  /// sample_rejected, not_alive_notices.
+  /// sample_rejected, superseded, not_alive_notices, signal_failures.
   void append_counters(const std::string& prefix, transport::Counters& out) const override;
 
   /// Called in the event loop with the requested-deadline-missed total whenever it grows.
@@ -85,7 +92,7 @@ class DdsSampleChannel final : public transport::SampleChannel {
   void make_writer();
   void drain();
   void take_all();
-  bool check_and_deliver(const void* sample);
+  bool decode(const void* sample, WireSample& out) const;
 
   std::shared_ptr<Participant> participant_;
   transport::EventLoop& loop_;
@@ -105,16 +112,21 @@ class DdsSampleChannel final : public transport::SampleChannel {
   std::atomic<std::uint64_t> signal_failures_{0};
   std::uint64_t deadline_reported_ = 0;
   mutable DdsChannelCounters counters_;
-  WireSample in_;
+  std::vector<WireSample> pending_;  // one take's well-formed samples, reused
 };
 
+/// The DDS topic for open_sample_channel()'s `channel_override`, an LCM channel name: none
+/// or the link's own channel is the link's topic; the link's channel plus a suffix (the
+/// attacker's NCS_SENSOR_UPSTREAM) is the topic plus that suffix in lower case
+/// (ncs_sensor_upstream); any other name is used as it is.
+std::string topic_for(const LinkConfig& link, const std::string& channel_override);
+
 /// open_sample_channel()'s "dds" branch: the process participant of link.dds.domain_id,
-/// `topic_override` (non-empty) replacing link.dds.topic. The channel is registered for
-/// wait_for_discovery() for as long as it lives.
+/// on topic_for(link, channel_override). Throws std::runtime_error naming the link.
 std::unique_ptr<DdsSampleChannel> open_dds_sample_channel(const LinkConfig& link, SampleKind kind,
                                                           SampleShape shape,
                                                           transport::EventLoop& loop,
-                                                          const std::string& topic_override = {});
+                                                          const std::string& channel_override = {});
 
 /// Blocks until every open DDS channel of this process sees at least one peer (see
 /// DdsSampleChannel::wait_for_peers), up to `timeout_ns` [ns] in all. Call after every

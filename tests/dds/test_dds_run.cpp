@@ -1,0 +1,114 @@
+// `ncs run` with every loop link over Cyclone DDS: the processes in the launcher's private
+// network namespace, the same cart-pole as the LCM tests. Real time: 10 s per run.
+#include <gtest/gtest.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const std::string kNcs = std::string(NCS_BINARY_DIR) + "/bin/ncs";
+std::string source(const std::string& f) { return std::string(NCS_SOURCE_DIR) + "/" + f; }
+
+int ncs(std::vector<std::string> args) {
+  args.insert(args.begin(), kNcs);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, kNcs.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  int status = 0;
+  if (::waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+fs::path run_dir(const std::string& name) {
+  const auto d = fs::temp_directory_path() / ("ncs-dds-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+json run(const std::string& scenario, const std::string& name) {
+  const auto dir = run_dir(name);
+  const int code = ncs({"run", source(scenario), "--out", dir.string(), "-q"});
+  EXPECT_EQ(code, 0) << scenario;
+  std::ifstream in(dir / "summary.json");
+  if (!in) return json::object();
+  return json::parse(in);
+}
+
+std::int64_t counter(const json& j, const char* process, const char* name) {
+  return j["processes"][process]["counters"].value(name, std::int64_t{-1});
+}
+
+class DdsRunTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root for the launcher's private network namespace";
+  }
+};
+
+}  // namespace
+
+TEST_F(DdsRunTest, CartPoleOverDdsStaysUprightAndEverySampleIsAccountedFor) {
+  const json j = run("tests/dds/scenarios/cart_pole_dds.toml", "upright");
+  ASSERT_TRUE(j.contains("processes"));
+  EXPECT_TRUE(j["stable"].get<bool>());
+  EXPECT_TRUE(j["expect"]["passed"].get<bool>()) << j["expect"].dump();
+  EXPECT_EQ(j["samples"], 1000);
+  for (const char* p : {"plant", "estimator", "controller"})
+    EXPECT_EQ(j["processes"][p]["exit_code"], 0) << p;
+
+  // Sender side: nothing refused by DDS, no malformed sample anywhere.
+  EXPECT_EQ(counter(j, "plant", "samples"), 1001);
+  EXPECT_EQ(counter(j, "plant", "link.sensor.delivered"), 1001);
+  EXPECT_EQ(counter(j, "plant", "link.sensor.publish_failures"), 0);
+  EXPECT_EQ(counter(j, "estimator", "malformed"), 0);
+  EXPECT_EQ(counter(j, "plant", "commands_malformed"), 0);
+  // Receiver side: every sensor sample is either accepted or counted missing (keep-last-1
+  // hands on only the newest of a backlog, so a stalled estimator skips, never queues).
+  const std::int64_t accepted = counter(j, "estimator", "accepted");
+  EXPECT_EQ(accepted + counter(j, "estimator", "missing"), 1001);
+  EXPECT_GT(accepted, 900);  // a stall-free run misses none; a loaded VM a few percent
+  EXPECT_EQ(counter(j, "estimator", "link.estimate.sent"), accepted);
+  const std::int64_t estimates = counter(j, "controller", "estimates");
+  EXPECT_LE(estimates, counter(j, "estimator", "link.estimate.delivered"));
+  EXPECT_GT(estimates, 900);
+  EXPECT_LE(counter(j, "plant", "commands_applied") + counter(j, "plant", "commands_stale"),
+            counter(j, "controller", "link.actuation.delivered"));
+  // The launcher observes each DDS topic with a deep history, so it hears every delivered
+  // sample (best-effort over the namespace's loopback loses none).
+  for (const char* link : {"sensor", "estimate", "actuation"})
+    EXPECT_EQ(j["links"][link]["received_by_launcher"], j["links"][link]["delivered"]) << link;
+}
+
+TEST_F(DdsRunTest, LcmAndDdsGiveTheSameCostAndEstimationError) {
+  // Same scenario, same seed: only the transport differs. Real-time runs differ by the
+  // samples that scheduling drops, so agreement is within 10 %, not exact.
+  const json lcm = run("scenarios/cart_pole.toml", "lcm");
+  const json dds = run("tests/dds/scenarios/cart_pole_dds.toml", "dds");
+  ASSERT_TRUE(lcm.contains("cost") && dds.contains("cost"));
+  const double c_lcm = lcm["cost"].get<double>(), c_dds = dds["cost"].get<double>();
+  EXPECT_LT(std::abs(c_dds - c_lcm), 0.10 * c_lcm) << "cost lcm " << c_lcm << " dds " << c_dds;
+  const auto& e_lcm = lcm["rms_estimation_error"];
+  const auto& e_dds = dds["rms_estimation_error"];
+  ASSERT_EQ(e_lcm.size(), 4u);
+  ASSERT_EQ(e_dds.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    ASSERT_TRUE(e_dds[i].is_number()) << "state " << i << ": no estimate reached the launcher";
+    const double a = e_lcm[i].get<double>(), b = e_dds[i].get<double>();
+    EXPECT_LT(std::abs(b - a), 0.10 * a) << "state " << i << ": lcm " << a << " dds " << b;
+  }
+}
