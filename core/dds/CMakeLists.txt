@@ -18,6 +18,7 @@ add_library(ncs_dds
   src/discovery.cpp
   src/sample_channel.cpp
   src/lcm_mirror.cpp
+  src/hosts.cpp
 )
 add_library(ncs::dds ALIAS ncs_dds)
 target_include_directories(ncs_dds PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -16,3 +16,9 @@ target_compile_definitions(test_dds_run PRIVATE
 add_dependencies(test_dds_run ncs ncs-plant ncs-estimator ncs-controller)
 gtest_discover_tests(test_dds_run PROPERTIES LABELS dds TIMEOUT 120 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+
+# Hosts as network namespaces joined by veth pairs and a bridge (root, iproute2).
+add_executable(test_dds_hosts test_dds_hosts.cpp)
+target_link_libraries(test_dds_hosts PRIVATE ncs::warnings ncs::dds GTest::gtest_main)
+gtest_discover_tests(test_dds_hosts PROPERTIES LABELS dds TIMEOUT 60 DISCOVERY_TIMEOUT 60
+  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

@@ -1,0 +1,66 @@
+// Several "hosts" on one machine: one network namespace per host, each joined by a veth pair
+// to a bridge, so LCM (TTL 1) and DDS traffic really crosses interfaces. Root only, and only
+// from inside a private network namespace (the bridge lives there, never on the host).
+#pragma once
+
+#include <sys/types.h>
+
+#include <string>
+#include <vector>
+
+#include "ncs/transport/file_descriptor.hpp"
+
+namespace ncs::dds {
+
+/// The LCM URL for processes on different hosts: TTL 1 reaches the bridge's subnet.
+inline constexpr const char* kMultiHostLcmUrl = "udpm://239.255.76.67:7667?ttl=1";
+
+class HostNetwork {
+ public:
+  struct Host {
+    std::string name;
+    std::string address;              ///< 10.77.0.<i+1>, on `interface` inside the host
+    std::string interface;            ///< "eth0" inside the host's namespace
+    std::string bridge_port;          ///< the veth's peer on the bridge, "ncsv<i>"
+    pid_t holder = -1;                ///< a sleeping child that keeps the namespace alive
+    transport::FileDescriptor netns;  ///< /proc/<holder>/ns/net, for setns(2)
+  };
+
+  static constexpr const char* kBridge = "ncsbr0";
+  static constexpr const char* kSubnet = "10.77.0.0/24";
+  static constexpr const char* kBridgeAddress = "10.77.0.254";  ///< the launcher's own
+
+  /// Builds the namespaces and links with iproute2's `ip` (bridge with multicast snooping off,
+  /// so multicast floods without an IGMP querier; lo and eth0 up, 224.0.0.0/4 routed to
+  /// eth0). The calling namespace gets kBridgeAddress on the bridge and its multicast route
+  /// moved there, so a launcher here reaches every host. Throws std::runtime_error naming
+  /// the failed step, and refuses outside a private network namespace. At most 200 hosts.
+  explicit HostNetwork(const std::vector<std::string>& host_names);
+  /// Ends the holders (their namespaces go with the last process in them) and deletes the
+  /// bridge.
+  ~HostNetwork();
+  HostNetwork(const HostNetwork&) = delete;
+  HostNetwork& operator=(const HostNetwork&) = delete;
+
+  [[nodiscard]] const std::vector<Host>& hosts() const { return hosts_; }
+  /// Throws std::out_of_range naming the host.
+  [[nodiscard]] const Host& host(const std::string& name) const;
+
+  /// Moves the calling process into `host`'s namespace (setns). Async-signal-safe, for a
+  /// forked child before exec: returns 0 or the errno.
+  [[nodiscard]] int enter(const Host& host) const noexcept;
+  /// The environment a process on `host` needs: NCS_DDS_INTERFACE=eth0.
+  [[nodiscard]] static std::vector<std::string> environment(const Host& host);
+
+ private:
+  void teardown() noexcept;
+
+  std::vector<Host> hosts_;
+  bool bridge_created_ = false;
+};
+
+/// Runs `ip args...` (iproute2), in `netns_fd`'s namespace when >= 0; throws
+/// std::runtime_error with the command line when it cannot start or exits non-zero.
+void run_ip(const std::vector<std::string>& args, int netns_fd = -1);
+
+}  // namespace ncs::dds
