@@ -19,12 +19,13 @@ add_library(ncs_dds
   src/sample_channel.cpp
   src/lcm_mirror.cpp
   src/hosts.cpp
+  src/security.cpp
 )
 add_library(ncs::dds ALIAS ncs_dds)
 target_include_directories(ncs_dds PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_dds
   PUBLIC ncs::transport ncs::core CycloneDDS::ddsc
-  PRIVATE ncs_dds_types ncs::warnings fmt::fmt)
+  PRIVATE ncs_dds_types ncs::warnings fmt::fmt ${CMAKE_DL_LIBS})
 
 # The one factory the nodes call (core/transport/src/sample_channel.cpp) opens "dds" links.
 if(TARGET ncs_links)

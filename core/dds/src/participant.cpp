@@ -7,6 +7,8 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "ncs/dds/security.hpp"
+
 namespace ncs::dds {
 
 namespace {
@@ -99,7 +101,9 @@ SecurityFiles security_from_environment() {
     if (!std::filesystem::exists(*f))
       throw std::runtime_error(fmt::format("DDS security file {} does not exist", *f));
   }
-  if (const char* plugins = std::getenv("NCS_DDS_SECURITY_PLUGINS")) s.plugin_directory = plugins;
+  const char* plugins = std::getenv("NCS_DDS_SECURITY_PLUGINS");
+  s.plugin_directory =
+      plugins != nullptr && *plugins != '\0' ? plugins : security_plugin_directory();
   return s;
 }
 

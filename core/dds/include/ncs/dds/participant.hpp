@@ -61,7 +61,8 @@ std::shared_ptr<Participant> process_participant(dds_domainid_t id);
 
 /// NCS_DDS_SECURITY_DIR, when set: a directory with identity_ca.pem, permissions_ca.pem,
 /// governance.p7s and, per process, NAME_cert.pem, NAME_key.pem, NAME_permissions.p7s, where
-/// NAME is NCS_DDS_IDENTITY. Empty when unset.
+/// NAME is NCS_DDS_IDENTITY (ThrowAwayPki's layout); the plugins from NCS_DDS_SECURITY_PLUGINS
+/// or security_plugin_directory(). Empty (no security) when NCS_DDS_SECURITY_DIR is unset.
 SecurityFiles security_from_environment();
 
 }  // namespace ncs::dds
