@@ -14,3 +14,10 @@ target_link_libraries(ncs_launch
 
 add_executable(ncs src/main.cpp)
 target_link_libraries(ncs PRIVATE ncs::launch ncs::warnings CLI11::CLI11)
+
+# `ncs vcan up|down`: a library of its own so the vcan tests create interfaces the same way.
+add_library(ncs_vcan src/vcan.cpp)
+add_library(ncs::vcan ALIAS ncs_vcan)
+target_include_directories(ncs_vcan PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(ncs_vcan PRIVATE ncs::transport ncs::warnings fmt::fmt)
+target_link_libraries(ncs PRIVATE ncs::vcan)

@@ -65,3 +65,4 @@ add_dependencies(test_run ncs ncs-plant ncs-estimator ncs-controller read_log)
 gtest_discover_tests(test_run PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 add_subdirectory(dds)
+add_subdirectory(can)

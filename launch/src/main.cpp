@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "ncs/launch/commands.hpp"
+#include "ncs/launch/vcan.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"ncs: networked-control and cyber-physical security testbed"};
@@ -34,11 +35,22 @@ int main(int argc, char** argv) {
   r->add_option("--kill", run.kill, "Fault injection: SIGKILL PROCESS at SECONDS into the run")
       ->type_name("PROCESS@SECONDS");
 
+  ncs::VcanCommand vcan;
+  std::string vcan_action;
+  auto* v = app.add_subcommand("vcan", "Create (up) or remove (down) virtual CAN interfaces");
+  v->add_option("action", vcan_action, "up or down")->required()->check(CLI::IsMember({"up", "down"}));
+  v->add_option("iface", vcan.ifaces, "Interfaces, e.g. vcan0 vcan1")->required();
+  v->add_flag("--fd", vcan.fd, "CAN FD: MTU 72 (default: classic CAN, MTU 16)");
+
   CLI11_PARSE(app, argc, argv);
   if (*seed_opt) sim.seed = seed;
   try {
     if (*d) return ncs::run_design(design, std::cout, std::cerr);
     if (*r) return ncs::run_run(run, std::cout, std::cerr);
+    if (*v) {
+      vcan.up = vcan_action == "up";
+      return ncs::run_vcan(vcan, std::cout, std::cerr);
+    }
     return ncs::run_sim(sim, std::cout, std::cerr);
   } catch (const std::exception& e) {
     std::cerr << "ncs: " << e.what() << '\n';

@@ -7,6 +7,7 @@
 #include <ncs/sensor_t.hpp>
 #include <stdexcept>
 
+#include "ncs/can/can_sample_channel.hpp"  // transport "can"
 #include "ncs/dds/sample_channel.hpp"  // transport "dds"
 #include "ncs/transport/lcm_bus.hpp"
 
@@ -98,6 +99,7 @@ std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, Sampl
         ctx.bus, channel_override.empty() ? link.channel : channel_override, kind, shape);
   }
   // transport "can"
+  if (link.transport == "can") return can::open_can_sample_channel(link, kind, ctx, channel_override);
   // transport "dds"
   if (link.transport == "dds") {
     // The channel override names the DDS topic (the attacker's man-in-the-middle position).

@@ -1,0 +1,23 @@
+# ncs::can: the CAN wire format (codec, E2E CRC, SecOC AES-CMAC), the frame bit-time model,
+# a SocketCAN socket and the SampleChannel over it.
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
+
+add_library(ncs_can
+  src/crc8.cpp
+  src/aes_cmac.cpp
+  src/bit_timing.cpp
+  src/codec.cpp
+  src/can_socket.cpp
+  src/can_sample_channel.cpp
+)
+add_library(ncs::can ALIAS ncs_can)
+target_include_directories(ncs_can PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(ncs_can
+  PUBLIC ncs::transport ncs::core
+  PRIVATE ncs::warnings fmt::fmt OpenSSL::Crypto)
+
+# The one factory the nodes call (core/transport/src/sample_channel.cpp) opens "can" links.
+if(TARGET ncs_links)
+  target_link_libraries(ncs_links PRIVATE ncs::can)
+endif()

@@ -1,0 +1,330 @@
+// The CAN wire format: round trips, saturation and NaN, k reconstruction across wrap-around,
+// E2E and SecOC rejection (bad CRC, forged MAC, replay), reassembly and bad frames.
+#include <gtest/gtest.h>
+#include <rapidcheck/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "ncs/can/codec.hpp"
+#include "ncs/can/crc8.hpp"
+
+using namespace ncs;
+using namespace ncs::can;
+using transport::SampleKind;
+using transport::SampleShape;
+using transport::WireSample;
+
+namespace {
+
+constexpr std::int64_t kPeriod = 10'000'000;  // 10 ms
+const SampleShape kCartPole{4, 1, 2};
+
+AesKey test_key() {
+  AesKey k{};
+  for (std::size_t i = 0; i < k.size(); ++i) k[i] = static_cast<std::uint8_t>(0x10 + i);
+  return k;
+}
+
+CanLinkConfig config(bool fd, CanProtection p, std::uint32_t base = 0x110) {
+  CanLinkConfig c;
+  c.fd = fd;
+  c.protection = p;
+  c.base_id = base;
+  c.data_id = base;
+  return c;
+}
+
+WireSample sensor_sample(std::uint64_t k, double y0 = 0.125, double y1 = -1.5, double u = 7.25) {
+  WireSample s;
+  s.header.k = k;
+  s.header.t_ns = static_cast<std::int64_t>(k) * kPeriod;
+  s.header.flags = kFlagSaturated | kFlagAlarm;
+  s.a = Vector{{y0, y1}};
+  s.b = Vector{{u}};
+  return s;
+}
+
+struct Pair {
+  Encoder enc;
+  Decoder dec;
+  Pair(const CanLinkConfig& c, SampleKind kind, SampleShape shape = kCartPole)
+      : enc(LinkLayout(c, kind, shape), c.protection == CanProtection::kSecoc ? std::optional(test_key()) : std::nullopt),
+        dec(LinkLayout(c, kind, shape), kPeriod,
+            c.protection == CanProtection::kSecoc ? std::optional(test_key()) : std::nullopt) {}
+  // Feeds every frame; returns the last verdict.
+  FrameVerdict feed(const std::vector<Frame>& frames) {
+    FrameVerdict v = FrameVerdict::kPartial;
+    for (const auto& f : frames) v = dec.accept(f);
+    return v;
+  }
+};
+
+}  // namespace
+
+TEST(CanCodec, LayoutOfTheCartPoleLinks) {
+  const auto c = config(false, CanProtection::kNone);
+  EXPECT_EQ(LinkLayout(c, SampleKind::kSensor, kCartPole).frames(), 2);     // flags+y0 | y1 u
+  EXPECT_EQ(LinkLayout(c, SampleKind::kEstimate, kCartPole).frames(), 3);   // flags+x0 | x1 x2 | x3
+  EXPECT_EQ(LinkLayout(c, SampleKind::kActuation, kCartPole).frames(), 1);  // flags+u
+  const auto fd = config(true, CanProtection::kNone);
+  const LinkLayout est(fd, SampleKind::kEstimate, kCartPole);
+  EXPECT_EQ(est.frames(), 1);
+  EXPECT_EQ(est.length(0), 24);  // 8 + 4 * 4
+  const LinkLayout big(fd, SampleKind::kEstimate, SampleShape{20, 1, 1});
+  EXPECT_EQ(big.frames(), 2);
+  EXPECT_EQ(big.length(0), 64);
+  EXPECT_EQ(big.length(1), 32);  // 8 + 4 * 6 = 32
+  EXPECT_THROW(LinkLayout(c, SampleKind::kEstimate, SampleShape{40, 1, 1}), std::invalid_argument);
+}
+
+TEST(CanCodec, ClassicRoundTripIsQuantisedToScale) {
+  for (const auto p : {CanProtection::kNone, CanProtection::kE2e, CanProtection::kSecoc}) {
+    Pair link(config(false, p), SampleKind::kSensor);
+    const auto frames = link.enc.encode(sensor_sample(200, 0.1234, -1.5, 7.2506));
+    ASSERT_EQ(frames.size(), 2u);
+    EXPECT_EQ(frames[0].id, 0x110u);
+    EXPECT_EQ(frames[1].id, 0x111u);
+    EXPECT_EQ(frames[0].len, 8);
+    EXPECT_EQ(frames[0].data[0], 200);
+    ASSERT_EQ(link.feed(frames), FrameVerdict::kSample) << static_cast<int>(p);
+    const auto& s = link.dec.sample();
+    EXPECT_EQ(s.header.k, 200u);
+    EXPECT_EQ(s.header.t_ns, 200 * kPeriod);
+    EXPECT_EQ(s.header.flags, kFlagSaturated | kFlagAlarm);
+    EXPECT_NEAR(s.a(0), 0.123, 1e-12);
+    EXPECT_NEAR(s.a(1), -1.5, 1e-12);
+    EXPECT_NEAR(s.b(0), 7.251, 1e-12);
+  }
+}
+
+TEST(CanCodec, FdRoundTripIsFloat32) {
+  for (const auto p : {CanProtection::kNone, CanProtection::kE2e, CanProtection::kSecoc}) {
+    Pair link(config(true, p, 0x1A0), SampleKind::kEstimate);
+    WireSample s;
+    s.header.k = 77;
+    s.a = Vector{{1.0 / 3.0, -2e5, 1e-7, 42.0}};
+    const auto frames = link.enc.encode(s);
+    ASSERT_EQ(frames.size(), 1u);
+    EXPECT_TRUE(frames[0].fd);
+    ASSERT_EQ(link.feed(frames), FrameVerdict::kSample);
+    for (int i = 0; i < 4; ++i)
+      EXPECT_EQ(link.dec.sample().a(i), static_cast<double>(static_cast<float>(s.a(i))));
+  }
+}
+
+RC_GTEST_PROP(CanCodec, ClassicRoundTripWithinHalfAStep, (std::int16_t r0, std::int16_t r1, std::uint32_t k)) {
+  Pair link(config(false, CanProtection::kE2e), SampleKind::kSensor);
+  const double scale = 1e-3;
+  const double y0 = std::max<int>(r0, -32767) * scale + 0.0004, y1 = std::max<int>(r1, -32767) * scale;
+  const auto frames = link.enc.encode(sensor_sample(k % 200, y0, y1, 1.0));
+  RC_ASSERT(link.feed(frames) == FrameVerdict::kSample);
+  RC_ASSERT(std::abs(link.dec.sample().a(0) - y0) <= scale / 2 + 1e-12);
+  RC_ASSERT(std::abs(link.dec.sample().a(1) - y1) <= 1e-12);
+}
+
+TEST(CanCodec, Int16SaturatesAndReservesNaN) {
+  bool saturated = false;
+  EXPECT_EQ(encode_int16(1e9, 1e-3, saturated), 32767);
+  EXPECT_TRUE(saturated);
+  EXPECT_EQ(encode_int16(-1e9, 1e-3, saturated), -32767);  // never the NaN code
+  EXPECT_TRUE(saturated);
+  EXPECT_EQ(encode_int16(std::numeric_limits<double>::infinity(), 1e-3, saturated), 32767);
+  EXPECT_TRUE(saturated);
+  EXPECT_EQ(encode_int16(std::nan(""), 1e-3, saturated), kInt16Nan);
+  EXPECT_FALSE(saturated);
+  EXPECT_EQ(encode_int16(32.767, 1e-3, saturated), 32767);
+  EXPECT_FALSE(saturated);
+  EXPECT_TRUE(std::isnan(decode_int16(kInt16Nan, 1e-3)));
+  EXPECT_DOUBLE_EQ(decode_int16(-32767, 1e-3), -32.767);
+
+  // Through the codec: a saturated u arrives clipped and is counted at the sender; NaN is
+  // encoded faithfully and the receiver refuses the sample as malformed.
+  Pair link(config(false, CanProtection::kNone), SampleKind::kSensor);
+  ASSERT_EQ(link.feed(link.enc.encode(sensor_sample(1, 0.0, 0.0, 99.0))), FrameVerdict::kSample);
+  EXPECT_DOUBLE_EQ(link.dec.sample().b(0), 32.767);
+  EXPECT_EQ(link.enc.saturated(), 1u);
+  EXPECT_EQ(link.feed(link.enc.encode(sensor_sample(2, std::nan(""), 0.0, 0.0))), FrameVerdict::kMalformed);
+}
+
+TEST(CanCodec, FdNaNSampleIsMalformed) {
+  Pair link(config(true, CanProtection::kNone), SampleKind::kActuation);
+  WireSample s;
+  s.header.k = 5;
+  s.a = Vector{{std::numeric_limits<double>::quiet_NaN()}};
+  EXPECT_EQ(link.feed(link.enc.encode(s)), FrameVerdict::kMalformed);
+}
+
+TEST(CanCodec, ReconstructKNearestToReference) {
+  EXPECT_EQ(reconstruct_k(5, -1), 5);
+  EXPECT_EQ(reconstruct_k(0, 255), 256);   // wrap forward
+  EXPECT_EQ(reconstruct_k(255, 256), 255);  // one back across the wrap
+  EXPECT_EQ(reconstruct_k(3, 1000), 1027);  // 1000 = 3*256 + 232: +27
+  EXPECT_EQ(reconstruct_k(200, 1000), 968);
+  EXPECT_EQ(reconstruct_k(250, 3), 250);  // never negative
+  for (std::int64_t ref = 0; ref < 5000; ref += 37)
+    for (int d = -128; d <= 127; ++d)
+      if (ref + d >= 0) {
+        EXPECT_EQ(reconstruct_k(static_cast<std::uint8_t>((ref + d) & 0xFF), ref), ref + d);
+      }
+}
+
+TEST(CanCodec, AFreshReceiverTakesTheFirstSeqAsK) {
+  // Only the low 8 bits travel: a receiver that starts after sample 255 is 256·j behind and,
+  // with secoc, cannot authenticate (docs/can.md: receivers start with the run).
+  Pair link(config(false, CanProtection::kNone), SampleKind::kActuation);
+  WireSample s;
+  s.a = Vector{{1.0}};
+  s.header.k = 300;
+  ASSERT_EQ(link.feed(link.enc.encode(s)), FrameVerdict::kSample);
+  EXPECT_EQ(link.dec.sample().header.k, 44u);
+  Pair secured(config(false, CanProtection::kSecoc), SampleKind::kActuation);
+  EXPECT_EQ(secured.feed(secured.enc.encode(s)), FrameVerdict::kAuthFailed);
+}
+
+TEST(CanCodec, CounterWrapsAroundOverManySamples) {
+  for (const auto p : {CanProtection::kNone, CanProtection::kE2e, CanProtection::kSecoc}) {
+    Pair link(config(false, p), SampleKind::kEstimate);
+    for (std::uint64_t k = 0; k < 1000; k += (k % 7 == 0 ? 3 : 1)) {  // with gaps (lost samples)
+      WireSample s;
+      s.header.k = k;
+      s.a = Vector{{1.0, 2.0, 3.0, static_cast<double>(k % 30)}};
+      ASSERT_EQ(link.feed(link.enc.encode(s)), FrameVerdict::kSample) << k;
+      ASSERT_EQ(link.dec.sample().header.k, k);
+    }
+  }
+}
+
+TEST(CanCodec, E2eRejectsCorruptionAndRepeats) {
+  Pair link(config(false, CanProtection::kE2e), SampleKind::kActuation);
+  WireSample s;
+  s.header.k = 10;
+  s.a = Vector{{1.5}};
+  auto frames = link.enc.encode(s);
+  // The CRC is CRC-8 SAE J1850 over data id (low, high), SEQ, then bytes 2..7.
+  const std::uint8_t covered[] = {0x10, 0x01, frames[0].data[0], frames[0].data[2], frames[0].data[3],
+                                  frames[0].data[4], frames[0].data[5], frames[0].data[6], frames[0].data[7]};
+  EXPECT_EQ(frames[0].data[1], crc8_sae_j1850(covered));
+  for (std::size_t byte = 0; byte < 8; ++byte) {
+    for (int bit = 0; bit < 8; ++bit) {
+      Frame bad = frames[0];
+      bad.data[byte] ^= static_cast<std::uint8_t>(1u << bit);
+      const auto v = link.dec.accept(bad);
+      EXPECT_TRUE(v == FrameVerdict::kBadCrc || v == FrameVerdict::kMalformed) << byte << ":" << bit;
+    }
+  }
+  EXPECT_EQ(link.feed(frames), FrameVerdict::kSample);
+  EXPECT_EQ(link.feed(frames), FrameVerdict::kRepeated);  // same counter again
+  // A different data id (another link's frames on this id) fails the CRC.
+  auto other = config(false, CanProtection::kE2e);
+  other.data_id = 0x222;
+  Pair wrong(other, SampleKind::kActuation);
+  s.header.k = 11;
+  EXPECT_EQ(link.feed(wrong.enc.encode(s)), FrameVerdict::kBadCrc);
+}
+
+TEST(CanCodec, SecocRejectsForgeriesAndReplays) {
+  Pair link(config(false, CanProtection::kSecoc), SampleKind::kSensor);
+  std::vector<std::vector<Frame>> genuine;
+  for (std::uint64_t k = 0; k < 300; ++k) {
+    genuine.push_back(link.enc.encode(sensor_sample(k)));
+    ASSERT_EQ(link.feed(genuine.back()), FrameVerdict::kSample);
+  }
+  // Replays of genuine frames: authentic, but not fresh.
+  EXPECT_EQ(link.dec.accept(genuine[299][0]), FrameVerdict::kNotFresh);
+  EXPECT_EQ(link.dec.accept(genuine[250][1]), FrameVerdict::kNotFresh);
+  // A genuine frame of another key (an attacker with its own key) is forged.
+  AesKey other_key = test_key();
+  other_key[0] ^= 1;
+  Encoder attacker(LinkLayout(config(false, CanProtection::kSecoc), SampleKind::kSensor, kCartPole), other_key);
+  EXPECT_EQ(link.dec.accept(attacker.encode(sensor_sample(300))[0]), FrameVerdict::kAuthFailed);
+  // Random forgeries with plausible SEQ: P(one of 20000 passes a 24-bit MAC) = 0.12 %; the
+  // seed is fixed, so this outcome is deterministic.
+  std::mt19937 rng(7);
+  int rejected = 0;
+  for (int i = 0; i < 20000; ++i) {
+    Frame f = genuine[0][static_cast<std::size_t>(i % 2)];
+    for (std::size_t b = 1; b < 8; ++b) f.data[b] = static_cast<std::uint8_t>(rng());
+    f.data[0] = static_cast<std::uint8_t>(300 + rng() % 100);
+    if (link.dec.accept(f) == FrameVerdict::kAuthFailed) ++rejected;
+  }
+  EXPECT_EQ(rejected, 20000);
+  // The receiver is not disturbed: the next genuine sample passes.
+  EXPECT_EQ(link.feed(link.enc.encode(sensor_sample(300))), FrameVerdict::kSample);
+  // A tampered payload byte fails even with the right MAC bytes.
+  auto next = link.enc.encode(sensor_sample(301));
+  next[1].data[5] ^= 0x01;
+  EXPECT_EQ(link.dec.accept(next[0]), FrameVerdict::kPartial);
+  EXPECT_EQ(link.dec.accept(next[1]), FrameVerdict::kAuthFailed);
+}
+
+TEST(CanCodec, SecocMacCoversFullFreshness) {
+  // Two samples 256 apart have the same SEQ and payload; the MAC differs (full FV inside).
+  Pair link(config(false, CanProtection::kSecoc), SampleKind::kActuation);
+  WireSample s;
+  s.a = Vector{{1.0}};
+  s.header.k = 5;
+  const auto a = link.enc.encode(s);
+  s.header.k = 5 + 256;
+  const auto b = link.enc.encode(s);
+  EXPECT_EQ(a[0].data[0], b[0].data[0]);
+  EXPECT_NE(std::vector<std::uint8_t>(a[0].data.begin() + 1, a[0].data.begin() + 4),
+            std::vector<std::uint8_t>(b[0].data.begin() + 1, b[0].data.begin() + 4));
+}
+
+TEST(CanCodec, BadFramesAreClassified) {
+  Pair link(config(false, CanProtection::kNone), SampleKind::kSensor);
+  auto frames = link.enc.encode(sensor_sample(1));
+  Frame f = frames[0];
+  f.id = 0x112;  // in the block, but the sensor uses two ids
+  EXPECT_EQ(link.dec.accept(f), FrameVerdict::kUnknownId);
+  f.id = 0x300;
+  EXPECT_EQ(link.dec.accept(f), FrameVerdict::kUnknownId);
+  f = frames[0];
+  f.len = 7;
+  EXPECT_EQ(link.dec.accept(f), FrameVerdict::kWrongLength);
+  f = frames[0];
+  f.fd = true;
+  EXPECT_EQ(link.dec.accept(f), FrameVerdict::kWrongLength);
+  f = frames[0];
+  f.data[2] = 1;  // AUTH bytes must be zero without protection
+  EXPECT_EQ(link.dec.accept(f), FrameVerdict::kMalformed);
+  f = frames[1];
+  EXPECT_EQ(link.dec.accept(f), FrameVerdict::kPartial);
+  // Actuation has one element: frame 0's e0 only; estimate's last frame pads with NaN code.
+  Pair est(config(false, CanProtection::kNone), SampleKind::kEstimate);
+  WireSample e;
+  e.header.k = 4;
+  e.a = Vector{{1.0, 2.0, 3.0, 4.0}};
+  auto ef = est.enc.encode(e);
+  EXPECT_EQ(static_cast<std::int16_t>(ef[2].data[6] | (ef[2].data[7] << 8)), kInt16Nan);
+  ef[2].data[7] = 0;  // padding 0x8000 -> 0x0000
+  EXPECT_EQ(est.feed(ef), FrameVerdict::kMalformed);
+}
+
+TEST(CanCodec, IncompleteSamplesAreCountedWhenANewerOneStarts) {
+  Pair link(config(false, CanProtection::kNone), SampleKind::kEstimate);
+  WireSample e;
+  e.a = Vector{{1.0, 2.0, 3.0, 4.0}};
+  e.header.k = 1;
+  auto first = link.enc.encode(e);
+  e.header.k = 2;
+  auto second = link.enc.encode(e);
+  EXPECT_EQ(link.dec.accept(first[0]), FrameVerdict::kPartial);
+  EXPECT_EQ(link.dec.accept(first[1]), FrameVerdict::kPartial);
+  EXPECT_EQ(link.feed(second), FrameVerdict::kSample);  // first[2] was lost
+  EXPECT_EQ(link.dec.incomplete(), 1u);
+  EXPECT_EQ(link.dec.sample().header.k, 2u);
+  // A duplicate of a whole sample (no protection) is delivered again, as LCM would.
+  EXPECT_EQ(link.feed(second), FrameVerdict::kSample);
+}
+
+TEST(CanCodec, EncodeRefusesWrongSizes) {
+  Encoder enc(LinkLayout(config(false, CanProtection::kNone), SampleKind::kSensor, kCartPole), std::nullopt);
+  WireSample s = sensor_sample(1);
+  s.b = Vector();
+  EXPECT_THROW(enc.encode(s), std::invalid_argument);
+  EXPECT_THROW(Encoder(LinkLayout(config(false, CanProtection::kSecoc), SampleKind::kSensor, kCartPole), std::nullopt),
+               std::invalid_argument);
+}

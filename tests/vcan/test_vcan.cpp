@@ -1,0 +1,329 @@
+// On a real SocketCAN stack (natively, or inside the VM of tests/vcan/vm): loopback of classic
+// and FD frames with ids, values and timestamps; bad frames counted and dropped; SecOC
+// forgeries and replays rejected; the bus-load model at 500 kbit/s. Each test case runs in a
+// private network namespace with its own vcan0, so cases and parallel runs never meet.
+#include <gtest/gtest.h>
+#include <time.h>
+
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "ncs/can/can_sample_channel.hpp"
+#include "ncs/can/can_socket.hpp"
+#include "ncs/can/codec.hpp"
+#include "ncs/launch/vcan.hpp"
+#include "ncs/transport/event_loop.hpp"
+#include "ncs/transport/netns.hpp"
+#include "ncs/transport/node.hpp"
+
+using namespace ncs;
+using namespace ncs::can;
+using transport::EventLoop;
+using transport::SampleKind;
+using transport::SampleShape;
+using transport::WireSample;
+
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;  // [ns]
+constexpr std::int64_t kPeriodNs = 10 * kMs;
+constexpr std::int64_t kGuardNs = 20'000 * kMs;  // waiting this long for an event is a failure
+const SampleShape kCartPole{4, 1, 2};
+
+std::int64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+class Vcan : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!transport::can_create_network_namespace())
+      GTEST_SKIP() << "needs root for a private network namespace (CAP_SYS_ADMIN)";
+    transport::enter_private_network_namespace();
+    try {
+      vcan_up("vcan0", false);
+      vcan_up("vcanfd0", true);
+    } catch (const VcanError& e) {
+      // ctest only runs these where `ip link add type vcan` works, or inside the VM.
+      if (std::getenv("NCS_IN_VM") != nullptr) FAIL() << e.what();
+      GTEST_SKIP() << e.what();
+    }
+  }
+  // Runs the loop until `done()` (checked every millisecond) or the guard deadline; false on
+  // timeout.
+  static bool run_until(EventLoop& loop, const std::function<bool()>& done) {
+    if (done()) return true;
+    const std::int64_t now = transport::monotonic_ns();
+    const auto check = loop.add_periodic(now + kMs, kMs, [&](std::uint64_t) {
+      if (done()) loop.stop();
+    });
+    loop.run_until(now + kGuardNs);
+    loop.cancel(check);
+    return done();
+  }
+};
+
+LinkConfig can_link(const std::string& name, const std::string& iface, bool fd,
+                    CanProtection protection = CanProtection::kNone, std::string key_file = "") {
+  LinkConfig link;
+  link.name = name;
+  link.transport = "can";
+  link.can.iface = iface;
+  link.can.fd = fd;
+  link.can.base_id = fd ? 0x190 : 0x110;
+  link.can.data_id = link.can.base_id;
+  link.can.protection = protection;
+  link.can.key_file = std::move(key_file);
+  return link;
+}
+
+WireSample sensor(std::uint64_t k) {
+  WireSample s;
+  s.header.k = k;
+  s.header.t_ns = static_cast<std::int64_t>(k) * kPeriodNs;
+  s.header.flags = kFlagSafeInput;
+  s.a = Vector{{0.001 * static_cast<double>(k % 1000), -0.25}};
+  s.b = Vector{{3.5}};
+  return s;
+}
+
+std::string write_key_file() {
+  const std::string path = "/tmp/ncs_vcan_key_" + std::to_string(::getpid());
+  std::ofstream(path) << "000102030405060708090a0b0c0d0e0f\n";
+  return path;
+}
+
+std::int64_t counter(const transport::SampleChannel& ch, const std::string& name) {
+  transport::Counters c;
+  ch.append_counters("", c);
+  for (const auto& [n, v] : c)
+    if (n == name) return v;
+  ADD_FAILURE() << "no counter " << name;
+  return -1;
+}
+
+}  // namespace
+
+TEST_F(Vcan, RawLoopbackClassicAndFdWithTimestamps) {
+  for (const bool fd : {false, true}) {
+    const std::string iface = fd ? "vcanfd0" : "vcan0";
+    CanSocket tx(iface, {.fd = fd, .ids = {}});
+    CanSocket rx(iface, {.fd = fd, .ids = {0x123, 0x7FF}});
+    const std::int64_t before = realtime_ns();
+    Frame a;
+    a.id = 0x123;
+    a.fd = fd;
+    a.len = fd ? 64 : 8;
+    for (std::size_t i = 0; i < a.len; ++i) a.data[i] = static_cast<std::uint8_t>(i * 7 + 1);
+    Frame ignored = a;
+    ignored.id = 0x124;  // not in the filter
+    Frame b = a;
+    b.id = 0x7FF;
+    b.len = fd ? 12 : 3;
+    ASSERT_TRUE(tx.send(a, transport::monotonic_ns()));
+    ASSERT_TRUE(tx.send(ignored, transport::monotonic_ns()));
+    ASSERT_TRUE(tx.send(b, transport::monotonic_ns()));
+    const std::int64_t after = realtime_ns();
+    // vcan delivers synchronously inside write(): both frames are queued by now.
+    auto first = rx.receive();
+    auto second = rx.receive();
+    ASSERT_TRUE(first && second) << iface;
+    EXPECT_FALSE(rx.receive().has_value()) << "the filter let 0x124 through";
+    EXPECT_EQ(first->frame.id, 0x123u);
+    EXPECT_EQ(first->frame.fd, fd);
+    EXPECT_EQ(first->frame.len, a.len);
+    EXPECT_TRUE(std::equal(a.data.begin(), a.data.begin() + a.len, first->frame.data.begin()));
+    EXPECT_EQ(second->frame.id, 0x7FFu);
+    EXPECT_EQ(second->frame.len, b.len);
+    for (const auto& r : {*first, *second}) {
+      EXPECT_GE(r.timestamp_ns, before);
+      EXPECT_LE(r.timestamp_ns, after);
+    }
+    EXPECT_LE(first->timestamp_ns, second->timestamp_ns);
+    EXPECT_EQ(tx.counters().frames_sent, 3u);
+    EXPECT_EQ(rx.counters().frames_received, 2u);
+  }
+}
+
+TEST_F(Vcan, FdSocketOnAClassicInterfaceIsRefusedWithAHint) {
+  try {
+    CanSocket s("vcan0", {.fd = true, .ids = {}});
+    FAIL() << "an FD socket opened on an MTU 16 interface";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("vcan0 has MTU 16"), std::string::npos) << e.what();
+  }
+  try {
+    CanSocket s("nosuchcan", {});
+    FAIL() << "opened a missing interface";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("nosuchcan does not exist"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(Vcan, SampleChannelLoopbackClassicAndFd) {
+  for (const bool fd : {false, true}) {
+    for (const auto protection : {CanProtection::kNone, CanProtection::kE2e, CanProtection::kSecoc}) {
+      const std::string key = write_key_file();
+      const auto link = can_link("sensor", fd ? "vcanfd0" : "vcan0", fd, protection,
+                                 protection == CanProtection::kSecoc ? key : "");
+      EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
+      CanSampleChannel tx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
+      CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
+      std::vector<WireSample> got;
+      rx.subscribe([&](const WireSample& s) { got.push_back(s); });
+      const int n = 600;  // k wraps past 255 twice
+      for (int k = 0; k < n; ++k) {
+        ASSERT_TRUE(tx.send(sensor(static_cast<std::uint64_t>(k))));
+        if (k % 50 == 49) {
+          ASSERT_TRUE(run_until(loop, [&] { return static_cast<int>(got.size()) == k + 1; }));
+        }
+      }
+      ASSERT_EQ(got.size(), static_cast<std::size_t>(n));
+      for (int k = 0; k < n; ++k) {
+        const auto& s = got[static_cast<std::size_t>(k)];
+        EXPECT_EQ(s.header.k, static_cast<std::uint64_t>(k));
+        EXPECT_EQ(s.header.t_ns, k * kPeriodNs);
+        EXPECT_EQ(s.header.flags, kFlagSafeInput);
+        EXPECT_NEAR(s.a(0), 0.001 * (k % 1000), fd ? 1e-7 : 1e-9);
+        EXPECT_DOUBLE_EQ(s.a(1), -0.25);
+        EXPECT_DOUBLE_EQ(s.b(0), 3.5);
+      }
+      EXPECT_EQ(rx.rejected(), 0u);
+      EXPECT_EQ(counter(tx, "frames_sent"), n * (fd ? 1 : 2));
+      EXPECT_GT(rx.last_sample_timestamp_ns(), 0);
+      std::remove(key.c_str());
+    }
+  }
+}
+
+TEST_F(Vcan, BadFramesAreCountedAndDropped) {
+  const auto link = can_link("sensor", "vcan0", false, CanProtection::kE2e);
+  EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
+  CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
+  std::vector<WireSample> got;
+  rx.subscribe([&](const WireSample& s) { got.push_back(s); });
+  Encoder enc(LinkLayout(link.can, SampleKind::kSensor, kCartPole), std::nullopt);
+  CanSocket raw("vcan0", {});
+  const auto now = transport::monotonic_ns();
+
+  auto good = enc.encode(sensor(1));
+  Frame short_frame = good[0];
+  short_frame.len = 6;  // wrong length
+  Frame unknown = good[0];
+  unknown.id = 0x115;  // in the link's block, not used by the sensor's two frames
+  Frame corrupt = good[1];
+  corrupt.data[6] ^= 0x40;  // bad CRC
+  Frame other = good[0];
+  other.id = 0x300;  // another link's id: the kernel filter keeps it out entirely
+  for (const Frame& f : {short_frame, unknown, corrupt, other}) ASSERT_TRUE(raw.send(f, now));
+  for (const Frame& f : good) ASSERT_TRUE(raw.send(f, now));
+  auto repeated = good;  // the same counter again
+  for (const Frame& f : repeated) ASSERT_TRUE(raw.send(f, now));
+  ASSERT_TRUE(run_until(loop, [&] { return counter(rx, "frames_received") == 7; }));
+  EXPECT_EQ(got.size(), 1u);
+  EXPECT_EQ(counter(rx, "wrong_length"), 1);
+  EXPECT_EQ(counter(rx, "unknown_id"), 1);
+  EXPECT_EQ(counter(rx, "bad_crc"), 1);
+  EXPECT_EQ(counter(rx, "repeated"), 2);
+  EXPECT_EQ(rx.rejected(), 5u);
+}
+
+// 10^5 frames from a sender without the key: every one rejected and counted, the genuine
+// stream interleaved with them all delivered, and a replayed genuine frame refused as not fresh.
+// A forgery passes a 24-bit MAC with probability 2^-24: P(any of 10^5) = 0.6 %; the forger's
+// seed is fixed and the interleaving deterministic, so the outcome does not vary between runs.
+TEST_F(Vcan, SecocRejectsForgeriesAndReplays) {
+  const std::string key = write_key_file();
+  const auto link = can_link("sensor", "vcan0", false, CanProtection::kSecoc, key);
+  EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
+  CanSampleChannel genuine(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
+  CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
+  std::vector<std::uint64_t> got;
+  rx.subscribe([&](const WireSample& s) { got.push_back(s.header.k); });
+  CanSocket forger("vcan0", {});
+  CanSocket tap("vcan0", {.fd = false, .ids = {0x110, 0x111}, .receive_buffer_bytes = 8 << 20});
+  std::mt19937_64 rng(20260101);
+
+  // Batches small enough for the receiver's socket buffer: a flood beyond it is dropped by the
+  // kernel (counted as kernel_drops), which would hide frames from the MAC check.
+  const int forged_total = 100'000, batch = 200;
+  std::uint64_t k = 0;
+  std::vector<Frame> captured;  // the genuine frames, as a bus tap saw them
+  for (int sent = 0; sent < forged_total; sent += batch) {
+    while (tap.receive()) {
+    }  // the previous batch's forgeries
+    ASSERT_TRUE(genuine.send(sensor(k)));
+    for (int i = 0; i < 2; ++i) {
+      auto f = tap.receive();
+      ASSERT_TRUE(f.has_value());
+      captured.push_back(f->frame);
+    }
+    ++k;
+    for (int i = 0; i < batch; ++i) {
+      Frame f;
+      f.id = 0x110 + static_cast<std::uint32_t>(rng() % 2);
+      f.len = 8;
+      for (std::size_t b = 0; b < 8; ++b) f.data[b] = static_cast<std::uint8_t>(rng());
+      ASSERT_TRUE(forger.send(f, transport::monotonic_ns()));
+    }
+    const auto expected = static_cast<std::int64_t>(sent + batch);
+    ASSERT_TRUE(run_until(loop, [&] { return counter(rx, "auth_failures") + counter(rx, "not_fresh") >= expected && got.size() == k; }))
+        << "after " << sent + batch << " forged frames: " << counter(rx, "auth_failures")
+        << " auth failures, " << got.size() << " of " << k << " genuine samples";
+  }
+  EXPECT_EQ(counter(rx, "auth_failures"), forged_total);
+  EXPECT_EQ(counter(rx, "not_fresh"), 0);
+  EXPECT_EQ(counter(rx, "kernel_drops"), 0);
+  ASSERT_EQ(got.size(), k);  // no genuine sample rejected
+  for (std::uint64_t i = 0; i < k; ++i) EXPECT_EQ(got[i], i);
+
+  // Replay the last genuine sample's frames and one from 10 samples back: authentic, not fresh.
+  ASSERT_GE(captured.size(), 4u);
+  for (const Frame& f : {captured[captured.size() - 2], captured.back(), captured[captured.size() - 20]})
+    ASSERT_TRUE(forger.send(f, transport::monotonic_ns()));
+  ASSERT_TRUE(run_until(loop, [&] { return counter(rx, "not_fresh") == 3; }));
+  EXPECT_EQ(got.size(), k);
+  // And the genuine stream goes on.
+  ASSERT_TRUE(genuine.send(sensor(k)));
+  ASSERT_TRUE(run_until(loop, [&] { return got.size() == k + 1; }));
+  std::remove(key.c_str());
+}
+
+// REFERENCE.md §5: at 500 kbit/s about 3,700-4,500 classic 8-byte frames/s. The actuation link
+// (one 8-byte frame per sample) offered far faster than the bus carries, through the same
+// ImpairedPublisher the nodes use, with its rate cap at the bus bit rate: the receiver's kernel
+// timestamps give the delivered frame rate.
+TEST_F(Vcan, BusLoadAt500kbitMatchesReference) {
+  auto link = can_link("actuation", "vcan0", false);
+  link.can.base_id = 0x100;
+  link.impair.rate_bps = 500'000;
+  EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
+  CanSampleChannel tx(link, SampleKind::kActuation, kCartPole, kPeriodNs, loop);
+  CanSampleChannel rx(link, SampleKind::kActuation, kCartPole, kPeriodNs, loop);
+  std::vector<std::int64_t> stamps;
+  rx.subscribe([&](const WireSample&) { stamps.push_back(rx.last_sample_timestamp_ns()); });
+  transport::ImpairedPublisher publisher(tx, loop, link, 1);
+  const int frames = 2000;  // about 0.54 s of bus time
+  const std::int64_t t0 = transport::monotonic_ns();
+  for (int k = 0; k < frames; ++k) {
+    WireSample s;
+    s.header.k = static_cast<std::uint64_t>(k);
+    s.a = Vector{{0.5}};
+    publisher.send(s, t0);  // all offered at once: the cap serialises them
+  }
+  ASSERT_TRUE(run_until(loop, [&] { return static_cast<int>(stamps.size()) == frames; }))
+      << stamps.size() << " of " << frames << ", kernel drops " << counter(rx, "kernel_drops");
+  const double seconds = static_cast<double>(stamps.back() - stamps.front()) * 1e-9;
+  const double rate = (frames - 1) / seconds;
+  const double modelled = 500'000.0 / 136.0;  // 135 bits worst-case stuffed, rounded to bytes
+  RecordProperty("frames_per_second", std::to_string(rate));
+  std::printf("delivered %.0f frames/s at 500 kbit/s (worst-case stuffing model: %.0f)\n", rate, modelled);
+  EXPECT_NEAR(rate, 3704.0, 0.10 * 3704.0);  // REFERENCE.md §5, 135-bit frames
+  EXPECT_GE(rate, 3700 * 0.9);
+  EXPECT_LE(rate, 4500 * 1.1);
+}
