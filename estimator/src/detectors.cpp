@@ -643,6 +643,15 @@ ResidualMonitor::ResidualMonitor(int dof, double alpha, const std::vector<std::s
                                  std::optional<double> cusum_bias)
     : ResidualMonitor(residual_only(alpha, kinds, cusum_bias), dof, 0.0) {}
 
+ResidualMonitor::ResidualMonitor(const ResidualMonitor& o) : alarms_(o.alarms_) {
+  for (const auto& d : o.detectors_) detectors_.push_back(d->clone());
+}
+
+ResidualMonitor& ResidualMonitor::operator=(const ResidualMonitor& o) {
+  if (this != &o) *this = ResidualMonitor(o);
+  return *this;
+}
+
 bool ResidualMonitor::update(const MonitorSample& sample) {
   if (!sample.innovation) throw std::invalid_argument("monitor: a sample needs its innovation");
   bool any = false;

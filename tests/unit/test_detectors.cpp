@@ -525,6 +525,33 @@ TEST(Detection, WatermarkIsBlindWhenTheReplayAlsoCarriesTheReportedInput) {
   EXPECT_LT(attack2 / static_cast<double>(n2), -2.0);
 }
 
+TEST(Detection, ACloneAnswersWhatIfWithoutTouchingTheOriginal) {
+  // A stealthy attacker's question: the largest z_k the CUSUM tolerates now. Its copy of
+  // the monitor answers it by trying values; the original's state is untouched.
+  ResidualMonitor mon(2, 0.01, {"cusum", "mewma"}, std::nullopt);
+  Innovation in;
+  in.S = Matrix::Identity(2, 2);
+  in.dof = 2;
+  in.r = Vector{{1.5, 1.5}};
+  in.z = 4.5;
+  for (int i = 0; i < 3; ++i) mon.update(in);
+  const auto& cusum = static_cast<const CusumDetector&>(*mon.detectors()[0]);
+  const double g = cusum.statistic();
+  EXPECT_GT(g, 0.0);
+  double lo = 0.0, hi = 100.0;
+  for (int it = 0; it < 60; ++it) {
+    ResidualMonitor trial = mon;
+    in.z = 0.5 * (lo + hi);
+    trial.update(in);
+    (trial.alarms()[0] ? hi : lo) = in.z;
+  }
+  EXPECT_NEAR(lo, cusum.threshold() + cusum.bias() - g, 1e-9);  // g + z − b ≤ h
+  EXPECT_EQ(mon.detectors()[0]->statistic(), g);
+  const ResidualMonitor copy = mon;
+  EXPECT_EQ(copy.detectors()[1]->statistic(), mon.detectors()[1]->statistic());
+  EXPECT_NE(copy.detectors()[1].get(), mon.detectors()[1].get());
+}
+
 // ---------------------------------------------------------------- network level
 
 TEST(Network, SequenceDetectorAlarmsOnALongGapOrAStaleRun) {

@@ -68,6 +68,9 @@ class Detector {
   /// square root (false_alarm_rate_interval()).
   virtual double alarm_dispersion() const { return 1.0; }
   virtual void reset() = 0;
+  /// An independent copy with the same state: lets an attacker that knows the detector
+  /// try a sample on the copy ("would this alarm?") without touching the original.
+  virtual std::unique_ptr<Detector> clone() const = 0;
 };
 
 /// Two-sided interval for a detector's false-alarm rate over n monitored samples at
@@ -85,6 +88,9 @@ double watermark_dispersion(double alpha, int window);
 /// Alarm when z_k > τ with P(χ²_p > τ) = α.
 class ChiSquareDetector final : public Detector {
  public:
+  std::unique_ptr<Detector> clone() const override {
+    return std::make_unique<ChiSquareDetector>(*this);
+  }
   ChiSquareDetector(int dof, double alpha);
   std::string name() const override { return "chi2"; }
   bool update(const MonitorSample& s) override { return update(s.innovation->z); }
@@ -102,6 +108,9 @@ class ChiSquareDetector final : public Detector {
 /// the χ²_p increments), so alarms per sample match α like the χ² detector's.
 class CusumDetector final : public Detector {
  public:
+  std::unique_ptr<Detector> clone() const override {
+    return std::make_unique<CusumDetector>(*this);
+  }
   /// bias b defaults to p + √(2p): one standard deviation of χ²_p above its mean.
   CusumDetector(int dof, double alpha, std::optional<double> bias = std::nullopt);
   std::string name() const override { return "cusum"; }
@@ -124,6 +133,9 @@ class CusumDetector final : public Detector {
 /// conservative in that sense), and false alarms cluster over up to W samples.
 class WindowChiSquareDetector final : public Detector {
  public:
+  std::unique_ptr<Detector> clone() const override {
+    return std::make_unique<WindowChiSquareDetector>(*this);
+  }
   WindowChiSquareDetector(int dof, double alpha, int window);
   std::string name() const override { return "window_chi2"; }
   bool update(const MonitorSample& s) override { return update(s.innovation->z); }
@@ -181,6 +193,9 @@ double mewma_average_run_length(int dof, double lambda, double h, std::uint64_t 
 /// m restarts at 0 so alarms form a renewal process at rate α.
 class MewmaDetector final : public Detector {
  public:
+  std::unique_ptr<Detector> clone() const override {
+    return std::make_unique<MewmaDetector>(*this);
+  }
   MewmaDetector(int dof, double alpha, double lambda);
   std::string name() const override { return "mewma"; }
   bool update(const MonitorSample& s) override;
@@ -212,6 +227,9 @@ class MewmaDetector final : public Detector {
 /// T_k < −Φ⁻¹(1 − α), so every sample's alarm probability is α; alarms cluster over W.
 class WatermarkDetector final : public Detector {
  public:
+  std::unique_ptr<Detector> clone() const override {
+    return std::make_unique<WatermarkDetector>(*this);
+  }
   WatermarkDetector(double alpha, int window);
   std::string name() const override { return "watermark"; }
   bool update(const MonitorSample& s) override;
@@ -236,6 +254,9 @@ class WatermarkDetector final : public Detector {
 /// raise the alarm at the next update or tick.
 class SequenceDetector final : public Detector {
  public:
+  std::unique_ptr<Detector> clone() const override {
+    return std::make_unique<SequenceDetector>(*this);
+  }
   explicit SequenceDetector(int max_missing);
   std::string name() const override { return "sequence"; }
   bool update(const MonitorSample& s) override;
@@ -256,6 +277,9 @@ class SequenceDetector final : public Detector {
 /// while nothing arrives (a DoS), at every tick.
 class ArrivalDetector final : public Detector {
  public:
+  std::unique_ptr<Detector> clone() const override {
+    return std::make_unique<ArrivalDetector>(*this);
+  }
   explicit ArrivalDetector(double max_interarrival_s);
   std::string name() const override { return "arrival"; }
   bool update(const MonitorSample& s) override;
@@ -275,6 +299,9 @@ class ArrivalDetector final : public Detector {
 /// never fails, so there is no false-alarm rate to calibrate).
 class AuthFailureDetector final : public Detector {
  public:
+  std::unique_ptr<Detector> clone() const override {
+    return std::make_unique<AuthFailureDetector>(*this);
+  }
   std::string name() const override { return "auth"; }
   bool update(const MonitorSample&) override { return report(); }
   bool on_tick(std::int64_t) override { return report(); }
@@ -320,6 +347,12 @@ class ResidualMonitor {
   bool on_tick(std::int64_t now_ns);
   void on_discarded();
   void on_auth_failure();
+
+  /// Copies carry every detector's state (an attacker's own copy of the monitor).
+  ResidualMonitor(const ResidualMonitor& other);
+  ResidualMonitor& operator=(const ResidualMonitor& other);
+  ResidualMonitor(ResidualMonitor&&) = default;
+  ResidualMonitor& operator=(ResidualMonitor&&) = default;
 
   const std::vector<std::unique_ptr<Detector>>& detectors() const { return detectors_; }
   const std::vector<bool>& alarms() const { return alarms_; }
