@@ -31,6 +31,10 @@ ChiSquareDetector::ChiSquareDetector(int dof, double alpha)
     : tau_(chi_square_threshold(dof, alpha)) {}
 
 bool ChiSquareDetector::update(double z) {
+  if (!std::isfinite(z)) {
+    ++unusable_;
+    return false;
+  }
   z_ = z;
   return z_ > tau_;
 }
@@ -97,6 +101,10 @@ CusumDetector::CusumDetector(int dof, double alpha, std::optional<double> bias)
 }
 
 bool CusumDetector::update(double z) {
+  if (!std::isfinite(z)) {
+    ++unusable_;
+    return false;
+  }
   g_ = std::max(0.0, g_ + z - b_);
   stat_ = g_;
   if (g_ > h_) {
@@ -199,6 +207,10 @@ double WindowChiSquareDetector::threshold() const {
 }
 
 bool WindowChiSquareDetector::update(double z) {
+  if (!std::isfinite(z)) {
+    ++unusable_;
+    return false;
+  }
   if (fill_ == z_.size())
     sum_ -= z_[next_];
   else
@@ -482,8 +494,15 @@ bool MewmaDetector::update(const MonitorSample& s) {
   const Innovation& in = *s.innovation;
   // Any square root of S_k whitens; the Cholesky factor is the cheapest.
   const Eigen::LLT<Matrix> llt(in.S);
-  if (llt.info() != Eigen::Success) throw std::runtime_error("mewma: S_k is not positive definite");
+  if (llt.info() != Eigen::Success) {
+    ++unusable_;
+    return false;
+  }
   w_ = llt.matrixL().solve(in.r);
+  if (!w_.allFinite()) {
+    ++unusable_;
+    return false;
+  }
   return update_whitened(w_);
 }
 
@@ -521,7 +540,13 @@ bool WatermarkDetector::update(const MonitorSample& s) {
   const Innovation& in = *s.innovation;
   const Eigen::LDLT<Matrix> ldlt(in.S);
   const Vector Sinv_h = ldlt.solve(*s.watermark_response);
-  return update(Sinv_h.dot(in.r), Sinv_h.dot(*s.watermark_response));
+  const double q = Sinv_h.dot(in.r), v = Sinv_h.dot(*s.watermark_response);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || !std::isfinite(q) ||
+      !std::isfinite(v) || v < 0.0) {
+    ++unusable_;
+    return false;
+  }
+  return update(q, v);
 }
 
 bool WatermarkDetector::update(double q, double v) {

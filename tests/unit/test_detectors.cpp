@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 
 #include "ncs/controller/state_feedback.hpp"
@@ -550,6 +551,24 @@ TEST(Detection, ACloneAnswersWhatIfWithoutTouchingTheOriginal) {
   const ResidualMonitor copy = mon;
   EXPECT_EQ(copy.detectors()[1]->statistic(), mon.detectors()[1]->statistic());
   EXPECT_NE(copy.detectors()[1].get(), mon.detectors()[1].get());
+}
+
+TEST(Detection, UnusableResidualsAreCountedNotFolded) {
+  ResidualMonitor mon(2, 0.01, {"chi2", "cusum", "window_chi2", "mewma"}, std::nullopt);
+  Innovation in;
+  in.dof = 2;
+  in.S = Matrix::Zero(2, 2);  // not positive definite
+  in.r = Vector{{0.1, 0.1}};
+  in.z = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(mon.update(in));
+  for (const auto& d : mon.detectors()) {
+    EXPECT_EQ(d->unusable(), 1u) << d->name();
+    EXPECT_TRUE(std::isfinite(d->statistic())) << d->name();
+  }
+  in.S = Matrix::Identity(2, 2);
+  in.z = 0.02;
+  mon.update(in);
+  for (const auto& d : mon.detectors()) EXPECT_TRUE(std::isfinite(d->statistic())) << d->name();
 }
 
 // ---------------------------------------------------------------- network level

@@ -71,6 +71,12 @@ class Detector {
   /// An independent copy with the same state: lets an attacker that knows the detector
   /// try a sample on the copy ("would this alarm?") without touching the original.
   virtual std::unique_ptr<Detector> clone() const = 0;
+  /// Samples skipped because their residual could not be used (non-finite, or S_k not
+  /// positive definite): counted, never silently folded into the statistic.
+  std::uint64_t unusable() const { return unusable_; }
+
+ protected:
+  std::uint64_t unusable_ = 0;
 };
 
 /// Two-sided interval for a detector's false-alarm rate over n monitored samples at
