@@ -52,6 +52,7 @@ add_subdirectory(core/dds)
 add_subdirectory(plant)
 add_subdirectory(estimator)
 add_subdirectory(controller)
+add_subdirectory(attacker)
 add_subdirectory(launch)
 
 if(BUILD_TESTING)

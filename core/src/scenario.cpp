@@ -784,11 +784,21 @@ std::uint64_t Scenario::samples() const {
 
 AttackConfig AttackConfig::scaled(double f) const {
   AttackConfig a = *this;
-  a.bias *= f;
-  a.slope *= f;
-  a.magnitude *= f;
-  a.model_error *= f;
-  a.delay_s *= f;
+  if (kind == "covert") {
+    // The question a covert sweep asks is how good the model must be, and the exact-model
+    // base has no size to scale: the factors are the relative model errors themselves.
+    a.model_error = f;
+  } else if (kind == "ramp") {
+    a.slope *= f;
+  } else if (kind == "zero_dynamics") {
+    a.magnitude *= f;
+  } else if (kind == "delay") {
+    a.delay_s *= f;
+  } else if (kind == "stealthy") {
+    a.margin = std::min(f * margin, 0.999);
+  } else {
+    a.bias *= f;  // bias, surge
+  }
   return a;
 }
 

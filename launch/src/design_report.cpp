@@ -4,6 +4,7 @@
 
 #include <sstream>
 
+#include "ncs/attacker/attacker.hpp"
 #include "ncs/estimator/detectors.hpp"
 
 namespace ncs {
@@ -105,6 +106,31 @@ nlohmann::json detector_thresholds(const Scenario& s) {
   return j;
 }
 
+std::optional<Complex> attacker_zero(const Scenario& s, const SystemDesign& d) {
+  return Attacker(s, d).zero();
+}
+
+nlohmann::json attack_design_json(const Scenario& s, const SystemDesign& d) {
+  if (!s.attack) return nullptr;
+  const auto& a = *s.attack;
+  const auto [first, last] = s.attack_window();
+  nlohmann::json j = {{"kind", a.kind},
+                      {"position", a.position},
+                      {"sensor_link", a.on_sensor_link()},
+                      {"actuation_link", a.on_actuation_link()},
+                      {"first_sample", first},
+                      {"end_sample", last}};
+  const Attacker attacker(s, d);
+  if (const auto z = attacker.zero()) {
+    j["zero"] = complex_json({*z});
+    j["zero_magnitude"] = std::abs(*z);
+    j["input_direction"] = vector_json(attacker.zero_input_direction());
+    // |z| > 1: the state along the zero direction grows while the output stays at zero.
+    j["grows"] = std::abs(*z) > 1.0;
+  }
+  return j;
+}
+
 nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
   nlohmann::json j;
   j["scenario"] = s.name;
@@ -144,6 +170,7 @@ nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
   j["eig_closed_loop"] = complex_json(d.separation.eig_joint);
   j["separation_error"] = d.separation.error;
   j["thresholds"] = detector_thresholds(s);
+  j["attack"] = attack_design_json(s, d);
   return j;
 }
 
@@ -222,6 +249,19 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
         o << fmt::format("\n              note: {}", c["cache_note"].get<std::string>());
     }
     o << "\n";
+  }
+  const auto attack = attack_design_json(s, d);
+  if (!attack.is_null()) {
+    o << fmt::format("\nattack {} ({}) on samples [{}, {})\n", attack["kind"].get<std::string>(),
+                     attack["position"].get<std::string>(), attack["first_sample"].get<std::uint64_t>(),
+                     attack["end_sample"].get<std::uint64_t>());
+    if (attack.contains("zero")) {
+      const auto z = *attacker_zero(s, d);
+      o << fmt::format("  along the invariant zero z = {:.6g}{:+.6g}i (|z| = {:.6g}: {}), input direction [{:.4g}]\n",
+                       z.real(), z.imag(), std::abs(z),
+                       std::abs(z) > 1.0 ? "grows with no output" : "decays",
+                       fmt::join(Attacker(s, d).zero_input_direction(), ", "));
+    }
   }
   return o.str();
 }

@@ -54,6 +54,7 @@ std::pair<std::uint64_t, std::uint64_t> binomial_interval(std::uint64_t n, doubl
 RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
                            std::vector<std::string> detector_names)
     : s_(s),
+      probe_(s, d),
       x_target_(d.op.x),
       u_target_(d.op.u),
       Q_(s.controller.Q),
@@ -71,6 +72,8 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
   monitored_.assign(names_.size(), 0);
   window_alarms_.assign(names_.size(), 0);
   window_monitored_.assign(names_.size(), 0);
+  pre_alarms_.assign(names_.size(), 0);
+  pre_monitored_.assign(names_.size(), 0);
   first_alarm_.assign(names_.size(), std::nullopt);
   first_detection_.assign(names_.size(), std::nullopt);
   std::tie(attack_first_, attack_last_) = s.attack_window();
@@ -126,6 +129,10 @@ void RunEvaluator::on_alarms(std::uint64_t k, const std::vector<bool>& alarms) {
       continue;
     }
     ++monitored_[i];
+    if (s_.attack && k < attack_first_) {
+      ++pre_monitored_[i];
+      pre_alarms_[i] += alarms[i] ? 1 : 0;
+    }
     if (!alarms[i]) continue;
     ++alarms_[i];
     if (!first_alarm_[i]) first_alarm_[i] = t;
@@ -154,6 +161,8 @@ RunEvaluator::Result RunEvaluator::finish() const {
     d.first_alarm_s = first_alarm_[i];
     d.window_alarms = window_alarms_[i];
     d.window_monitored = window_monitored_[i];
+    d.pre_attack_alarms = pre_alarms_[i];
+    d.pre_attack_monitored = pre_monitored_[i];
     // A detection is an alarm inside the window; its delay counts from the start.
     if (d.window_alarms > 0) d.detection_delay_s = first_detection_[i];
     r.detectors.push_back(d);
@@ -189,11 +198,10 @@ RunEvaluator::Result RunEvaluator::finish() const {
                                        d.false_alarm_rate, *e.max_false_alarm_rate));
     }
     if (e.false_alarms_calibrated) {
-      const auto [lo, hi] =
-          binomial_interval(d.monitored, s_.monitor.alpha, *e.false_alarms_calibrated);
+      const auto [lo, hi] = alarm_interval(d.name, d.monitored, *e.false_alarms_calibrated);
       if (d.alarms < lo || d.alarms > hi) {
         r.failures.push_back(fmt::format(
-            "{}: {} false alarms in {} samples, outside the {:g} % binomial interval [{}, {}] "
+            "{}: {} false alarms in {} samples, outside the {:g} % interval [{}, {}] "
             "of alpha = {:g}",
             d.name, d.alarms, d.monitored, 100 * *e.false_alarms_calibrated, lo, hi,
             s_.monitor.alpha));
@@ -202,6 +210,24 @@ RunEvaluator::Result RunEvaluator::finish() const {
   }
   if (r.attacked) check_attack(r);
   return r;
+}
+
+std::pair<std::uint64_t, std::uint64_t> RunEvaluator::alarm_interval(const std::string& name,
+                                                                     std::uint64_t n,
+                                                                     double confidence) const {
+  const double alpha = s_.monitor.alpha;
+  auto [lo, hi] = binomial_interval(n, alpha, confidence);
+  for (const auto& det : probe_.monitor().detectors()) {
+    if (det->name() != name) continue;
+    if (!det->alpha_calibrated()) return {0, hi};  // a fixed limit: only "not too often"
+    if (det->alarm_dispersion() > 1.0) {
+      const auto [rlo, rhi] = false_alarm_rate_interval(*det, n, alpha, confidence);
+      const double nd = static_cast<double>(n);
+      lo = static_cast<std::uint64_t>(std::max(0.0, std::floor(rlo * nd)));
+      hi = static_cast<std::uint64_t>(std::ceil(rhi * nd));
+    }
+  }
+  return {lo, hi};
 }
 
 void RunEvaluator::check_attack(Result& r) const {
@@ -231,10 +257,10 @@ void RunEvaluator::check_attack(Result& r) const {
   const double confidence = e.false_alarms_calibrated.value_or(0.99);
   for (const auto& name : e.within_alpha) {
     const auto& d = find(name);
-    const auto hi = binomial_interval(d.window_monitored, s_.monitor.alpha, confidence).second;
+    const auto hi = alarm_interval(name, d.window_monitored, confidence).second;
     if (d.window_alarms > hi) {
       r.failures.push_back(fmt::format(
-          "{}: {} alarms in {} attacked samples, above the {:g} % binomial bound {} of alpha = {:g}",
+          "{}: {} alarms in {} attacked samples, above the {:g} % bound {} of alpha = {:g}",
           name, d.window_alarms, d.window_monitored, 100 * confidence, hi, s_.monitor.alpha));
     }
   }
@@ -282,6 +308,8 @@ nlohmann::json RunEvaluator::to_json(const Result& r) {
           d.detection_delay_s ? nlohmann::json(*d.detection_delay_s) : nlohmann::json();
       dj["attack_window_alarms"] = d.window_alarms;
       dj["attack_window_samples"] = d.window_monitored;
+      dj["false_alarms_before_attack"] = d.pre_attack_alarms;
+      dj["samples_before_attack"] = d.pre_attack_monitored;
     }
   }
   if (r.attacked) {

@@ -1,8 +1,9 @@
-// The `ncs` command: design, sim, run.
+// The `ncs` command: design, sim, run, experiments, vcan.
 #include <CLI/CLI.hpp>
 #include <iostream>
 
 #include "ncs/launch/commands.hpp"
+#include "ncs/launch/experiments.hpp"
 #include "ncs/launch/vcan.hpp"
 
 int main(int argc, char** argv) {
@@ -42,11 +43,19 @@ int main(int argc, char** argv) {
   v->add_option("iface", vcan.ifaces, "Interfaces, e.g. vcan0 vcan1")->required();
   v->add_flag("--fd", vcan.fd, "CAN FD: MTU 72 (default: classic CAN, MTU 16)");
 
+  ncs::ExperimentsCommand experiments;
+  auto* x = app.add_subcommand(
+      "experiments", "Run every attack scenario of a folder in virtual time and tabulate the results");
+  x->add_option("dir", experiments.dir, "Folder of scenarios")->capture_default_str();
+  x->add_option("--markdown", experiments.markdown, "Write the tables here (default: stdout)");
+  x->add_flag("--quiet,-q", experiments.quiet, "No progress lines");
+
   CLI11_PARSE(app, argc, argv);
   if (*seed_opt) sim.seed = seed;
   try {
     if (*d) return ncs::run_design(design, std::cout, std::cerr);
     if (*r) return ncs::run_run(run, std::cout, std::cerr);
+    if (*x) return ncs::run_experiments(experiments, std::cout, std::cerr);
     if (*v) {
       vcan.up = vcan_action == "up";
       return ncs::run_vcan(vcan, std::cout, std::cerr);

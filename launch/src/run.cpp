@@ -19,6 +19,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <memory>
 #include <ncs/actuation_t.hpp>
+#include <ncs/attack_t.hpp>
 #include <ncs/control_t.hpp>
 #include <ncs/estimate_t.hpp>
 #include <ncs/heartbeat_t.hpp>
@@ -128,7 +129,10 @@ class Launcher {
     for (const auto& det : estimator.monitor().detectors()) names_.push_back(det->name());
     url_ = opt.lcm_url.empty() ? transport::LcmBus::kDefaultUrl : opt.lcm_url;
     bin_dir_ = opt.bin_dir.empty() ? executable_directory() : opt.bin_dir;
-    for (const char* name : {transport::kPlant, transport::kEstimator, transport::kController}) {
+    std::vector<const char*> names = {transport::kPlant, transport::kEstimator,
+                                      transport::kController};
+    if (s.attack) names.push_back(transport::kAttacker);  // the fourth process, in its position
+    for (const char* name : names) {
       Child c;
       c.name = name;
       c.exe = (std::filesystem::path(bin_dir_) / (std::string("ncs-") + name)).string();
@@ -210,6 +214,7 @@ class Launcher {
   bool draining_ = false;
   std::vector<SampleData> samples_;
   std::uint64_t truths_ = 0, alarms_ = 0, out_of_range_ = 0, malformed_ = 0;
+  std::uint64_t attack_messages_ = 0;  // attack_t ground truth heard from ncs-attacker
   LatencyRecorder sensor_latency_, estimate_latency_, actuation_latency_, end_to_end_;
   std::optional<std::uint64_t> last_actuation_k_;
   std::int64_t eventnum_ = 0;
@@ -525,6 +530,9 @@ void Launcher::subscribe() {
     }
     return &samples_[static_cast<std::size_t>(k)];
   };
+  bus.subscribe<ncs::attack_t>(
+      transport::kAttackChannel,
+      [this](const ncs::attack_t&, const lcm::ReceiveBuffer&) { ++attack_messages_; });
   bus.subscribe<heartbeat_t>(
       transport::kHeartbeatChannel,
       [this](const heartbeat_t& hb, const lcm::ReceiveBuffer&) { on_heartbeat(hb); });
@@ -688,6 +696,14 @@ void Launcher::finish() {
                         {"stale", counter(transport::kPlant, "commands_stale")},
                         {"malformed", counter(transport::kPlant, "commands_malformed")},
                         {"safe_input", counter(transport::kPlant, "safe_input")}}}};
+  if (s_.attack) {
+    nlohmann::json a = nlohmann::json::object();
+    for (const auto& c : children_)
+      if (c.name == transport::kAttacker)
+        for (const auto& [key, value] : c.counters) a[key] = value;
+    a["ground_truth_messages"] = attack_messages_;
+    result_.counters["attacker"] = std::move(a);
+  }
   result_.processes = nlohmann::json::object();
   for (const auto& c : children_) {
     nlohmann::json j;

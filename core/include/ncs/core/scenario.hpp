@@ -189,8 +189,10 @@ struct AttackConfig {
   double model_error = 0.0;     ///< covert: relative error of the attacker's B matrix
   std::string link = "sensor";  ///< dos, delay: "sensor" or "actuation"
   double delay_s = 0.0;         ///< delay: added hold time [s]
-  /// `ncs experiments`: rerun with the attack's size (bias, slope, magnitude, model_error,
-  /// delay) scaled by each factor and report each run; plain runs ignore it.
+  /// `ncs experiments`: rerun with the attack's size scaled by each factor — bias (bias,
+  /// surge), slope (ramp), magnitude (zero_dynamics), delay (delay), margin (stealthy);
+  /// for covert each factor is the model error itself — and report each run; plain runs
+  /// ignore it.
   std::vector<double> sweep;
 
   /// The same attack with its size scaled by `factor` (see sweep).

@@ -8,6 +8,7 @@
 
 #include "ncs/core/impaired_link.hpp"
 #include "ncs/core/system_design.hpp"
+#include "ncs/estimator/estimator.hpp"
 
 namespace ncs {
 
@@ -39,6 +40,7 @@ class RunEvaluator {
       // With an attack: alarms inside its window are detections, the rest false alarms
       // (alarms and monitored then count outside the window only).
       std::uint64_t window_alarms = 0, window_monitored = 0;
+      std::uint64_t pre_attack_alarms = 0, pre_attack_monitored = 0;  ///< before the start
       std::optional<double> detection_delay_s;  ///< first alarm at or after the start − start
     };
     std::vector<DetectorResult> detectors;
@@ -55,7 +57,14 @@ class RunEvaluator {
 
  private:
   void check_attack(Result& r) const;
+  /// [lo, hi] alarm counts a calibrated detector may show in n samples at `confidence`:
+  /// binomial for independent alarms, widened by the detector's alarm dispersion where its
+  /// alarms cluster (windows), and [0, binomial hi] for detectors with fixed limits.
+  std::pair<std::uint64_t, std::uint64_t> alarm_interval(const std::string& name,
+                                                         std::uint64_t n,
+                                                         double confidence) const;
   const Scenario& s_;
+  Estimator probe_;  // the run's detectors as configured: their calibration facts
   Vector x_target_, u_target_;
   Matrix Q_, R_;
   double divergence_bound_ = 0.0;
@@ -68,6 +77,7 @@ class RunEvaluator {
   std::string reason_;
   std::vector<std::string> names_;
   std::vector<std::uint64_t> alarms_, monitored_, window_alarms_, window_monitored_;
+  std::vector<std::uint64_t> pre_alarms_, pre_monitored_;
   std::vector<std::optional<double>> first_detection_;
   std::uint64_t attack_first_ = 0, attack_last_ = 0;
   Vector max_deviation_, max_bias_;
