@@ -39,7 +39,9 @@ int main(int argc, char** argv) {
   ncs::VcanCommand vcan;
   std::string vcan_action;
   auto* v = app.add_subcommand("vcan", "Create (up) or remove (down) virtual CAN interfaces");
-  v->add_option("action", vcan_action, "up or down")->required()->check(CLI::IsMember({"up", "down"}));
+  v->add_option("action", vcan_action, "up or down")
+      ->required()
+      ->check(CLI::IsMember({"up", "down"}));
   v->add_option("iface", vcan.ifaces, "Interfaces, e.g. vcan0 vcan1")->required();
   v->add_flag("--fd", vcan.fd, "CAN FD: MTU 72 (default: classic CAN, MTU 16)");
 

@@ -6,6 +6,8 @@
 #include <linux/netlink.h>
 #include <linux/rtnetlink.h>
 #include <net/if.h>
+#include <net/if_arp.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -67,15 +69,17 @@ class LinkRequest {
 
 // Sends the request and returns the kernel's errno (0 on success).
 int talk(LinkRequest& request, const std::string& what) {
-  const FileDescriptor sock(check_syscall(
-      ::socket(AF_NETLINK, SOCK_RAW | SOCK_CLOEXEC, NETLINK_ROUTE), "socket(NETLINK_ROUTE) for " + what));
+  const FileDescriptor sock(
+      check_syscall(::socket(AF_NETLINK, SOCK_RAW | SOCK_CLOEXEC, NETLINK_ROUTE),
+                    "socket(NETLINK_ROUTE) for " + what));
   sockaddr_nl kernel{};
   kernel.nl_family = AF_NETLINK;
   check_syscall(::sendto(sock.get(), request.data(), request.size(), 0,
                          reinterpret_cast<const sockaddr*>(&kernel), sizeof kernel),
                 "sendto(rtnetlink, " + what + ")");
   alignas(nlmsghdr) char reply[1024];
-  const ssize_t n = check_syscall(::recv(sock.get(), reply, sizeof reply, 0), "recv(rtnetlink ack, " + what + ")");
+  const ssize_t n = check_syscall(::recv(sock.get(), reply, sizeof reply, 0),
+                                  "recv(rtnetlink ack, " + what + ")");
   const auto* header = reinterpret_cast<const nlmsghdr*>(reply);
   if (!NLMSG_OK(header, static_cast<unsigned>(n)) || header->nlmsg_type != NLMSG_ERROR)
     throw VcanError(fmt::format("{}: unexpected rtnetlink reply", what));
@@ -86,13 +90,16 @@ std::string explain(int err, const std::string& iface, const std::string& action
   switch (err) {
     case EPERM:
     case EACCES:
-      return fmt::format("{} {}: not permitted; needs CAP_NET_ADMIN (run as root, or inside "
-                         "`unshare -rn` for a private namespace)", action, iface);
+      return fmt::format(
+          "{} {}: not permitted; needs CAP_NET_ADMIN (run as root, or inside "
+          "`unshare -rn` for a private namespace)",
+          action, iface);
     case EOPNOTSUPP:
     case ENOENT:
-      return fmt::format("{} {}: this kernel has no vcan (\"Unknown device type\"): load the vcan "
-                         "module (modprobe vcan), or run the vcan tests through tests/vcan/vm", action,
-                         iface);
+      return fmt::format(
+          "{} {}: this kernel has no vcan (\"Unknown device type\"): load the vcan "
+          "module (modprobe vcan), or run the vcan tests through tests/vcan/vm",
+          action, iface);
     default:
       return fmt::format("{} {}: {}", action, iface, std::strerror(err));
   }
@@ -105,15 +112,24 @@ void check_name(const std::string& iface) {
                                 IFNAMSIZ - 1));
 }
 
-// Sets MTU and up on an existing interface, by name.
-int configure(const std::string& iface, int mtu) {
+// One RTM_NEWLINK on an existing interface, by name: flags (IFF_UP or 0) and optionally MTU.
+int set_link(const std::string& iface, bool up, int mtu) {
   LinkRequest request(RTM_NEWLINK, 0);
-  request.info().ifi_flags = IFF_UP;
+  request.info().ifi_flags = up ? IFF_UP : 0;
   request.info().ifi_change = IFF_UP;
   request.add(IFLA_IFNAME, iface.c_str(), iface.size() + 1);
-  const std::uint32_t m = static_cast<std::uint32_t>(mtu);
-  request.add(IFLA_MTU, &m, sizeof m);
+  if (mtu > 0) {
+    const std::uint32_t m = static_cast<std::uint32_t>(mtu);
+    request.add(IFLA_MTU, &m, sizeof m);
+  }
   return talk(request, "configure " + iface);
+}
+
+// A CAN device refuses an MTU change while up (EBUSY): down, MTU, up.
+int configure(const std::string& iface, int mtu) {
+  if (const int err = set_link(iface, false, 0)) return err;
+  if (const int err = set_link(iface, false, mtu)) return err;
+  return set_link(iface, true, 0);
 }
 
 int create(const std::string& iface, int mtu) {
@@ -129,14 +145,14 @@ int create(const std::string& iface, int mtu) {
   return talk(request, "create " + iface);
 }
 
-bool is_vcan(const std::string& iface) {
-  // /sys/class/net/IFACE/type is 280 (ARPHRD_CAN) for every CAN device; vcan has no "can_bittiming".
-  FILE* f = std::fopen(fmt::format("/sys/class/net/{}/type", iface).c_str(), "r");
-  if (f == nullptr) return false;
-  int type = 0;
-  const bool ok = std::fscanf(f, "%d", &type) == 1;
-  std::fclose(f);
-  return ok && type == 280;
+// By ioctl, not /sys: sysfs shows the namespace it was mounted in, not the caller's.
+bool is_can(const std::string& iface) {
+  const FileDescriptor sock(check_syscall(::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0),
+                                          "socket(AF_INET) to look at " + iface));
+  ifreq ifr{};
+  std::memcpy(ifr.ifr_name, iface.c_str(), iface.size());
+  if (::ioctl(sock.get(), SIOCGIFHWADDR, &ifr) < 0) return false;
+  return ifr.ifr_hwaddr.sa_family == ARPHRD_CAN;
 }
 
 }  // namespace
@@ -146,8 +162,9 @@ void vcan_up(const std::string& iface, bool fd) {
   const int mtu = fd ? kCanFdMtu : kCanMtu;
   int err = create(iface, mtu);
   if (err == EEXIST) {
-    if (!is_vcan(iface))
-      throw VcanError(fmt::format("create {}: an interface of that name exists and is not CAN", iface));
+    if (!is_can(iface))
+      throw VcanError(
+          fmt::format("create {}: an interface of that name exists and is not CAN", iface));
     err = configure(iface, mtu);
   }
   if (err != 0) throw VcanError(explain(err, iface, "create"));
@@ -156,7 +173,8 @@ void vcan_up(const std::string& iface, bool fd) {
 bool vcan_down(const std::string& iface) {
   check_name(iface);
   if (::if_nametoindex(iface.c_str()) == 0) return false;
-  if (!is_vcan(iface)) throw VcanError(fmt::format("remove {}: not a CAN interface, left alone", iface));
+  if (!is_can(iface))
+    throw VcanError(fmt::format("remove {}: not a CAN interface, left alone", iface));
   LinkRequest request(RTM_DELLINK, 0);
   request.add(IFLA_IFNAME, iface.c_str(), iface.size() + 1);
   const int err = talk(request, "remove " + iface);

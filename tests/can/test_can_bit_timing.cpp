@@ -20,7 +20,8 @@ TEST(BitTiming, FdFieldSizes) {
   // 22 header bits + data + stuff count 4 + CRC-17/21 + fixed stuff bits 6/7 + 13 trailer.
   EXPECT_EQ(frame_bits(8, true, Stuffing::kNone), 22u + 64 + 4 + 17 + 6 + 13);
   EXPECT_EQ(frame_bits(64, true, Stuffing::kNone), 22u + 512 + 4 + 21 + 7 + 13);
-  EXPECT_EQ(frame_bits(64, true, Stuffing::kWorstCase), 22u + 512 + (22 + 512 - 1) / 4 + 4 + 21 + 7 + 13);
+  EXPECT_EQ(frame_bits(64, true, Stuffing::kWorstCase),
+            22u + 512 + (22 + 512 - 1) / 4 + 4 + 21 + 7 + 13);
   EXPECT_THROW(frame_bits(9, true, Stuffing::kNone), std::invalid_argument);
   EXPECT_THROW(frame_bits(9, false, Stuffing::kNone), std::invalid_argument);
 }
@@ -56,7 +57,8 @@ TEST(BitTiming, ExactStuffingOfAlternatingBitsIsMinimal) {
   EXPECT_GE(bits, 111u);
 }
 
-RC_GTEST_PROP(BitTiming, ExactLiesBetweenNoneAndWorstCase, (std::uint16_t id, std::uint8_t len, bool fd)) {
+RC_GTEST_PROP(BitTiming, ExactLiesBetweenNoneAndWorstCase,
+              (std::uint16_t id, std::uint8_t len, bool fd)) {
   Frame f;
   f.id = id & 0x7FF;
   f.fd = fd;
@@ -77,7 +79,8 @@ TEST(BitTiming, RateCapAt500kbitMatchesReference) {
     const auto bits = frame_bits(8, false, stuffing);
     std::int64_t last = 0;
     const int frames = 10'000;
-    for (int i = 0; i < frames; ++i) last = link.offer_bits(i * 10'000, bits).delivery_ns[0];  // 100 kframe/s offered
+    for (int i = 0; i < frames; ++i)
+      last = link.offer_bits(i * 10'000, bits).delivery_ns[0];  // 100 kframe/s offered
     const double rate = frames / (static_cast<double>(last) * 1e-9);
     const double expected = stuffing == Stuffing::kNone ? 4505.0 : 3704.0;
     EXPECT_NEAR(rate, expected, 0.10 * expected);

@@ -50,7 +50,8 @@ struct Pair {
   Encoder enc;
   Decoder dec;
   Pair(const CanLinkConfig& c, SampleKind kind, SampleShape shape = kCartPole)
-      : enc(LinkLayout(c, kind, shape), c.protection == CanProtection::kSecoc ? std::optional(test_key()) : std::nullopt),
+      : enc(LinkLayout(c, kind, shape),
+            c.protection == CanProtection::kSecoc ? std::optional(test_key()) : std::nullopt),
         dec(LinkLayout(c, kind, shape), kPeriod,
             c.protection == CanProtection::kSecoc ? std::optional(test_key()) : std::nullopt) {}
   // Feeds every frame; returns the last verdict.
@@ -114,10 +115,12 @@ TEST(CanCodec, FdRoundTripIsFloat32) {
   }
 }
 
-RC_GTEST_PROP(CanCodec, ClassicRoundTripWithinHalfAStep, (std::int16_t r0, std::int16_t r1, std::uint32_t k)) {
+RC_GTEST_PROP(CanCodec, ClassicRoundTripWithinHalfAStep,
+              (std::int16_t r0, std::int16_t r1, std::uint32_t k)) {
   Pair link(config(false, CanProtection::kE2e), SampleKind::kSensor);
   const double scale = 1e-3;
-  const double y0 = std::max<int>(r0, -32767) * scale + 0.0004, y1 = std::max<int>(r1, -32767) * scale;
+  const double y0 = std::max<int>(r0, -32767) * scale + 0.0004,
+               y1 = std::max<int>(r1, -32767) * scale;
   const auto frames = link.enc.encode(sensor_sample(k % 200, y0, y1, 1.0));
   RC_ASSERT(link.feed(frames) == FrameVerdict::kSample);
   RC_ASSERT(std::abs(link.dec.sample().a(0) - y0) <= scale / 2 + 1e-12);
@@ -145,7 +148,8 @@ TEST(CanCodec, Int16SaturatesAndReservesNaN) {
   ASSERT_EQ(link.feed(link.enc.encode(sensor_sample(1, 0.0, 0.0, 99.0))), FrameVerdict::kSample);
   EXPECT_DOUBLE_EQ(link.dec.sample().b(0), 32.767);
   EXPECT_EQ(link.enc.saturated(), 1u);
-  EXPECT_EQ(link.feed(link.enc.encode(sensor_sample(2, std::nan(""), 0.0, 0.0))), FrameVerdict::kMalformed);
+  EXPECT_EQ(link.feed(link.enc.encode(sensor_sample(2, std::nan(""), 0.0, 0.0))),
+            FrameVerdict::kMalformed);
 }
 
 TEST(CanCodec, FdNaNSampleIsMalformed) {
@@ -158,7 +162,7 @@ TEST(CanCodec, FdNaNSampleIsMalformed) {
 
 TEST(CanCodec, ReconstructKNearestToReference) {
   EXPECT_EQ(reconstruct_k(5, -1), 5);
-  EXPECT_EQ(reconstruct_k(0, 255), 256);   // wrap forward
+  EXPECT_EQ(reconstruct_k(0, 255), 256);    // wrap forward
   EXPECT_EQ(reconstruct_k(255, 256), 255);  // one back across the wrap
   EXPECT_EQ(reconstruct_k(3, 1000), 1027);  // 1000 = 3*256 + 232: +27
   EXPECT_EQ(reconstruct_k(200, 1000), 968);
@@ -203,15 +207,23 @@ TEST(CanCodec, E2eRejectsCorruptionAndRepeats) {
   s.a = Vector{{1.5}};
   auto frames = link.enc.encode(s);
   // The CRC is CRC-8 SAE J1850 over data id (low, high), SEQ, then bytes 2..7.
-  const std::uint8_t covered[] = {0x10, 0x01, frames[0].data[0], frames[0].data[2], frames[0].data[3],
-                                  frames[0].data[4], frames[0].data[5], frames[0].data[6], frames[0].data[7]};
+  const std::uint8_t covered[] = {0x10,
+                                  0x01,
+                                  frames[0].data[0],
+                                  frames[0].data[2],
+                                  frames[0].data[3],
+                                  frames[0].data[4],
+                                  frames[0].data[5],
+                                  frames[0].data[6],
+                                  frames[0].data[7]};
   EXPECT_EQ(frames[0].data[1], crc8_sae_j1850(covered));
   for (std::size_t byte = 0; byte < 8; ++byte) {
     for (int bit = 0; bit < 8; ++bit) {
       Frame bad = frames[0];
       bad.data[byte] ^= static_cast<std::uint8_t>(1u << bit);
       const auto v = link.dec.accept(bad);
-      EXPECT_TRUE(v == FrameVerdict::kBadCrc || v == FrameVerdict::kMalformed) << byte << ":" << bit;
+      EXPECT_TRUE(v == FrameVerdict::kBadCrc || v == FrameVerdict::kMalformed)
+          << byte << ":" << bit;
     }
   }
   EXPECT_EQ(link.feed(frames), FrameVerdict::kSample);
@@ -237,7 +249,8 @@ TEST(CanCodec, SecocRejectsForgeriesAndReplays) {
   // A genuine frame of another key (an attacker with its own key) is forged.
   AesKey other_key = test_key();
   other_key[0] ^= 1;
-  Encoder attacker(LinkLayout(config(false, CanProtection::kSecoc), SampleKind::kSensor, kCartPole), other_key);
+  Encoder attacker(LinkLayout(config(false, CanProtection::kSecoc), SampleKind::kSensor, kCartPole),
+                   other_key);
   EXPECT_EQ(link.dec.accept(attacker.encode(sensor_sample(300))[0]), FrameVerdict::kAuthFailed);
   // Random forgeries with plausible SEQ: P(one of 20000 passes a 24-bit MAC) = 0.12 %; the
   // seed is fixed, so this outcome is deterministic.
@@ -321,10 +334,13 @@ TEST(CanCodec, IncompleteSamplesAreCountedWhenANewerOneStarts) {
 }
 
 TEST(CanCodec, EncodeRefusesWrongSizes) {
-  Encoder enc(LinkLayout(config(false, CanProtection::kNone), SampleKind::kSensor, kCartPole), std::nullopt);
+  Encoder enc(LinkLayout(config(false, CanProtection::kNone), SampleKind::kSensor, kCartPole),
+              std::nullopt);
   WireSample s = sensor_sample(1);
   s.b = Vector();
   EXPECT_THROW(enc.encode(s), std::invalid_argument);
-  EXPECT_THROW(Encoder(LinkLayout(config(false, CanProtection::kSecoc), SampleKind::kSensor, kCartPole), std::nullopt),
-               std::invalid_argument);
+  EXPECT_THROW(
+      Encoder(LinkLayout(config(false, CanProtection::kSecoc), SampleKind::kSensor, kCartPole),
+              std::nullopt),
+      std::invalid_argument);
 }

@@ -38,7 +38,7 @@ TEST(Crc8, CatalogueCheckValue) {
 // The examples of AUTOSAR's CRC library specification (SWS_Crc, CRC-8 SAE J1850).
 TEST(Crc8, AutosarExamples) {
   const std::pair<const char*, std::uint8_t> cases[] = {
-      {"00000000", 0x59}, {"F20183", 0x37}, {"0FAA0055", 0x79},           {"00FF5511", 0xB8},
+      {"00000000", 0x59},           {"F20183", 0x37}, {"0FAA0055", 0x79}, {"00FF5511", 0xB8},
       {"332255AABBCCDDEEFF", 0xCB}, {"926B55", 0x8C}, {"FFFFFFFF", 0x74}};
   for (const auto& [text, crc] : cases) EXPECT_EQ(crc8_sae_j1850(hex(text)), crc) << text;
 }
@@ -58,11 +58,10 @@ TEST(AesCmac, Rfc4493Vectors) {
   const std::string m =
       "6bc1bee22e409f96e93d7e117393172aae2d8a571e03ac9c9eb76fac45af8e51"
       "30c81c46a35ce411e5fbc1191a0a52eff69f2445df4f9b17ad2b417be66c3710";
-  const std::pair<std::size_t, const char*> cases[] = {
-      {0, "bb1d6929e95937287fa37d129b756746"},
-      {16, "070a16b46b4d4144f79bdd9dd04a287c"},
-      {40, "dfa66747de9ae63030ca32611497c827"},
-      {64, "51f0bebf7e3b9d92fc49741779363cfe"}};
+  const std::pair<std::size_t, const char*> cases[] = {{0, "bb1d6929e95937287fa37d129b756746"},
+                                                       {16, "070a16b46b4d4144f79bdd9dd04a287c"},
+                                                       {40, "dfa66747de9ae63030ca32611497c827"},
+                                                       {64, "51f0bebf7e3b9d92fc49741779363cfe"}};
   const auto message = hex(m);
   for (const auto& [len, expected] : cases) {
     const CmacTag tag = cmac.tag({message.data(), len});

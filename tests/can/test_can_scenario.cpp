@@ -34,7 +34,8 @@ std::string error_of(const std::string& text) {
   return "";
 }
 
-void expect_error(const std::string& links, const std::string& prefix, const std::string& fragment) {
+void expect_error(const std::string& links, const std::string& prefix,
+                  const std::string& fragment) {
   const auto e = error_of(kBase + links);
   ASSERT_FALSE(e.empty()) << "accepted:\n" << links;
   EXPECT_EQ(e.rfind(prefix, 0), 0u) << e;
@@ -54,7 +55,8 @@ iface = "vcan1"
 [links.estimate]
 transport = "can"
 protection = "e2e"
-)", "s.toml");
+)",
+                                      "s.toml");
   EXPECT_EQ(s.links.sensor.transport, "can");
   EXPECT_EQ(s.links.sensor.can.iface, "vcan0");
   EXPECT_EQ(s.links.sensor.can.base_id, 0x110u);
@@ -95,32 +97,40 @@ scale = 0.0001
 }
 
 TEST(CanScenario, RefusalsNameFileLineAndKey) {
-  expect_error("[links.sensor]\ntransport = \"udp\"\n", "s.toml:14: links.sensor.transport", "not one of");
+  expect_error("[links.sensor]\ntransport = \"udp\"\n", "s.toml:14: links.sensor.transport",
+               "not one of");
   expect_error("[links.sensor]\niface = \"vcan0\"\n", "s.toml:14: links.sensor.iface",
                "only for transport = \"can\"");
   expect_error("[links.sensor]\ntransport = \"can\"\nid = 0x7F5\n", "s.toml:15: links.sensor.id",
                "outside 0..2032");
-  expect_error("[links.sensor]\ntransport = \"can\"\nid = -1\n", "s.toml:15: links.sensor.id", "outside");
+  expect_error("[links.sensor]\ntransport = \"can\"\nid = -1\n", "s.toml:15: links.sensor.id",
+               "outside");
   expect_error("[links.sensor]\ntransport = \"can\"\nprotection = \"crc\"\n",
                "s.toml:15: links.sensor.protection", "not one of: none, e2e, secoc");
   expect_error("[links.sensor]\ntransport = \"can\"\nprotection = \"secoc\"\n",
                "s.toml:13: links.sensor.key_file", "required with protection = \"secoc\"");
   expect_error("[links.sensor]\ntransport = \"can\"\nkey_file = \"k\"\n",
                "s.toml:15: links.sensor.key_file", "only used with protection = \"secoc\"");
-  expect_error("[links.sensor]\ntransport = \"can\"\nprotection = \"secoc\"\nkey_file = \"/nonexistent/k\"\n",
-               "s.toml:16: links.sensor.key_file", "cannot read");
-  expect_error("[links.sensor]\ntransport = \"can\"\nfd = true\nscale = 0.1\n", "s.toml:16: links.sensor.scale",
-               "float32");
-  expect_error("[links.sensor]\ntransport = \"can\"\nscale = 0\n", "s.toml:15: links.sensor.scale", "> 0");
-  expect_error("[links.sensor]\ntransport = \"can\"\nfd = 1\n", "s.toml:15: links.sensor.fd", "true or false");
-  expect_error("[links.sensor]\ntransport = \"can\"\niface = \"a/b\"\n", "s.toml:15: links.sensor.iface",
-               "not an interface name");
+  expect_error(
+      "[links.sensor]\ntransport = \"can\"\nprotection = \"secoc\"\nkey_file = "
+      "\"/nonexistent/k\"\n",
+      "s.toml:16: links.sensor.key_file", "cannot read");
+  expect_error("[links.sensor]\ntransport = \"can\"\nfd = true\nscale = 0.1\n",
+               "s.toml:16: links.sensor.scale", "float32");
+  expect_error("[links.sensor]\ntransport = \"can\"\nscale = 0\n", "s.toml:15: links.sensor.scale",
+               "> 0");
+  expect_error("[links.sensor]\ntransport = \"can\"\nfd = 1\n", "s.toml:15: links.sensor.fd",
+               "true or false");
+  expect_error("[links.sensor]\ntransport = \"can\"\niface = \"a/b\"\n",
+               "s.toml:15: links.sensor.iface", "not an interface name");
   expect_error("[links.sensor]\ntransport = \"can\"\nbitrate = 5\n", "s.toml:", "bitrate");
 }
 
 TEST(CanScenario, OverlappingIdBlocksOnOneInterfaceAreRefused) {
-  expect_error("[links.sensor]\ntransport = \"can\"\nid = 0x200\n[links.estimate]\ntransport = \"can\"\nid = 0x20F\n",
-               "s.toml:18: links.estimate.id", "overlap link sensor");
+  expect_error(
+      "[links.sensor]\ntransport = \"can\"\nid = 0x200\n[links.estimate]\ntransport = \"can\"\nid "
+      "= 0x20F\n",
+      "s.toml:18: links.estimate.id", "overlap link sensor");
   // Same ids on different interfaces are separate buses.
   EXPECT_EQ(error_of(kBase + "[links.sensor]\ntransport = \"can\"\nid = 0x200\n[links.estimate]\n"
                              "transport = \"can\"\nid = 0x200\niface = \"vcan1\"\n"),

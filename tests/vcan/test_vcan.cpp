@@ -3,11 +3,18 @@
 // forgeries and replays rejected; the bus-load model at 500 kbit/s. Each test case runs in a
 // private network namespace with its own vcan0, so cases and parallel runs never meet.
 #include <gtest/gtest.h>
+#include <net/if.h>
+#include <signal.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -98,6 +105,37 @@ std::string write_key_file() {
   return path;
 }
 
+// MTU of an interface in this network namespace, -1 when there is none.
+int iface_mtu(const std::string& iface) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return -1;
+  ifreq ifr{};
+  std::snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", iface.c_str());
+  const int ok = ::ioctl(fd, SIOCGIFMTU, &ifr);
+  const int mtu = ifr.ifr_mtu;  // ifr is a union: read it before the next ioctl
+  int up = 0;
+  if (ok == 0 && ::ioctl(fd, SIOCGIFFLAGS, &ifr) == 0) up = ifr.ifr_flags & IFF_UP;
+  ::close(fd);
+  if (ok < 0) return -1;
+  return up ? mtu : -2;  // -2: there, but down
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Runs a shell command, returns its exit status and its output (stdout and stderr).
+int shell(const std::string& command, std::string& output) {
+  const std::string out_file = "/tmp/ncs_vcan_shell_" + std::to_string(::getpid());
+  const int status = std::system((command + " >" + out_file + " 2>&1").c_str());
+  output = read_file(out_file);
+  std::remove(out_file.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 std::int64_t counter(const transport::SampleChannel& ch, const std::string& name) {
   transport::Counters c;
   ch.append_counters("", c);
@@ -161,13 +199,15 @@ TEST_F(Vcan, FdSocketOnAClassicInterfaceIsRefusedWithAHint) {
     CanSocket s("nosuchcan", {});
     FAIL() << "opened a missing interface";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("nosuchcan does not exist"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("nosuchcan does not exist"), std::string::npos)
+        << e.what();
   }
 }
 
 TEST_F(Vcan, SampleChannelLoopbackClassicAndFd) {
   for (const bool fd : {false, true}) {
-    for (const auto protection : {CanProtection::kNone, CanProtection::kE2e, CanProtection::kSecoc}) {
+    for (const auto protection :
+         {CanProtection::kNone, CanProtection::kE2e, CanProtection::kSecoc}) {
       const std::string key = write_key_file();
       const auto link = can_link("sensor", fd ? "vcanfd0" : "vcan0", fd, protection,
                                  protection == CanProtection::kSecoc ? key : "");
@@ -272,7 +312,12 @@ TEST_F(Vcan, SecocRejectsForgeriesAndReplays) {
       ASSERT_TRUE(forger.send(f, transport::monotonic_ns()));
     }
     const auto expected = static_cast<std::int64_t>(sent + batch);
-    ASSERT_TRUE(run_until(loop, [&] { return counter(rx, "auth_failures") + counter(rx, "not_fresh") >= expected && got.size() == k; }))
+    ASSERT_TRUE(run_until(loop,
+                          [&] {
+                            return counter(rx, "auth_failures") + counter(rx, "not_fresh") >=
+                                       expected &&
+                                   got.size() == k;
+                          }))
         << "after " << sent + batch << " forged frames: " << counter(rx, "auth_failures")
         << " auth failures, " << got.size() << " of " << k << " genuine samples";
   }
@@ -284,7 +329,8 @@ TEST_F(Vcan, SecocRejectsForgeriesAndReplays) {
 
   // Replay the last genuine sample's frames and one from 10 samples back: authentic, not fresh.
   ASSERT_GE(captured.size(), 4u);
-  for (const Frame& f : {captured[captured.size() - 2], captured.back(), captured[captured.size() - 20]})
+  for (const Frame& f :
+       {captured[captured.size() - 2], captured.back(), captured[captured.size() - 20]})
     ASSERT_TRUE(forger.send(f, transport::monotonic_ns()));
   ASSERT_TRUE(run_until(loop, [&] { return counter(rx, "not_fresh") == 3; }));
   EXPECT_EQ(got.size(), k);
@@ -309,7 +355,8 @@ TEST_F(Vcan, BusLoadAt500kbitMatchesReference) {
   rx.subscribe([&](const WireSample&) { stamps.push_back(rx.last_sample_timestamp_ns()); });
   transport::ImpairedPublisher publisher(tx, loop, link, 1);
   const int frames = 2000;  // about 0.54 s of bus time
-  const std::int64_t t0 = transport::monotonic_ns();
+  // Offered all at once, a little ahead, so the first frame is not late behind the setup.
+  const std::int64_t t0 = transport::monotonic_ns() + 200 * kMs;
   for (int k = 0; k < frames; ++k) {
     WireSample s;
     s.header.k = static_cast<std::uint64_t>(k);
@@ -322,8 +369,121 @@ TEST_F(Vcan, BusLoadAt500kbitMatchesReference) {
   const double rate = (frames - 1) / seconds;
   const double modelled = 500'000.0 / 136.0;  // 135 bits worst-case stuffed, rounded to bytes
   RecordProperty("frames_per_second", std::to_string(rate));
-  std::printf("delivered %.0f frames/s at 500 kbit/s (worst-case stuffing model: %.0f)\n", rate, modelled);
+  std::printf("delivered %.0f frames/s at 500 kbit/s (worst-case stuffing model: %.0f)\n", rate,
+              modelled);
   EXPECT_NEAR(rate, 3704.0, 0.10 * 3704.0);  // REFERENCE.md §5, 135-bit frames
   EXPECT_GE(rate, 3700 * 0.9);
   EXPECT_LE(rate, 4500 * 1.1);
+}
+
+// The `ncs vcan` subcommand itself: create, reconfigure, remove, and refuse what is not CAN.
+TEST_F(Vcan, NcsVcanUpDownCommand) {
+  const std::string ncs = std::string(NCS_BINARY_DIR) + "/bin/ncs";
+  std::string out;
+  ASSERT_EQ(shell(ncs + " vcan up --fd ncsa ncsb", out), 0) << out;
+  EXPECT_NE(out.find("ncsa: up, CAN FD (MTU 72)"), std::string::npos) << out;
+  EXPECT_EQ(iface_mtu("ncsb"), 72);
+  ASSERT_EQ(shell(ncs + " vcan up ncsa", out), 0) << out;  // exists: reconfigured to classic
+  EXPECT_EQ(iface_mtu("ncsa"), 16);                        // and up
+  EXPECT_EQ(shell(ncs + " vcan up lo", out), 1);
+  EXPECT_NE(out.find("exists and is not CAN"), std::string::npos) << out;
+  EXPECT_EQ(shell(ncs + " vcan down lo", out), 1);
+  ASSERT_EQ(shell(ncs + " vcan down ncsa ncsb", out), 0) << out;
+  EXPECT_NE(out.find("ncsa: removed"), std::string::npos) << out;
+  EXPECT_EQ(iface_mtu("ncsa"), -1);
+  ASSERT_EQ(shell(ncs + " vcan down ncsa", out), 0) << out;
+  EXPECT_NE(out.find("ncsa: not present"), std::string::npos) << out;
+  EXPECT_NE(shell(ncs + " vcan sideways ncsa", out), 0);
+}
+
+// candump (can-utils) records what the channel sends; each frame decodes with the codec and,
+// where cantools is installed (NCS_CANTOOLS_PYTHON, default python3), with msgs/ncs.dbc to
+// the same values.
+TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
+  if (std::system("command -v candump >/dev/null") != 0)
+    FAIL() << "candump missing (Debian package can-utils)";
+  const std::string log = "/tmp/ncs_vcan_candump_" + std::to_string(::getpid()) + ".log";
+  const pid_t candump = ::fork();
+  ASSERT_GE(candump, 0);
+  if (candump == 0) {
+    ::execlp("sh", "sh", "-c", ("exec candump -L vcan0,110:7F0 > " + log).c_str(), nullptr);
+    _exit(127);
+  }
+  const auto link = can_link("sensor", "vcan0", false, CanProtection::kE2e);
+  EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
+  CanSampleChannel tx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
+  // Synchronise on candump's own output: probe on an unused id of the block until it logs.
+  CanSocket probe("vcan0", {});
+  Frame marker;
+  marker.id = 0x11F;
+  marker.len = 1;
+  const std::int64_t guard = transport::monotonic_ns() + kGuardNs;
+  while (read_file(log).find("11F#") == std::string::npos) {
+    ASSERT_LT(transport::monotonic_ns(), guard) << "candump logged nothing";
+    ASSERT_TRUE(probe.send(marker, transport::monotonic_ns()));
+    loop.run_until(transport::monotonic_ns() + 2 * kMs);
+  }
+  const int n = 20;
+  for (int k = 0; k < n; ++k) ASSERT_TRUE(tx.send(sensor(static_cast<std::uint64_t>(k))));
+  marker.data[0] = 0xEE;  // the end
+  ASSERT_TRUE(probe.send(marker, transport::monotonic_ns()));
+  while (read_file(log).find("11F#EE") == std::string::npos) {
+    ASSERT_LT(transport::monotonic_ns(), guard) << "candump did not log the end marker";
+    loop.run_until(transport::monotonic_ns() + 2 * kMs);
+  }
+  ::kill(candump, SIGINT);
+  int status = 0;
+  ::waitpid(candump, &status, 0);
+
+  // Our own decoder over candump's text.
+  Decoder dec(LinkLayout(link.can, SampleKind::kSensor, kCartPole), kPeriodNs, std::nullopt);
+  std::istringstream lines(read_file(log));
+  std::string line;
+  int samples = 0, frames = 0;
+  while (std::getline(lines, line)) {
+    std::istringstream fields(line);
+    std::string stamp, iface, frame_text;
+    fields >> stamp >> iface >> frame_text;
+    const auto hash = frame_text.find('#');
+    ASSERT_NE(hash, std::string::npos) << line;
+    Frame f;
+    f.id = static_cast<std::uint32_t>(std::stoul(frame_text.substr(0, hash), nullptr, 16));
+    if (f.id == 0x11F) continue;
+    const std::string hex = frame_text.substr(hash + 1);
+    f.len = static_cast<std::uint8_t>(hex.size() / 2);
+    for (std::size_t i = 0; i < f.len; ++i)
+      f.data[i] = static_cast<std::uint8_t>(std::stoul(hex.substr(2 * i, 2), nullptr, 16));
+    ++frames;
+    if (dec.accept(f) == FrameVerdict::kSample) {
+      EXPECT_EQ(dec.sample().header.k, static_cast<std::uint64_t>(samples));
+      EXPECT_DOUBLE_EQ(dec.sample().a(0), sensor(dec.sample().header.k).a(0));
+      ++samples;
+    }
+  }
+  EXPECT_EQ(frames, 2 * n);
+  EXPECT_EQ(samples, n);
+
+  // cantools with the project's DBC.
+  const char* py = std::getenv("NCS_CANTOOLS_PYTHON");
+  const std::string python = py ? py : "python3";
+  std::string out;
+  if (shell(python + " -c 'import cantools'", out) != 0) {
+    std::printf("cantools not installed for %s: decoded with the codec only\n", python.c_str());
+  } else {
+    ASSERT_EQ(shell(python +
+                        " " NCS_SOURCE_DIR "/tests/vcan/decode_candump.py " NCS_SOURCE_DIR
+                        "/msgs/ncs.dbc " +
+                        log,
+                    out),
+              0)
+        << out;
+    // Sample 7: frame 0x110 carries FLAGS and y0, 0x111 carries y1 and u_applied.
+    EXPECT_NE(out.find("110 SEQ=7 AUTH="), std::string::npos) << out;
+    EXPECT_NE(out.find("FLAGS=2 E0=0.007"), std::string::npos) << out;
+    EXPECT_NE(out.find("111 SEQ=7 AUTH="), std::string::npos) << out;
+    EXPECT_NE(out.find("E1=-0.25 E2=3.5"), std::string::npos) << out;
+    std::printf("cantools decoded %zu lines\n",
+                static_cast<std::size_t>(std::count(out.begin(), out.end(), '\n')));
+  }
+  std::remove(log.c_str());
 }

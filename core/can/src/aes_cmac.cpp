@@ -65,8 +65,8 @@ AesCmac::AesCmac(const AesKey& key) : impl_(std::make_unique<Impl>()) {
   impl_->ctx = EVP_MAC_CTX_new(impl_->mac);
   if (impl_->ctx == nullptr) throw_openssl("EVP_MAC_CTX_new");
   char cipher[] = "AES-128-CBC";
-  const OSSL_PARAM params[] = {
-      OSSL_PARAM_construct_utf8_string(OSSL_MAC_PARAM_CIPHER, cipher, 0), OSSL_PARAM_END};
+  const OSSL_PARAM params[] = {OSSL_PARAM_construct_utf8_string(OSSL_MAC_PARAM_CIPHER, cipher, 0),
+                               OSSL_PARAM_END};
   if (EVP_MAC_init(impl_->ctx, key.data(), key.size(), params) != 1)
     throw_openssl("EVP_MAC_init(AES-128-CBC)");
 }

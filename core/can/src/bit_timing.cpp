@@ -10,8 +10,8 @@ namespace {
 // Fields that are never stuffed, after the CRC sequence: delimiter, ACK slot and delimiter,
 // EOF, interframe space.
 constexpr std::uint32_t kTrailerBits = 1 + 2 + 7 + 3;
-constexpr std::uint32_t kClassicHeaderBits = 1 + 11 + 1 + 1 + 1 + 4;            // SOF..DLC
-constexpr std::uint32_t kFdHeaderBits = 1 + 11 + 1 + 1 + 1 + 1 + 1 + 1 + 4;     // SOF..DLC
+constexpr std::uint32_t kClassicHeaderBits = 1 + 11 + 1 + 1 + 1 + 4;         // SOF..DLC
+constexpr std::uint32_t kFdHeaderBits = 1 + 11 + 1 + 1 + 1 + 1 + 1 + 1 + 4;  // SOF..DLC
 
 std::uint8_t fd_dlc(std::size_t len) {
   if (len <= 8) return static_cast<std::uint8_t>(len);

@@ -39,10 +39,10 @@ CanSocket open_socket(const LinkConfig& link) {
   }
 }
 
-constexpr FrameVerdict kRejections[] = {
-    FrameVerdict::kUnknownId, FrameVerdict::kWrongLength, FrameVerdict::kBadCrc,
-    FrameVerdict::kRepeated,  FrameVerdict::kAuthFailed,  FrameVerdict::kNotFresh,
-    FrameVerdict::kMalformed};
+constexpr FrameVerdict kRejections[] = {FrameVerdict::kUnknownId,  FrameVerdict::kWrongLength,
+                                        FrameVerdict::kBadCrc,     FrameVerdict::kRepeated,
+                                        FrameVerdict::kAuthFailed, FrameVerdict::kNotFresh,
+                                        FrameVerdict::kMalformed};
 
 }  // namespace
 
@@ -63,7 +63,8 @@ CanSampleChannel::~CanSampleChannel() { loop_.remove_reader(socket_.fd()); }
 bool CanSampleChannel::send(const WireSample& sample) {
   const std::int64_t now = transport::monotonic_ns();
   bool all_sent = true;
-  for (const Frame& frame : encoder_.encode(sample)) all_sent = socket_.send(frame, now) && all_sent;
+  for (const Frame& frame : encoder_.encode(sample))
+    all_sent = socket_.send(frame, now) && all_sent;
   if (!all_sent) ++send_failures_;
   return all_sent;
 }
@@ -73,7 +74,8 @@ void CanSampleChannel::subscribe(Handler handler) {
   if (handlers_.size() > 1) return;
   // The whole block: ids the shape does not use arrive and are counted as unknown.
   std::vector<std::uint32_t> ids;
-  for (int i = 0; i < kIdsPerLink; ++i) ids.push_back(encoder_.layout().config().base_id + static_cast<std::uint32_t>(i));
+  for (int i = 0; i < kIdsPerLink; ++i)
+    ids.push_back(encoder_.layout().config().base_id + static_cast<std::uint32_t>(i));
   socket_.set_filter(ids);
 }
 
@@ -131,7 +133,8 @@ std::unique_ptr<transport::SampleChannel> open_can_sample_channel(
     throw std::runtime_error(fmt::format(
         "link {}: the upstream id block 0x{:03X} (id + 0x{:X}) does not fit 11 bits; use an id "
         "of at most 0x{:03X}",
-        link.name, upstream.can.base_id, kUpstreamIdOffset, kMaxStandardId + 1 - kUpstreamIdOffset - kIdsPerLink));
+        link.name, upstream.can.base_id, kUpstreamIdOffset,
+        kMaxStandardId + 1 - kUpstreamIdOffset - kIdsPerLink));
   return std::make_unique<CanSampleChannel>(upstream, kind, shape, period_ns, ctx.loop);
 }
 

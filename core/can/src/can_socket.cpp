@@ -4,8 +4,8 @@
 #include <linux/can.h>
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
-#include <net/if_arp.h>
 #include <net/if.h>
+#include <net/if_arp.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -65,20 +65,21 @@ CanSocket::CanSocket(std::string iface, const CanSocketOptions& options)
   if (::ioctl(fd_.get(), SIOCGIFINDEX, &ifr) < 0) {
     const int err = errno;
     if (err == ENODEV)
-      throw std::runtime_error(fmt::format(
-          "CAN interface {} does not exist (create it with `ncs vcan up {}{}`)", iface_,
-          options.fd ? "--fd " : "", iface_));
+      throw std::runtime_error(
+          fmt::format("CAN interface {} does not exist (create it with `ncs vcan up {}{}`)", iface_,
+                      options.fd ? "--fd " : "", iface_));
     throw_errno(err, fmt::format("ioctl(SIOCGIFINDEX, {})", iface_));
   }
   const int index = ifr.ifr_ifindex;
 
   if (options.fd) {
     ifreq mtu = request_for(iface_);
-    check_syscall(::ioctl(fd_.get(), SIOCGIFMTU, &mtu), fmt::format("ioctl(SIOCGIFMTU, {})", iface_));
+    check_syscall(::ioctl(fd_.get(), SIOCGIFMTU, &mtu),
+                  fmt::format("ioctl(SIOCGIFMTU, {})", iface_));
     if (mtu.ifr_mtu != CANFD_MTU)
-      throw std::runtime_error(fmt::format(
-          "CAN interface {} has MTU {}; CAN FD needs MTU {} (`ncs vcan up --fd {}`)", iface_,
-          mtu.ifr_mtu, CANFD_MTU, iface_));
+      throw std::runtime_error(
+          fmt::format("CAN interface {} has MTU {}; CAN FD needs MTU {} (`ncs vcan up --fd {}`)",
+                      iface_, mtu.ifr_mtu, CANFD_MTU, iface_));
     const int on = 1;
     set_option(fd_.get(), SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof on,
                fmt::format("setsockopt(CAN_RAW_FD_FRAMES, {})", iface_));
@@ -156,7 +157,8 @@ bool CanSocket::send(const Frame& frame, std::int64_t now_ns) {
     throw_errno(err, fmt::format("write(CAN frame 0x{:03X}, {})", frame.id, iface_));
   }
   if (static_cast<std::size_t>(n) != size)
-    throw std::runtime_error(fmt::format("write(CAN frame, {}): short write of {} bytes", iface_, n));
+    throw std::runtime_error(
+        fmt::format("write(CAN frame, {}): short write of {} bytes", iface_, n));
   backoff_ns_ = 0;
   ++counters_.frames_sent;
   return true;

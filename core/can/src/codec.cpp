@@ -25,11 +25,13 @@ std::uint16_t get_u16(const Frame& f, std::size_t at) {
 }
 void put_f32(Frame& f, std::size_t at, float v) {
   const auto bits = std::bit_cast<std::uint32_t>(v);
-  for (int i = 0; i < 4; ++i) f.data[at + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(bits >> (8 * i));
+  for (int i = 0; i < 4; ++i)
+    f.data[at + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(bits >> (8 * i));
 }
 float get_f32(const Frame& f, std::size_t at) {
   std::uint32_t bits = 0;
-  for (int i = 0; i < 4; ++i) bits |= static_cast<std::uint32_t>(f.data[at + static_cast<std::size_t>(i)]) << (8 * i);
+  for (int i = 0; i < 4; ++i)
+    bits |= static_cast<std::uint32_t>(f.data[at + static_cast<std::size_t>(i)]) << (8 * i);
   return std::bit_cast<float>(bits);
 }
 
@@ -71,15 +73,24 @@ std::int64_t reconstruct_k(std::uint8_t seq, std::int64_t reference) {
 
 const char* to_string(FrameVerdict verdict) {
   switch (verdict) {
-    case FrameVerdict::kPartial: return "partial";
-    case FrameVerdict::kSample: return "sample";
-    case FrameVerdict::kUnknownId: return "unknown_id";
-    case FrameVerdict::kWrongLength: return "wrong_length";
-    case FrameVerdict::kBadCrc: return "bad_crc";
-    case FrameVerdict::kRepeated: return "repeated";
-    case FrameVerdict::kAuthFailed: return "auth_failures";
-    case FrameVerdict::kNotFresh: return "not_fresh";
-    case FrameVerdict::kMalformed: return "malformed";
+    case FrameVerdict::kPartial:
+      return "partial";
+    case FrameVerdict::kSample:
+      return "sample";
+    case FrameVerdict::kUnknownId:
+      return "unknown_id";
+    case FrameVerdict::kWrongLength:
+      return "wrong_length";
+    case FrameVerdict::kBadCrc:
+      return "bad_crc";
+    case FrameVerdict::kRepeated:
+      return "repeated";
+    case FrameVerdict::kAuthFailed:
+      return "auth_failures";
+    case FrameVerdict::kNotFresh:
+      return "not_fresh";
+    case FrameVerdict::kMalformed:
+      return "malformed";
   }
   return "?";
 }
@@ -87,21 +98,32 @@ const char* to_string(FrameVerdict verdict) {
 LinkLayout::LinkLayout(const CanLinkConfig& config, SampleKind kind, transport::SampleShape shape)
     : config_(config), kind_(kind) {
   switch (kind) {
-    case SampleKind::kSensor: elements_a_ = shape.p; elements_b_ = shape.m; break;
-    case SampleKind::kEstimate: elements_a_ = shape.n; elements_b_ = 0; break;
-    case SampleKind::kActuation: elements_a_ = shape.m; elements_b_ = 0; break;
+    case SampleKind::kSensor:
+      elements_a_ = shape.p;
+      elements_b_ = shape.m;
+      break;
+    case SampleKind::kEstimate:
+      elements_a_ = shape.n;
+      elements_b_ = 0;
+      break;
+    case SampleKind::kActuation:
+      elements_a_ = shape.m;
+      elements_b_ = 0;
+      break;
   }
   if (elements() < 1) throw std::invalid_argument("CAN link: a sample with no elements");
   frames_ = config.fd ? (elements() + kFdElementsPerFrame - 1) / kFdElementsPerFrame
                       : (elements() + 1 + 1) / 2;  // flags take the first slot
   if (frames_ > kIdsPerLink) {
-    throw std::invalid_argument(fmt::format(
-        "CAN link: {} signals need {} frames, more than the {} ids of a link{}", elements(),
-        frames_, kIdsPerLink, config.fd ? "" : " (use fd = true)"));
+    throw std::invalid_argument(
+        fmt::format("CAN link: {} signals need {} frames, more than the {} ids of a link{}",
+                    elements(), frames_, kIdsPerLink, config.fd ? "" : " (use fd = true)"));
   }
   if (config.base_id + kIdsPerLink - 1 > kMaxStandardId)
-    throw std::invalid_argument(fmt::format("CAN link: base id 0x{:X} leaves no room for 16 ids", config.base_id));
-  if (!config.fd && !(config.scale > 0.0)) throw std::invalid_argument("CAN link: scale must be > 0");
+    throw std::invalid_argument(
+        fmt::format("CAN link: base id 0x{:X} leaves no room for 16 ids", config.base_id));
+  if (!config.fd && !(config.scale > 0.0))
+    throw std::invalid_argument("CAN link: scale must be > 0");
 }
 
 std::uint8_t LinkLayout::length(int frame) const {
@@ -151,9 +173,9 @@ std::uint64_t Encoder::sample_bits() const {
 
 std::vector<Frame> Encoder::encode(const WireSample& sample) {
   if (sample.a.size() != layout_.elements_a() || sample.b.size() != layout_.elements_b()) {
-    throw std::invalid_argument(fmt::format("CAN encode: sample has {}+{} values, link expects {}+{}",
-                                            sample.a.size(), sample.b.size(), layout_.elements_a(),
-                                            layout_.elements_b()));
+    throw std::invalid_argument(
+        fmt::format("CAN encode: sample has {}+{} values, link expects {}+{}", sample.a.size(),
+                    sample.b.size(), layout_.elements_a(), layout_.elements_b()));
   }
   const auto element = [&](int i) {
     return i < layout_.elements_a() ? sample.a(i) : sample.b(i - layout_.elements_a());
@@ -190,7 +212,8 @@ std::vector<Frame> Encoder::encode(const WireSample& sample) {
     if (cfg.protection == CanProtection::kE2e) {
       fr.data[1] = e2e_crc(layout_.data_id(f), fr);
     } else if (cfg.protection == CanProtection::kSecoc) {
-      const auto tag = cmac_->tag(secoc_authenticated_data(layout_.data_id(f), fr, sample.header.k));
+      const auto tag =
+          cmac_->tag(secoc_authenticated_data(layout_.data_id(f), fr, sample.header.k));
       std::memcpy(&fr.data[1], tag.data(), kMacBytes);  // SecOC truncation keeps the MSBs
     }
   }
@@ -208,17 +231,19 @@ Decoder::Decoder(LinkLayout layout, std::int64_t period_ns, std::optional<AesKey
 }
 
 bool Decoder::authentic(const Frame& frame, int index, std::int64_t freshness) {
-  const auto tag = cmac_->tag(
-      secoc_authenticated_data(layout_.data_id(index), frame, static_cast<std::uint64_t>(freshness)));
+  const auto tag = cmac_->tag(secoc_authenticated_data(layout_.data_id(index), frame,
+                                                       static_cast<std::uint64_t>(freshness)));
   // Not secret-dependent timing that matters here, but compare without early exit anyway.
   std::uint8_t diff = 0;
-  for (std::size_t i = 0; i < kMacBytes; ++i) diff = static_cast<std::uint8_t>(diff | (tag[i] ^ frame.data[1 + i]));
+  for (std::size_t i = 0; i < kMacBytes; ++i)
+    diff = static_cast<std::uint8_t>(diff | (tag[i] ^ frame.data[1 + i]));
   return diff == 0;
 }
 
 FrameVerdict Decoder::accept(const Frame& frame) {
   const auto& cfg = layout_.config();
-  if (frame.id < cfg.base_id || frame.id >= cfg.base_id + static_cast<std::uint32_t>(layout_.frames()))
+  if (frame.id < cfg.base_id ||
+      frame.id >= cfg.base_id + static_cast<std::uint32_t>(layout_.frames()))
     return FrameVerdict::kUnknownId;
   const int index = static_cast<int>(frame.id - cfg.base_id);
   const auto slot = static_cast<std::size_t>(index);
@@ -228,7 +253,8 @@ FrameVerdict Decoder::accept(const Frame& frame) {
   const std::int64_t k = reconstruct_k(frame.data[0], last_here >= 0 ? last_here : last_k_);
   switch (cfg.protection) {
     case CanProtection::kNone:
-      if (frame.data[1] != 0 || frame.data[2] != 0 || frame.data[3] != 0) return FrameVerdict::kMalformed;
+      if (frame.data[1] != 0 || frame.data[2] != 0 || frame.data[3] != 0)
+        return FrameVerdict::kMalformed;
       break;
     case CanProtection::kE2e:
       if (frame.data[2] != 0 || frame.data[3] != 0) return FrameVerdict::kMalformed;
@@ -250,7 +276,8 @@ FrameVerdict Decoder::accept(const Frame& frame) {
     if (frame.data[6] != 0 || frame.data[7] != 0) return FrameVerdict::kMalformed;
     for (std::size_t i = 8 + 4 * static_cast<std::size_t>(count); i < frame.len; ++i)
       if (frame.data[i] != 0) return FrameVerdict::kMalformed;
-    for (int i = 0; i < count; ++i) decoded[i] = get_f32(frame, 8 + 4 * static_cast<std::size_t>(i));
+    for (int i = 0; i < count; ++i)
+      decoded[i] = get_f32(frame, 8 + 4 * static_cast<std::size_t>(i));
   } else {
     std::size_t at = 4;
     int slots = 2;
@@ -260,7 +287,8 @@ FrameVerdict Decoder::accept(const Frame& frame) {
       slots = 1;
     }
     for (int i = 0; i < slots; ++i) {
-      const auto raw = static_cast<std::int16_t>(get_u16(frame, at + 2 * static_cast<std::size_t>(i)));
+      const auto raw =
+          static_cast<std::int16_t>(get_u16(frame, at + 2 * static_cast<std::size_t>(i)));
       if (i >= count) {
         if (raw != kInt16Nan) return FrameVerdict::kMalformed;
         continue;
@@ -291,7 +319,8 @@ FrameVerdict Decoder::accept(const Frame& frame) {
   sample_.header.t_ns = k * period_ns_;
   sample_.header.flags = flags_;
   sample_.sent_ns = 0;
-  for (int i = 0; i < layout_.elements_a(); ++i) sample_.a(i) = values_[static_cast<std::size_t>(i)];
+  for (int i = 0; i < layout_.elements_a(); ++i)
+    sample_.a(i) = values_[static_cast<std::size_t>(i)];
   for (int i = 0; i < layout_.elements_b(); ++i)
     sample_.b(i) = values_[static_cast<std::size_t>(layout_.elements_a() + i)];
   return FrameVerdict::kSample;

@@ -99,7 +99,8 @@ std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, Sampl
         ctx.bus, channel_override.empty() ? link.channel : channel_override, kind, shape);
   }
   // transport "can"
-  if (link.transport == "can") return can::open_can_sample_channel(link, kind, ctx, channel_override);
+  if (link.transport == "can")
+    return can::open_can_sample_channel(link, kind, ctx, channel_override);
   // transport "dds"
   if (link.transport == "dds") {
     // The channel override names the DDS topic (the attacker's man-in-the-middle position).

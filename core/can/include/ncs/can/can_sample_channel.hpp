@@ -16,9 +16,8 @@ class CanSampleChannel final : public transport::SampleChannel {
  public:
   /// Opens link.can.iface (throws naming the link and interface), reads the secoc key file,
   /// and registers the socket with `loop`. `period_ns` is the sample period Ts [ns].
-  CanSampleChannel(const LinkConfig& link, transport::SampleKind kind,
-                   transport::SampleShape shape, std::int64_t period_ns,
-                   transport::EventLoop& loop);
+  CanSampleChannel(const LinkConfig& link, transport::SampleKind kind, transport::SampleShape shape,
+                   std::int64_t period_ns, transport::EventLoop& loop);
   ~CanSampleChannel() override;
   CanSampleChannel(const CanSampleChannel&) = delete;
   CanSampleChannel& operator=(const CanSampleChannel&) = delete;

@@ -28,11 +28,11 @@ struct CanSocketOptions {
 struct CanSocketCounters {
   std::uint64_t frames_sent = 0;
   std::uint64_t frames_received = 0;
-  std::uint64_t enobufs = 0;          ///< writes the kernel refused with ENOBUFS (queue full)
-  std::uint64_t backoff_drops = 0;    ///< frames not attempted while backing off after ENOBUFS
-  std::uint64_t error_frames = 0;     ///< CAN_ERR_FLAG frames (bus errors, controller states)
-  std::uint64_t kernel_drops = 0;     ///< SO_RXQ_OVFL: frames the kernel dropped for us
-  std::uint64_t bad_receives = 0;     ///< reads of a size that is no CAN or CAN FD frame
+  std::uint64_t enobufs = 0;        ///< writes the kernel refused with ENOBUFS (queue full)
+  std::uint64_t backoff_drops = 0;  ///< frames not attempted while backing off after ENOBUFS
+  std::uint64_t error_frames = 0;   ///< CAN_ERR_FLAG frames (bus errors, controller states)
+  std::uint64_t kernel_drops = 0;   ///< SO_RXQ_OVFL: frames the kernel dropped for us
+  std::uint64_t bad_receives = 0;   ///< reads of a size that is no CAN or CAN FD frame
 };
 
 /// A received frame with its kernel receive timestamp (SO_TIMESTAMPNS, CLOCK_REALTIME) [ns].

@@ -55,14 +55,15 @@ const char* to_string(FrameVerdict verdict);
 /// The layout of one link: which ids, how many elements, what protection.
 class LinkLayout {
  public:
-  LinkLayout(const CanLinkConfig& config, transport::SampleKind kind,
-             transport::SampleShape shape);
+  LinkLayout(const CanLinkConfig& config, transport::SampleKind kind, transport::SampleShape shape);
 
   [[nodiscard]] int elements_a() const { return elements_a_; }
   [[nodiscard]] int elements_b() const { return elements_b_; }
   [[nodiscard]] int elements() const { return elements_a_ + elements_b_; }
   [[nodiscard]] int frames() const { return frames_; }
-  [[nodiscard]] std::uint32_t id(int frame) const { return config_.base_id + static_cast<std::uint32_t>(frame); }
+  [[nodiscard]] std::uint32_t id(int frame) const {
+    return config_.base_id + static_cast<std::uint32_t>(frame);
+  }
   [[nodiscard]] std::uint16_t data_id(int frame) const {
     return static_cast<std::uint16_t>(config_.data_id + static_cast<std::uint32_t>(frame));
   }

@@ -14,7 +14,8 @@ inline constexpr std::size_t kFdMaxData = 64;           ///< bytes
 struct Frame {
   std::uint32_t id = 0;  ///< 11-bit identifier
   bool fd = false;       ///< CAN FD (FDF set); otherwise classic
-  std::uint8_t len = 0;  ///< data bytes: 0..8 classic, a valid FD length (0..8,12,16,20,24,32,48,64)
+  std::uint8_t len =
+      0;  ///< data bytes: 0..8 classic, a valid FD length (0..8,12,16,20,24,32,48,64)
   std::array<std::uint8_t, kFdMaxData> data{};
 
   [[nodiscard]] std::span<const std::uint8_t> payload() const { return {data.data(), len}; }
