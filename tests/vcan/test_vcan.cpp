@@ -3,6 +3,9 @@
 // forgeries and replays rejected; the bus-load model at 500 kbit/s. Each test case runs in a
 // private network namespace with its own vcan0, so cases and parallel runs never meet.
 #include <gtest/gtest.h>
+#include <linux/can.h>
+#include <linux/can/error.h>
+#include <linux/can/raw.h>
 #include <net/if.h>
 #include <signal.h>
 #include <sys/ioctl.h>
@@ -486,4 +489,32 @@ TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
                 static_cast<std::size_t>(std::count(out.begin(), out.end(), '\n')));
   }
   std::remove(log.c_str());
+}
+
+// Error frames (CAN_ERR_FLAG) reach every CAN_RAW socket that subscribed to their class, as a
+// controller reports bus errors; the channel counts them and hands on nothing.
+TEST_F(Vcan, ErrorFramesAreCounted) {
+  const auto link = can_link("sensor", "vcan0", false);
+  EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
+  CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
+  CanSampleChannel tx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
+  int samples = 0;
+  rx.subscribe([&](const WireSample&) { ++samples; });
+  const int raw = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
+  ASSERT_GE(raw, 0);
+  sockaddr_can addr{};
+  addr.can_family = AF_CAN;
+  addr.can_ifindex = static_cast<int>(::if_nametoindex("vcan0"));
+  ASSERT_EQ(::bind(raw, reinterpret_cast<const sockaddr*>(&addr), sizeof addr), 0);
+  can_frame error{};
+  error.can_id = CAN_ERR_FLAG | CAN_ERR_CRTL;
+  error.len = CAN_ERR_DLC;
+  error.data[1] = CAN_ERR_CRTL_RX_WARNING;
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(::write(raw, &error, sizeof error), static_cast<ssize_t>(sizeof error));
+  ::close(raw);
+  ASSERT_TRUE(tx.send(sensor(0)));
+  ASSERT_TRUE(run_until(loop, [&] { return samples == 1 && counter(rx, "error_frames") == 3; }))
+      << counter(rx, "error_frames") << " error frames, " << samples << " samples";
+  EXPECT_EQ(counter(rx, "frames_received"), 2);  // the sample's two frames only
+  EXPECT_EQ(rx.rejected(), 0u);
 }
