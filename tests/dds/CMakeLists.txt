@@ -13,7 +13,7 @@ add_executable(test_dds_run test_dds_run.cpp)
 target_link_libraries(test_dds_run PRIVATE ncs::warnings GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_dds_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
-add_dependencies(test_dds_run ncs ncs-plant ncs-estimator ncs-controller)
+add_dependencies(test_dds_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
 gtest_discover_tests(test_dds_run PROPERTIES LABELS dds TIMEOUT 120 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 

@@ -142,3 +142,21 @@ TEST_F(DdsRunTest, LcmAndDdsGiveTheSameCostAndEstimationError) {
     EXPECT_LT(std::abs(b - a), 0.10 * a) << "state " << i << ": lcm " << a << " dds " << b;
   }
 }
+
+TEST_F(DdsRunTest, AManInTheMiddleOverDdsRelaysTheLoopAndIsDetected) {
+  // ncs-attacker takes the plant's samples from ncs_sensor_upstream and publishes the biased
+  // ones on ncs_sensor: the attack position maps onto DDS topics as it does onto LCM channels.
+  const RunOutcome r = run("tests/dds/scenarios/cart_pole_bias_dds.toml", "bias");
+  const json& j = r.summary;
+  ASSERT_TRUE(j.contains("processes")) << "ncs run exited " << r.exit_code << " without a summary";
+  EXPECT_EQ(r.exit_code, 0) << j["expect"].dump();  // stable, detected by chi2 and CUSUM in 0.5 s
+  EXPECT_TRUE(j["expect"]["passed"].get<bool>()) << j["expect"].dump();
+  const std::int64_t sent = counter(j, "plant", "link.sensor.delivered");
+  EXPECT_EQ(sent, 1501);
+  const std::int64_t forwarded = counter(j, "attacker", "sensor.forwarded");
+  EXPECT_LE(forwarded, sent);
+  EXPECT_GT(forwarded, sent / 2);  // keep-last-1 may skip a few under load, never invent
+  EXPECT_EQ(counter(j, "estimator", "accepted") + counter(j, "estimator", "missing"), sent);
+  for (const char* d : {"chi2", "cusum"})
+    EXPECT_TRUE(j["detectors"][d]["detected"].get<bool>()) << d;
+}
