@@ -66,3 +66,4 @@ gtest_discover_tests(test_run PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOU
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 add_subdirectory(dds)
 add_subdirectory(can)
+add_subdirectory(experiments)

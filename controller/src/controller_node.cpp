@@ -1,5 +1,8 @@
 #include "ncs/controller/controller_node.hpp"
 
+#include <cmath>
+#include <ncs/residual_t.hpp>
+
 #include "ncs/transport/protocol.hpp"
 
 namespace ncs {
@@ -16,6 +19,11 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
           transport::sender_channel(c.scenario, c.scenario.links.actuation))),
       actuation_(*actuation_channel_, c.loop, c.scenario.links.actuation, c.seed) {
   estimate_channel_->subscribe([this](const transport::WireSample& m) { on_estimate(m); });
+  // The monitor's alarms, on their own channel: the reaction must not wait for an
+  // estimate that a cut sensor link will never bring.
+  bus_.subscribe<ncs::residual_t>(
+      transport::kResidualChannel,
+      [this](const ncs::residual_t& m, const lcm::ReceiveBuffer&) { on_residual(m); });
   node_.counters([this] {
     transport::Counters out{{"estimates", static_cast<std::int64_t>(estimates_)},
                             {"malformed", static_cast<std::int64_t>(estimate_channel_->rejected())},
@@ -34,6 +42,24 @@ void ControllerNode::on_estimate(const transport::WireSample& msg) {
   }
   ++estimates_;
   const Command& cmd = controller_.on_estimate(msg.header, msg.a);
+  const std::int64_t now = transport::monotonic_ns();
+  actuation_.send({cmd.header, cmd.u, Vector(), now}, now);
+}
+
+void ControllerNode::on_residual(const ncs::residual_t& msg) {
+  if (!node_.running()) return;
+  bool any = false;
+  for (const bool a : msg.alarm) any = any || a;
+  controller_.on_alarm(any, msg.t_ns);
+  // A residual without an innovation is the monitor's tick for a sample that never came:
+  // no estimate will answer it, so the reaction sends its own command.
+  if (!any || !std::isnan(msg.z) ||
+      controller_.reaction() == StateFeedbackController::AlarmReaction::kIgnore)
+    return;
+  SampleHeader h;
+  h.k = static_cast<std::uint64_t>(msg.k);
+  h.t_ns = msg.t_ns;
+  const Command& cmd = controller_.react(h);
   const std::int64_t now = transport::monotonic_ns();
   actuation_.send({cmd.header, cmd.u, Vector(), now}, now);
 }

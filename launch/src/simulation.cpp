@@ -161,6 +161,8 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
     const std::uint64_t k = est->header.k;
     const auto& dets = estimator.monitor().detectors();
     eval.on_alarms(k, estimator.monitor().alarms());
+    // The alarm channel, as ncs-controller hears it: each residual sets or clears it.
+    controller.on_alarm(est->alarm, est->header.t_ns);
     if (SampleRecord* r = record(k)) {
       r->x_hat = *est->x_hat;
       r->estimated = true;
@@ -323,7 +325,7 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
     if (k > 0 && estimator.on_tick(t_k)) {
       SampleRecord* prev = record(k - 1);
       if (prev && !prev->estimated) eval.on_alarms(k - 1, estimator.monitor().alarms());
-      controller.on_alarm(true, t_k);
+      controller.on_alarm(true, meas.header.t_ns);
       if (controller.reaction() != StateFeedbackController::AlarmReaction::kIgnore) {
         SampleHeader h = meas.header;
         send_command(controller.react(h), t_k);

@@ -14,6 +14,7 @@ class ControllerNode final : public transport::Node {
 
  private:
   void on_estimate(const transport::WireSample& msg);
+  void on_residual(const ncs::residual_t& msg);
 
   const Scenario& s_;
   transport::LcmBus& bus_;

@@ -1,0 +1,31 @@
+# Label `experiment`: the attack/detection experiments of scenarios/attacks/.
+# Virtual time for the statistics (each scenario's [expect] block), the generated
+# results table, and a few multi-process runs that show the same results hold between
+# processes.
+file(GLOB NCS_ATTACK_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios/attacks/*.toml)
+foreach(file ${NCS_ATTACK_SCENARIOS})
+  get_filename_component(stem ${file} NAME_WE)
+  add_test(NAME experiment.sim.${stem}
+           COMMAND ncs sim ${file} --out ${CMAKE_CURRENT_BINARY_DIR}/runs/${stem} -q)
+  add_test(NAME experiment.design.${stem} COMMAND ncs design ${file} --json)
+  set_tests_properties(experiment.sim.${stem} experiment.design.${stem}
+                       PROPERTIES LABELS experiment)
+endforeach()
+
+# docs/results.md is what `ncs experiments` writes, byte for byte: regenerate, compare.
+add_test(NAME experiment.results_table_is_current
+         COMMAND ${CMAKE_COMMAND} -DNCS=$<TARGET_FILE:ncs>
+                 -DGENERATED=${CMAKE_CURRENT_BINARY_DIR}/results.md
+                 -DCOMMITTED=${PROJECT_SOURCE_DIR}/docs/results.md
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_results.cmake
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(experiment.results_table_is_current PROPERTIES LABELS experiment)
+
+add_executable(test_experiments test_experiments.cpp)
+target_link_libraries(test_experiments PRIVATE ncs::warnings ncs::launch GTest::gtest_main
+                      nlohmann_json::nlohmann_json)
+target_compile_definitions(test_experiments PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(test_experiments ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
+gtest_discover_tests(test_experiments PROPERTIES LABELS experiment TIMEOUT 120
+  DISCOVERY_TIMEOUT 60 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

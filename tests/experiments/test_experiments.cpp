@@ -1,0 +1,149 @@
+// The claims of the attack experiments that span more than one run, in virtual time, and
+// a few of the experiments again as separate processes (ncs run with ncs-attacker).
+#include <gtest/gtest.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "ncs/core/system_design.hpp"
+#include "ncs/launch/simulation.hpp"
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+std::string source(const std::string& f) { return std::string(NCS_SOURCE_DIR) + "/" + f; }
+
+ncs::RunEvaluator::Result sim(const ncs::Scenario& s) {
+  const ncs::SystemDesign d = ncs::design_system(s);
+  ncs::SimulationOptions opt;
+  opt.seed = s.seed;
+  return ncs::simulate(s, d, opt).score;
+}
+
+const ncs::RunEvaluator::Result::DetectorResult& detector(const ncs::RunEvaluator::Result& r,
+                                                          const std::string& name) {
+  for (const auto& d : r.detectors)
+    if (d.name == name) return d;
+  throw std::runtime_error("no detector " + name);
+}
+
+TEST(Experiments, AnAttackerTunedAgainstCusumAchievesLessThanOneTunedAgainstChi2) {
+  // Experiment 2: both stay silent for the detector they know (their [expect] blocks);
+  // CUSUM's budget per sample is smaller once its statistic is full, so the estimate
+  // moves less along the attacked direction (tank 1).
+  const auto chi2 = ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_stealthy_chi2.toml"));
+  const auto cusum =
+      ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_stealthy_cusum.toml"));
+  const auto a = sim(chi2), b = sim(cusum);
+  ASSERT_TRUE(a.passed()) << a.failures.front();
+  ASSERT_TRUE(b.passed()) << b.failures.front();
+  EXPECT_EQ(detector(a, "chi2").window_alarms, 0u);
+  EXPECT_EQ(detector(b, "cusum").window_alarms, 0u);
+  EXPECT_LT(b.max_estimation_bias(0), 0.9 * a.max_estimation_bias(0));
+  EXPECT_LT(b.max_state_deviation(0), 0.9 * a.max_state_deviation(0));
+}
+
+TEST(Experiments, ZeroDynamicsRunAwayOnPplusAndDecayOnPminus) {
+  // Experiment 4: the same construction, the same magnitude: on P+ the zero is outside the
+  // unit circle and the lower tanks leave their levels by centimetres; on P− it decays.
+  const auto plus = sim(ncs::load_scenario_file(source("scenarios/attacks/qt_pplus_zero_dynamics.toml")));
+  const auto minus =
+      sim(ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_zero_dynamics.toml")));
+  EXPECT_GT(plus.max_state_deviation.maxCoeff(), 10.0 * minus.max_state_deviation.maxCoeff());
+  // Neither is visible: residual alarms stay at the false-alarm rate in both.
+  for (const auto* r : {&plus, &minus}) {
+    const auto& c = detector(*r, "chi2");
+    EXPECT_LT(static_cast<double>(c.window_alarms), 0.03 * static_cast<double>(c.window_monitored));
+  }
+}
+
+TEST(Experiments, CovertDetectionGrowsWithTheAttackersModelError) {
+  // Experiment 5: exact model: CUSUM alarms inside the window at about alpha; a 40 % error
+  // in the attacker's B leaves a residual CUSUM sees many times more often.
+  auto s = ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_covert.toml"));
+  const auto exact = sim(s);
+  s.attack = s.attack->scaled(0.4);
+  s.expect = ncs::ExpectConfig{};
+  const auto wrong = sim(s);
+  const auto& e = detector(exact, "cusum");
+  const auto& w = detector(wrong, "cusum");
+  EXPECT_LT(static_cast<double>(e.window_alarms), 0.03 * static_cast<double>(e.window_monitored));
+  EXPECT_GT(w.window_alarms, 4 * std::max<std::uint64_t>(e.window_alarms, 1));
+}
+
+// --- the same experiments between processes ------------------------------------------
+
+const std::string kNcs = std::string(NCS_BINARY_DIR) + "/bin/ncs";
+
+int ncs_command(std::vector<std::string> args) {
+  args.insert(args.begin(), kNcs);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, kNcs.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  int status = 0;
+  if (::waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+class ProcessExperiments : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root for the launcher's private network namespace";
+  }
+  json run(const std::string& file, const std::string& tag) {
+    dir_ = fs::temp_directory_path() / ("ncs-exp-" + tag + "-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    const int rc = ncs_command({"run", source(file), "--out", dir_.string(), "-q"});
+    std::ifstream in(dir_ / "summary.json");
+    json j = json::parse(in);
+    j["exit_code"] = rc;
+    return j;
+  }
+  void TearDown() override {
+    if (!dir_.empty()) fs::remove_all(dir_);
+  }
+  fs::path dir_;
+};
+
+TEST_F(ProcessExperiments, BiasThroughTheAttackerProcessIsDetectedAsInSimulation) {
+  const json j = run("scenarios/attacks/cart_pole_bias.toml", "bias");
+  EXPECT_EQ(j["exit_code"], 0) << j["expect"].dump();
+  EXPECT_TRUE(j["detectors"]["chi2"]["detected"].get<bool>());
+  EXPECT_TRUE(j["detectors"]["cusum"]["detected"].get<bool>());
+  // The attacker is the only way from the plant to the estimator: every sample it
+  // forwarded reached the estimator, and each was reported as ground truth.
+  const auto& a = j["counters"]["attacker"];
+  EXPECT_EQ(a["sensor.forwarded"], j["processes"]["estimator"]["counters"]["accepted"]);
+  EXPECT_EQ(a["ground_truth_messages"], a["sensor.forwarded"]);
+  EXPECT_EQ(j["attack"]["kind"], "bias");
+}
+
+TEST_F(ProcessExperiments, StealthyAttackStaysUnderChi2BetweenProcesses) {
+  // The attacker's estimator copy must mirror the real estimator sample by sample across
+  // process boundaries for chi2 to stay silent: any drift would show as an alarm.
+  const json j = run("scenarios/attacks/cart_pole_stealthy_chi2.toml", "stealthy");
+  EXPECT_EQ(j["exit_code"], 0) << j["expect"].dump();
+  EXPECT_EQ(j["detectors"]["chi2"]["attack_window_alarms"], 0);
+  EXPECT_TRUE(j["detectors"]["cusum"]["detected"].get<bool>());
+}
+
+TEST_F(ProcessExperiments, DenialOfServiceIsSeenByTheArrivalDetectorBetweenProcesses) {
+  const json j = run("scenarios/attacks/cart_pole_dos.toml", "dos");
+  EXPECT_EQ(j["exit_code"], 0) << j["expect"].dump();
+  EXPECT_TRUE(j["detectors"]["arrival"]["detected"].get<bool>());
+  EXPECT_GT(j["counters"]["attacker"]["sensor.dropped"].get<int>(), 40);
+}
+
+}  // namespace
