@@ -201,3 +201,39 @@ TEST_F(HostNetworkTest, DdsOnEachHostsVethFindsAndServesTheOtherHosts) {
   EXPECT_EQ(exit_code(r2), 0) << "host attacker";
   stop(w);
 }
+
+TEST(HostPlacement, ParsesProcessHostPairsAndRefusesBadOnes) {
+  const auto p = HostNetwork::parse_placements("plant=field,estimator=control,controller=control");
+  ASSERT_EQ(p.size(), 3u);
+  EXPECT_EQ(p[1], (std::pair<std::string, std::string>{"estimator", "control"}));
+  EXPECT_EQ(HostNetwork::hosts_of(p), (std::vector<std::string>{"field", "control"}));
+  for (const char* bad :
+       {"plant", "plant=", "=field", "Plant=field", "plant=field,plant=edge", "plant=a b", ""}) {
+    EXPECT_THROW(HostNetwork::parse_placements(bad), std::runtime_error) << bad;
+  }
+}
+
+TEST_F(HostNetworkTest, APlacedProcessEntersItsHostBetweenForkAndExec) {
+  net_->place("estimator", "control");
+  EXPECT_STREQ(net_->environment_of("estimator"), "NCS_DDS_INTERFACE=eth0");
+  EXPECT_EQ(net_->environment_of("plant"), nullptr);
+  EXPECT_THROW(net_->place("controller", "nowhere"), std::out_of_range);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (net_->enter_host_of("estimator") != 0) ::_exit(2);
+    ifaddrs* list = nullptr;
+    if (::getifaddrs(&list) != 0) ::_exit(3);
+    bool on_control = false;
+    for (const ifaddrs* a = list; a != nullptr; a = a->ifa_next) {
+      if (a->ifa_addr == nullptr || a->ifa_addr->sa_family != AF_INET) continue;
+      char buf[INET_ADDRSTRLEN];
+      ::inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(a->ifa_addr)->sin_addr, buf,
+                  sizeof buf);
+      on_control = on_control || std::string(buf) == net_->host("control").address;
+    }
+    ::freeifaddrs(list);
+    ::_exit(on_control ? 0 : 1);
+  }
+  EXPECT_EQ(exit_code(pid), 0);
+  EXPECT_EQ(net_->enter_host_of("plant"), 0);  // placed nowhere: stays in this namespace
+}

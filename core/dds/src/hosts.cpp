@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -157,6 +158,64 @@ int HostNetwork::enter(const Host& host) const noexcept {
 
 std::vector<std::string> HostNetwork::environment(const Host& host) {
   return {std::string(kInterfaceEnv) + "=" + host.interface};
+}
+
+std::vector<std::pair<std::string, std::string>> HostNetwork::parse_placements(
+    const std::string& spec) {
+  const auto name_ok = [](const std::string& n) {
+    return !n.empty() && n.size() <= 32 &&
+           n.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_-") == std::string::npos;
+  };
+  std::vector<std::pair<std::string, std::string>> out;
+  std::size_t begin = 0;
+  while (begin <= spec.size()) {
+    const std::size_t end = std::min(spec.find(',', begin), spec.size());
+    const std::string item = spec.substr(begin, end - begin);
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos || !name_ok(item.substr(0, eq)) || !name_ok(item.substr(eq + 1)))
+      throw std::runtime_error(fmt::format(
+          "hosts: '{}' is not process=host (lower-case letters, digits, _ and -)", item));
+    for (const auto& [process, host] : out)
+      if (process == item.substr(0, eq))
+        throw std::runtime_error(fmt::format("hosts: process '{}' placed twice", process));
+    out.emplace_back(item.substr(0, eq), item.substr(eq + 1));
+    begin = end + 1;
+  }
+  return out;
+}
+
+std::vector<std::string> HostNetwork::hosts_of(
+    const std::vector<std::pair<std::string, std::string>>& placements) {
+  std::vector<std::string> names;
+  for (const auto& [process, host] : placements)
+    if (std::find(names.begin(), names.end(), host) == names.end()) names.push_back(host);
+  return names;
+}
+
+void HostNetwork::place(const std::string& process, const std::string& host_name) {
+  for (std::size_t i = 0; i < hosts_.size(); ++i) {
+    if (hosts_[i].name != host_name) continue;
+    placements_.push_back({process, i, environment(hosts_[i]).front()});
+    return;
+  }
+  throw std::out_of_range(
+      fmt::format("hosts: process {} on unknown host '{}'", process, host_name));
+}
+
+const HostNetwork::Placement* HostNetwork::placement(const char* process) const noexcept {
+  for (const Placement& p : placements_)
+    if (std::strcmp(p.process.c_str(), process) == 0) return &p;
+  return nullptr;
+}
+
+int HostNetwork::enter_host_of(const char* process) const noexcept {
+  const Placement* p = placement(process);
+  return p == nullptr ? 0 : enter(hosts_[p->host]);
+}
+
+const char* HostNetwork::environment_of(const char* process) const noexcept {
+  const Placement* p = placement(process);
+  return p == nullptr ? nullptr : p->environment.c_str();
 }
 
 }  // namespace ncs::dds

@@ -6,6 +6,7 @@
 #include <sys/types.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ncs/transport/file_descriptor.hpp"
@@ -52,10 +53,32 @@ class HostNetwork {
   /// The environment a process on `host` needs: NCS_DDS_INTERFACE=eth0.
   [[nodiscard]] static std::vector<std::string> environment(const Host& host);
 
+  /// "plant=field,estimator=control,controller=control": process=host pairs (lower-case
+  /// names, as NCS_HOSTS or a scenario's [hosts] give them). Throws naming a bad entry.
+  static std::vector<std::pair<std::string, std::string>> parse_placements(const std::string& spec);
+  /// The distinct hosts of `placements`, in order of first appearance.
+  static std::vector<std::string> hosts_of(
+      const std::vector<std::pair<std::string, std::string>>& placements);
+  /// Puts `process` on `host` (which must exist); for a launcher's fork.
+  void place(const std::string& process, const std::string& host);
+  /// Between fork and exec (no allocation): moves the calling process into the namespace of
+  /// `process`'s host; 0, or the errno of setns. A process placed nowhere stays put (0).
+  [[nodiscard]] int enter_host_of(const char* process) const noexcept;
+  /// "NCS_DDS_INTERFACE=eth0" for a placed process (to add to its environment), else null.
+  [[nodiscard]] const char* environment_of(const char* process) const noexcept;
+
  private:
   void teardown() noexcept;
 
+  struct Placement {
+    std::string process;
+    std::size_t host;         // index into hosts_
+    std::string environment;  // NCS_DDS_INTERFACE=<interface>
+  };
+  [[nodiscard]] const Placement* placement(const char* process) const noexcept;
+
   std::vector<Host> hosts_;
+  std::vector<Placement> placements_;
   bool bridge_created_ = false;
 };
 
