@@ -155,6 +155,17 @@ bool is_can(const std::string& iface) {
   return ifr.ifr_hwaddr.sa_family == ARPHRD_CAN;
 }
 
+// The MTU of `iface` when it is up, else -1.
+int current_mtu_if_up(const std::string& iface) {
+  const FileDescriptor sock(check_syscall(::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0),
+                                          "socket(AF_INET) to look at " + iface));
+  ifreq ifr{};
+  std::memcpy(ifr.ifr_name, iface.c_str(), iface.size());
+  if (::ioctl(sock.get(), SIOCGIFFLAGS, &ifr) < 0 || (ifr.ifr_flags & IFF_UP) == 0) return -1;
+  if (::ioctl(sock.get(), SIOCGIFMTU, &ifr) < 0) return -1;
+  return ifr.ifr_mtu;
+}
+
 }  // namespace
 
 void vcan_up(const std::string& iface, bool fd) {
@@ -165,7 +176,8 @@ void vcan_up(const std::string& iface, bool fd) {
     if (!is_can(iface))
       throw VcanError(
           fmt::format("create {}: an interface of that name exists and is not CAN", iface));
-    err = configure(iface, mtu);
+    // Already as wanted: leave it alone, so sockets other processes opened on it stay usable.
+    err = current_mtu_if_up(iface) == mtu ? 0 : configure(iface, mtu);
   }
   if (err != 0) throw VcanError(explain(err, iface, "create"));
 }

@@ -6,10 +6,11 @@ set(NCS_VCAN_RESULTS ${CMAKE_CURRENT_BINARY_DIR}/vm-results)
 file(MAKE_DIRECTORY ${NCS_VCAN_RESULTS})
 
 add_executable(test_vcan test_vcan.cpp)
-target_link_libraries(test_vcan PRIVATE ncs::warnings ncs::can ncs::vcan ncs::transport GTest::gtest_main)
+target_link_libraries(test_vcan PRIVATE ncs::warnings ncs::can ncs::vcan ncs::transport ncs::core nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(test_vcan PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
-add_dependencies(test_vcan ncs)  # NcsVcanUpDownCommand runs the real subcommand
+# NcsVcanUpDownCommand runs the real subcommand; FullLoopOverCanWithCandump the processes.
+add_dependencies(test_vcan ncs ncs-plant ncs-estimator ncs-controller)
 set_target_properties(test_vcan PROPERTIES
   CROSSCOMPILING_EMULATOR "${CMAKE_CURRENT_SOURCE_DIR}/vcan_case;${NCS_VCAN_RESULTS}")
 gtest_discover_tests(test_vcan TEST_PREFIX "vcan." DISCOVERY_TIMEOUT 60

@@ -16,6 +16,8 @@
 
 #include <cstdio>
 #include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <string>
@@ -24,6 +26,7 @@
 #include "ncs/can/can_sample_channel.hpp"
 #include "ncs/can/can_socket.hpp"
 #include "ncs/can/codec.hpp"
+#include "ncs/core/scenario.hpp"
 #include "ncs/launch/vcan.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/netns.hpp"
@@ -510,11 +513,106 @@ TEST_F(Vcan, ErrorFramesAreCounted) {
   error.can_id = CAN_ERR_FLAG | CAN_ERR_CRTL;
   error.len = CAN_ERR_DLC;
   error.data[1] = CAN_ERR_CRTL_RX_WARNING;
-  for (int i = 0; i < 3; ++i) ASSERT_EQ(::write(raw, &error, sizeof error), static_cast<ssize_t>(sizeof error));
+  for (int i = 0; i < 3; ++i)
+    ASSERT_EQ(::write(raw, &error, sizeof error), static_cast<ssize_t>(sizeof error));
   ::close(raw);
   ASSERT_TRUE(tx.send(sensor(0)));
   ASSERT_TRUE(run_until(loop, [&] { return samples == 1 && counter(rx, "error_frames") == 3; }))
       << counter(rx, "error_frames") << " error frames, " << samples << " samples";
   EXPECT_EQ(counter(rx, "frames_received"), 2);  // the sample's two frames only
   EXPECT_EQ(rx.rejected(), 0u);
+}
+
+// The whole loop as processes over CAN: `ncs run` on a scenario whose sensor, estimate and
+// actuation links are CAN (SecOC, E2E, SecOC, 500 kbit/s cap). The launcher makes a fresh
+// network namespace per run; the --bin-dir wrappers create vcan0 in it (under a lock) and
+// the plant's wrapper records the bus with candump. The cart-pole must stay upright with every
+// sample authenticated, and the sensor frames candump recorded must decode (with the key) to
+// y_k = C x_k + v_k of the true states the plant logged: |v| < 6.5 mm or mrad (6.5 σ of the
+// 1e-3 noise plus half an int16 step; P(a false failure in 2000 values) ≈ 1e-7).
+TEST_F(Vcan, FullLoopOverCanWithCandump) {
+  const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
+  const std::string dir = "/tmp/ncs_full_loop_" + std::to_string(::getpid());
+  std::string out;
+  ASSERT_EQ(shell("mkdir -p " + dir + "/bin", out), 0) << out;
+  for (const char* process : {"plant", "estimator", "controller"}) {
+    std::ofstream w(dir + "/bin/ncs-" + process);
+    w << "#!/bin/sh\n"
+      << "flock " << dir << "/vcan.lock " << bin << "/ncs vcan up vcan0 >/dev/null || exit 1\n";
+    if (std::string(process) == "plant")
+      w << "timeout 60 candump -L vcan0 > " << dir << "/candump.log &\n";
+    w << "exec " << bin << "/ncs-" << process << " \"$@\"\n";
+  }
+  ASSERT_EQ(shell("chmod +x " + dir + "/bin/*", out), 0);
+  const std::string scenario =
+      std::string(NCS_SOURCE_DIR) + "/tests/vcan/scenarios/cart_pole_can.toml";
+  shell(bin + "/ncs run " + scenario + " --bin-dir " + dir + "/bin --out " + dir + "/run", out);
+  const auto summary_text = read_file(dir + "/run/summary.json");
+  ASSERT_FALSE(summary_text.empty()) << out;
+  const auto summary = nlohmann::json::parse(summary_text);
+  EXPECT_TRUE(summary.at("stable").get<bool>()) << out;
+  EXPECT_LT(summary.at("cost").get<double>(), 1.0);
+  for (const char* p : {"plant", "estimator", "controller"}) {
+    const auto& proc = summary.at("processes").at(p);
+    EXPECT_EQ(proc.at("exit_code"), 0) << p << "\n" << out;
+  }
+  const auto& counters = [&](const char* p) -> const nlohmann::json& {
+    return summary.at("processes").at(p).at("counters");
+  };
+  EXPECT_GE(counters("estimator").at("accepted").get<int>(),
+            995);  // sensor samples that passed SecOC
+  EXPECT_GE(counters("controller").at("estimates").get<int>(), 995);    // passed E2E
+  EXPECT_GE(counters("plant").at("commands_applied").get<int>(), 995);  // passed SecOC
+  for (const char* p : {"plant", "estimator", "controller"}) {
+    for (const auto& [name, value] : counters(p).items()) {
+      if (name.ends_with("auth_failures") || name.ends_with("bad_crc") ||
+          name.ends_with("not_fresh")) {
+        EXPECT_EQ(value.get<int>(), 0) << p << " " << name;
+      }
+    }
+  }
+
+  // The sensor frames candump saw, authenticated and decoded with the scenario's key.
+  const auto s = load_scenario_file(scenario);
+  Decoder dec(LinkLayout(s.links.sensor.can, SampleKind::kSensor, SampleShape{4, 1, 2}), kPeriodNs,
+              read_key_file(s.links.sensor.can.key_file));
+  std::map<std::uint64_t, Vector> bus_y;
+  std::istringstream lines(read_file(dir + "/candump.log"));
+  std::string line;
+  while (std::getline(lines, line)) {
+    std::istringstream fields(line);
+    std::string stamp, iface, frame_text;
+    fields >> stamp >> iface >> frame_text;
+    const auto hash = frame_text.find('#');
+    if (hash == std::string::npos) continue;
+    Frame f;
+    f.id = static_cast<std::uint32_t>(std::stoul(frame_text.substr(0, hash), nullptr, 16));
+    if (f.id != 0x110 && f.id != 0x111) continue;
+    const std::string hex = frame_text.substr(hash + 1);
+    f.len = static_cast<std::uint8_t>(hex.size() / 2);
+    for (std::size_t i = 0; i < f.len; ++i)
+      f.data[i] = static_cast<std::uint8_t>(std::stoul(hex.substr(2 * i, 2), nullptr, 16));
+    if (dec.accept(f) == FrameVerdict::kSample) bus_y[dec.sample().header.k] = dec.sample().a;
+  }
+  EXPECT_GE(bus_y.size(), 1000u) << "10 s at 100 Hz";
+  // timeseries.csv: t,k,x1..x4,... with the plant's true state; y = (x, theta) for the cart-pole.
+  std::istringstream csv(read_file(dir + "/run/timeseries.csv"));
+  std::string row;
+  std::getline(csv, row);
+  int compared = 0;
+  while (std::getline(csv, row)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(row);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    if (cells.size() < 6) continue;
+    const auto k = std::stoull(cells[1]);
+    if (!bus_y.count(k)) continue;
+    EXPECT_NEAR(bus_y[k](0), std::stod(cells[2]), 0.0065) << "k " << k;
+    EXPECT_NEAR(bus_y[k](1), std::stod(cells[4]), 0.0065) << "k " << k;
+    ++compared;
+  }
+  EXPECT_GE(compared, 995);
+  std::printf("full loop over CAN: stable, cost %.4f, %zu sensor samples on the bus, %d compared\n",
+              summary.at("cost").get<double>(), bus_y.size(), compared);
+  shell("rm -rf " + dir, out);
 }

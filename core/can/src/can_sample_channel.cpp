@@ -125,7 +125,9 @@ std::unique_ptr<transport::SampleChannel> open_can_sample_channel(
   const auto& model = *ctx.scenario.model;
   const transport::SampleShape shape{model.n(), model.m(), model.p()};
   const auto period_ns = static_cast<std::int64_t>(std::llround(ctx.scenario.plant.Ts * 1e9));
-  if (channel_override.empty())
+  // Senders always name their LCM channel; only another one (the attacker's upstream
+  // channel) moves the link.
+  if (channel_override.empty() || channel_override == link.channel)
     return std::make_unique<CanSampleChannel>(link, kind, shape, period_ns, ctx.loop);
   LinkConfig upstream = link;
   upstream.can.base_id += kUpstreamIdOffset;

@@ -55,9 +55,9 @@ class CanSampleChannel final : public transport::SampleChannel {
 /// and only the man-in-the-middle gateway forwards to the link's own ids.
 inline constexpr std::uint32_t kUpstreamIdOffset = 0x400;
 
-/// The factory branch of open_sample_channel() for transport = "can". A non-empty
-/// `channel_override` (the attacker's upstream channel) moves the link to its upstream id
-/// block, base_id + kUpstreamIdOffset, on the same interface.
+/// The factory branch of open_sample_channel() for transport = "can". A `channel_override`
+/// other than the link's own channel (the attacker's upstream channel) moves the link to its
+/// upstream id block, base_id + kUpstreamIdOffset, on the same interface.
 std::unique_ptr<transport::SampleChannel> open_can_sample_channel(
     const LinkConfig& link, transport::SampleKind kind, const transport::ChannelContext& ctx,
     const std::string& channel_override = {});
