@@ -61,6 +61,7 @@ AttackerNode::AttackerNode(const transport::NodeContext& c)
     }
     return out;
   });
+  transport::wait_for_links(transport::kDiscoveryTimeoutNs);  // matched peers, not a sleep
   node_.ready();
 }
 

@@ -30,8 +30,10 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
                             {"outside_run", static_cast<std::int64_t>(outside_run_)},
                             {"decode_failures", transport::decode_failures(bus_)}};
     actuation_.append_counters(out);
+    estimate_channel_->append_counters("rx.estimate.", out);  // the receiving end's own counts
     return out;
   });
+  transport::wait_for_links(transport::kDiscoveryTimeoutNs);  // matched peers, not a sleep
   node_.ready();
 }
 

@@ -43,8 +43,10 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
                             {"outside_run", static_cast<std::int64_t>(outside_run_)},
                             {"decode_failures", transport::decode_failures(bus_)}};
     estimate_.append_counters(out);
+    sensor_channel_->append_counters("rx.sensor.", out);  // the receiving end's own counts
     return out;
   });
+  transport::wait_for_links(transport::kDiscoveryTimeoutNs);  // matched peers, not a sleep
   node_.ready();
 }
 

@@ -30,6 +30,7 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "ncs/dds/lcm_mirror.hpp"
 #include "ncs/estimator/estimator.hpp"
 #include "ncs/launch/simulation.hpp"
 #include "ncs/transport/event_loop.hpp"
@@ -215,6 +216,7 @@ class Launcher {
   std::vector<SampleData> samples_;
   std::uint64_t truths_ = 0, alarms_ = 0, out_of_range_ = 0, malformed_ = 0;
   std::uint64_t attack_messages_ = 0;  // attack_t ground truth heard from ncs-attacker
+  std::vector<std::unique_ptr<dds::DdsSampleChannel>> dds_mirrors_;
   LatencyRecorder sensor_latency_, estimate_latency_, actuation_latency_, end_to_end_;
   std::optional<std::uint64_t> last_actuation_k_;
   std::int64_t eventnum_ = 0;
@@ -522,6 +524,9 @@ void Launcher::subscribe() {
     if (all == nullptr) throw std::runtime_error("LCM: cannot subscribe to every channel");
     all->setQueueCapacity(transport::LcmBus::kSubscriptionQueueCapacity);
   }
+  // DDS links are heard through mirrors onto the launcher's LCM bus, so the one scoring
+  // path below serves every transport.
+  dds_mirrors_ = dds::mirror_dds_links_to_lcm(s_, loop_, bus);
   const int n = s_.model->n(), m = s_.model->m(), p = s_.model->p();
   auto slot = [this](std::int64_t k) -> SampleData* {
     if (k < 0 || static_cast<std::uint64_t>(k) > N_) {

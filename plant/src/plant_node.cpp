@@ -31,8 +31,10 @@ PlantNode::PlantNode(const transport::NodeContext& c)
         {"safe_input", static_cast<std::int64_t>(pc.safe_input)},
         {"decode_failures", transport::decode_failures(bus_)}};
     sensor_.append_counters(out);
+    actuation_channel_->append_counters("rx.actuation.", out);  // the receiving end's own counts
     return out;
   });
+  transport::wait_for_links(transport::kDiscoveryTimeoutNs);  // matched peers, not a sleep
   node_.ready();
 }
 

@@ -54,9 +54,8 @@ RunOutcome run(const std::string& scenario, const std::string& name) {
   return r;
 }
 
-// The launcher scores what it hears on LCM; it hears DDS links only through
-// ncs::dds::mirror_dds_links_to_lcm (docs/dds.md). Until the launcher calls it, the
-// launcher-side checks cannot be made, and the test says so instead of failing on NaN.
+// The launcher scores what it hears on LCM; it hears DDS links through
+// ncs::dds::mirror_dds_links_to_lcm (docs/dds.md).
 bool launcher_observes_dds(const json& j) {
   std::int64_t heard = 0;
   for (const char* link : {"sensor", "estimate", "actuation"})
@@ -106,9 +105,7 @@ TEST_F(DdsRunTest, CartPoleOverDdsStaysUprightAndEverySampleIsAccountedFor) {
   EXPECT_LE(counter(j, "plant", "commands_applied") + counter(j, "plant", "commands_stale"),
             counter(j, "controller", "link.actuation.delivered"));
 
-  if (!launcher_observes_dds(j))
-    GTEST_SKIP() << "the launcher does not observe DDS links yet (Launcher::subscribe must call "
-                    "ncs::dds::mirror_dds_links_to_lcm); the process-side checks above passed";
+  ASSERT_TRUE(launcher_observes_dds(j)) << "the launcher heard none of the DDS links";
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_TRUE(j["expect"]["passed"].get<bool>()) << j["expect"].dump();
   // The launcher observes each DDS topic with a deep history, so it hears every delivered
@@ -126,9 +123,7 @@ TEST_F(DdsRunTest, LcmAndDdsGiveTheSameCostAndEstimationError) {
   const json& dds = dds_run.summary;
   EXPECT_EQ(lcm_run.exit_code, 0);
   ASSERT_TRUE(lcm.contains("cost") && dds.contains("cost"));
-  if (!launcher_observes_dds(dds))
-    GTEST_SKIP() << "the launcher does not observe DDS links yet (Launcher::subscribe must call "
-                    "ncs::dds::mirror_dds_links_to_lcm), so it cannot score the DDS run";
+  ASSERT_TRUE(launcher_observes_dds(dds)) << "the launcher heard none of the DDS links";
   EXPECT_EQ(dds_run.exit_code, 0);
   const double c_lcm = lcm["cost"].get<double>(), c_dds = dds["cost"].get<double>();
   EXPECT_LT(std::abs(c_dds - c_lcm), 0.10 * c_lcm) << "cost lcm " << c_lcm << " dds " << c_dds;

@@ -111,4 +111,6 @@ std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, Sampl
                   link.transport));
 }
 
+void wait_for_links(std::int64_t timeout_ns) { dds::wait_for_discovery(timeout_ns); }
+
 }  // namespace ncs::transport

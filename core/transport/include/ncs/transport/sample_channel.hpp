@@ -67,4 +67,13 @@ std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, Sampl
                                                    const ChannelContext& ctx,
                                                    const std::string& channel_override = {});
 
+/// Blocks until every channel this process opened on a transport with discovery (DDS)
+/// has matched a peer, up to timeout_ns [ns]; returns at once when there is none. Call
+/// after every channel is open and subscribed, before reporting ready. Throws
+/// std::runtime_error naming the links still without a peer.
+void wait_for_links(std::int64_t timeout_ns);
+
+/// How long a process waits for its links' peers at start-up [ns].
+inline constexpr std::int64_t kDiscoveryTimeoutNs = 10'000'000'000;
+
 }  // namespace ncs::transport
