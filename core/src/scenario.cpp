@@ -725,6 +725,47 @@ void read_links(TableReader& r, Scenario& s) {
   }
 }
 
+// [hosts] (docs/dds.md): the host each process runs on. Every process needs one, so that the
+// launcher can build the hosts and a user can start the processes by hand on real ones.
+void read_hosts(TableReader& r, Scenario& s) {
+  std::vector<std::string> processes = {"plant", "estimator", "controller"};
+  if (s.attack) processes.push_back("attacker");
+  if (r.has("attacker") && !s.attack)
+    r.fail(r.find("attacker"), "attacker", "only with an [attack] table (no attacker runs)");
+  const auto name_ok = [](const std::string& n) {
+    return !n.empty() && n.size() <= 32 &&
+           n.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_-") == std::string::npos;
+  };
+  for (const auto& process : processes) {
+    const auto host = r.opt_string(process);
+    if (!host)
+      r.fail(nullptr, process,
+             fmt::format("required: every process needs a host ({})", fmt::join(processes, ", ")));
+    if (!name_ok(*host))
+      r.fail(r.find(process), process,
+             fmt::format("'{}' is not a host name (1..32 lower-case letters, digits, _ and -)",
+                         *host));
+    s.hosts[process] = *host;
+  }
+  // The host namespaces carry IP only: a CAN interface stays in the launcher's namespace.
+  for (const LinkConfig* link : {&s.links.sensor, &s.links.estimate, &s.links.actuation}) {
+    if (link->transport == "can")
+      r.fail(nullptr, "",
+             fmt::format("link {} uses transport = \"can\"; [hosts] needs lcm or dds links",
+                         link->name));
+  }
+}
+
+// [dds] (docs/dds.md): settings for every DDS link of the scenario.
+void read_dds(TableReader& r, Scenario& s) {
+  s.dds.security = r.opt_bool("security").value_or(false);
+  const bool any_dds = s.links.sensor.transport == "dds" || s.links.estimate.transport == "dds" ||
+                       s.links.actuation.transport == "dds";
+  if (s.dds.security && !any_dds)
+    r.fail(r.find("security"), "security",
+           "no link uses transport = \"dds\", so there is nothing to secure");
+}
+
 Scenario parse(const toml::table& root, const std::string& source) {
   Scenario s;
   s.source = source;
@@ -762,6 +803,14 @@ Scenario parse(const toml::table& root, const std::string& source) {
   // [attack] is optional; [expect] comes last because its keys refer to the attack.
   if (auto t = top.opt_table("attack")) {
     read_attack(*t, s);
+    t->finish();
+  }
+  if (auto t = top.opt_table("hosts")) {
+    read_hosts(*t, s);
+    t->finish();
+  }
+  if (auto t = top.opt_table("dds")) {
+    read_dds(*t, s);
     t->finish();
   }
   if (auto t = top.opt_table("expect")) {

@@ -30,7 +30,12 @@
 #include <stdexcept>
 #include <string_view>
 
+extern char** environ;
+
+#include "ncs/dds/config.hpp"
+#include "ncs/dds/hosts.hpp"
 #include "ncs/dds/lcm_mirror.hpp"
+#include "ncs/dds/security.hpp"
 #include "ncs/estimator/estimator.hpp"
 #include "ncs/launch/simulation.hpp"
 #include "ncs/transport/event_loop.hpp"
@@ -46,6 +51,55 @@ using transport::monotonic_ns;
 std::vector<std::string> process_argv(const std::string& exe, const std::string& scenario_path,
                                       const std::string& lcm_url) {
   return {exe, "--scenario", scenario_path, "--lcm-url", lcm_url};
+}
+
+std::string run_lcm_url(const Scenario& scenario, const std::string& requested) {
+  if (!requested.empty()) return requested;
+  return scenario.hosts.empty() ? transport::LcmBus::kDefaultUrl : dds::kMultiHostLcmUrl;
+}
+
+std::string manual_host_commands(const Scenario& scenario, const std::string& scenario_path,
+                                 const std::string& lcm_url) {
+  const bool any_dds = scenario.links.sensor.transport == "dds" ||
+                       scenario.links.estimate.transport == "dds" ||
+                       scenario.links.actuation.transport == "dds";
+  std::vector<std::pair<std::string, std::string>> placements;
+  for (const char* process : {transport::kPlant, transport::kEstimator, transport::kController,
+                              transport::kAttacker}) {
+    const auto it = scenario.hosts.find(process);
+    if (it != scenario.hosts.end()) placements.emplace_back(it->first, it->second);
+  }
+  std::string out = fmt::format(
+      "Start each process by hand on its host, from the same ncs build and a copy of the "
+      "scenario file on every host (put it at {0} or change --scenario):\n",
+      scenario_path);
+  for (const auto& host : dds::HostNetwork::hosts_of(placements)) {
+    fmt::format_to(std::back_inserter(out), "  on host {}:\n", host);
+    for (const auto& [process, on] : placements) {
+      if (on != host) continue;
+      std::string env;
+      if (any_dds) env += "NCS_DDS_INTERFACE=<its interface> ";
+      if (scenario.dds.security)
+        env += fmt::format("NCS_DDS_SECURITY_DIR=<pki dir> NCS_DDS_IDENTITY={} ", process);
+      const auto argv = process_argv("ncs-" + process, scenario_path, lcm_url);
+      fmt::format_to(std::back_inserter(out), "    {}{} {} '{}' {} '{}'\n", env, argv[0], argv[1],
+                     argv[2], argv[3], argv[4]);
+    }
+  }
+  out += fmt::format(
+      "LCM with ttl=1 reaches hosts on one subnet (one router hop is ttl=2); the processes "
+      "become READY and wait for START on {}, which the coordinating launcher publishes.\n",
+      transport::kControlChannel);
+  if (any_dds)
+    out +=
+        "DDS: NCS_DDS_INTERFACE names the interface facing the other hosts; where it has no "
+        "multicast, also set NCS_DDS_PEERS=<the other hosts' addresses, comma-separated>.\n";
+  if (scenario.dds.security)
+    out +=
+        "DDS Security: every host needs the CA's identity_ca.pem, permissions_ca.pem and "
+        "governance.p7s and its processes' NAME_cert.pem, NAME_key.pem and "
+        "NAME_permissions.p7s in <pki dir> (ncs::dds::ThrowAwayPki makes them).\n";
+  return out;
 }
 
 std::string executable_directory() {
@@ -128,7 +182,7 @@ class Launcher {
         samples_(N_ + 1) {
     const Estimator estimator(s, d);  // only for the detector names, in the monitor's order
     for (const auto& det : estimator.monitor().detectors()) names_.push_back(det->name());
-    url_ = opt.lcm_url.empty() ? transport::LcmBus::kDefaultUrl : opt.lcm_url;
+    url_ = run_lcm_url(s, opt.lcm_url);
     bin_dir_ = opt.bin_dir.empty() ? executable_directory() : opt.bin_dir;
     std::vector<const char*> names = {transport::kPlant, transport::kEstimator,
                                       transport::kController};
@@ -171,6 +225,9 @@ class Launcher {
     return fmt::format("{}", fmt::join(names, ", "));
   }
 
+  bool build_hosts();
+  void make_pki();
+  std::vector<std::string> child_environment(const Child& c) const;
   void spawn(Child& c);
   void watch_output(Child& c, FileDescriptor& fd, std::string& buf);
   void on_child_exit(Child& c);
@@ -216,6 +273,8 @@ class Launcher {
   std::vector<SampleData> samples_;
   std::uint64_t truths_ = 0, alarms_ = 0, out_of_range_ = 0, malformed_ = 0;
   std::uint64_t attack_messages_ = 0;  // attack_t ground truth heard from ncs-attacker
+  std::unique_ptr<dds::HostNetwork> hosts_;  // [hosts]: one network namespace per host
+  std::string pki_dir_;                       // [dds] security: the run's throw-away PKI
   std::vector<std::unique_ptr<dds::DdsSampleChannel>> dds_mirrors_;
   LatencyRecorder sensor_latency_, estimate_latency_, actuation_latency_, end_to_end_;
   std::optional<std::uint64_t> last_actuation_k_;
@@ -223,11 +282,88 @@ class Launcher {
   RunResult result_;
 };
 
+// [hosts]: one network namespace per host, joined by a bridge in the launcher's own private
+// namespace. False (after saying how to run on real hosts) when they cannot be made.
+bool Launcher::build_hosts() {
+  std::vector<std::pair<std::string, std::string>> placements;
+  for (const auto& c : children_) placements.emplace_back(c.name, s_.hosts.at(c.name));
+  try {
+    hosts_ = std::make_unique<dds::HostNetwork>(dds::HostNetwork::hosts_of(placements));
+    for (const auto& [process, host] : placements) hosts_->place(process, host);
+  } catch (const std::exception& e) {
+    hosts_.reset();
+    fail(fmt::format("cannot build the scenario's [hosts] as network namespaces{}: {}",
+                     ::geteuid() == 0 ? "" : " (this needs root)", e.what()));
+    fmt::print(err_, "{}",
+               manual_host_commands(s_, opt_.scenario_path, url_));
+    return false;
+  }
+  // The launcher's DDS mirrors listen on the bridge, which reaches every host.
+  if (::setenv(dds::kInterfaceEnv, dds::HostNetwork::kBridge, 1) != 0)
+    transport::throw_errno(errno, "setenv(NCS_DDS_INTERFACE)");
+  for (const auto& h : hosts_->hosts()) {
+    std::vector<std::string> on;
+    for (const auto& [process, host] : placements)
+      if (host == h.name) on.push_back(process);
+    fmt::print(err_, "ncs run: host {} ({} on {}): {}\n", h.name, h.address, h.interface,
+               fmt::join(on, ", "));
+  }
+  return true;
+}
+
+// [dds] security = true: a CA and an identity for every process and for the launcher's
+// mirrors, thrown away with the run directory.
+void Launcher::make_pki() {
+  std::string run_dir = opt_.run_dir;
+  if (run_dir.empty() && !opt_.event_log.empty())
+    run_dir = std::filesystem::path(opt_.event_log).parent_path().string();
+  if (run_dir.empty()) run_dir = ".";
+  pki_dir_ = std::filesystem::absolute(std::filesystem::path(run_dir) / "pki").string();
+  std::error_code ec;
+  std::filesystem::remove_all(pki_dir_, ec);  // the last run's, whose CA has expired or will
+  if (ec) throw std::runtime_error(fmt::format("cannot remove {}: {}", pki_dir_, ec.message()));
+  const dds::ThrowAwayPki pki(pki_dir_);
+  for (const auto& c : children_) (void)pki.identity(c.name);
+  (void)pki.identity("launcher");
+  if (::setenv("NCS_DDS_SECURITY_DIR", pki_dir_.c_str(), 1) != 0 ||
+      ::setenv("NCS_DDS_IDENTITY", "launcher", 1) != 0)
+    transport::throw_errno(errno, "setenv(NCS_DDS_SECURITY_DIR, NCS_DDS_IDENTITY)");
+  fmt::print(err_, "ncs run: DDS Security on, throw-away PKI in {}\n", pki_dir_);
+}
+
+// The launcher's environment, with the host's interface and the process's own identity in
+// place of the launcher's.
+std::vector<std::string> Launcher::child_environment(const Child& c) const {
+  const char* host_env = hosts_ ? hosts_->environment_of(c.name.c_str()) : nullptr;
+  const bool secured = !pki_dir_.empty();
+  const auto replaced = [&](std::string_view entry) {
+    const auto is = [&](std::string_view key) {
+      return entry.size() > key.size() && entry.substr(0, key.size()) == key &&
+             entry[key.size()] == '=';
+    };
+    return (host_env != nullptr && is(dds::kInterfaceEnv)) ||
+           (secured && (is("NCS_DDS_SECURITY_DIR") || is("NCS_DDS_IDENTITY")));
+  };
+  std::vector<std::string> env;
+  for (char** e = environ; *e != nullptr; ++e)
+    if (!replaced(*e)) env.emplace_back(*e);
+  if (host_env != nullptr) env.emplace_back(host_env);
+  if (secured) {
+    env.push_back("NCS_DDS_SECURITY_DIR=" + pki_dir_);
+    env.push_back("NCS_DDS_IDENTITY=" + c.name);
+  }
+  return env;
+}
+
 void Launcher::spawn(Child& c) {
   const auto args = process_argv(c.exe, opt_.scenario_path, url_);
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  const auto env = child_environment(c);
+  std::vector<char*> envp;
+  for (const auto& e : env) envp.push_back(const_cast<char*>(e.c_str()));
+  envp.push_back(nullptr);
 
   std::array<int, 2> out{}, err{}, exec_status{};
   transport::check_syscall(::pipe2(out.data(), O_CLOEXEC), "pipe2(child stdout)");
@@ -253,20 +389,28 @@ void Launcher::spawn(Child& c) {
     ::setpgid(0, 0);  // a terminal's Ctrl-C reaches the launcher only, which stops them
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (::getppid() != parent) ::_exit(127);
-    ::execv(argv[0], argv.data());
-    const int e = errno;
-    [[maybe_unused]] const ssize_t n = ::write(status_w.get(), &e, sizeof e);
+    // Into the process's host (no allocation: we are between fork and exec).
+    std::array<int, 2> failure{0, 0};  // {step: 1 setns, 2 exec; errno}
+    if (hosts_) failure[1] = hosts_->enter_host_of(c.name.c_str());
+    if (failure[1] != 0) {
+      failure[0] = 1;
+    } else {
+      ::execve(argv[0], argv.data(), envp.data());
+      failure = {2, errno};
+    }
+    [[maybe_unused]] const ssize_t n = ::write(status_w.get(), failure.data(), sizeof failure);
     ::_exit(127);
   }
   c.pid = pid;
   out_w.reset();
   err_w.reset();
   status_w.reset();
-  int exec_errno = 0;
+  std::array<int, 2> failure{0, 0};
   ssize_t n;
   do {
-    n = ::read(status_r.get(), &exec_errno, sizeof exec_errno);  // EOF: exec succeeded
+    n = ::read(status_r.get(), failure.data(), sizeof failure);  // EOF: exec succeeded
   } while (n < 0 && errno == EINTR);
+  const int exec_errno = failure[1];
   if (n > 0) {
     int status = 0;
     while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
@@ -275,7 +419,11 @@ void Launcher::spawn(Child& c) {
     c.exited = true;
     c.status = status;
     throw std::runtime_error(
-        fmt::format("cannot start ncs-{} ({}): {}", c.name, c.exe, std::strerror(exec_errno)));
+        failure[0] == 1
+            ? fmt::format("cannot move ncs-{} into host {}: setns: {}", c.name,
+                          s_.hosts.at(c.name), std::strerror(exec_errno))
+            : fmt::format("cannot start ncs-{} ({}): {}", c.name, c.exe,
+                          std::strerror(exec_errno)));
   }
 
   const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, pid, 0));
@@ -738,6 +886,10 @@ RunResult Launcher::run() {
                      absent.size() > 1 ? "s" : "", fmt::join(absent, ", ")));
     return std::move(result_);
   }
+
+  // Hosts and PKI before the launcher's own LCM and DDS: both read the environment set here.
+  if (!s_.hosts.empty() && !build_hosts()) return std::move(result_);
+  if (s_.dds.security) make_pki();
 
   bus_ = std::make_unique<transport::LcmBus>(url_);
   bus_->attach(loop_);

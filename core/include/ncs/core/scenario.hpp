@@ -205,6 +205,13 @@ struct AttackConfig {
   bool spoofs() const { return position == "inject"; }
 };
 
+/// `[dds]`: settings for every DDS link of a scenario (docs/dds.md).
+struct DdsConfig {
+  /// DDS Security: `ncs run` creates a throw-away CA and an identity per process; a
+  /// participant without a certificate from that CA cannot join or inject.
+  bool security = false;
+};
+
 struct Scenario {
   std::string source;  ///< file path or "<built-in default>"
   std::string name;
@@ -217,6 +224,10 @@ struct Scenario {
   LinksConfig links;
   ExpectConfig expect;
   std::optional<AttackConfig> attack;
+  /// `[hosts]`: process ("plant", "estimator", "controller", "attacker") → host name; empty:
+  /// every process on the launcher's host.
+  std::map<std::string, std::string> hosts;
+  DdsConfig dds;
 
   std::shared_ptr<const PlantModel> model;  ///< built and validated while loading
 

@@ -36,6 +36,15 @@ std::string id_map_line(std::uint64_t outside_id);
 std::vector<std::string> process_argv(const std::string& exe, const std::string& scenario_path,
                                       const std::string& lcm_url);
 
+/// The LCM URL of a run: `requested`, else LcmBus::kDefaultUrl (TTL 0, one host), or
+/// ncs::dds::kMultiHostLcmUrl (TTL 1) when the scenario has [hosts].
+std::string run_lcm_url(const Scenario& scenario, const std::string& requested);
+
+/// For a scenario with [hosts] where `ncs run` cannot build the hosts itself (no root): the
+/// command lines that start each process by hand on real hosts, grouped by host.
+std::string manual_host_commands(const Scenario& scenario, const std::string& scenario_path,
+                                 const std::string& lcm_url);
+
 /// Directory of the running executable (/proc/self/exe), where the ncs-* executables live.
 std::string executable_directory();
 
@@ -44,6 +53,8 @@ struct RunOptions {
   std::string bin_dir;        ///< where ncs-<name> live (empty: executable_directory())
   std::string lcm_url;        ///< empty: LcmBus::kDefaultUrl
   std::string event_log;      ///< LCM event log path (empty: none)
+  /// Run directory, for the DDS Security PKI (empty: the event log's directory, else ".").
+  std::string run_dir;
   std::ostream* timeseries_csv = nullptr;
   std::int64_t ready_timeout_ns = 10'000'000'000;
   std::int64_t stop_grace_ns = 2'000'000'000;  ///< after STOP, before SIGTERM
