@@ -616,3 +616,39 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
               summary.at("cost").get<double>(), bus_y.size(), compared);
   shell("rm -rf " + dir, out);
 }
+
+// A full interface queue: with a token-bucket qdisc on vcan0 the kernel refuses writes with
+// ENOBUFS (REFERENCE.md §5). The socket counts it and backs off instead of spinning: sends in
+// the back-off window are refused without a syscall, and after it the socket tries again.
+TEST_F(Vcan, EnobufsIsCountedAndBackedOff) {
+  std::string out;
+  if (shell("tc qdisc add dev vcan0 root tbf rate 8kbit burst 64 limit 64", out) != 0) {
+    if (std::getenv("NCS_IN_VM") != nullptr) FAIL() << "tc qdisc tbf: " << out;
+    GTEST_SKIP() << "no tbf qdisc here (tc, sch_tbf): " << out;
+  }
+  CanSocket tx("vcan0", {});
+  Frame f;
+  f.id = 0x123;
+  f.len = 8;
+  const std::int64_t start = transport::monotonic_ns();
+  int refused = 0;
+  for (int i = 0; i < 1000; ++i)
+    if (!tx.send(f, transport::monotonic_ns())) ++refused;
+  const std::int64_t took = transport::monotonic_ns() - start;
+  const auto& c = tx.counters();
+  EXPECT_GE(c.enobufs, 1u);
+  EXPECT_EQ(c.enobufs + c.backoff_drops, static_cast<std::uint64_t>(refused));
+  EXPECT_GT(c.backoff_drops, 0u);  // refused inside the back-off window, no write attempted
+  EXPECT_LT(c.enobufs, 200u);      // exponential back-off: few real attempts while full
+  EXPECT_LT(took, 2'000 * kMs);    // never blocked
+  // Past the longest back-off the socket writes again (and is refused again: the queue drains
+  // at 8 kbit/s, so it is still full).
+  const std::uint64_t before = c.enobufs + c.frames_sent;
+  tx.send(f, transport::monotonic_ns() + 100 * kMs);
+  EXPECT_EQ(c.enobufs + c.frames_sent, before + 1);
+  std::printf(
+      "1000 sends into a full queue: %llu sent, %llu ENOBUFS, %llu refused while backing off, %.1f "
+      "ms\n",
+      static_cast<unsigned long long>(c.frames_sent), static_cast<unsigned long long>(c.enobufs),
+      static_cast<unsigned long long>(c.backoff_drops), static_cast<double>(took) * 1e-6);
+}
