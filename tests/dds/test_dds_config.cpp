@@ -2,6 +2,7 @@
 // QoS mapping and the [links.NAME.dds] scenario keys. No socket is opened.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <string>
 
 #include "ncs/core/scenario.hpp"
@@ -177,4 +178,49 @@ TEST(DdsTopic, AnAttackersChannelOverrideMapsOntoTheTopic) {
   l.dds.topic = "rt/plant/y";
   EXPECT_EQ(topic_for(l, "NCS_SENSOR_UPSTREAM"), "rt/plant/y_upstream");
   EXPECT_EQ(topic_for(l, "elsewhere"), "elsewhere");
+}
+
+TEST(HostsScenario, EveryProcessGetsItsHost) {
+  const Scenario s = with_links(
+      "[hosts]\nplant = \"field\"\nestimator = \"control\"\ncontroller = \"control\"\n");
+  EXPECT_EQ(s.hosts, (std::map<std::string, std::string>{
+                         {"plant", "field"}, {"estimator", "control"}, {"controller", "control"}}));
+  EXPECT_TRUE(with_links("").hosts.empty());
+  EXPECT_FALSE(with_links("").dds.security);
+}
+
+TEST(HostsScenario, BadEntriesNameFileLineAndKey) {
+  const std::string all = "plant = \"field\"\nestimator = \"control\"\ncontroller = \"control\"\n";
+  EXPECT_NE(error_of("[hosts]\nplant = \"field\"\nestimator = \"control\"\n")
+                .find("t.toml:10: hosts.controller: required: every process needs a host "
+                      "(plant, estimator, controller)"),
+            std::string::npos)
+      << error_of("[hosts]\nplant = \"field\"\nestimator = \"control\"\n");
+  EXPECT_NE(error_of("[hosts]\n" + all + "attacker = \"gateway\"\n")
+                .find("t.toml:14: hosts.attacker: only with an [attack] table"),
+            std::string::npos)
+      << error_of("[hosts]\n" + all + "attacker = \"gateway\"\n");
+  EXPECT_NE(error_of("[hosts]\nplant = \"Field Site\"\nestimator = \"c\"\ncontroller = \"c\"\n")
+                .find("t.toml:11: hosts.plant: 'Field Site' is not a host name"),
+            std::string::npos);
+  EXPECT_NE(error_of("[hosts]\n" + all + "pump = \"x\"\n").find("unknown key 'hosts.pump'"),
+            std::string::npos);
+  EXPECT_NE(error_of("[hosts]\nplant = 1\n").find("hosts.plant: expected a string"),
+            std::string::npos);
+  EXPECT_NE(error_of("[links.sensor]\ntransport = \"can\"\n[hosts]\n" + all)
+                .find("hosts: link sensor uses transport = \"can\""),
+            std::string::npos);
+}
+
+TEST(DdsScenario, SecurityNeedsADdsLink) {
+  EXPECT_TRUE(with_links("[links.sensor]\ntransport = \"dds\"\n[dds]\nsecurity = true\n")
+                  .dds.security);
+  EXPECT_NE(error_of("[dds]\nsecurity = true\n")
+                .find("t.toml:11: dds.security: no link uses transport = \"dds\""),
+            std::string::npos)
+      << error_of("[dds]\nsecurity = true\n");
+  EXPECT_NE(error_of("[dds]\nsecurity = \"yes\"\n").find("dds.security: expected true or false"),
+            std::string::npos);
+  EXPECT_NE(error_of("[dds]\nsecure = true\n").find("unknown key 'dds.secure'"),
+            std::string::npos);
 }
