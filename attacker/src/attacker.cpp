@@ -29,7 +29,7 @@ Eigen::VectorXcd zero_direction(const StateSpace& d, Complex z) {
 }  // namespace
 
 Attacker::Attacker(const Scenario& s, const SystemDesign& d)
-    : s_(s), a_(s.attack.value()), op_(d.op), d_(d.discrete), Ts_(s.plant.Ts) {
+    : a_(s.attack.value()), op_(d.op), d_(d.discrete), Ts_(s.plant.Ts) {
   std::tie(first_, last_) = s.attack_window();
   const int n = d_.n(), m = d_.m(), p = d_.p();
   dy_ = Vector::Zero(p);
@@ -40,10 +40,10 @@ Attacker::Attacker(const Scenario& s, const SystemDesign& d)
 
   if (a_.kind == "stealthy" || a_.kind == "surge") {
     time_varying_ = s.estimator.gain == "time_varying";
-    shadow_.emplace(d_, s.estimator.W, s.estimator.V,
-                    time_varying_ ? LinearObserver::Gain::kTimeVarying
-                                  : LinearObserver::Gain::kFixed,
-                    d.observer, s.estimator.x0 - op_.x, d.P0);
+    shadow_.emplace(
+        d_, s.estimator.W, s.estimator.V,
+        time_varying_ ? LinearObserver::Gain::kTimeVarying : LinearObserver::Gain::kFixed,
+        d.observer, s.estimator.x0 - op_.x, d.P0);
     M_fixed_ = d.observer.M;
     V_ = s.estimator.V;
     push_ = a_.direction.normalized();

@@ -42,8 +42,7 @@ AttackerNode::AttackerNode(const transport::NodeContext& c)
     }
     tap.in->subscribe([this, &tap](const transport::WireSample& m) { on_sample(tap, m); });
   };
-  if (attacker_.position().sensor)
-    open(sensor_, s_.links.sensor, transport::SampleKind::kSensor);
+  if (attacker_.position().sensor) open(sensor_, s_.links.sensor, transport::SampleKind::kSensor);
   if (attacker_.position().actuation)
     open(actuation_, s_.links.actuation, transport::SampleKind::kActuation);
   node_.counters([this] {

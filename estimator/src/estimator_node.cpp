@@ -12,8 +12,8 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
       bus_(c.bus),
       estimator_(c.scenario, c.design),
       node_(transport::kEstimator, c.loop, c.bus),
-      sensor_channel_(transport::open_sample_channel(
-          c.scenario.links.sensor, transport::SampleKind::kSensor, c.channels())),
+      sensor_channel_(transport::open_sample_channel(c.scenario.links.sensor,
+                                                     transport::SampleKind::kSensor, c.channels())),
       estimate_channel_(transport::open_sample_channel(
           c.scenario.links.estimate, transport::SampleKind::kEstimate, c.channels())),
       // The commands as the controller sent them (before any attacker on the link).
@@ -35,13 +35,14 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
   });
   node_.counters([this] {
     const auto& e = estimator_.counters();
-    transport::Counters out{{"accepted", static_cast<std::int64_t>(e.accepted)},
-                            {"missing", static_cast<std::int64_t>(e.missing)},
-                            {"stale", static_cast<std::int64_t>(e.stale)},
-                            {"duplicate", static_cast<std::int64_t>(e.duplicate)},
-                            {"malformed", static_cast<std::int64_t>(e.malformed + sensor_channel_->rejected())},
-                            {"outside_run", static_cast<std::int64_t>(outside_run_)},
-                            {"decode_failures", transport::decode_failures(bus_)}};
+    transport::Counters out{
+        {"accepted", static_cast<std::int64_t>(e.accepted)},
+        {"missing", static_cast<std::int64_t>(e.missing)},
+        {"stale", static_cast<std::int64_t>(e.stale)},
+        {"duplicate", static_cast<std::int64_t>(e.duplicate)},
+        {"malformed", static_cast<std::int64_t>(e.malformed + sensor_channel_->rejected())},
+        {"outside_run", static_cast<std::int64_t>(outside_run_)},
+        {"decode_failures", transport::decode_failures(bus_)}};
     estimate_.append_counters(out);
     sensor_channel_->append_counters("rx.sensor.", out);  // the receiving end's own counts
     return out;
@@ -57,13 +58,12 @@ void EstimatorNode::on_sensor(const transport::WireSample& msg) {
   }
   // Frames that failed authentication on this link, and the plant's report of commands
   // that did (kFlagAuthFailure), feed the monitor's "auth" detector.
-  const bool secoc = s_.links.sensor.transport == "can" &&
-                     s_.links.sensor.can.protection == CanProtection::kSecoc;
+  const bool secoc =
+      s_.links.sensor.transport == "can" && s_.links.sensor.can.protection == CanProtection::kSecoc;
   for (; secoc && rejected_seen_ < sensor_channel_->rejected(); ++rejected_seen_)
     estimator_.on_auth_failure();
   if (msg.header.flags & kFlagAuthFailure) estimator_.on_auth_failure();
-  const auto est =
-      estimator_.on_measurement(msg.header, msg.a, msg.b, transport::monotonic_ns());
+  const auto est = estimator_.on_measurement(msg.header, msg.a, msg.b, transport::monotonic_ns());
   if (!est) return;
   last_accepted_ = est->header.k;
   const std::int64_t now = transport::monotonic_ns();
@@ -98,7 +98,8 @@ void EstimatorNode::on_tick() {
 }
 
 void EstimatorNode::on_actuation(const transport::WireSample& msg) {
-  estimator_.on_command(msg.header.k, msg.a);  // malformed ones never get here: the plant counts them
+  estimator_.on_command(msg.header.k,
+                        msg.a);  // malformed ones never get here: the plant counts them
 }
 
 }  // namespace ncs

@@ -82,7 +82,9 @@ void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Resul
   if (r.estimate_diverged)
     fmt::print(out, "  ESTIMATE DIVERGED ({})\n", r.estimate_diverged_reason);
   if (r.attacked) {
-    fmt::print(out, "  attack {} ({}) from {:g} s: max state deviation [{:.4g}], max estimation bias [{:.4g}]\n",
+    fmt::print(out,
+               "  attack {} ({}) from {:g} s: max state deviation [{:.4g}], max estimation bias "
+               "[{:.4g}]\n",
                s.attack->kind, s.attack->position, s.attack->start_s,
                fmt::join(r.max_state_deviation, ", "), fmt::join(r.max_estimation_bias, ", "));
   }

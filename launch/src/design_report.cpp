@@ -253,14 +253,16 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
   const auto attack = attack_design_json(s, d);
   if (!attack.is_null()) {
     o << fmt::format("\nattack {} ({}) on samples [{}, {})\n", attack["kind"].get<std::string>(),
-                     attack["position"].get<std::string>(), attack["first_sample"].get<std::uint64_t>(),
+                     attack["position"].get<std::string>(),
+                     attack["first_sample"].get<std::uint64_t>(),
                      attack["end_sample"].get<std::uint64_t>());
     if (attack.contains("zero")) {
       const auto z = *attacker_zero(s, d);
-      o << fmt::format("  along the invariant zero z = {:.6g}{:+.6g}i (|z| = {:.6g}: {}), input direction [{:.4g}]\n",
-                       z.real(), z.imag(), std::abs(z),
-                       std::abs(z) > 1.0 ? "grows with no output" : "decays",
-                       fmt::join(Attacker(s, d).zero_input_direction(), ", "));
+      o << fmt::format(
+          "  along the invariant zero z = {:.6g}{:+.6g}i (|z| = {:.6g}: {}), input direction "
+          "[{:.4g}]\n",
+          z.real(), z.imag(), std::abs(z), std::abs(z) > 1.0 ? "grows with no output" : "decays",
+          fmt::join(Attacker(s, d).zero_input_direction(), ", "));
     }
   }
   return o.str();

@@ -200,11 +200,11 @@ RunEvaluator::Result RunEvaluator::finish() const {
     if (e.false_alarms_calibrated) {
       const auto [lo, hi] = alarm_interval(d.name, d.monitored, *e.false_alarms_calibrated);
       if (d.alarms < lo || d.alarms > hi) {
-        r.failures.push_back(fmt::format(
-            "{}: {} false alarms in {} samples, outside the {:g} % interval [{}, {}] "
-            "of alpha = {:g}",
-            d.name, d.alarms, d.monitored, 100 * *e.false_alarms_calibrated, lo, hi,
-            s_.monitor.alpha));
+        r.failures.push_back(
+            fmt::format("{}: {} false alarms in {} samples, outside the {:g} % interval [{}, {}] "
+                        "of alpha = {:g}",
+                        d.name, d.alarms, d.monitored, 100 * *e.false_alarms_calibrated, lo, hi,
+                        s_.monitor.alpha));
       }
     }
   }
@@ -250,8 +250,8 @@ void RunEvaluator::check_attack(Result& r) const {
   for (const auto& name : e.not_detected) {
     const auto& d = find(name);
     if (d.window_alarms > 0) {
-      r.failures.push_back(fmt::format("{} alarmed {} times inside the attack window, expected none",
-                                       name, d.window_alarms));
+      r.failures.push_back(fmt::format(
+          "{} alarmed {} times inside the attack window, expected none", name, d.window_alarms));
     }
   }
   const double confidence = e.false_alarms_calibrated.value_or(0.99);
@@ -260,16 +260,16 @@ void RunEvaluator::check_attack(Result& r) const {
     const auto hi = alarm_interval(name, d.window_monitored, confidence).second;
     if (d.window_alarms > hi) {
       r.failures.push_back(fmt::format(
-          "{}: {} alarms in {} attacked samples, above the {:g} % bound {} of alpha = {:g}",
-          name, d.window_alarms, d.window_monitored, 100 * confidence, hi, s_.monitor.alpha));
+          "{}: {} alarms in {} attacked samples, above the {:g} % bound {} of alpha = {:g}", name,
+          d.window_alarms, d.window_monitored, 100 * confidence, hi, s_.monitor.alpha));
     }
   }
   const auto& names = s_.model->state_names();
   for (Eigen::Index i = 0; i < e.min_state_deviation.size(); ++i) {
     if (!(r.max_state_deviation(i) >= e.min_state_deviation(i))) {
-      r.failures.push_back(fmt::format("the attack moved {} by at most {:.4g} < min_state_deviation {:.4g}",
-                                       names[static_cast<std::size_t>(i)], r.max_state_deviation(i),
-                                       e.min_state_deviation(i)));
+      r.failures.push_back(fmt::format(
+          "the attack moved {} by at most {:.4g} < min_state_deviation {:.4g}",
+          names[static_cast<std::size_t>(i)], r.max_state_deviation(i), e.min_state_deviation(i)));
     }
   }
   for (Eigen::Index i = 0; i < e.max_state_deviation.size(); ++i) {

@@ -25,8 +25,7 @@ constexpr double kCostRunLengthFactor = 20.0;
 
 std::string vec_text(const Vector& v) {
   std::string out = "[";
-  for (Eigen::Index i = 0; i < v.size(); ++i)
-    out += fmt::format("{}{:.3g}", i ? ", " : "", v(i));
+  for (Eigen::Index i = 0; i < v.size(); ++i) out += fmt::format("{}{:.3g}", i ? ", " : "", v(i));
   return out + "]";
 }
 
@@ -107,8 +106,9 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
       Scenario without = with;
       without.controller.watermark_sigma = 0.0;
       const double measured = simulate_once(with).cost - simulate_once(without).cost;
-      const double theory = watermark_cost_increase(design_system(with), with.controller.Q,
-                                                    with.controller.R, with.controller.watermark_sigma);
+      const double theory =
+          watermark_cost_increase(design_system(with), with.controller.Q, with.controller.R,
+                                  with.controller.watermark_sigma);
       costs << fmt::format("| {} | {:g} | {:g} s | {:.4g} | {:.4g} | {:+.1f} % |\n", s.name,
                            s.controller.watermark_sigma, with.duration_s, measured, theory,
                            100.0 * (measured - theory) / theory);
@@ -156,7 +156,7 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
           "window (α = 0.01: about 1 alarm per 100 samples) has not seen the attack; its first "
           "alarm is a false one.\n\n"
        << "| scenario | factor | per detector: delay (alarms / samples in the window) | max "
-        "estimation error |\n"
+          "estimation error |\n"
        << "|---|---|---|---|\n"
        << sweeps.str();
   }

@@ -87,8 +87,10 @@ std::string manual_host_commands(const Scenario& scenario, const std::string& sc
     }
   }
   out += fmt::format(
-      "LCM with ttl=1 reaches hosts on one subnet (one router hop is ttl=2); the processes "
-      "become READY and wait for START on {}, which the coordinating launcher publishes.\n",
+      "LCM with ttl=1 reaches hosts on one subnet (one router hop is ttl=2). The processes "
+      "become READY and wait for START on {} from a launcher that starts nothing and "
+      "coordinates, records and scores them (run_processes with RunOptions::spawn_processes "
+      "= false), on a host of the same subnet.\n",
       transport::kControlChannel);
   if (any_dds)
     out +=
@@ -138,6 +140,7 @@ struct Child {
   FileDescriptor pidfd, out, err;
   std::string out_buf, err_buf;
   bool spawned = false;  // exec succeeded
+  bool external = false;  // started by someone else (spawn_processes off): heard, not owned
   bool exited = false;   // collected by waitpid, or never started
   int status = 0;
   std::int8_t state = -1;  // last heartbeat state, -1: none yet
@@ -196,6 +199,7 @@ class Launcher {
   }
 
   RunResult run();
+  RunResult coordinate();
 
  private:
   enum class Phase { kWaitingReady, kStarting, kRunning, kStopping, kFinished };
@@ -265,6 +269,7 @@ class Launcher {
   transport::TimerId start_timer_ = 0, stop_timer_ = 0, progress_timer_ = 0;
   std::vector<transport::TimerId> phase_timers_;
   std::uint64_t signals_ = 0;
+  std::uint64_t stops_sent_ = 0;
   bool progress_shown_ = false;
   bool reached_running_ = false;  // every process acknowledged START
 
@@ -505,6 +510,8 @@ void Launcher::on_heartbeat(const heartbeat_t& hb) {
   if (hb.state >= heartbeat_t::READY) c->ready = true;
   if (hb.state >= heartbeat_t::RUNNING && t0_ns_) c->running = true;
   if (hb.state == heartbeat_t::DONE) c->done = true;
+  // A process we did not start has left once it says DONE after our STOP.
+  if (c->external && hb.state == heartbeat_t::DONE && stops_sent_ > 0) c->exited = true;
 
   if (phase_ == Phase::kWaitingReady && all(&Child::ready)) all_ready();
   if (phase_ == Phase::kStarting && all(&Child::running)) {
@@ -531,6 +538,7 @@ void Launcher::publish_control(std::int8_t command) {
   msg.command = command;
   msg.t0_ns = t0_ns_.value_or(0);
   bus_->publish(transport::kControlChannel, msg);
+  if (command == control_t::STOP) ++stops_sent_;
 }
 
 void Launcher::all_ready() {
@@ -607,6 +615,11 @@ void Launcher::begin_stop() {
   }));
   phase_timers_.push_back(loop_.add_timer_at(term_at + opt_.term_grace_ns, [this] {
     for (auto& c : children_) {
+      if (c.external && !c.exited) {  // not ours to signal: stop waiting for it
+        fail(fmt::format("{} sent no DONE heartbeat within {:g} s of STOP", c.name,
+                         static_cast<double>(opt_.stop_grace_ns + opt_.term_grace_ns) * 1e-9));
+        c.exited = true;
+      }
       if (c.pid <= 0) continue;
       fail(fmt::format("{} ignored SIGTERM for {:g} s, sending SIGKILL", c.name,
                        static_cast<double>(opt_.term_grace_ns) * 1e-9));
@@ -866,7 +879,7 @@ void Launcher::finish() {
     j["signal"] = c.spawned && c.exited && WIFSIGNALED(c.status)
                       ? nlohmann::json(WTERMSIG(c.status))
                       : nlohmann::json();
-    j["started"] = c.spawned;
+    j["started"] = c.spawned || (c.external && c.ready);
     j["done"] = c.done;
     j["counters"] = c.counters;
     result_.processes[c.name] = std::move(j);
@@ -877,6 +890,7 @@ void Launcher::finish() {
 
 RunResult Launcher::run() {
   wall_start_ns_ = monotonic_ns();
+  if (!opt_.spawn_processes) return coordinate();
   // Nothing starts unless every executable is there.
   std::vector<std::string> absent;
   for (const auto& c : children_)
@@ -925,6 +939,27 @@ RunResult Launcher::run() {
     }
     throw;
   }
+  finish();
+  result_.wall_time_s = static_cast<double>(monotonic_ns() - wall_start_ns_) * 1e-9;
+  return std::move(result_);
+}
+
+// spawn_processes off: the processes were started by hand (on their hosts); the launcher
+// only runs the handshake, records and scores.
+RunResult Launcher::coordinate() {
+  for (auto& c : children_) c.external = true;
+  bus_ = std::make_unique<transport::LcmBus>(url_);
+  bus_->attach(loop_);
+  subscribe();
+  fmt::print(err_, "ncs run: waiting for {} to report READY on {}\n", missing(&Child::ready),
+             url_);
+  phase_timers_.push_back(loop_.add_timer_at(wall_start_ns_ + opt_.ready_timeout_ns, [this] {
+    if (phase_ != Phase::kWaitingReady) return;
+    fail(fmt::format("no READY heartbeat within {:g} s from: {}",
+                     static_cast<double>(opt_.ready_timeout_ns) * 1e-9, missing(&Child::ready)));
+    begin_stop();
+  }));
+  loop_.run();
   finish();
   result_.wall_time_s = static_cast<double>(monotonic_ns() - wall_start_ns_) * 1e-9;
   return std::move(result_);

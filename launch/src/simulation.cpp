@@ -241,13 +241,19 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
         ++attack_counters.spoofed;
         if (sensor) {
           // The spoof races ahead of the genuine sample, which then arrives as a duplicate.
-          if (authentic) receive(spoof); else rejected();
+          if (authentic)
+            receive(spoof);
+          else
+            rejected();
           return receive(msg);
         }
         // A command the plant takes as the newest one: the genuine k + 1 will be stale.
         receive(msg);
         spoof.header.k += 1;
-        if (authentic) receive(spoof); else rejected();
+        if (authentic)
+          receive(spoof);
+        else
+          rejected();
         return;
     }
   };

@@ -41,7 +41,8 @@ TEST(Experiments, AnAttackerTunedAgainstCusumAchievesLessThanOneTunedAgainstChi2
   // Experiment 2: both stay silent for the detector they know (their [expect] blocks);
   // CUSUM's budget per sample is smaller once its statistic is full, so the estimate
   // moves less along the attacked direction (tank 1).
-  const auto chi2 = ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_stealthy_chi2.toml"));
+  const auto chi2 =
+      ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_stealthy_chi2.toml"));
   const auto cusum =
       ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_stealthy_cusum.toml"));
   const auto a = sim(chi2), b = sim(cusum);
@@ -56,7 +57,8 @@ TEST(Experiments, AnAttackerTunedAgainstCusumAchievesLessThanOneTunedAgainstChi2
 TEST(Experiments, ZeroDynamicsRunAwayOnPplusAndDecayOnPminus) {
   // Experiment 4: the same construction, the same magnitude: on P+ the zero is outside the
   // unit circle and the lower tanks leave their levels by centimetres; on P− it decays.
-  const auto plus = sim(ncs::load_scenario_file(source("scenarios/attacks/qt_pplus_zero_dynamics.toml")));
+  const auto plus =
+      sim(ncs::load_scenario_file(source("scenarios/attacks/qt_pplus_zero_dynamics.toml")));
   const auto minus =
       sim(ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_zero_dynamics.toml")));
   EXPECT_GT(plus.max_state_deviation.maxCoeff(), 10.0 * minus.max_state_deviation.maxCoeff());

@@ -23,7 +23,8 @@ name = "t"
 duration_s = 200.0
 [plant]
 model = "quadruple_tank"
-setting = ")" + setting + R"("
+setting = ")" +
+         setting + R"("
 Ts = 1.0
 integrator = "exact"
 W = [1e-4, 1e-4, 1e-4, 1e-4]
@@ -31,13 +32,15 @@ V = [1e-4, 1e-4]
 [controller]
 Q = [1.0, 1.0, 0.1, 0.1]
 R = [1.0, 1.0]
-)" + extra + "\n[attack]\n" + attack;
+)" + extra +
+         "\n[attack]\n" + attack;
 }
 
 struct Designed {
   Scenario s;
   SystemDesign d;
-  explicit Designed(const std::string& text) : s(load_scenario_string(text, "a.toml")), d(design_system(s)) {}
+  explicit Designed(const std::string& text)
+      : s(load_scenario_string(text, "a.toml")), d(design_system(s)) {}
 };
 
 SampleHeader at(std::uint64_t k) {
@@ -48,7 +51,8 @@ SampleHeader at(std::uint64_t k) {
 }
 
 TEST(Attacker, BiasRampsInThenHoldsOnlyInsideTheWindow) {
-  Designed t(tank("P-", "kind = \"bias\"\nstart_s = 10\nduration_s = 20\nbias = [0.2, 0.0]\nramp_in_s = 4"));
+  Designed t(tank(
+      "P-", "kind = \"bias\"\nstart_s = 10\nduration_s = 20\nbias = [0.2, 0.0]\nramp_in_s = 4"));
   Attacker a(t.s, t.d);
   EXPECT_TRUE(a.position().sensor);
   EXPECT_FALSE(a.position().actuation);
@@ -73,7 +77,8 @@ TEST(Attacker, ReplayPlaysTheRecordedWindowInALoop) {
     Vector y = Vector::Constant(2, static_cast<double>(k));
     a.on_sensor(at(k), y, u);
     // Samples 6..9 are recorded and replayed as 6, 7, 8, 9, 6, 7, ...
-    const double expected = k < 10 ? static_cast<double>(k) : 6.0 + static_cast<double>((k - 10) % 4);
+    const double expected =
+        k < 10 ? static_cast<double>(k) : 6.0 + static_cast<double>((k - 10) % 4);
     EXPECT_EQ(y(0), expected) << k;
   }
 }
@@ -81,8 +86,10 @@ TEST(Attacker, ReplayPlaysTheRecordedWindowInALoop) {
 TEST(Attacker, StealthyHoldsChiSquareAtItsMarginWithTheEstimatorItMirrors) {
   // The attacker's copy and the real estimator see the same samples: the real z_k must be
   // margin·τ at every attacked sample, never above τ.
-  Designed t(tank("P-", "kind = \"stealthy\"\nstart_s = 5\nduration_s = 30\n"
-                     "direction = [1.0, 0.0, 0.0, 0.0]\nmargin = 0.9\nknows = { detector = \"chi2\" }"));
+  Designed t(
+      tank("P-",
+           "kind = \"stealthy\"\nstart_s = 5\nduration_s = 30\n"
+           "direction = [1.0, 0.0, 0.0, 0.0]\nmargin = 0.9\nknows = { detector = \"chi2\" }"));
   Attacker a(t.s, t.d);
   Estimator real(t.s, t.d);
   const double tau = chi_square_threshold(2, t.s.monitor.alpha);
@@ -103,7 +110,7 @@ TEST(Attacker, ZeroDynamicsInputLeavesTheOutputAtZeroFromTheMatchingState) {
   // From x₀ = the zero's state direction, u_j = z^j u₀ keeps C x_j = 0 exactly: the
   // injection the attacker computes is that input sequence.
   Designed t(tank("P+", "kind = \"zero_dynamics\"\nstart_s = 0\nmagnitude = 1.0",
-               "[estimator]\ninput = \"commanded\""));
+                  "[estimator]\ninput = \"commanded\""));
   Attacker a(t.s, t.d);
   ASSERT_TRUE(a.zero());
   const Complex z = *a.zero();
@@ -168,9 +175,10 @@ TEST(Attacker, DosDropsAndDelayHoldsOnlyTheirLink) {
 }
 
 TEST(Attacker, InjectorsSpoofAndSecocWithoutKeysRejectsTheirFrames) {
-  Designed t(tank("P+", "kind = \"zero_dynamics\"\nposition = \"inject\"\nstart_s = 0\nmagnitude = 0.1",
-               "[links.actuation]\ntransport = \"can\"\nprotection = \"secoc\"\nkey_file = \"" +
-                   std::string(NCS_SOURCE_DIR) + "/scenarios/keys/demo.key\""));
+  Designed t(tank("P+",
+                  "kind = \"zero_dynamics\"\nposition = \"inject\"\nstart_s = 0\nmagnitude = 0.1",
+                  "[links.actuation]\ntransport = \"can\"\nprotection = \"secoc\"\nkey_file = \"" +
+                      std::string(NCS_SOURCE_DIR) + "/scenarios/keys/demo.key\""));
   Attacker a(t.s, t.d);
   Vector u = Vector::Zero(2);
   const auto v = a.on_actuation(at(4), u);
@@ -190,8 +198,10 @@ TEST(AttackScenario, RefusesAttacksItsKnowledgeCannotSupport) {
       EXPECT_NE(std::string(e.what()).find("a.toml:"), std::string::npos) << e.what();
     }
   };
-  refused("kind = \"stealthy\"\ndirection = [1, 0, 0, 0]\nknows = { kalman_gain = false, detector = \"chi2\" }",
-          "knows.kalman_gain");
+  refused(
+      "kind = \"stealthy\"\ndirection = [1, 0, 0, 0]\nknows = { kalman_gain = false, detector = "
+      "\"chi2\" }",
+      "knows.kalman_gain");
   refused("kind = \"stealthy\"\ndirection = [1, 0, 0, 0]", "knows.detector");
   refused("kind = \"stealthy\"\nknows = { detector = \"chi2\" }", "direction");
   refused("kind = \"zero_dynamics\"\nposition = \"mitm\"\nmagnitude = 1", "actuation link");

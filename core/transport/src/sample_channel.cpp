@@ -8,7 +8,7 @@
 #include <stdexcept>
 
 #include "ncs/can/can_sample_channel.hpp"  // transport "can"
-#include "ncs/dds/sample_channel.hpp"  // transport "dds"
+#include "ncs/dds/sample_channel.hpp"      // transport "dds"
 #include "ncs/transport/lcm_bus.hpp"
 
 namespace ncs::transport {
@@ -106,9 +106,8 @@ std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, Sampl
     // The channel override names the DDS topic (the attacker's man-in-the-middle position).
     return dds::open_dds_sample_channel(link, kind, shape, ctx.loop, channel_override);
   }
-  throw std::runtime_error(
-      fmt::format("link {}: transport \"{}\" is not available in this build", link.name,
-                  link.transport));
+  throw std::runtime_error(fmt::format("link {}: transport \"{}\" is not available in this build",
+                                       link.name, link.transport));
 }
 
 void wait_for_links(std::int64_t timeout_ns) { dds::wait_for_discovery(timeout_ns); }

@@ -67,7 +67,6 @@ class Attacker {
   double allowed_statistic() const;
   void shadow_correct(const Vector& y);
 
-  const Scenario& s_;
   AttackConfig a_;
   OperatingPoint op_;
   StateSpace d_;

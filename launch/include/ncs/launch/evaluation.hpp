@@ -60,8 +60,7 @@ class RunEvaluator {
   /// [lo, hi] alarm counts a calibrated detector may show in n samples at `confidence`:
   /// binomial for independent alarms, widened by the detector's alarm dispersion where its
   /// alarms cluster (windows), and [0, binomial hi] for detectors with fixed limits.
-  std::pair<std::uint64_t, std::uint64_t> alarm_interval(const std::string& name,
-                                                         std::uint64_t n,
+  std::pair<std::uint64_t, std::uint64_t> alarm_interval(const std::string& name, std::uint64_t n,
                                                          double confidence) const;
   const Scenario& s_;
   Estimator probe_;  // the run's detectors as configured: their calibration facts

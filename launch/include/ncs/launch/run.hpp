@@ -61,6 +61,11 @@ struct RunOptions {
   std::int64_t term_grace_ns = 1'000'000'000;  ///< after SIGTERM, before SIGKILL
   bool progress = true;                        ///< live progress line on `err`
   bool progress_in_place = false;              ///< err is a terminal: rewrite the line with '\r'
+  /// false: start nothing and coordinate processes started by hand (manual_host_commands):
+  /// wait for their READY, START them, record and score; [hosts] and the PKI are then the
+  /// user's (give the launcher NCS_DDS_INTERFACE, and NCS_DDS_SECURITY_DIR with
+  /// NCS_DDS_IDENTITY=launcher for a secured scenario). kill_at is ignored.
+  bool spawn_processes = true;
   /// Fault injection: SIGKILL process `first` at run time `second` [s] after t0.
   std::vector<std::pair<std::string, double>> kill_at;
 };
