@@ -109,7 +109,8 @@ void expect_attacked_loop_accounted_for(const RunOutcome& r) {
   EXPECT_EQ(accepted + counter(j, "estimator", "missing"), sent);
   EXPECT_LE(accepted, forwarded);
   EXPECT_EQ(counter(j, "estimator", "link.estimate.sent"), accepted);
-  EXPECT_LE(counter(j, "controller", "estimates"), counter(j, "estimator", "link.estimate.delivered"));
+  EXPECT_LE(counter(j, "controller", "estimates"),
+            counter(j, "estimator", "link.estimate.delivered"));
   EXPECT_LE(counter(j, "plant", "commands_applied") + counter(j, "plant", "commands_stale"),
             counter(j, "controller", "link.actuation.delivered"));
   // The launcher, on the bridge, hears what reaches the estimator's host: the attacker's
@@ -151,15 +152,16 @@ TEST_F(HostsRunTest, LcmWithTtl0StaysOnEachHostSoTheRunNeverStarts) {
                            {"--lcm-url", "udpm://239.255.76.67:7667?ttl=0"});
   EXPECT_EQ(r.exit_code, kExitRuntimeError);
   EXPECT_FALSE(r.summary.contains("processes"));
-  EXPECT_TRUE(has(r.stderr_text, "no READY heartbeat within 10 s from: plant, estimator, "
-                                 "controller, attacker"))
+  EXPECT_TRUE(has(r.stderr_text,
+                  "no READY heartbeat within 10 s from: plant, estimator, "
+                  "controller, attacker"))
       << r.stderr_text;
 }
 
 TEST_F(HostsRunTest, WithoutTheHostsItRefusesAndSaysHowToStartEachProcessByHand) {
   // No `ip` on PATH: the hosts cannot be built, as without root and user namespaces.
-  const RunOutcome r = run("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml", "manual", {},
-                           {"PATH=/nonexistent"});
+  const RunOutcome r =
+      run("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml", "manual", {}, {"PATH=/nonexistent"});
   EXPECT_EQ(r.exit_code, kExitRuntimeError);
   EXPECT_FALSE(r.summary.contains("processes"));
   const std::string& e = r.stderr_text;
@@ -180,9 +182,9 @@ TEST_F(HostsRunTest, WithoutTheHostsItRefusesAndSaysHowToStartEachProcessByHand)
                              " --scenario '" + scenario + "' --lcm-url " + url;
     const auto at = e.find(line);
     EXPECT_NE(at, std::string::npos) << line << "\n" << e;
-    const auto host_of = std::string(process) == "plant"    ? field
+    const auto host_of = std::string(process) == "plant"      ? field
                          : std::string(process) == "attacker" ? gateway
-                                                               : control;
+                                                              : control;
     EXPECT_GT(at, host_of) << process;
   }
   EXPECT_TRUE(has(e, "NCS_DDS_PEERS")) << e;
@@ -197,8 +199,8 @@ TEST_F(HostsRunTest, SecuredDdsLoopRunsWithAnIdentityPerProcess) {
   EXPECT_TRUE(j["stable"].get<bool>());
   EXPECT_TRUE(j["expect"]["passed"].get<bool>()) << j["expect"].dump();
   EXPECT_TRUE(has(r.stderr_text, "DDS Security on, throw-away PKI in")) << r.stderr_text;
-  const fs::path pki = fs::temp_directory_path() /
-                       ("ncs-hosts-secure-" + std::to_string(::getpid())) / "pki";
+  const fs::path pki =
+      fs::temp_directory_path() / ("ncs-hosts-secure-" + std::to_string(::getpid())) / "pki";
   for (const char* name : {"plant", "estimator", "controller", "launcher"})
     for (const char* file : {"_cert.pem", "_key.pem", "_permissions.p7s"})
       EXPECT_TRUE(fs::exists(pki / (std::string(name) + file))) << name << file;
