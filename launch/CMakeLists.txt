@@ -11,7 +11,7 @@ add_library(ncs::launch ALIAS ncs_launch)
 target_include_directories(ncs_launch PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_launch
   PUBLIC ncs::core ncs::plant ncs::estimator ncs::controller ncs::attacker nlohmann_json::nlohmann_json
-  PRIVATE ncs::transport ncs::dds ncs::warnings fmt::fmt Boost::headers)
+  PRIVATE ncs::links ncs::vcan ncs::warnings fmt::fmt Boost::headers)
 
 add_executable(ncs src/main.cpp)
 target_link_libraries(ncs PRIVATE ncs::launch ncs::warnings CLI11::CLI11)

@@ -7,12 +7,14 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <optional>
 
 #include "ncs/core/slicot.hpp"
 #include "ncs/launch/design_report.hpp"
 #include "ncs/launch/run.hpp"
 #include "ncs/launch/simulation.hpp"
+#include "ncs/launch/vcan.hpp"
 
 namespace ncs {
 
@@ -163,6 +165,12 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
     // Before any LCM instance, thread or child: the children inherit the namespace.
     const NetworkIsolation isolation = isolate_network();
     fmt::print(err, "ncs run: network isolation: {}\n", describe(isolation));
+    // CAN links need their virtual buses inside that namespace (vcan_up leaves one that
+    // is already up alone); FD if any link on the bus is FD.
+    std::map<std::string, bool> buses;
+    for (const LinkConfig* link : {&s.links.sensor, &s.links.estimate, &s.links.actuation})
+      if (link->transport == "can") buses[link->can.iface] = buses[link->can.iface] || link->can.fd;
+    for (const auto& [iface, fd] : buses) vcan_up(iface, fd);
 
     const std::string dir = cmd.out_dir.empty() ? "runs/" + s.name : cmd.out_dir;
     fs::create_directories(dir);
@@ -191,11 +199,14 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
       const std::string name = k.substr(0, at);
       char* end = nullptr;
       const double t = at == std::string::npos ? -1.0 : std::strtod(k.c_str() + at + 1, &end);
-      if (!(name == "plant" || name == "estimator" || name == "controller") || !(t >= 0.0) ||
+      if (!(name == "plant" || name == "estimator" || name == "controller" ||
+            (name == "attacker" && s.attack)) ||
+          !(t >= 0.0) ||
           end == nullptr || *end != '\0') {
         fmt::print(
             err,
-            "ncs run: --kill wants PROCESS@SECONDS (plant, estimator or controller), got '{}'\n",
+            "ncs run: --kill wants PROCESS@SECONDS (plant, estimator, controller or, with an "
+            "[attack], attacker), got '{}'\n",
             k);
         return kExitBadInput;
       }

@@ -34,7 +34,7 @@ extern char** environ;
 
 #include "ncs/dds/config.hpp"
 #include "ncs/dds/hosts.hpp"
-#include "ncs/dds/lcm_mirror.hpp"
+#include "ncs/transport/sample_channel.hpp"
 #include "ncs/dds/security.hpp"
 #include "ncs/estimator/estimator.hpp"
 #include "ncs/launch/simulation.hpp"
@@ -280,7 +280,10 @@ class Launcher {
   std::uint64_t attack_messages_ = 0;  // attack_t ground truth heard from ncs-attacker
   std::unique_ptr<dds::HostNetwork> hosts_;  // [hosts]: one network namespace per host
   std::string pki_dir_;                       // [dds] security: the run's throw-away PKI
-  std::vector<std::unique_ptr<dds::DdsSampleChannel>> dds_mirrors_;
+  std::vector<std::unique_ptr<transport::SampleChannel>> mirrors_;  // links not on LCM
+  // Samples heard per link (sensor, estimate, actuation); a CAN sample has no send time,
+  // so these are not the latency recorders' counts.
+  std::array<std::uint64_t, 3> heard_{};
   LatencyRecorder sensor_latency_, estimate_latency_, actuation_latency_, end_to_end_;
   std::optional<std::uint64_t> last_actuation_k_;
   std::int64_t eventnum_ = 0;
@@ -685,9 +688,9 @@ void Launcher::subscribe() {
     if (all == nullptr) throw std::runtime_error("LCM: cannot subscribe to every channel");
     all->setQueueCapacity(transport::LcmBus::kSubscriptionQueueCapacity);
   }
-  // DDS links are heard through mirrors onto the launcher's LCM bus, so the one scoring
-  // path below serves every transport.
-  dds_mirrors_ = dds::mirror_dds_links_to_lcm(s_, loop_, bus);
+  // CAN and DDS links are heard through mirrors onto the launcher's LCM bus, so the one
+  // scoring path below serves every transport.
+  mirrors_ = transport::mirror_links_to_lcm({s_, loop_, bus});
   const int n = s_.model->n(), m = s_.model->m(), p = s_.model->p();
   auto slot = [this](std::int64_t k) -> SampleData* {
     if (k < 0 || static_cast<std::uint64_t>(k) > N_) {
@@ -736,7 +739,8 @@ void Launcher::subscribe() {
                             });
   bus.subscribe<sensor_t>(s_.links.sensor.channel,
                           [this, slot, p](const sensor_t& msg, const lcm::ReceiveBuffer&) {
-                            sensor_latency_.add(monotonic_ns() - msg.sent_ns);
+                            ++heard_[0];
+                            if (msg.sent_ns > 0) sensor_latency_.add(monotonic_ns() - msg.sent_ns);
                             SampleData* d = slot(msg.k);
                             if (d == nullptr || d->measured) return;
                             if (msg.y.size() != static_cast<std::size_t>(p)) return;
@@ -745,7 +749,8 @@ void Launcher::subscribe() {
                           });
   bus.subscribe<estimate_t>(s_.links.estimate.channel,
                             [this, slot, n](const estimate_t& msg, const lcm::ReceiveBuffer&) {
-                              estimate_latency_.add(monotonic_ns() - msg.sent_ns);
+                              ++heard_[1];
+                              if (msg.sent_ns > 0) estimate_latency_.add(monotonic_ns() - msg.sent_ns);
                               SampleData* d = slot(msg.k);
                               if (d == nullptr || d->estimated) return;
                               if (msg.x_hat.size() != static_cast<std::size_t>(n)) return;
@@ -755,7 +760,8 @@ void Launcher::subscribe() {
   bus.subscribe<actuation_t>(
       s_.links.actuation.channel, [this](const actuation_t& msg, const lcm::ReceiveBuffer&) {
         const std::int64_t now = monotonic_ns();
-        actuation_latency_.add(now - msg.sent_ns);
+        ++heard_[2];
+        if (msg.sent_ns > 0) actuation_latency_.add(now - msg.sent_ns);
         // The plant applies only a command newer than the last one (no duplicates, no stale).
         if (t0_ns_ && msg.k >= 0 &&
             (!last_actuation_k_ || static_cast<std::uint64_t>(msg.k) > *last_actuation_k_)) {
@@ -833,7 +839,8 @@ void Launcher::finish() {
     }
     return 0;
   };
-  auto link = [&](const char* process, const char* name, const LatencyRecorder& latency) {
+  auto link = [&](const char* process, const char* name, const LatencyRecorder& latency,
+                  std::uint64_t heard) {
     const std::string prefix = fmt::format("link.{}.", name);
     LinkCounters lc;
     lc.sent = counter(process, prefix + "sent");
@@ -843,12 +850,14 @@ void Launcher::finish() {
     lc.reordered = counter(process, prefix + "reordered");
     lc.late = counter(process, prefix + "late");
     auto j = link_json(lc, latency);
-    j["received_by_launcher"] = latency.count();  // what the launcher itself heard
+    j["received_by_launcher"] = heard;  // what the launcher itself heard
     return j;
   };
-  result_.links = {{"sensor", link(transport::kPlant, "sensor", sensor_latency_)},
-                   {"estimate", link(transport::kEstimator, "estimate", estimate_latency_)},
-                   {"actuation", link(transport::kController, "actuation", actuation_latency_)}};
+  result_.links = {{"sensor", link(transport::kPlant, "sensor", sensor_latency_, heard_[0])},
+                   {"estimate",
+                    link(transport::kEstimator, "estimate", estimate_latency_, heard_[1])},
+                   {"actuation",
+                    link(transport::kController, "actuation", actuation_latency_, heard_[2])}};
   result_.end_to_end_latency_us = end_to_end_.summary_us();
   result_.deadline_misses = counter(transport::kPlant, "deadline_misses");
   result_.counters = {{"estimator",

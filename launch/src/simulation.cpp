@@ -205,8 +205,9 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
     pool[slot] = msg;
     queue.push(Event{at, seq++, hop, slot});
   };
-  Payload spoof;
   // The attacker's side of a link: returns after handing the sample (or not) onwards.
+  // Deliveries nest (a sample can cause the next hop at once), so the altered copy is
+  // local to each interception.
   auto intercept = [&](Payload& msg, std::int64_t t, bool sensor) {
     const LinkConfig& link = sensor ? s.links.sensor : s.links.actuation;
     auto receive = [&](const Payload& sample) {
@@ -222,7 +223,7 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
         plant_flags |= kFlagAuthFailure;
       }
     };
-    spoof = msg;
+    Payload spoof = msg;
     const AttackVerdict v = sensor ? attacker->on_sensor(spoof.header, spoof.a, spoof.b)
                                    : attacker->on_actuation(spoof.header, spoof.a);
     const bool authentic = !v.tampered || attacker->authenticates_on(link);

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "ncs/can/can_sample_channel.hpp"  // transport "can"
+#include "ncs/dds/lcm_mirror.hpp"
 #include "ncs/dds/sample_channel.hpp"      // transport "dds"
 #include "ncs/transport/lcm_bus.hpp"
 
@@ -108,6 +109,26 @@ std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, Sampl
   }
   throw std::runtime_error(fmt::format("link {}: transport \"{}\" is not available in this build",
                                        link.name, link.transport));
+}
+
+std::vector<std::unique_ptr<SampleChannel>> mirror_links_to_lcm(const ChannelContext& ctx) {
+  std::vector<std::unique_ptr<SampleChannel>> out;
+  // DDS keeps a deep reader history for its mirror (keep-last-1 would skip samples).
+  for (auto& m : dds::mirror_dds_links_to_lcm(ctx.scenario, ctx.loop, ctx.bus))
+    out.push_back(std::move(m));
+  const auto& model = *ctx.scenario.model;
+  const SampleShape shape{model.n(), model.m(), model.p()};
+  const auto& links = ctx.scenario.links;
+  for (const auto& [link, kind] :
+       {std::pair{&links.sensor, SampleKind::kSensor}, std::pair{&links.estimate, SampleKind::kEstimate},
+        std::pair{&links.actuation, SampleKind::kActuation}}) {
+    if (link->transport == "lcm" || link->transport == "dds") continue;
+    auto rx = open_sample_channel(*link, kind, ctx);
+    auto lcm = std::make_shared<LcmSampleChannel>(ctx.bus, link->channel, kind, shape);
+    rx->subscribe([lcm](const WireSample& sample) { lcm->send(sample); });
+    out.push_back(std::move(rx));
+  }
+  return out;
 }
 
 void wait_for_links(std::int64_t timeout_ns) { dds::wait_for_discovery(timeout_ns); }

@@ -73,6 +73,13 @@ std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, Sampl
 /// std::runtime_error naming the links still without a peer.
 void wait_for_links(std::int64_t timeout_ns);
 
+/// The launcher's view of links that are not LCM: for each, a receiving channel whose
+/// samples are republished on the link's LCM channel over ctx.bus, so the launcher's LCM
+/// subscriptions (scoring, latency, event log) see every link alike. Keep the result
+/// alive for the run. A transport that carries no send time (CAN) republishes sent_ns = 0,
+/// which the launcher leaves out of its latency figures.
+std::vector<std::unique_ptr<SampleChannel>> mirror_links_to_lcm(const ChannelContext& ctx);
+
 /// How long a process waits for its links' peers at start-up [ns].
 inline constexpr std::int64_t kDiscoveryTimeoutNs = 10'000'000'000;
 
