@@ -116,9 +116,12 @@ TEST_F(DdsRunTest, CartPoleOverDdsStaysUprightAndEverySampleIsAccountedFor) {
 
 TEST_F(DdsRunTest, LcmAndDdsGiveTheSameCostAndEstimationError) {
   // Same scenario, same seed: only the transport differs. Real-time runs differ by the
-  // samples that scheduling drops, so agreement is within 10 %, not exact.
+  // samples that scheduling drops, so agreement is within 10 %, not exact. The DDS links keep
+  // 8 samples, as LCM queues: with keep-last-1 a loaded machine (load 3-4 on the 2-core VM)
+  // made the estimator skip enough samples to raise the cost by 15 %, a property of the QoS
+  // (see the first test), not of the transport.
   const RunOutcome lcm_run = run("scenarios/cart_pole.toml", "lcm");
-  const RunOutcome dds_run = run("tests/dds/scenarios/cart_pole_dds.toml", "dds");
+  const RunOutcome dds_run = run("tests/dds/scenarios/cart_pole_dds_queued.toml", "dds");
   const json& lcm = lcm_run.summary;
   const json& dds = dds_run.summary;
   EXPECT_EQ(lcm_run.exit_code, 0);
