@@ -57,14 +57,16 @@ add_dependencies(test_nodes ncs-estimator)
 gtest_discover_tests(test_nodes PROPERTIES LABELS lcm DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
-# `ncs run` end to end (real time): each test is one launcher run.
+# `ncs run` end to end (real time): each test is one launcher run. Real-time tests run
+# alone (RUN_SERIAL): under ctest -j, a VM or a build beside them starves the loop's
+# deadlines on a 2-core machine, and a test of timing must not measure its neighbours.
 add_executable(read_log lcm/read_log.c)
 target_link_libraries(read_log PRIVATE ncs::msgs_c)
 add_executable(test_run lcm/test_run.cpp)
 target_link_libraries(test_run PRIVATE ncs::warnings ncs::msgs GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_run PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker read_log)
-gtest_discover_tests(test_run PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_run PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 add_subdirectory(dds)
 add_subdirectory(can)

@@ -525,8 +525,8 @@ TEST_F(Vcan, ErrorFramesAreCounted) {
 
 // The whole loop as processes over CAN: `ncs run` on a scenario whose sensor, estimate and
 // actuation links are CAN (SecOC, E2E, SecOC, 500 kbit/s cap). The launcher makes a fresh
-// network namespace per run; the --bin-dir wrappers create vcan0 in it (under a lock) and
-// the plant's wrapper records the bus with candump. The cart-pole must stay upright with every
+// network namespace per run and creates vcan0 in it; the plant's --bin-dir wrapper
+// records the bus with candump. The cart-pole must stay upright with every
 // sample authenticated, and the sensor frames candump recorded must decode (with the key) to
 // y_k = C x_k + v_k of the true states the plant logged: |v| < 6.5 mm or mrad (6.5 σ of the
 // 1e-3 noise plus half an int16 step; P(a false failure in 2000 values) ≈ 1e-7).
@@ -537,8 +537,7 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
   ASSERT_EQ(shell("mkdir -p " + dir + "/bin", out), 0) << out;
   for (const char* process : {"plant", "estimator", "controller"}) {
     std::ofstream w(dir + "/bin/ncs-" + process);
-    w << "#!/bin/sh\n"
-      << "flock " << dir << "/vcan.lock " << bin << "/ncs vcan up vcan0 >/dev/null || exit 1\n";
+    w << "#!/bin/sh\n";
     if (std::string(process) == "plant")
       w << "timeout 60 candump -L vcan0 > " << dir << "/candump.log &\n";
     w << "exec " << bin << "/ncs-" << process << " \"$@\"\n";
@@ -546,10 +545,16 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
   ASSERT_EQ(shell("chmod +x " + dir + "/bin/*", out), 0);
   const std::string scenario =
       std::string(NCS_SOURCE_DIR) + "/tests/vcan/scenarios/cart_pole_can.toml";
-  shell(bin + "/ncs run " + scenario + " --bin-dir " + dir + "/bin --out " + dir + "/run", out);
+  const int rc =
+      shell(bin + "/ncs run " + scenario + " --bin-dir " + dir + "/bin --out " + dir + "/run", out);
   const auto summary_text = read_file(dir + "/run/summary.json");
   ASSERT_FALSE(summary_text.empty()) << out;
   const auto summary = nlohmann::json::parse(summary_text);
+  // The launcher hears the CAN links through its mirrors, so it scores the run in full.
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_TRUE(summary.at("expect").at("passed").get<bool>()) << summary.at("expect").dump();
+  EXPECT_EQ(summary.at("links").at("sensor").at("received_by_launcher"),
+            summary.at("processes").at("estimator").at("counters").at("accepted"));
   EXPECT_TRUE(summary.at("stable").get<bool>()) << out;
   EXPECT_LT(summary.at("cost").get<double>(), 1.0);
   for (const char* p : {"plant", "estimator", "controller"}) {
