@@ -622,6 +622,28 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
   shell("rm -rf " + dir, out);
 }
 
+// The attacker between CAN links: ncs-attacker hears the plant's sensor frames on the
+// upstream ids and alone forwards them, biased, on the link's own ids. The launcher
+// scores it from its mirror of the link like any other run.
+TEST_F(Vcan, AttackerInTheMiddleOfCanLinksIsDetected) {
+  const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
+  const std::string dir = "/tmp/ncs_can_attack_" + std::to_string(::getpid());
+  const std::string scenario =
+      std::string(NCS_SOURCE_DIR) + "/tests/vcan/scenarios/cart_pole_can_bias.toml";
+  std::string out;
+  const int rc = shell(bin + "/ncs run " + scenario + " -q --out " + dir, out);
+  const auto text = read_file(dir + "/summary.json");
+  ASSERT_FALSE(text.empty()) << out;
+  const auto summary = nlohmann::json::parse(text);
+  EXPECT_EQ(rc, 0) << out << summary.at("expect").dump();
+  EXPECT_TRUE(summary.at("detectors").at("chi2").at("detected").get<bool>());
+  const auto& a = summary.at("counters").at("attacker");
+  EXPECT_GT(a.at("sensor.forwarded").get<int>(), 990);
+  EXPECT_EQ(a.at("sensor.forwarded"),
+            summary.at("processes").at("estimator").at("counters").at("accepted"));
+  shell("rm -rf " + dir, out);
+}
+
 // A full interface queue: with a token-bucket qdisc on vcan0 the kernel refuses writes with
 // ENOBUFS (REFERENCE.md §5). The socket counts it and backs off instead of spinning: sends in
 // the back-off window are refused without a syscall, and after it the socket tries again.
