@@ -403,7 +403,7 @@ TEST_F(Vcan, NcsVcanUpDownCommand) {
 }
 
 // candump (can-utils) records what the channel sends; each frame decodes with the codec and,
-// where cantools is installed (NCS_CANTOOLS_PYTHON, default python3), with msgs/ncs.dbc to
+// where cantools is installed (NCS_CANTOOLS_PYTHON, else the build's pyenv, else python3), with msgs/ncs.dbc to
 // the same values.
 TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
   if (std::system("command -v candump >/dev/null") != 0)
@@ -470,8 +470,10 @@ TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
   EXPECT_EQ(samples, n);
 
   // cantools with the project's DBC.
+  // launch/bootstrap test puts cantools in a venv of the build when PyPI answers.
   const char* py = std::getenv("NCS_CANTOOLS_PYTHON");
-  const std::string python = py ? py : "python3";
+  const std::string venv = std::string(NCS_BINARY_DIR) + "/pyenv/bin/python3";
+  const std::string python = py ? py : ::access(venv.c_str(), X_OK) == 0 ? venv : "python3";
   std::string out;
   if (shell(python + " -c 'import cantools'", out) != 0) {
     std::printf("cantools not installed for %s: decoded with the codec only\n", python.c_str());
