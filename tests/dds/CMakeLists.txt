@@ -14,7 +14,7 @@ target_link_libraries(test_dds_run PRIVATE ncs::warnings GTest::gtest_main nlohm
 target_compile_definitions(test_dds_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_dds_run PROPERTIES LABELS dds TIMEOUT 120 DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_dds_run PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 120 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 # Hosts as network namespaces joined by veth pairs and a bridge (root, iproute2).
@@ -36,7 +36,7 @@ target_link_libraries(test_dds_hosts_run PRIVATE ncs::warnings GTest::gtest_main
 target_compile_definitions(test_dds_hosts_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_hosts_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_dds_hosts_run PROPERTIES LABELS dds TIMEOUT 120 DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_dds_hosts_run PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 120 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 # The by-hand fallback for real hosts, on host namespaces, under a launcher that starts nothing.
@@ -45,5 +45,5 @@ target_link_libraries(test_dds_manual_hosts PRIVATE ncs::warnings ncs::launch nc
 target_compile_definitions(test_dds_manual_hosts PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_manual_hosts ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_dds_manual_hosts PROPERTIES LABELS dds TIMEOUT 90 DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_dds_manual_hosts PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 90 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
