@@ -1,8 +1,6 @@
 // `ncs run` with every loop link over Cyclone DDS: the processes in the launcher's private
 // network namespace, the same cart-pole as the LCM tests. Real time: 10 s per run.
 #include <gtest/gtest.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -12,27 +10,14 @@
 #include <string>
 #include <vector>
 
-extern char** environ;
+#include "support/ncs_command.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-const std::string kNcs = std::string(NCS_BINARY_DIR) + "/bin/ncs";
 std::string source(const std::string& f) { return std::string(NCS_SOURCE_DIR) + "/" + f; }
-
-int ncs(std::vector<std::string> args) {
-  args.insert(args.begin(), kNcs);
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, kNcs.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  int status = 0;
-  if (::waitpid(pid, &status, 0) != pid) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
 
 fs::path run_dir(const std::string& name) {
   const auto d = fs::temp_directory_path() / ("ncs-dds-" + name + "-" + std::to_string(::getpid()));
@@ -48,7 +33,7 @@ struct RunOutcome {
 RunOutcome run(const std::string& scenario, const std::string& name) {
   const auto dir = run_dir(name);
   RunOutcome r;
-  r.exit_code = ncs({"run", source(scenario), "--out", dir.string(), "-q"});
+  r.exit_code = ncs::test::run_ncs({"run", source(scenario), "--out", dir.string(), "-q"});
   std::ifstream in(dir / "summary.json");
   if (in) r.summary = json::parse(in);
   return r;

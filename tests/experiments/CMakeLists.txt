@@ -22,6 +22,7 @@ add_test(NAME experiment.results_table_is_current
 set_tests_properties(experiment.results_table_is_current PROPERTIES LABELS experiment)
 
 add_executable(test_experiments test_experiments.cpp)
+target_include_directories(test_experiments PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_experiments PRIVATE ncs::warnings ncs::launch GTest::gtest_main
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(test_experiments PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

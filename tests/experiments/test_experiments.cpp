@@ -1,8 +1,6 @@
 // The claims of the attack experiments that span more than one run, in virtual time, and
 // a few of the experiments again as separate processes (ncs run with ncs-attacker).
 #include <gtest/gtest.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -13,8 +11,7 @@
 
 #include "ncs/core/system_design.hpp"
 #include "ncs/launch/simulation.hpp"
-
-extern char** environ;
+#include "support/ncs_command.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -85,19 +82,7 @@ TEST(Experiments, CovertDetectionGrowsWithTheAttackersModelError) {
 
 // --- the same experiments between processes ------------------------------------------
 
-const std::string kNcs = std::string(NCS_BINARY_DIR) + "/bin/ncs";
-
-int ncs_command(std::vector<std::string> args) {
-  args.insert(args.begin(), kNcs);
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, kNcs.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  int status = 0;
-  if (::waitpid(pid, &status, 0) != pid) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
+int ncs_command(std::vector<std::string> args) { return ncs::test::run_ncs(std::move(args)); }
 
 class ProcessExperiments : public ::testing::Test {
  protected:

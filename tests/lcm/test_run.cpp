@@ -1,8 +1,6 @@
 // `ncs run` end to end: the three processes over LCM in the launcher's private network
 // namespace. Real time, so each test takes the scenario's duration (10–30 s).
 #include <gtest/gtest.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -16,28 +14,16 @@
 #include <string>
 #include <vector>
 
-extern char** environ;
+#include "support/ncs_command.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-const std::string kNcs = std::string(NCS_BINARY_DIR) + "/bin/ncs";
 std::string scenario(const std::string& f) { return std::string(NCS_SOURCE_DIR) + "/" + f; }
 
 // Runs the ncs command to completion; returns its exit code.
-int ncs(std::vector<std::string> args) {
-  args.insert(args.begin(), kNcs);
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, kNcs.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  int status = 0;
-  if (::waitpid(pid, &status, 0) != pid) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
 
 fs::path run_dir(const std::string& name) {
   const auto d = fs::temp_directory_path() / ("ncs-run-" + name + "-" + std::to_string(::getpid()));
@@ -75,7 +61,9 @@ class RunTest : public ::testing::Test {
 
 TEST_F(RunTest, ThreeProcessesKeepTheCartPoleUprightAndCountersAgree) {
   const auto dir = run_dir("upright");
-  ASSERT_EQ(ncs({"run", scenario("scenarios/cart_pole.toml"), "--out", dir.string(), "-q"}), 0);
+  ASSERT_EQ(ncs::test::run_ncs(
+                {"run", scenario("scenarios/cart_pole.toml"), "--out", dir.string(), "-q"}),
+            0);
   const json j = summary(dir);
   EXPECT_EQ(j["mode"], "run");
   EXPECT_TRUE(j["stable"].get<bool>());
@@ -116,7 +104,8 @@ TEST_F(RunTest, ThreeProcessesKeepTheCartPoleUprightAndCountersAgree) {
 
   // LCM's C reader with the C types generated from msgs/ decodes the same events.
   const std::string reader = std::string(NCS_BINARY_DIR) + "/bin/read_log";
-  const std::string cmd = reader + " " + (dir / "events.lcmlog").string() + " > " + (dir / "c.txt").string();
+  const std::string cmd =
+      reader + " " + (dir / "events.lcmlog").string() + " > " + (dir / "c.txt").string();
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::ifstream c_out(dir / "c.txt");
   std::string channel;
@@ -133,9 +122,10 @@ TEST_F(RunTest, SensorLossKeepsTheLoopStableAndFalseAlarmsCalibrated) {
   // [expect] checks stability and each detector's count against the 99 % binomial
   // interval of alpha; a correct monitor fails it with 1 % probability per detector.
   const auto dir = run_dir("loss");
-  EXPECT_EQ(ncs({"run", scenario("tests/lcm/scenarios/cart_pole_sensor_loss_30s.toml"), "--out",
-                 dir.string(), "-q"}),
-            0);
+  EXPECT_EQ(
+      ncs::test::run_ncs({"run", scenario("tests/lcm/scenarios/cart_pole_sensor_loss_30s.toml"),
+                          "--out", dir.string(), "-q"}),
+      0);
   const json j = summary(dir);
   EXPECT_TRUE(j["expect"]["passed"].get<bool>()) << j["expect"].dump();
   const double lost =
@@ -152,8 +142,8 @@ TEST_F(RunTest, ActuationDelayAgreesWithTheSimulation) {
   // each state's rms estimation error is several times the difference measured (≈ 1 %).
   const auto sim_dir = run_dir("delay-sim"), run = run_dir("delay-run");
   const auto file = scenario("scenarios/cart_pole_actuation_delay.toml");
-  ASSERT_EQ(ncs({"sim", file, "--out", sim_dir.string(), "-q"}), 0);
-  ASSERT_EQ(ncs({"run", file, "--out", run.string(), "-q"}), 0);
+  ASSERT_EQ(ncs::test::run_ncs({"sim", file, "--out", sim_dir.string(), "-q"}), 0);
+  ASSERT_EQ(ncs::test::run_ncs({"run", file, "--out", run.string(), "-q"}), 0);
   const json a = summary(sim_dir), b = summary(run);
   EXPECT_NEAR(b["cost"].get<double>(), a["cost"].get<double>(), 0.10 * a["cost"].get<double>());
   for (std::size_t i = 0; i < 4; ++i) {
@@ -168,8 +158,8 @@ TEST_F(RunTest, ActuationDelayAgreesWithTheSimulation) {
 TEST_F(RunTest, KilledControllerIsReportedAndThePlantFallsBackToItsSafeInput) {
   const auto dir = run_dir("kill");
   // actuation_timeout_s = 0.1 in this scenario; safe_u defaults to the operating input 0.
-  EXPECT_EQ(ncs({"run", scenario("scenarios/cart_pole_actuation_delay.toml"), "--out", dir.string(),
-                 "-q", "--kill", "controller@3"}),
+  EXPECT_EQ(ncs::test::run_ncs({"run", scenario("scenarios/cart_pole_actuation_delay.toml"),
+                                "--out", dir.string(), "-q", "--kill", "controller@3"}),
             3);
   const json j = summary(dir);
   EXPECT_EQ(j["processes"]["controller"]["signal"], 9);
@@ -202,9 +192,9 @@ TEST_F(RunTest, HeavyLossOnAnUnstablePlantIsReportedAsARunaway) {
   // 60 % sensor loss against the 89 % arrival rate this plant's Kalman filter needs: the
   // run must report the runaway loop (its [expect] asks for exactly that).
   const auto dir = run_dir("diverge");
-  EXPECT_EQ(
-      ncs({"run", scenario("scenarios/unstable_sensor_loss.toml"), "--out", dir.string(), "-q"}),
-      0);
+  EXPECT_EQ(ncs::test::run_ncs({"run", scenario("scenarios/unstable_sensor_loss.toml"), "--out",
+                                dir.string(), "-q"}),
+            0);
   const json j = summary(dir);
   EXPECT_FALSE(j["stable"].get<bool>());
   EXPECT_TRUE(j["expect"]["passed"].get<bool>()) << j["expect"].dump();
