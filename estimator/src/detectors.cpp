@@ -18,6 +18,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <tuple>
+#include <utility>
 
 namespace ncs {
 
@@ -606,7 +607,7 @@ bool ArrivalDetector::update(const MonitorSample& s) {
   const bool had = last_ns_.has_value();
   stat_s_ = had ? static_cast<double>(s.arrival_ns - *last_ns_) * 1e-9 : 0.0;
   last_ns_ = s.arrival_ns;
-  return had && stat_s_ > max_gap_s_;
+  return (had && stat_s_ > max_gap_s_) || std::exchange(deadline_missed_, false);
 }
 
 bool ArrivalDetector::on_tick(std::int64_t now_ns) {
@@ -616,12 +617,13 @@ bool ArrivalDetector::on_tick(std::int64_t now_ns) {
     return false;
   }
   stat_s_ = static_cast<double>(now_ns - *last_ns_) * 1e-9;
-  return stat_s_ > max_gap_s_;
+  return stat_s_ > max_gap_s_ || std::exchange(deadline_missed_, false);
 }
 
 void ArrivalDetector::reset() {
   last_ns_.reset();
   stat_s_ = 0.0;
+  deadline_missed_ = false;
 }
 
 // ---------------------------------------------------------------- the monitor
@@ -708,6 +710,10 @@ void ResidualMonitor::on_discarded() {
 
 void ResidualMonitor::on_auth_failure() {
   for (auto& d : detectors_) d->on_auth_failure();
+}
+
+void ResidualMonitor::on_deadline_missed() {
+  for (auto& d : detectors_) d->on_deadline_missed();
 }
 
 }  // namespace ncs

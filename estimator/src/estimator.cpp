@@ -40,6 +40,8 @@ bool Estimator::on_tick(std::int64_t now_ns) { return monitor_.on_tick(now_ns); 
 
 void Estimator::on_auth_failure() { monitor_.on_auth_failure(); }
 
+void Estimator::on_deadline_missed() { monitor_.on_deadline_missed(); }
+
 std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, const Vector& y,
                                                         const Vector& u_applied,
                                                         std::int64_t arrival_ns) {

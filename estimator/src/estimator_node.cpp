@@ -25,6 +25,8 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
     detectors_.push_back({d->name(), 0.0, d->threshold(), false});
   }
   sensor_channel_->subscribe([this](const transport::WireSample& m) { on_sensor(m); });
+  // A DDS deadline on the sensor link: the transport hears the silence first.
+  sensor_channel_->notify_deadline_missed([this] { estimator_.on_deadline_missed(); });
   // The commands the controller sends: bridge lost samples, or the "commanded" input model.
   actuation_channel_->subscribe([this](const transport::WireSample& m) { on_actuation(m); });
   // The network-level detectors look at the clock once a period: silence is news too.

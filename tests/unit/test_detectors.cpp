@@ -805,3 +805,22 @@ TEST(ScenarioKeys, NewMonitorAndControllerKeysAreParsedAndValidated) {
   EXPECT_NE(error(loop_scenario("", "applied", R"(["chi2", "chi2"])")).find("listed twice"),
             std::string::npos);
 }
+
+TEST(Network, ATransportDeadlineMissIsOneArrivalAlarm) {
+  // A DDS deadline QoS hears the silence before the detector's own clock: the next
+  // decision alarms, once, even though the gap so far is within max_interarrival_s.
+  ArrivalDetector arr(0.05);
+  Innovation in;
+  MonitorSample s;
+  s.innovation = &in;
+  const std::int64_t ms = 1000000;
+  EXPECT_FALSE(arr.on_tick(0));
+  arr.on_deadline_missed();
+  EXPECT_TRUE(arr.on_tick(10 * ms));
+  EXPECT_FALSE(arr.on_tick(20 * ms));
+  arr.on_deadline_missed();
+  s.arrival_ns = 25 * ms;
+  EXPECT_TRUE(arr.update(s));
+  s.arrival_ns = 35 * ms;
+  EXPECT_FALSE(arr.update(s));
+}

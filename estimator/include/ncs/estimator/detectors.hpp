@@ -51,6 +51,8 @@ class Detector {
   virtual void on_discarded() {}
   /// The transport rejected a frame that failed authentication.
   virtual void on_auth_failure() {}
+  /// The transport's deadline QoS saw a sample period pass without a sample (DDS).
+  virtual void on_deadline_missed() {}
 
   /// The monitored statistic after the last update (compared with threshold()).
   virtual double statistic() const = 0;
@@ -290,6 +292,9 @@ class ArrivalDetector final : public Detector {
   std::string name() const override { return "arrival"; }
   bool update(const MonitorSample& s) override;
   bool on_tick(std::int64_t now_ns) override;
+  /// A missed transport deadline is an alarm at the next sample or tick: the transport
+  /// saw the silence before the detector's own clock did.
+  void on_deadline_missed() override { deadline_missed_ = true; }
   double statistic() const override { return stat_s_; }  ///< the gap [s]
   double threshold() const override { return max_gap_s_; }
   bool alpha_calibrated() const override { return false; }
@@ -299,6 +304,7 @@ class ArrivalDetector final : public Detector {
   double max_gap_s_;
   std::optional<std::int64_t> last_ns_;  // last arrival, or the first tick before any
   double stat_s_ = 0.0;
+  bool deadline_missed_ = false;  // reported by the transport since the last decision
 };
 
 /// Any authentication failure since the previous report is an alarm (a genuine sender
@@ -353,6 +359,8 @@ class ResidualMonitor {
   bool on_tick(std::int64_t now_ns);
   void on_discarded();
   void on_auth_failure();
+  /// A transport deadline (DDS) passed without a sample: for the arrival detector.
+  void on_deadline_missed();
 
   /// Copies carry every detector's state (an attacker's own copy of the monitor).
   ResidualMonitor(const ResidualMonitor& other);

@@ -49,6 +49,9 @@ class Estimator {
   /// The transport rejected a sensor frame that failed authentication (counted by the
   /// "auth" detector, which alarms at the next sample or tick).
   void on_auth_failure();
+  /// The sensor link's transport missed its deadline (DDS deadline QoS): fed to the
+  /// network-level arrival detector.
+  void on_deadline_missed();
 
   const LinearObserver& observer() const { return observer_; }
   const ResidualMonitor& monitor() const { return monitor_; }

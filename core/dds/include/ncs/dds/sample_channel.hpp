@@ -70,6 +70,9 @@ class DdsSampleChannel final : public transport::SampleChannel {
 
   /// Called in the event loop with the requested-deadline-missed total whenever it grows.
   void on_deadline_missed(std::function<void(std::uint64_t total)> handler);
+  void notify_deadline_missed(std::function<void()> handler) override {
+    on_deadline_missed([h = std::move(handler)](std::uint64_t) { h(); });
+  }
 
   /// Waits until this end sees `count` peers: matched writers once subscribed, otherwise
   /// matched readers. Returns false on timeout [ns].

@@ -47,6 +47,9 @@ class SampleChannel {
   /// Samples that arrived but were not handed on: malformed (sizes, NaN), and for
   /// authenticated links failed or stale MACs. Nodes report it as their "malformed".
   [[nodiscard]] virtual std::uint64_t rejected() const = 0;
+  /// Calls `handler` each time the transport's deadline QoS reports a period without a
+  /// sample (DDS `deadline_s`). Transports without a deadline QoS (LCM, CAN) never call it.
+  virtual void notify_deadline_missed(std::function<void()> handler) { (void)handler; }
   /// Transport-level counters ("malformed", "decode_failures", "auth_failures", ...), each
   /// name prefixed with `prefix`.
   virtual void append_counters(const std::string& prefix, Counters& out) const = 0;
