@@ -22,6 +22,8 @@ namespace fs = std::filesystem;
 // Watermark cost runs are this many times the scenario's duration: the measured increase
 // is a difference of two noisy averages and needs the samples.
 constexpr double kCostRunLengthFactor = 20.0;
+// "at α only": no more alarms inside the window than the 99 % binomial bound of α allows.
+constexpr double kAtAlphaConfidence = 0.99;
 
 std::string vec_text(const Vector& v) {
   std::string out = "[";
@@ -122,7 +124,10 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
      << "each run in virtual time (`ncs sim`) with its own seed; nothing here is typed by "
      << "hand. A test (label `experiment`) regenerates this file and fails when it differs.\n\n"
      << "Alarms inside the attack window are detections; the delay is from the attack start "
-     << "to the first alarm at or after it. False alarms are counted outside the window. "
+     << "to the first alarm at or after it. \"at α only\": the detector alarmed inside the "
+     << "window no more often than its false-alarm rate explains (at most the 99 % binomial "
+     << "bound of α), so it has not seen the attack and its first alarm is a false one. False "
+        "alarms are counted outside the window. "
      << "For runs without an attack the false alarms are those of the whole run. "
      << "Impact is the largest deviation from the set-point of each state, and the largest "
      << "estimation error, from the attack start on (model units: cm for the tanks; m, m/s, "
@@ -139,10 +144,16 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
     const std::string attack =
         s.attack ? fmt::format("{} ({})", s.attack->kind, s.attack->position) : "none";
     for (const auto& d : r.detectors) {
+      // An alarm count inside the window that α alone explains is no detection.
+      const auto at_alpha =
+          binomial_interval(d.window_monitored, s.monitor.alpha, kAtAlphaConfidence).second;
+      const char* verdict_cell = !s.attack                     ? "—"
+                                 : d.window_alarms == 0        ? "no"
+                                 : d.window_alarms <= at_alpha ? "at α only"
+                                                               : "yes";
       md << fmt::format("| {} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {} | {} |\n", s.name,
-                        attack, d.name, s.attack ? (d.window_alarms ? "yes" : "no") : "—",
-                        delay_text(d), d.window_alarms, d.window_monitored,
-                        s.attack ? d.pre_attack_alarms : d.alarms,
+                        attack, d.name, verdict_cell, delay_text(d), d.window_alarms,
+                        d.window_monitored, s.attack ? d.pre_attack_alarms : d.alarms,
                         s.attack ? d.pre_attack_monitored : d.monitored,
                         s.attack ? vec_text(r.max_state_deviation) : "—",
                         s.attack ? vec_text(r.max_estimation_bias) : "—", verdict);
