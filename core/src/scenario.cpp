@@ -460,7 +460,8 @@ void read_attack(TableReader& r, Scenario& s) {
                    .value_or(actuator_kind ? "actuator" : "mitm");
   a.start_s = r.opt_double("start_s").value_or(0.0);
   if (!(a.start_s >= 0.0 && a.start_s < s.duration_s))
-    r.fail(r.find("start_s"), "start_s", fmt::format("must be in [0, duration_s = {})", s.duration_s));
+    r.fail(r.find("start_s"), "start_s",
+           fmt::format("must be in [0, duration_s = {})", s.duration_s));
   a.duration_s = r.opt_double("duration_s").value_or(s.duration_s - a.start_s);
   if (!(a.duration_s > 0.0)) r.fail(r.find("duration_s"), "duration_s", "must be > 0");
   if (auto k = r.opt_table("knows")) {
@@ -514,13 +515,14 @@ void read_attack(TableReader& r, Scenario& s) {
          "zero_dynamics acts on the actuation link: position \"actuator\" or \"inject\"");
     need(a.magnitude > 0.0, "magnitude", "zero_dynamics needs magnitude > 0");
   }
-  if (a.kind == "covert") need(a.position == "mitm", "position",
-                               "covert needs the mitm position on both sensor and actuation links");
-  if (a.kind == "replay") need(a.record_s > 0.0 && a.record_s <= a.start_s + 1e-12, "record_s",
-                               "replay records record_s seconds before start_s: 0 < record_s <= start_s");
+  if (a.kind == "covert")
+    need(a.position == "mitm", "position",
+         "covert needs the mitm position on both sensor and actuation links");
+  if (a.kind == "replay")
+    need(a.record_s > 0.0 && a.record_s <= a.start_s + 1e-12, "record_s",
+         "replay records record_s seconds before start_s: 0 < record_s <= start_s");
   if (a.kind == "delay") need(a.delay_s > 0.0, "delay_ms", "delay needs delay_ms > 0");
-  if (a.position == "actuator" && a.kind != "zero_dynamics" && a.kind != "dos" &&
-      a.kind != "delay")
+  if (a.position == "actuator" && a.kind != "zero_dynamics" && a.kind != "dos" && a.kind != "delay")
     r.fail(r.find("position"), "position", a.kind + " alters sensor values, not the actuator");
   s.attack = a;
 }
@@ -568,8 +570,8 @@ void read_link(TableReader& r, LinkConfig& link, double Ts) {
   if (link.transport != "can") {
     for (const char* key : {"iface", "id", "fd", "protection", "key_file", "data_id", "scale"}) {
       if (r.has(key))
-        r.fail(r.find(key), key, fmt::format("only for transport = \"can\" (this link is \"{}\")",
-                                             link.transport));
+        r.fail(r.find(key), key,
+               fmt::format("only for transport = \"can\" (this link is \"{}\")", link.transport));
     }
   } else {
     auto& can = link.can;
@@ -579,7 +581,9 @@ void read_link(TableReader& r, LinkConfig& link, double Ts) {
     can.fd = r.opt_bool("fd").value_or(can.fd);
     // Default blocks: actuation first (lowest id wins arbitration), FD blocks 0x80 higher so
     // one DBC describes both layouts.
-    const std::uint32_t block = link.name == "actuation" ? 0x100 : link.name == "sensor" ? 0x110 : 0x120;
+    const std::uint32_t block = link.name == "actuation" ? 0x100
+                                : link.name == "sensor"  ? 0x110
+                                                         : 0x120;
     can.base_id = block + (can.fd ? 0x80u : 0u);
     if (auto id = r.opt_int("id")) {
       if (*id < 0 || *id > 0x7FF - 15)
@@ -590,11 +594,11 @@ void read_link(TableReader& r, LinkConfig& link, double Ts) {
     can.data_id = can.base_id;
     if (auto data_id = r.opt_int("data_id")) {
       if (*data_id < 0 || *data_id > 0xFFFF - 15)
-        r.fail(r.find("data_id"), "data_id", fmt::format("{} is outside 0..{}", *data_id, 0xFFFF - 15));
+        r.fail(r.find("data_id"), "data_id",
+               fmt::format("{} is outside 0..{}", *data_id, 0xFFFF - 15));
       can.data_id = static_cast<std::uint32_t>(*data_id);
     }
-    const auto protection =
-        r.opt_string("protection", {"none", "e2e", "secoc"}).value_or("none");
+    const auto protection = r.opt_string("protection", {"none", "e2e", "secoc"}).value_or("none");
     can.protection = protection == "e2e"     ? CanProtection::kE2e
                      : protection == "secoc" ? CanProtection::kSecoc
                                              : CanProtection::kNone;
@@ -627,12 +631,13 @@ void read_link(TableReader& r, LinkConfig& link, double Ts) {
     if (!name_ok(d.topic, false))
       dds->fail(dds->find("topic"), "topic",
                 fmt::format("'{}' is not a topic name (letters, digits, '_' and '/', not "
-                            "starting with a digit)", d.topic));
+                            "starting with a digit)",
+                            d.topic));
     d.partition = dds->opt_string("partition").value_or(d.partition);
     if (!name_ok(d.partition, true))
-      dds->fail(dds->find("partition"), "partition",
-                fmt::format("'{}' is not a partition name (letters, digits, '_' and '/')",
-                            d.partition));
+      dds->fail(
+          dds->find("partition"), "partition",
+          fmt::format("'{}' is not a partition name (letters, digits, '_' and '/')", d.partition));
     if (auto id = dds->opt_int("domain_id")) {
       if (*id < 0 || *id > 232)
         dds->fail(dds->find("domain_id"), "domain_id", fmt::format("{} is outside 0..232", *id));
@@ -705,7 +710,8 @@ void read_links(TableReader& r, Scenario& s) {
         // A relative key file is relative to the scenario file, like an #include.
         if (!can.key_file.empty() && can.key_file.front() != '/') {
           const auto slash = s.source.rfind('/');
-          if (slash != std::string::npos) can.key_file = s.source.substr(0, slash + 1) + can.key_file;
+          if (slash != std::string::npos)
+            can.key_file = s.source.substr(0, slash + 1) + can.key_file;
         }
         if (!can.key_file.empty() && !std::ifstream(can.key_file))
           t->fail(t->find("key_file"), "key_file", fmt::format("cannot read '{}'", can.key_file));
@@ -788,9 +794,9 @@ Scenario parse(const toml::table& root, const std::string& source) {
     const char* key;
     void (*read)(TableReader&, Scenario&);
   };
-  for (const Section sec : {Section{"controller", read_controller},
-                            Section{"estimator", read_estimator}, Section{"monitor", read_monitor},
-                            Section{"links", read_links}}) {
+  for (const Section sec :
+       {Section{"controller", read_controller}, Section{"estimator", read_estimator},
+        Section{"monitor", read_monitor}, Section{"links", read_links}}) {
     if (auto t = top.opt_table(sec.key)) {
       sec.read(*t, s);
       t->finish();

@@ -201,8 +201,7 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
       const double t = at == std::string::npos ? -1.0 : std::strtod(k.c_str() + at + 1, &end);
       if (!(name == "plant" || name == "estimator" || name == "controller" ||
             (name == "attacker" && s.attack)) ||
-          !(t >= 0.0) ||
-          end == nullptr || *end != '\0') {
+          !(t >= 0.0) || end == nullptr || *end != '\0') {
         fmt::print(
             err,
             "ncs run: --kill wants PROCESS@SECONDS (plant, estimator, controller or, with an "

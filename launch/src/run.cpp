@@ -34,7 +34,6 @@ extern char** environ;
 
 #include "ncs/dds/config.hpp"
 #include "ncs/dds/hosts.hpp"
-#include "ncs/transport/sample_channel.hpp"
 #include "ncs/dds/security.hpp"
 #include "ncs/estimator/estimator.hpp"
 #include "ncs/launch/simulation.hpp"
@@ -42,6 +41,7 @@ extern char** environ;
 #include "ncs/transport/file_descriptor.hpp"
 #include "ncs/transport/lcm_bus.hpp"
 #include "ncs/transport/protocol.hpp"
+#include "ncs/transport/sample_channel.hpp"
 
 namespace ncs {
 
@@ -64,8 +64,8 @@ std::string manual_host_commands(const Scenario& scenario, const std::string& sc
                        scenario.links.estimate.transport == "dds" ||
                        scenario.links.actuation.transport == "dds";
   std::vector<std::pair<std::string, std::string>> placements;
-  for (const char* process : {transport::kPlant, transport::kEstimator, transport::kController,
-                              transport::kAttacker}) {
+  for (const char* process :
+       {transport::kPlant, transport::kEstimator, transport::kController, transport::kAttacker}) {
     const auto it = scenario.hosts.find(process);
     if (it != scenario.hosts.end()) placements.emplace_back(it->first, it->second);
   }
@@ -139,9 +139,9 @@ struct Child {
   pid_t pid = -1;
   FileDescriptor pidfd, out, err;
   std::string out_buf, err_buf;
-  bool spawned = false;  // exec succeeded
+  bool spawned = false;   // exec succeeded
   bool external = false;  // started by someone else (spawn_processes off): heard, not owned
-  bool exited = false;   // collected by waitpid, or never started
+  bool exited = false;    // collected by waitpid, or never started
   int status = 0;
   std::int8_t state = -1;  // last heartbeat state, -1: none yet
   bool ready = false, running = false, done = false;
@@ -277,9 +277,9 @@ class Launcher {
   bool draining_ = false;
   std::vector<SampleData> samples_;
   std::uint64_t truths_ = 0, alarms_ = 0, out_of_range_ = 0, malformed_ = 0;
-  std::uint64_t attack_messages_ = 0;  // attack_t ground truth heard from ncs-attacker
+  std::uint64_t attack_messages_ = 0;        // attack_t ground truth heard from ncs-attacker
   std::unique_ptr<dds::HostNetwork> hosts_;  // [hosts]: one network namespace per host
-  std::string pki_dir_;                       // [dds] security: the run's throw-away PKI
+  std::string pki_dir_;                      // [dds] security: the run's throw-away PKI
   std::vector<std::unique_ptr<transport::SampleChannel>> mirrors_;  // links not on LCM
   // Samples heard per link (sensor, estimate, actuation); a CAN sample has no send time,
   // so these are not the latency recorders' counts.
@@ -302,8 +302,7 @@ bool Launcher::build_hosts() {
     hosts_.reset();
     fail(fmt::format("cannot build the scenario's [hosts] as network namespaces{}: {}",
                      ::geteuid() == 0 ? "" : " (this needs root)", e.what()));
-    fmt::print(err_, "{}",
-               manual_host_commands(s_, opt_.scenario_path, url_));
+    fmt::print(err_, "{}", manual_host_commands(s_, opt_.scenario_path, url_));
     return false;
   }
   // The launcher's DDS mirrors listen on the bridge, which reaches every host.
@@ -426,12 +425,11 @@ void Launcher::spawn(Child& c) {
     c.pid = -1;
     c.exited = true;
     c.status = status;
-    throw std::runtime_error(
-        failure[0] == 1
-            ? fmt::format("cannot move ncs-{} into host {}: setns: {}", c.name,
-                          s_.hosts.at(c.name), std::strerror(exec_errno))
-            : fmt::format("cannot start ncs-{} ({}): {}", c.name, c.exe,
-                          std::strerror(exec_errno)));
+    throw std::runtime_error(failure[0] == 1
+                                 ? fmt::format("cannot move ncs-{} into host {}: setns: {}", c.name,
+                                               s_.hosts.at(c.name), std::strerror(exec_errno))
+                                 : fmt::format("cannot start ncs-{} ({}): {}", c.name, c.exe,
+                                               std::strerror(exec_errno)));
   }
 
   const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, pid, 0));
@@ -750,7 +748,8 @@ void Launcher::subscribe() {
   bus.subscribe<estimate_t>(s_.links.estimate.channel,
                             [this, slot, n](const estimate_t& msg, const lcm::ReceiveBuffer&) {
                               ++heard_[1];
-                              if (msg.sent_ns > 0) estimate_latency_.add(monotonic_ns() - msg.sent_ns);
+                              if (msg.sent_ns > 0)
+                                estimate_latency_.add(monotonic_ns() - msg.sent_ns);
                               SampleData* d = slot(msg.k);
                               if (d == nullptr || d->estimated) return;
                               if (msg.x_hat.size() != static_cast<std::size_t>(n)) return;
@@ -853,11 +852,10 @@ void Launcher::finish() {
     j["received_by_launcher"] = heard;  // what the launcher itself heard
     return j;
   };
-  result_.links = {{"sensor", link(transport::kPlant, "sensor", sensor_latency_, heard_[0])},
-                   {"estimate",
-                    link(transport::kEstimator, "estimate", estimate_latency_, heard_[1])},
-                   {"actuation",
-                    link(transport::kController, "actuation", actuation_latency_, heard_[2])}};
+  result_.links = {
+      {"sensor", link(transport::kPlant, "sensor", sensor_latency_, heard_[0])},
+      {"estimate", link(transport::kEstimator, "estimate", estimate_latency_, heard_[1])},
+      {"actuation", link(transport::kController, "actuation", actuation_latency_, heard_[2])}};
   result_.end_to_end_latency_us = end_to_end_.summary_us();
   result_.deadline_misses = counter(transport::kPlant, "deadline_misses");
   result_.counters = {{"estimator",
@@ -960,8 +958,7 @@ RunResult Launcher::coordinate() {
   bus_ = std::make_unique<transport::LcmBus>(url_);
   bus_->attach(loop_);
   subscribe();
-  fmt::print(err_, "ncs run: waiting for {} to report READY on {}\n", missing(&Child::ready),
-             url_);
+  fmt::print(err_, "ncs run: waiting for {} to report READY on {}\n", missing(&Child::ready), url_);
   phase_timers_.push_back(loop_.add_timer_at(wall_start_ns_ + opt_.ready_timeout_ns, [this] {
     if (phase_ != Phase::kWaitingReady) return;
     fail(fmt::format("no READY heartbeat within {:g} s from: {}",

@@ -403,8 +403,8 @@ TEST_F(Vcan, NcsVcanUpDownCommand) {
 }
 
 // candump (can-utils) records what the channel sends; each frame decodes with the codec and,
-// where cantools is installed (NCS_CANTOOLS_PYTHON, else the build's pyenv, else python3), with msgs/ncs.dbc to
-// the same values.
+// where cantools is installed (NCS_CANTOOLS_PYTHON, else the build's pyenv, else python3), with
+// msgs/ncs.dbc to the same values.
 TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
   if (std::system("command -v candump >/dev/null") != 0)
     FAIL() << "candump missing (Debian package can-utils)";

@@ -9,7 +9,7 @@
 
 #include "ncs/can/can_sample_channel.hpp"  // transport "can"
 #include "ncs/dds/lcm_mirror.hpp"
-#include "ncs/dds/sample_channel.hpp"      // transport "dds"
+#include "ncs/dds/sample_channel.hpp"  // transport "dds"
 #include "ncs/transport/lcm_bus.hpp"
 
 namespace ncs::transport {
@@ -119,9 +119,9 @@ std::vector<std::unique_ptr<SampleChannel>> mirror_links_to_lcm(const ChannelCon
   const auto& model = *ctx.scenario.model;
   const SampleShape shape{model.n(), model.m(), model.p()};
   const auto& links = ctx.scenario.links;
-  for (const auto& [link, kind] :
-       {std::pair{&links.sensor, SampleKind::kSensor}, std::pair{&links.estimate, SampleKind::kEstimate},
-        std::pair{&links.actuation, SampleKind::kActuation}}) {
+  for (const auto& [link, kind] : {std::pair{&links.sensor, SampleKind::kSensor},
+                                   std::pair{&links.estimate, SampleKind::kEstimate},
+                                   std::pair{&links.actuation, SampleKind::kActuation}}) {
     if (link->transport == "lcm" || link->transport == "dds") continue;
     auto rx = open_sample_channel(*link, kind, ctx);
     auto lcm = std::make_shared<LcmSampleChannel>(ctx.bus, link->channel, kind, shape);

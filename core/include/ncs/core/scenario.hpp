@@ -178,10 +178,10 @@ struct AttackConfig {
     bool threshold = true;    ///< that detector's threshold
     bool keys = false;        ///< authentication keys of the links it touches
   } knows;
-  Vector bias;           ///< bias, surge: offset added to y (p); covert: to u (m)
-  double ramp_in_s = 0;  ///< bias: reach the full offset linearly over this time [s]
-  Vector slope;          ///< ramp: dy/dt (p) [units/s]
-  double surge_s = 0.0;  ///< surge: full offset this long, then held under the threshold
+  Vector bias;                  ///< bias, surge: offset added to y (p); covert: to u (m)
+  double ramp_in_s = 0;         ///< bias: reach the full offset linearly over this time [s]
+  Vector slope;                 ///< ramp: dy/dt (p) [units/s]
+  double surge_s = 0.0;         ///< surge: full offset this long, then held under the threshold
   double record_s = 0.0;        ///< replay: length of the window recorded before start_s [s]
   Vector direction;             ///< stealthy, surge: state direction to push x̂ along (n)
   double margin = 0.95;         ///< stealthy, surge: fraction of the known threshold used
