@@ -210,7 +210,6 @@ int main(int argc, char** argv) {
     j["lcm_one_way_us"] = lcm_latency(lcm_child, round_trips);
     j["ddsperf_one_way_us"] = ddsperf_latency(ddsperf_seconds);
     j["dds_one_way_us"] = dds_latency(dds_child, round_trips);
-    if (!json_out.empty()) std::ofstream(json_out) << j.dump(2) << '\n';
     const auto show = [&](const char* what, const nlohmann::json& r) {
       fmt::print("{:<34} ({:>3} B): p50 {:7.1f} us, p99 {:7.1f} us, max {:8.1f} us\n", what,
                  r["bytes"].get<int>(), r["p50"].get<double>(), r["p99"].get<double>(),
