@@ -4,8 +4,8 @@ target_link_libraries(bench_sim PRIVATE ncs::launch ncs::warnings benchmark::ben
 
 # Whole-loop latency (not Google Benchmark: one long real-time run).
 add_executable(bench_latency bench_latency.cpp)
-target_link_libraries(bench_latency PRIVATE ncs::launch ncs::transport ncs::warnings CLI11::CLI11 fmt::fmt)
+target_link_libraries(bench_latency PRIVATE ncs::launch ncs::links ncs::warnings CLI11::CLI11 fmt::fmt)
 target_compile_definitions(bench_latency PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(bench_latency ncs ncs-plant ncs-estimator ncs-controller)
 add_executable(bench_dds bench_dds.cpp)  # DDS hop latency beside ddsperf and LCM (issue 6)
-target_link_libraries(bench_dds PRIVATE ncs::launch ncs::dds ncs::transport ncs::warnings CLI11::CLI11 fmt::fmt)
+target_link_libraries(bench_dds PRIVATE ncs::launch ncs::dds ncs::links ncs::warnings CLI11::CLI11 fmt::fmt)

@@ -45,13 +45,13 @@ target_link_libraries(test_detectors PRIVATE ncs::estimator ncs::controller ncs:
 
 # LCM over udpm; each test case moves itself into a private network namespace (root only).
 add_executable(test_lcm_bus lcm/test_lcm_bus.cpp)
-target_link_libraries(test_lcm_bus PRIVATE ncs::warnings ncs::transport GTest::gtest_main)
+target_link_libraries(test_lcm_bus PRIVATE ncs::warnings ncs::lcm GTest::gtest_main)
 gtest_discover_tests(test_lcm_bus PROPERTIES LABELS lcm DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 ncs_unit_test(test_translators unit/test_translators.cpp)
-target_link_libraries(test_translators PRIVATE ncs::transport)
+target_link_libraries(test_translators PRIVATE ncs::lcm)
 add_executable(test_nodes lcm/test_nodes.cpp)
-target_link_libraries(test_nodes PRIVATE ncs::warnings ncs::transport GTest::gtest_main)
+target_link_libraries(test_nodes PRIVATE ncs::warnings ncs::links GTest::gtest_main)
 target_compile_definitions(test_nodes PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_nodes ncs-estimator)
 gtest_discover_tests(test_nodes PROPERTIES LABELS lcm DISCOVERY_TIMEOUT 60

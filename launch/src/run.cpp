@@ -41,7 +41,7 @@ extern char** environ;
 #include "ncs/transport/file_descriptor.hpp"
 #include "ncs/transport/lcm_bus.hpp"
 #include "ncs/transport/protocol.hpp"
-#include "ncs/transport/sample_channel.hpp"
+#include "ncs/transport/links.hpp"
 
 namespace ncs {
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes msgs/ncs.dbc from the layout in core/can/include/ncs/can/codec.hpp (default ids).
+"""Writes msgs/ncs.dbc from the layout in transport/can/include/ncs/can/codec.hpp (default ids).
 
 test_can_dbc checks the result against the codec, so edit both together:
     tests/can/gen_ncs_dbc.py > msgs/ncs.dbc

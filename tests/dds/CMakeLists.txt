@@ -42,7 +42,7 @@ gtest_discover_tests(test_dds_hosts_run PROPERTIES LABELS dds RUN_SERIAL TRUE TI
 
 # The by-hand fallback for real hosts, on host namespaces, under a launcher that starts nothing.
 add_executable(test_dds_manual_hosts test_dds_manual_hosts.cpp)
-target_link_libraries(test_dds_manual_hosts PRIVATE ncs::warnings ncs::launch ncs::dds ncs::transport GTest::gtest_main)
+target_link_libraries(test_dds_manual_hosts PRIVATE ncs::warnings ncs::launch ncs::dds ncs::links GTest::gtest_main)
 target_compile_definitions(test_dds_manual_hosts PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_manual_hosts ncs-plant ncs-estimator ncs-controller ncs-attacker)

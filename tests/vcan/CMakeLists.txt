@@ -6,7 +6,7 @@ set(NCS_VCAN_RESULTS ${CMAKE_CURRENT_BINARY_DIR}/vm-results)
 file(MAKE_DIRECTORY ${NCS_VCAN_RESULTS})
 
 add_executable(test_vcan test_vcan.cpp)
-target_link_libraries(test_vcan PRIVATE ncs::warnings ncs::can ncs::vcan ncs::transport ncs::core nlohmann_json::nlohmann_json GTest::gtest_main)
+target_link_libraries(test_vcan PRIVATE ncs::warnings ncs::can ncs::vcan ncs::links ncs::core nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(test_vcan PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 # NcsVcanUpDownCommand runs the real subcommand; FullLoopOverCanWithCandump the processes.

@@ -11,7 +11,7 @@
 #include "ncs/core/scenario.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/lcm_bus.hpp"
-#include "ncs/transport/sample_channel.hpp"
+#include "ncs/transport/links.hpp"
 
 namespace ncs::transport {
 

@@ -12,16 +12,9 @@
 #include <vector>
 
 #include "ncs/core/types.hpp"
+#include "ncs/transport/wire_sample.hpp"
 
 namespace ncs::transport {
-
-/// A vector-valued sample with its header, as carried by sensor/estimate/actuation/truth.
-struct WireSample {
-  SampleHeader header;
-  Vector a;                  ///< y (sensor), x̂ (estimate), u (actuation), x (truth)
-  Vector b;                  ///< u_applied (sensor, truth); empty otherwise
-  std::int64_t sent_ns = 0;  ///< CLOCK_MONOTONIC when it entered its link [ns]
-};
 
 ncs::sensor_t to_sensor(const SampleHeader& h, const Vector& y, const Vector& u_applied,
                         std::int64_t sent_ns);

@@ -24,10 +24,5 @@ add_library(ncs_dds
 add_library(ncs::dds ALIAS ncs_dds)
 target_include_directories(ncs_dds PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_dds
-  PUBLIC ncs::transport ncs::core CycloneDDS::ddsc
+  PUBLIC ncs::lcm ncs::core CycloneDDS::ddsc
   PRIVATE ncs_dds_types ncs::warnings fmt::fmt ${CMAKE_DL_LIBS})
-
-# The one factory the nodes call (core/transport/src/sample_channel.cpp) opens "dds" links.
-if(TARGET ncs_links)
-  target_link_libraries(ncs_links PUBLIC ncs::dds)
-endif()

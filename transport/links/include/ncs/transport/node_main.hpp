@@ -9,7 +9,7 @@
 #include "ncs/core/system_design.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/lcm_bus.hpp"
-#include "ncs/transport/sample_channel.hpp"
+#include "ncs/transport/links.hpp"
 
 namespace ncs::transport {
 

@@ -16,8 +16,3 @@ target_include_directories(ncs_can PUBLIC
 target_link_libraries(ncs_can
   PUBLIC ncs::transport ncs::core
   PRIVATE ncs::warnings fmt::fmt OpenSSL::Crypto)
-
-# The one factory the nodes call (core/transport/src/sample_channel.cpp) opens "can" links.
-if(TARGET ncs_links)
-  target_link_libraries(ncs_links PRIVATE ncs::can)
-endif()

@@ -1,0 +1,20 @@
+# The link layer. ncs::transport is the base every transport builds on (event loop, RAII
+# descriptors, network namespaces, the SampleChannel interface); each transport has its
+# own folder; ncs::links (the factory and the process node) sits above them all, so no
+# transport reaches back.
+add_library(ncs_transport
+  src/file_descriptor.cpp
+  src/event_loop.cpp
+  src/netns.cpp
+)
+add_library(ncs::transport ALIAS ncs_transport)
+target_include_directories(ncs_transport PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(ncs_transport
+  PUBLIC ncs::core
+  PRIVATE ncs::warnings fmt::fmt)
+
+add_subdirectory(lcm)
+add_subdirectory(can)
+add_subdirectory(dds)
+add_subdirectory(links)

@@ -1,0 +1,18 @@
+// The "lcm" transport of a loop link: one LCM channel per link, one lcm-gen type per
+// sample kind, sizes and finiteness checked by the translators.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "ncs/transport/sample_channel.hpp"
+
+namespace ncs::transport {
+
+class LcmBus;
+
+/// A channel on `bus` named `channel`, carrying `kind` samples of `shape`.
+std::unique_ptr<SampleChannel> open_lcm_sample_channel(LcmBus& bus, std::string channel,
+                                                       SampleKind kind, SampleShape shape);
+
+}  // namespace ncs::transport
