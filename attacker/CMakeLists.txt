@@ -1,5 +1,5 @@
 # ncs::attacker: the attack library (components on vectors, same code in ncs sim and ncs run).
-add_library(ncs_attacker src/attacker.cpp)
+add_library(ncs_attacker src/attacker.cpp src/attacker_node_core.cpp)
 add_library(ncs::attacker ALIAS ncs_attacker)
 target_include_directories(ncs_attacker PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_attacker PUBLIC ncs::core ncs::estimator PRIVATE ncs::warnings fmt::fmt)

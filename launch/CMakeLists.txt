@@ -1,6 +1,14 @@
+# version.cpp: the project version and the git commit, refreshed on every build.
+add_custom_target(ncs_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/version.cpp -P ${PROJECT_SOURCE_DIR}/cmake/write_version.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
+  COMMENT "version.cpp: ncs ${PROJECT_VERSION} and the git commit")
 add_library(ncs_launch
+  ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
   src/evaluation.cpp
   src/simulation.cpp
+  src/run_recorder.cpp
   src/design_report.cpp
   src/commands.cpp
   src/run.cpp
@@ -8,6 +16,7 @@ add_library(ncs_launch
   src/experiments.cpp
 )
 add_library(ncs::launch ALIAS ncs_launch)
+add_dependencies(ncs_launch ncs_version)
 target_include_directories(ncs_launch PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_launch
   PUBLIC ncs::core ncs::plant ncs::estimator ncs::controller ncs::attacker nlohmann_json::nlohmann_json

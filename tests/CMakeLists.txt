@@ -69,6 +69,26 @@ target_compile_definitions(test_run PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR
 add_dependencies(test_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker read_log)
 gtest_discover_tests(test_run PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+add_executable(test_modes lcm/test_modes.cpp)
+target_include_directories(test_modes PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_modes PRIVATE ncs::warnings GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(test_modes PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(test_modes ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
+gtest_discover_tests(test_modes PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
+  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 add_subdirectory(dds)
 add_subdirectory(can)
 add_subdirectory(experiments)
+
+# summary.json of ncs sim against its one schema (tests/lcm/test_modes.cpp does ncs run's).
+find_program(NCS_PYTHON3 python3)
+foreach(stem cart_pole attacks/cart_pole_bias attacks/qt_pminus_dos)
+  string(REPLACE "/" "_" id ${stem})
+  set(dir ${CMAKE_CURRENT_BINARY_DIR}/runs/schema_${id})
+  add_test(NAME schema.sim.${id}
+           COMMAND sh -c "\"$0\" sim \"$1\" --out \"$2\" -q && \"$3\" \"$4\" \"$5\" \"$2/summary.json\""
+                   $<TARGET_FILE:ncs> ${PROJECT_SOURCE_DIR}/scenarios/${stem}.toml ${dir}
+                   ${NCS_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/support/validate_summary.py
+                   ${PROJECT_SOURCE_DIR}/docs/summary.schema.json)
+  set_tests_properties(schema.sim.${id} PROPERTIES LABELS unit)
+endforeach()

@@ -9,8 +9,8 @@ namespace ncs {
 
 namespace {
 
-std::int8_t wire_action(AttackVerdict::Action a) {
-  switch (a) {
+std::int8_t wire_action(int action) {
+  switch (static_cast<AttackVerdict::Action>(action)) {
     case AttackVerdict::Action::kForward:
       return ncs::attack_t::FORWARD;
     case AttackVerdict::Action::kDrop:
@@ -26,97 +26,81 @@ std::int8_t wire_action(AttackVerdict::Action a) {
 }  // namespace
 
 AttackerNode::AttackerNode(const transport::NodeContext& c)
-    : s_(c.scenario),
+    : scenario_(c.scenario),
       loop_(c.loop),
       bus_(c.bus),
-      attacker_(c.scenario, c.design),
+      core_(c.scenario, c.design, *this),
       node_(transport::kAttacker, c.loop, c.bus) {
   auto open = [&](Tap& tap, const LinkConfig& link, transport::SampleKind kind) {
-    tap.sensor = kind == transport::SampleKind::kSensor;
-    if (s_.attack->spoofs()) {
+    if (scenario_.attack->spoofs()) {
       tap.in = transport::open_sample_channel(link, kind, c.channels());
     } else {
       tap.in = transport::open_sample_channel(link, kind, c.channels(),
                                               transport::upstream_channel(link));
       tap.out = transport::open_sample_channel(link, kind, c.channels());
     }
-    tap.in->subscribe([this, &tap](const transport::WireSample& m) { on_sample(tap, m); });
   };
-  if (attacker_.position().sensor) open(sensor_, s_.links.sensor, transport::SampleKind::kSensor);
-  if (attacker_.position().actuation)
-    open(actuation_, s_.links.actuation, transport::SampleKind::kActuation);
+  const auto& position = core_.attacker().position();
+  if (position.sensor) {
+    open(sensor_, scenario_.links.sensor, transport::SampleKind::kSensor);
+    sensor_.in->subscribe([this](const transport::WireSample& m) {
+      if (!node_.running()) return void(++outside_run_);
+      heard_sent_ns_ = m.sent_ns;
+      core_.on_sensor({m.header, m.a, m.b}, plant_time());
+    });
+  }
+  if (position.actuation) {
+    open(actuation_, scenario_.links.actuation, transport::SampleKind::kActuation);
+    actuation_.in->subscribe([this](const transport::WireSample& m) {
+      if (!node_.running()) return void(++outside_run_);
+      heard_sent_ns_ = m.sent_ns;
+      core_.on_actuation({m.header, m.a}, plant_time());
+    });
+  }
+  node_.on_start([this](std::int64_t t0) { t0_ns_ = t0; });
   node_.counters([this] {
-    transport::Counters out{{"outside_run", static_cast<std::int64_t>(outside_run_)},
-                            {"decode_failures", transport::decode_failures(bus_)}};
-    for (const Tap* t : {&sensor_, &actuation_}) {
-      if (!t->in) continue;
-      const std::string p = t->sensor ? "sensor." : "actuation.";
-      out.emplace_back(p + "forwarded", static_cast<std::int64_t>(t->forwarded));
-      out.emplace_back(p + "dropped", static_cast<std::int64_t>(t->dropped));
-      out.emplace_back(p + "held", static_cast<std::int64_t>(t->held));
-      out.emplace_back(p + "spoofed", static_cast<std::int64_t>(t->spoofed));
-      out.emplace_back(p + "echoes", static_cast<std::int64_t>(t->echoes));
-      out.emplace_back(p + "malformed", static_cast<std::int64_t>(t->in->rejected()));
-    }
+    transport::Counters out = core_.counters();
+    add_counter(out, "outside_run", outside_run_);
+    out.emplace_back("decode_failures", transport::decode_failures(bus_));
+    if (sensor_.in) add_counter(out, "sensor.malformed", sensor_.in->rejected());
+    if (actuation_.in) add_counter(out, "actuation.malformed", actuation_.in->rejected());
     return out;
   });
   transport::wait_for_links(transport::kDiscoveryTimeoutNs);  // matched peers, not a sleep
   node_.ready();
 }
 
-void AttackerNode::on_sample(Tap& tap, const transport::WireSample& in) {
-  if (!node_.running()) {
-    ++outside_run_;
+void AttackerNode::forward(const Tap& tap, transport::WireSample sample, std::int64_t at_ns) {
+  transport::SampleChannel& wire = tap.wire();
+  const std::int64_t delay = at_ns - plant_time();
+  if (delay <= 0) {
+    wire.send(sample);
     return;
   }
-  // Spoofing on the link it listens to, the attacker hears its own frames (and the genuine
-  // copy of what it already answered): only a newer sample is news.
-  if (s_.attack->spoofs() && tap.last_k && in.header.k <= *tap.last_k) {
-    ++tap.echoes;
-    return;
-  }
-  tap.last_k = in.header.k;
-  transport::WireSample out = in;
-  const AttackVerdict v = tap.sensor ? attacker_.on_sensor(out.header, out.a, out.b)
-                                     : attacker_.on_actuation(out.header, out.a);
-  publish_truth(tap, in.header.k, v);
-  transport::SampleChannel& wire = tap.out ? *tap.out : *tap.in;
-  switch (v.action) {
-    case AttackVerdict::Action::kDrop:
-      ++tap.dropped;
-      return;
-    case AttackVerdict::Action::kHold: {
-      ++tap.held;
-      auto copy = std::make_shared<transport::WireSample>(in);
-      loop_.add_timer_at(transport::monotonic_ns() + v.hold_ns,
-                         [&wire, copy] { wire.send(*copy); });
-      return;
-    }
-    case AttackVerdict::Action::kForward:
-      ++tap.forwarded;
-      wire.send(out);
-      return;
-    case AttackVerdict::Action::kSpoof:
-      ++tap.spoofed;
-      // A command spoof carries k + 1 so the plant takes it as the newest (attacker.hpp).
-      if (!tap.sensor) out.header.k += 1;
-      tap.last_k = out.header.k;
-      wire.send(out);
-      return;
-  }
+  auto copy = std::make_shared<transport::WireSample>(std::move(sample));
+  loop_.add_timer_at(transport::monotonic_ns() + delay, [&wire, copy] { wire.send(*copy); });
 }
 
-void AttackerNode::publish_truth(const Tap& tap, std::uint64_t k, const AttackVerdict& v) {
+// The receiver's own authentication decides about tampered samples on this side.
+void AttackerNode::forward_sensor(const SensorSample& s, std::int64_t at_ns, bool /*tampered*/) {
+  forward(sensor_, {s.header, s.y, s.u_applied, heard_sent_ns_}, at_ns);
+}
+
+void AttackerNode::forward_actuation(const ActuationSample& s, std::int64_t at_ns,
+                                     bool /*tampered*/) {
+  forward(actuation_, {s.header, s.u, Vector(), heard_sent_ns_}, at_ns);
+}
+
+void AttackerNode::report_attack(const AttackEvent& e, std::int64_t /*now_ns*/) {
   ncs::attack_t m;
-  m.k = static_cast<std::int64_t>(k);
+  m.k = static_cast<std::int64_t>(e.k);
   m.sent_ns = transport::monotonic_ns();
-  m.link = tap.sensor ? "sensor" : "actuation";
-  m.active = attacker_.active(k);
-  m.tampered = v.tampered;
-  m.action = wire_action(v.action);
-  const Vector& d = tap.sensor ? attacker_.injected_dy() : attacker_.injected_du();
-  m.ndelta = static_cast<std::int16_t>(d.size());
-  m.delta.assign(d.data(), d.data() + d.size());
+  m.link = e.on_sensor ? "sensor" : "actuation";
+  m.active = e.active;
+  m.tampered = e.tampered;
+  m.action = wire_action(e.action);
+  m.ndelta = static_cast<std::int16_t>(e.delta.size());
+  m.delta.assign(e.delta.data(), e.delta.data() + e.delta.size());
   bus_.publish(transport::kAttackChannel, m);
 }
 

@@ -15,6 +15,7 @@
 #include "ncs/launch/run.hpp"
 #include "ncs/launch/simulation.hpp"
 #include "ncs/launch/vcan.hpp"
+#include "ncs/launch/version.hpp"
 
 namespace ncs {
 
@@ -58,6 +59,8 @@ nlohmann::json summary_json(const Scenario& s, std::uint64_t seed, const char* m
   j["links"] = links;
   j["end_to_end_latency_us"] = end_to_end;
   j["counters"] = counters;
+  j["version"] = kVersion;
+  j["git_commit"] = kGitCommit;
   if (s.attack) {
     const auto& a = *s.attack;
     j["attack"] = {{"kind", a.kind},
@@ -144,7 +147,7 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
     if (!csv) throw std::runtime_error("writing " + dir + "/timeseries.csv failed");
 
     nlohmann::json summary =
-        summary_json(s, seed, "sim", r.score, r.links, r.end_to_end_latency_us, counters_json(r));
+        summary_json(s, seed, "sim", r.score, r.links, r.end_to_end_latency_us, r.counters);
     summary["wall_time_s"] = r.wall_time_s;
     write_summary(dir, summary);
     if (!cmd.quiet) print_score(out, s, r.score, dir);

@@ -288,6 +288,7 @@ nlohmann::json RunEvaluator::to_json(const Result& r) {
   };
   nlohmann::json j;
   j["samples"] = r.samples;
+  j["unscored_samples"] = r.unscored;
   j["stable"] = r.stable;
   if (!r.stable) j["unstable_reason"] = r.unstable_reason;
   j["estimate_diverged"] = r.estimate_diverged;

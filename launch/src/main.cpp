@@ -5,10 +5,13 @@
 #include "ncs/launch/commands.hpp"
 #include "ncs/launch/experiments.hpp"
 #include "ncs/launch/vcan.hpp"
+#include "ncs/launch/version.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"ncs: networked-control and cyber-physical security testbed"};
   app.require_subcommand(1);
+  app.set_version_flag("--version",
+                       std::string("ncs ") + ncs::kVersion + " (" + ncs::kGitCommit + ")");
 
   ncs::DesignCommand design;
   auto* d =
@@ -47,7 +50,8 @@ int main(int argc, char** argv) {
 
   ncs::ExperimentsCommand experiments;
   auto* x = app.add_subcommand(
-      "experiments", "Run every attack scenario of a folder in virtual time and tabulate the results");
+      "experiments",
+      "Run every attack scenario of a folder in virtual time and tabulate the results");
   x->add_option("dir", experiments.dir, "Folder of scenarios")->capture_default_str();
   x->add_option("--markdown", experiments.markdown, "Write the tables here (default: stdout)");
   x->add_flag("--quiet,-q", experiments.quiet, "No progress lines");

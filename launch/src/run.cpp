@@ -36,12 +36,13 @@ extern char** environ;
 #include "ncs/dds/hosts.hpp"
 #include "ncs/dds/security.hpp"
 #include "ncs/estimator/estimator.hpp"
-#include "ncs/launch/simulation.hpp"
+#include "ncs/launch/run_recorder.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/file_descriptor.hpp"
 #include "ncs/transport/lcm_bus.hpp"
-#include "ncs/transport/protocol.hpp"
 #include "ncs/transport/links.hpp"
+#include "ncs/transport/protocol.hpp"
+#include "ncs/transport/translators.hpp"
 
 namespace ncs {
 
@@ -154,25 +155,6 @@ std::string describe_status(int status) {
   return "unknown status";
 }
 
-// What the launcher saw of sample k.
-struct SampleData {
-  bool truth = false, estimated = false, measured = false, residual = false;
-  Vector x, u_applied, x_hat, y;
-  std::vector<double> stat;
-  std::vector<bool> alarm;
-};
-
-Vector to_vector(const std::vector<double>& v) {
-  Vector out(static_cast<Eigen::Index>(v.size()));
-  for (std::size_t i = 0; i < v.size(); ++i) out(static_cast<Eigen::Index>(i)) = v[i];
-  return out;
-}
-
-void append(std::string& line, const Vector& v) {
-  for (Eigen::Index i = 0; i < v.size(); ++i)
-    fmt::format_to(std::back_inserter(line), ",{:.10g}", v(i));
-}
-
 class Launcher {
  public:
   Launcher(const Scenario& s, const SystemDesign& d, const RunOptions& opt, std::ostream& err)
@@ -182,9 +164,7 @@ class Launcher {
         err_(err),
         loop_(transport::EventLoop::Options{true, [this](int signo) { on_signal(signo); }}),
         N_(s.samples()),
-        samples_(N_ + 1) {
-    const Estimator estimator(s, d);  // only for the detector names, in the monitor's order
-    for (const auto& det : estimator.monitor().detectors()) names_.push_back(det->name());
+        recorder_(s, d, opt.timeseries_csv, 0) {
     url_ = run_lcm_url(s, opt.lcm_url);
     bin_dir_ = opt.bin_dir.empty() ? executable_directory() : opt.bin_dir;
     std::vector<const char*> names = {transport::kPlant, transport::kEstimator,
@@ -247,11 +227,12 @@ class Launcher {
   void clear_progress();
   void subscribe();
   void record(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_command_sent(const actuation_t& msg, int m);
+  void score();
   static void record_thunk(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
                            Launcher* self) {
     self->record(rbuf, channel);
   }
-  void score();
 
   const Scenario& s_;
   const SystemDesign& d_;
@@ -261,7 +242,6 @@ class Launcher {
   std::unique_ptr<transport::LcmBus> bus_;
   std::unique_ptr<lcm::LogFile> log_;
   std::string url_, bin_dir_;
-  std::vector<std::string> names_;
   std::vector<Child> children_;
   Phase phase_ = Phase::kWaitingReady;
   std::optional<std::int64_t> t0_ns_;
@@ -275,8 +255,8 @@ class Launcher {
 
   std::uint64_t N_;
   bool draining_ = false;
-  std::vector<SampleData> samples_;
-  std::uint64_t truths_ = 0, alarms_ = 0, out_of_range_ = 0, malformed_ = 0;
+  RunRecorder recorder_;  // what the launcher hears, scored as ncs sim scores it
+  std::uint64_t truths_ = 0, alarms_ = 0, malformed_ = 0;
   std::uint64_t attack_messages_ = 0;        // attack_t ground truth heard from ncs-attacker
   std::unique_ptr<dds::HostNetwork> hosts_;  // [hosts]: one network namespace per host
   std::string pki_dir_;                      // [dds] security: the run's throw-away PKI
@@ -690,13 +670,6 @@ void Launcher::subscribe() {
   // scoring path below serves every transport.
   mirrors_ = transport::mirror_links_to_lcm({s_, loop_, bus});
   const int n = s_.model->n(), m = s_.model->m(), p = s_.model->p();
-  auto slot = [this](std::int64_t k) -> SampleData* {
-    if (k < 0 || static_cast<std::uint64_t>(k) > N_) {
-      ++out_of_range_;
-      return nullptr;
-    }
-    return &samples_[static_cast<std::size_t>(k)];
-  };
   bus.subscribe<ncs::attack_t>(
       transport::kAttackChannel,
       [this](const ncs::attack_t&, const lcm::ReceiveBuffer&) { ++attack_messages_; });
@@ -704,63 +677,52 @@ void Launcher::subscribe() {
       transport::kHeartbeatChannel,
       [this](const heartbeat_t& hb, const lcm::ReceiveBuffer&) { on_heartbeat(hb); });
   bus.subscribe<truth_t>(transport::kTruthChannel,
-                         [this, slot, n, m](const truth_t& msg, const lcm::ReceiveBuffer&) {
-                           SampleData* d = slot(msg.k);
-                           if (d == nullptr || d->truth) return;
-                           if (msg.x.size() != static_cast<std::size_t>(n) ||
-                               msg.u_applied.size() != static_cast<std::size_t>(m)) {
-                             ++malformed_;
-                             return;
-                           }
-                           d->truth = true;
-                           d->x = to_vector(msg.x);
-                           d->u_applied = to_vector(msg.u_applied);
+                         [this, n, m, p](const truth_t& msg, const lcm::ReceiveBuffer&) {
+                           TruthSample t;
+                           if (!transport::from_wire(msg, n, m, p, t)) return void(++malformed_);
                            ++truths_;
+                           recorder_.on_truth(t);
                          });
   bus.subscribe<residual_t>(transport::kResidualChannel,
-                            [this, slot](const residual_t& msg, const lcm::ReceiveBuffer&) {
-                              SampleData* d = slot(msg.k);
-                              if (d == nullptr || d->residual) return;
-                              d->residual = true;
-                              d->stat.assign(names_.size(), std::nan(""));
-                              d->alarm.assign(names_.size(), false);
-                              bool any = false;
-                              for (std::size_t i = 0; i < msg.detector.size(); ++i) {
-                                for (std::size_t j = 0; j < names_.size(); ++j) {
-                                  if (msg.detector[i] != names_[j]) continue;
-                                  if (i < msg.statistic.size()) d->stat[j] = msg.statistic[i];
-                                  if (i < msg.alarm.size()) d->alarm[j] = msg.alarm[i];
-                                  any = any || d->alarm[j];
-                                }
-                              }
-                              if (any) ++alarms_;
+                            [this, p](const residual_t& msg, const lcm::ReceiveBuffer&) {
+                              ResidualReport r;
+                              if (!transport::from_wire(msg, p, r)) return void(++malformed_);
+                              if (r.any_alarm()) ++alarms_;
+                              recorder_.on_residual(r);
                             });
+  // The measurement as the estimator's side of the link carries it (after any attacker).
   bus.subscribe<sensor_t>(s_.links.sensor.channel,
-                          [this, slot, p](const sensor_t& msg, const lcm::ReceiveBuffer&) {
+                          [this, p, m](const sensor_t& msg, const lcm::ReceiveBuffer&) {
                             ++heard_[0];
                             if (msg.sent_ns > 0) sensor_latency_.add(monotonic_ns() - msg.sent_ns);
-                            SampleData* d = slot(msg.k);
-                            if (d == nullptr || d->measured) return;
-                            if (msg.y.size() != static_cast<std::size_t>(p)) return;
-                            d->measured = true;
-                            d->y = to_vector(msg.y);
+                            transport::WireSample w;
+                            if (!transport::from_wire(msg, p, m, w)) return void(++malformed_);
+                            recorder_.on_received({w.header, w.a, w.b});
                           });
   bus.subscribe<estimate_t>(s_.links.estimate.channel,
-                            [this, slot, n](const estimate_t& msg, const lcm::ReceiveBuffer&) {
+                            [this, n](const estimate_t& msg, const lcm::ReceiveBuffer&) {
                               ++heard_[1];
                               if (msg.sent_ns > 0)
                                 estimate_latency_.add(monotonic_ns() - msg.sent_ns);
-                              SampleData* d = slot(msg.k);
-                              if (d == nullptr || d->estimated) return;
-                              if (msg.x_hat.size() != static_cast<std::size_t>(n)) return;
-                              d->estimated = true;
-                              d->x_hat = to_vector(msg.x_hat);
+                              transport::WireSample w;
+                              if (!transport::from_wire(msg, n, w)) return void(++malformed_);
+                              recorder_.on_estimate({w.header, w.a});
                             });
+  // The commands as sent, and as they reach the plant: one channel unless intercepted.
+  const std::string sent = transport::sender_channel(s_, s_.links.actuation);
+  const bool intercepted = sent != s_.links.actuation.channel;
+  if (intercepted) {
+    bus.subscribe<actuation_t>(sent, [this, m](const actuation_t& msg, const lcm::ReceiveBuffer&) {
+      on_command_sent(msg, m);
+    });
+  }
   bus.subscribe<actuation_t>(
-      s_.links.actuation.channel, [this](const actuation_t& msg, const lcm::ReceiveBuffer&) {
+      s_.links.actuation.channel,
+      [this, m, intercepted](const actuation_t& msg, const lcm::ReceiveBuffer&) {
         const std::int64_t now = monotonic_ns();
         ++heard_[2];
         if (msg.sent_ns > 0) actuation_latency_.add(now - msg.sent_ns);
+        if (!intercepted) on_command_sent(msg, m);
         // The plant applies only a command newer than the last one (no duplicates, no stale).
         if (t0_ns_ && msg.k >= 0 &&
             (!last_actuation_k_ || static_cast<std::uint64_t>(msg.k) > *last_actuation_k_)) {
@@ -771,48 +733,20 @@ void Launcher::subscribe() {
       });
 }
 
+void Launcher::on_command_sent(const actuation_t& msg, int m) {
+  transport::WireSample w;
+  if (!transport::from_wire(msg, m, w)) return void(++malformed_);
+  recorder_.on_command({w.header, w.a});
+}
+
 void Launcher::score() {
-  RunEvaluator eval(s_, d_, names_);
-  std::ostream* csv = opt_.timeseries_csv;
-  if (csv) *csv << timeseries_header(s_, names_) << '\n';
-  const int n = s_.model->n(), p = s_.model->p();
-  std::string line;
-  std::uint64_t unscored = 0;
-  for (std::uint64_t k = 0; k < N_; ++k) {
-    const SampleData& r = samples_[k];
-    const SampleData& next = samples_[k + 1];
-    if (r.residual) eval.on_alarms(k, r.alarm);
-    // Sample k is scored with the input applied over [t_k, t_{k+1}), which truth k+1 reports.
-    if (!r.truth || !next.truth) {
-      ++unscored;
-      continue;
-    }
-    eval.on_truth(k, r.x, next.u_applied);
-    if (r.estimated) eval.on_estimate(k, r.x, r.x_hat);
-    if (!csv) continue;
-    line.clear();
-    fmt::format_to(std::back_inserter(line), "{:.9f},{}", static_cast<double>(k) * s_.plant.Ts, k);
-    append(line, r.x);
-    append(line, r.estimated ? r.x_hat : Vector::Constant(n, std::nan("")));
-    append(line, r.measured ? r.y : Vector::Constant(p, std::nan("")));
-    append(line, next.u_applied);
-    for (std::size_t i = 0; i < names_.size(); ++i) {
-      if (r.residual) {
-        fmt::format_to(std::back_inserter(line), ",{:.10g},{}", r.stat[i], r.alarm[i] ? 1 : 0);
-      } else {
-        line += ",nan,0";
-      }
-    }
-    line += '\n';
-    *csv << line;
-  }
-  result_.score = eval.finish();
-  if (unscored > 0)
-    fmt::print(err_, "ncs run: {} of {} samples not scored (truth message missing)\n", unscored,
-               N_);
-  if (out_of_range_ + malformed_ > 0)
-    fmt::print(err_, "ncs run: ignored {} messages with k outside 0..{} and {} malformed truths\n",
-               out_of_range_, N_, malformed_);
+  result_.score = recorder_.finish();
+  if (recorder_.unscored() > 0)
+    fmt::print(err_, "ncs run: {} of {} samples not scored (truth message missing)\n",
+               recorder_.unscored(), N_);
+  if (recorder_.out_of_range() + malformed_ > 0)
+    fmt::print(err_, "ncs run: ignored {} messages with k outside 0..{} and {} malformed ones\n",
+               recorder_.out_of_range(), N_, malformed_);
 }
 
 void Launcher::finish() {
@@ -858,25 +792,10 @@ void Launcher::finish() {
       {"actuation", link(transport::kController, "actuation", actuation_latency_, heard_[2])}};
   result_.end_to_end_latency_us = end_to_end_.summary_us();
   result_.deadline_misses = counter(transport::kPlant, "deadline_misses");
-  result_.counters = {{"estimator",
-                       {{"accepted", counter(transport::kEstimator, "accepted")},
-                        {"missing", counter(transport::kEstimator, "missing")},
-                        {"stale", counter(transport::kEstimator, "stale")},
-                        {"duplicate", counter(transport::kEstimator, "duplicate")},
-                        {"malformed", counter(transport::kEstimator, "malformed")}}},
-                      {"plant",
-                       {{"applied", counter(transport::kPlant, "commands_applied")},
-                        {"stale", counter(transport::kPlant, "commands_stale")},
-                        {"malformed", counter(transport::kPlant, "commands_malformed")},
-                        {"safe_input", counter(transport::kPlant, "safe_input")}}}};
-  if (s_.attack) {
-    nlohmann::json a = nlohmann::json::object();
-    for (const auto& c : children_)
-      if (c.name == transport::kAttacker)
-        for (const auto& [key, value] : c.counters) a[key] = value;
-    a["ground_truth_messages"] = attack_messages_;
-    result_.counters["attacker"] = std::move(a);
-  }
+  // The nodes' counters under the names each reports, as ncs sim reports them.
+  result_.counters = nlohmann::json::object();
+  for (const auto& c : children_) result_.counters[c.name] = c.counters;
+  if (s_.attack) result_.counters[transport::kAttacker]["ground_truth_messages"] = attack_messages_;
   result_.processes = nlohmann::json::object();
   for (const auto& c : children_) {
     nlohmann::json j;

@@ -6,10 +6,10 @@
 namespace ncs {
 
 PlantNode::PlantNode(const transport::NodeContext& c)
-    : s_(c.scenario),
+    : scenario_(c.scenario),
       loop_(c.loop),
       bus_(c.bus),
-      sim_(c.scenario.model, c.scenario.plant, c.seed),
+      core_(c.scenario, c.seed, *this),
       node_(transport::kPlant, c.loop, c.bus),
       sensor_channel_(transport::open_sample_channel(
           c.scenario.links.sensor, transport::SampleKind::kSensor, c.channels(),
@@ -20,16 +20,14 @@ PlantNode::PlantNode(const transport::NodeContext& c)
   actuation_channel_->subscribe([this](const transport::WireSample& m) { on_actuation(m); });
   node_.on_start([this](std::int64_t t0) { start(t0); });
   node_.counters([this] {
-    const auto& pc = sim_.counters();
-    transport::Counters out{
-        {"samples", static_cast<std::int64_t>(samples_)},
-        {"deadline_misses", static_cast<std::int64_t>(deadline_misses_)},
-        {"commands_applied", static_cast<std::int64_t>(pc.applied)},
-        {"commands_stale", static_cast<std::int64_t>(pc.stale + early_commands_)},
-        {"commands_malformed",
-         static_cast<std::int64_t>(pc.malformed + actuation_channel_->rejected())},
-        {"safe_input", static_cast<std::int64_t>(pc.safe_input)},
-        {"decode_failures", transport::decode_failures(bus_)}};
+    transport::Counters out = core_.counters();
+    for (auto& [name, value] : out) {
+      if (name == "commands_stale") value += static_cast<std::int64_t>(early_commands_);
+      if (name == "commands_malformed")
+        value += static_cast<std::int64_t>(actuation_channel_->rejected());
+    }
+    add_counter(out, "deadline_misses", deadline_misses_);
+    out.emplace_back("decode_failures", transport::decode_failures(bus_));
     sensor_.append_counters(out);
     actuation_channel_->append_counters("rx.actuation.", out);  // the receiving end's own counts
     return out;
@@ -42,38 +40,38 @@ void PlantNode::start(std::int64_t t0_ns) {
   t0_ns_ = t0_ns;
   // Sample k at t0 + k·Ts on absolute deadlines; a late callback reports the periods it
   // missed, and those samples are taken at once (late) and counted.
-  loop_.add_periodic(t0_ns, sim_.period_ns(), [this](std::uint64_t missed) { tick(missed); });
+  loop_.add_periodic(t0_ns, core_.simulator().period_ns(),
+                     [this](std::uint64_t missed) { tick(missed); });
 }
 
 void PlantNode::tick(std::uint64_t missed) {
   deadline_misses_ += missed;
-  for (std::uint64_t i = 0; i <= missed && node_.running(); ++i) take_sample();
+  for (std::uint64_t i = 0; i <= missed && node_.running() && !core_.done(); ++i) {
+    core_.take_sample();
+    if (core_.done()) node_.report_done();
+  }
 }
 
-void PlantNode::take_sample() {
-  const std::int64_t t_k = static_cast<std::int64_t>(samples_) * sim_.period_ns();
-  sim_.advance_to(t_k);
-  const Measurement& meas = sim_.sample();
+void PlantNode::send_sensor(const SensorSample& sample, std::int64_t /*now_ns*/) {
   const std::int64_t now = transport::monotonic_ns();
-  sensor_.send({meas.header, meas.y, meas.u_applied, now}, now);
-  bus_.publish(transport::kTruthChannel,
-               transport::to_truth(meas.header, sim_.state(), meas.u_applied, now));
-  ++samples_;
-  // Sample N closes the interval of sample N − 1 (as in ncs sim), then the plant is done.
-  if (samples_ > s_.samples()) node_.report_done();
+  sensor_.send({sample.header, sample.y, sample.u_applied, now}, now);
+}
+
+void PlantNode::publish_truth(const TruthSample& truth, std::int64_t /*now_ns*/) {
+  bus_.publish(transport::kTruthChannel, transport::to_truth(truth, transport::monotonic_ns()));
 }
 
 void PlantNode::on_actuation(const transport::WireSample& msg) {
-  if (!node_.running() || samples_ == 0) {
-    ++early_commands_;  // from a previous run, or before sample 0: no sample to answer
+  if (!node_.running()) {
+    ++early_commands_;  // from a previous run, or before START
     return;
   }
-  // Integrate up to the arrival, but never past the next sample instant: that sample's
-  // deadline callback may simply not have run yet.
-  const std::int64_t next_sample = static_cast<std::int64_t>(samples_) * sim_.period_ns();
-  const std::int64_t now = std::min(transport::monotonic_ns() - t0_ns_, next_sample);
-  if (now > sim_.time_ns()) sim_.advance_to(now);
-  sim_.apply_command(msg.header.k, msg.a);
+  // Commands that failed authentication on a SecOC link are flagged on the next sample.
+  const bool secoc = scenario_.links.actuation.transport == "can" &&
+                     scenario_.links.actuation.can.protection == CanProtection::kSecoc;
+  for (; secoc && rejected_seen_ < actuation_channel_->rejected(); ++rejected_seen_)
+    core_.on_auth_failure();
+  core_.on_actuation({msg.header, msg.a}, transport::monotonic_ns() - t0_ns_);
 }
 
 }  // namespace ncs

@@ -173,7 +173,7 @@ TEST_F(RunTest, KilledControllerIsReportedAndThePlantFallsBackToItsSafeInput) {
   ASSERT_EQ(rows.size(), 1001u);
   const auto& header = rows[0];
   const auto u_col =
-      static_cast<std::size_t>(std::find(header.begin(), header.end(), "u1") - header.begin());
+      static_cast<std::size_t>(std::find(header.begin(), header.end(), "u.F [N]") - header.begin());
   ASSERT_LT(u_col, header.size());
   int nonzero_before = 0;
   for (std::size_t r = 1; r < rows.size(); ++r) {

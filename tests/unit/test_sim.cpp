@@ -73,8 +73,11 @@ TEST(Sim, SummaryHasTheDocumentedKeys) {
   // The CSV has one row per sample plus the header, and the documented columns.
   const auto csv = slurp(dir / "timeseries.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1001);
-  EXPECT_EQ(csv.rfind("t,k,x1,x2,x3,x4,xhat1,xhat2,xhat3,xhat4,y1,y2,u1,chi2_stat,chi2_alarm,cusum_"
-                      "stat,cusum_alarm\n",
+  EXPECT_EQ(csv.rfind("t [s],k,x.x [m],x.xdot [m/s],x.theta [rad],x.thetadot [rad/s],"
+                      "xhat.x [m],xhat.xdot [m/s],xhat.theta [rad],xhat.thetadot [rad/s],"
+                      "y.x [m],y.theta [rad],y_rx.x [m],y_rx.theta [rad],r.x [m],r.theta [rad],"
+                      "u_cmd.F [N],u.F [N],chi2.stat,chi2.threshold,chi2.alarm,"
+                      "cusum.stat,cusum.threshold,cusum.alarm,attack_active\n",
                       0),
             0u);
   fs::remove_all(dir);
@@ -174,8 +177,8 @@ TEST(SimLinks, LostActuationsTripTheSafeInput) {
       simulate_text(std::string(kDoubleIntegrator) + "[links.actuation.impair]\nloss = 1.0\n");
   EXPECT_EQ(r.links["actuation"]["dropped"].get<std::uint64_t>(),
             r.links["actuation"]["sent"].get<std::uint64_t>());
-  EXPECT_EQ(r.plant.applied, 0u);
-  EXPECT_EQ(r.plant.safe_input, 1u);  // switched once, held from then on
+  EXPECT_EQ(r.counters["plant"]["commands_applied"], 0);
+  EXPECT_EQ(r.counters["plant"]["safe_input"], 1);  // switched once, held from then on
 }
 
 TEST(SimLinks, DuplicatesAndReorderingAreDiscardedAndCounted) {
@@ -185,13 +188,14 @@ TEST(SimLinks, DuplicatesAndReorderingAreDiscardedAndCounted) {
   const auto& link = r.links["sensor"];
   EXPECT_GT(link["duplicated"].get<std::uint64_t>(), 0u);
   EXPECT_GT(link["reordered"].get<std::uint64_t>(), 0u);
-  // Every copy that arrived was accepted, or discarded with a reason; the few still in
-  // flight at the end (≤ 27 ms of delay at Ts = 10 ms, each possibly doubled) did not arrive.
-  const auto arrived = r.estimator.accepted + r.estimator.duplicate + r.estimator.stale;
-  EXPECT_LE(arrived, link["delivered"].get<std::uint64_t>());
-  EXPECT_GE(arrived + 6, link["delivered"].get<std::uint64_t>());
-  EXPECT_GT(r.estimator.duplicate, 0u);
-  EXPECT_GT(r.estimator.stale, 0u);
+  // Every copy delivered was accepted, or discarded with a reason (the run drains, as ncs
+  // run does, so nothing is left in flight).
+  const auto& e = r.counters["estimator"];
+  const auto arrived = e["accepted"].get<std::uint64_t>() + e["duplicate"].get<std::uint64_t>() +
+                       e["stale"].get<std::uint64_t>();
+  EXPECT_EQ(arrived, link["delivered"].get<std::uint64_t>());
+  EXPECT_GT(e["duplicate"].get<std::uint64_t>(), 0u);
+  EXPECT_GT(e["stale"].get<std::uint64_t>(), 0u);
   EXPECT_TRUE(r.score.stable);
 }
 
@@ -200,6 +204,9 @@ TEST(SimLinks, SensorLossKeepsFalseAlarmsCalibrated) {
   const Scenario s = load_scenario_file(scenario("cart_pole_sensor_loss.toml"));
   const auto r = simulate(s, design_system(s), {s.seed, nullptr});
   EXPECT_TRUE(r.score.passed()) << (r.score.failures.empty() ? "" : r.score.failures[0]);
-  EXPECT_EQ(r.estimator.accepted + r.estimator.missing, s.samples());
-  EXPECT_EQ(r.links["sensor"]["dropped"].get<std::uint64_t>(), r.estimator.missing);
+  // Samples 0..N, the last one answered as ncs run answers it.
+  const auto& e = r.counters["estimator"];
+  EXPECT_EQ(e["accepted"].get<std::uint64_t>() + e["missing"].get<std::uint64_t>(),
+            s.samples() + 1);
+  EXPECT_EQ(r.links["sensor"]["dropped"], e["missing"]);
 }

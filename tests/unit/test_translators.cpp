@@ -51,9 +51,14 @@ TEST(Translators, EstimateActuationTruthRoundTrip) {
   ASSERT_TRUE(from_wire(through_wire(to_actuation(header(8), u, 2)), 1, s));
   EXPECT_EQ(s.a, u);
   EXPECT_EQ(s.header.k, 8u);
-  ASSERT_TRUE(from_wire(through_wire(to_truth(header(9), x, u, 3)), 4, 1, s));
-  EXPECT_EQ(s.a, x);
-  EXPECT_EQ(s.b, u);
+  const Vector y{{0.5, -0.5}};
+  TruthSample t;
+  ASSERT_TRUE(from_wire(through_wire(to_truth({header(9), x, u, y}, 3)), 4, 1, 2, t));
+  EXPECT_EQ(t.header.k, 9u);
+  EXPECT_EQ(t.x, x);
+  EXPECT_EQ(t.u_applied, u);
+  EXPECT_EQ(t.y, y);
+  EXPECT_FALSE(from_wire(to_truth({header(9), x, u, y}, 3), 4, 1, 3, t));  // 3 outputs expected
 }
 
 TEST(Translators, WrongSizesAreMalformed) {
@@ -77,11 +82,34 @@ TEST(Translators, NonFiniteValuesAndNegativeIndicesAreMalformed) {
 }
 
 TEST(Translators, ResidualCarriesEveryDetector) {
-  const auto m = through_wire(
-      to_residual(header(5), 2.5, {{"chi2", 2.5, 9.21, false}, {"cusum", 6.0, 5.8, true}}, 9));
+  ResidualReport in{
+      header(5), 2.5, Vector{{0.1, -0.2}}, {{"chi2", 2.5, 9.21, false}, {"cusum", 6.0, 5.8, true}}};
+  const auto m = through_wire(to_residual(in, 9));
   ASSERT_EQ(m.ndet, 2);
   EXPECT_EQ(m.detector[1], "cusum");
   EXPECT_TRUE(m.alarm[1]);
   EXPECT_DOUBLE_EQ(m.threshold[0], 9.21);
   EXPECT_DOUBLE_EQ(m.z, 2.5);
+  ResidualReport out;
+  ASSERT_TRUE(from_wire(m, 2, out));
+  EXPECT_EQ(out.r, in.r);
+  ASSERT_EQ(out.detectors.size(), 2u);
+  EXPECT_EQ(out.detectors[1].name, "cusum");
+  EXPECT_TRUE(out.any_alarm());
+}
+
+TEST(Translators, ResidualWhoseArraysDisagreeIsMalformed) {
+  ResidualReport in{header(5), 2.5, Vector{{0.1, -0.2}}, {{"chi2", 2.5, 9.21, false}}};
+  ResidualReport out;
+  auto m = to_residual(in, 9);
+  m.alarm.push_back(true);  // one alarm more than detectors
+  EXPECT_FALSE(from_wire(m, 2, out));
+  m = to_residual(in, 9);
+  EXPECT_FALSE(from_wire(m, 3, out));  // a residual of the wrong size
+  m.ndet = -1;
+  EXPECT_FALSE(from_wire(m, 2, out));
+  in.r.resize(0);
+  in.z = std::nan("");  // a tick's report: no innovation
+  ASSERT_TRUE(from_wire(to_residual(in, 9), 2, out));
+  EXPECT_EQ(out.r.size(), 0);
 }

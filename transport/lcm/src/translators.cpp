@@ -68,16 +68,18 @@ ncs::actuation_t to_actuation(const SampleHeader& h, const Vector& u, std::int64
   return m;
 }
 
-ncs::truth_t to_truth(const SampleHeader& h, const Vector& x, const Vector& u, std::int64_t sent) {
+ncs::truth_t to_truth(const TruthSample& t, std::int64_t sent) {
   ncs::truth_t m;
-  m.k = static_cast<std::int64_t>(h.k);
-  m.t_ns = h.t_ns;
+  m.k = static_cast<std::int64_t>(t.header.k);
+  m.t_ns = t.header.t_ns;
   m.sent_ns = sent;
-  m.nx = static_cast<std::int16_t>(x.size());
-  m.x = to_std(x);
-  m.nu = static_cast<std::int16_t>(u.size());
-  m.u_applied = to_std(u);
-  m.flags = static_cast<std::int32_t>(h.flags);
+  m.nx = static_cast<std::int16_t>(t.x.size());
+  m.x = to_std(t.x);
+  m.nu = static_cast<std::int16_t>(t.u_applied.size());
+  m.u_applied = to_std(t.u_applied);
+  m.flags = static_cast<std::int32_t>(t.header.flags);
+  m.ny = static_cast<std::int16_t>(t.y.size());
+  m.y = to_std(t.y);
   return m;
 }
 
@@ -104,28 +106,51 @@ bool from_wire(const ncs::actuation_t& msg, int m, WireSample& out) {
   return copy_checked(msg.u, msg.nu, m, out.a);
 }
 
-bool from_wire(const ncs::truth_t& msg, int n, int m, WireSample& out) {
+bool from_wire(const ncs::truth_t& msg, int n, int m, int p, TruthSample& out) {
   if (!header_ok(msg.k, msg.t_ns)) return false;
   out.header = header_of(msg.k, msg.t_ns, msg.flags);
-  out.sent_ns = msg.sent_ns;
-  return copy_checked(msg.x, msg.nx, n, out.a) && copy_checked(msg.u_applied, msg.nu, m, out.b);
+  return copy_checked(msg.x, msg.nx, n, out.x) &&
+         copy_checked(msg.u_applied, msg.nu, m, out.u_applied) &&
+         copy_checked(msg.y, msg.ny, p, out.y);
 }
 
-ncs::residual_t to_residual(const SampleHeader& h, double z, const std::vector<DetectorState>& d,
-                            std::int64_t sent) {
+ncs::residual_t to_residual(const ResidualReport& report, std::int64_t sent) {
   ncs::residual_t m;
-  m.k = static_cast<std::int64_t>(h.k);
-  m.t_ns = h.t_ns;
+  m.k = static_cast<std::int64_t>(report.header.k);
+  m.t_ns = report.header.t_ns;
   m.sent_ns = sent;
-  m.z = z;
-  m.ndet = static_cast<std::int16_t>(d.size());
-  for (const auto& s : d) {
-    m.detector.push_back(s.name);
-    m.statistic.push_back(s.statistic);
-    m.threshold.push_back(s.threshold);
-    m.alarm.push_back(s.alarm);
+  m.z = report.z;
+  m.nr = static_cast<std::int16_t>(report.r.size());
+  m.r = to_std(report.r);
+  m.ndet = static_cast<std::int16_t>(report.detectors.size());
+  for (const auto& d : report.detectors) {
+    m.detector.push_back(d.name);
+    m.statistic.push_back(d.statistic);
+    m.threshold.push_back(d.threshold);
+    m.alarm.push_back(d.alarm);
   }
   return m;
+}
+
+bool from_wire(const ncs::residual_t& msg, int p, ResidualReport& out) {
+  if (!header_ok(msg.k, msg.t_ns)) return false;
+  const auto ndet = static_cast<std::size_t>(msg.ndet);
+  if (msg.ndet < 0 || ndet > kMaxDetectors || msg.detector.size() != ndet ||
+      msg.statistic.size() != ndet || msg.threshold.size() != ndet || msg.alarm.size() != ndet)
+    return false;
+  out.header = header_of(msg.k, msg.t_ns, 0);
+  out.z = msg.z;
+  if (msg.nr == 0 && msg.r.empty()) {
+    out.r.resize(0);
+  } else if (!copy_checked(msg.r, msg.nr, p, out.r)) {
+    return false;
+  }
+  out.detectors.resize(ndet);
+  for (std::size_t i = 0; i < ndet; ++i) {
+    if (msg.detector[i].empty()) return false;
+    out.detectors[i] = {msg.detector[i], msg.statistic[i], msg.threshold[i], msg.alarm[i] != 0};
+  }
+  return true;
 }
 
 }  // namespace ncs::transport

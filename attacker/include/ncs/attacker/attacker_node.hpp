@@ -1,38 +1,44 @@
-// ncs-attacker: the Attacker between the links it sits on, in real time. As a man in the
-// middle it hears the sender's upstream channel and alone forwards to the link's channel;
-// as an injector it listens on the link itself and adds its spoofs beside the genuine ones.
+// ncs-attacker: the AttackerNodeCore between the links it sits on, in real time. As a man
+// in the middle it hears the sender's upstream channel and alone forwards to the link's
+// channel; as an injector it listens on the link itself and adds its spoofs beside the
+// genuine ones.
 #pragma once
 
 #include <memory>
 
-#include "ncs/attacker/attacker.hpp"
+#include "ncs/attacker/attacker_node_core.hpp"
 #include "ncs/transport/node.hpp"
 #include "ncs/transport/node_main.hpp"
 
 namespace ncs {
 
-class AttackerNode final : public transport::Node {
+class AttackerNode final : public transport::Node, private AttackerNodeCore::Outputs {
  public:
   explicit AttackerNode(const transport::NodeContext& ctx);
 
  private:
   // One intercepted link: where genuine samples come from and where they go.
   struct Tap {
-    bool sensor = true;
-    std::unique_ptr<transport::SampleChannel> in, out;  // out == in when spoofing
-    std::optional<std::uint64_t> last_k;  // newest sample seen: spoofs echo back to us
-    std::uint64_t forwarded = 0, dropped = 0, held = 0, spoofed = 0, echoes = 0;
+    std::unique_ptr<transport::SampleChannel> in, out;  // no out when spoofing: in is the link
+    transport::SampleChannel& wire() const { return out ? *out : *in; }
   };
-  void on_sample(Tap& tap, const transport::WireSample& in);
-  void publish_truth(const Tap& tap, std::uint64_t k, const AttackVerdict& v);
+  void forward_sensor(const SensorSample& sample, std::int64_t at_ns, bool tampered) override;
+  void forward_actuation(const ActuationSample& sample, std::int64_t at_ns, bool tampered) override;
+  void report_attack(const AttackEvent& event, std::int64_t now_ns) override;
+  void forward(const Tap& tap, transport::WireSample sample, std::int64_t at_ns);
+  std::int64_t plant_time() const { return transport::monotonic_ns() - t0_ns_; }
 
-  const Scenario& s_;
+  const Scenario& scenario_;
   transport::EventLoop& loop_;
   transport::LcmBus& bus_;
-  Attacker attacker_;
+  AttackerNodeCore core_;
   transport::ProcessNode node_;
   Tap sensor_, actuation_;
   std::uint64_t outside_run_ = 0;
+  std::int64_t t0_ns_ = 0;
+  // The send time of the sample being answered: a forwarded sample keeps its sender's, so
+  // the hop latency counts from where it entered the link.
+  std::int64_t heard_sent_ns_ = 0;
 };
 
 }  // namespace ncs

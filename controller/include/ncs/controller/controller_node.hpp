@@ -1,28 +1,32 @@
-// ncs-controller: state feedback on each estimate that arrives, commands over the actuation link.
+// ncs-controller: the ControllerNodeCore over its links, in real time.
 #pragma once
 
-#include "ncs/controller/state_feedback.hpp"
+#include <memory>
+#include <ncs/residual_t.hpp>
+
+#include "ncs/controller/controller_node_core.hpp"
 #include "ncs/transport/node.hpp"
 #include "ncs/transport/node_main.hpp"
-#include "ncs/transport/translators.hpp"
 
 namespace ncs {
 
-class ControllerNode final : public transport::Node {
+class ControllerNode final : public transport::Node, private ControllerNodeCore::Outputs {
  public:
   explicit ControllerNode(const transport::NodeContext& ctx);
 
  private:
-  void on_estimate(const transport::WireSample& msg);
+  void send_command(const ActuationSample& command, std::int64_t now_ns) override;
   void on_residual(const ncs::residual_t& msg);
+  std::int64_t plant_time() const { return transport::monotonic_ns() - t0_ns_; }
 
-  const Scenario& s_;
+  const Scenario& scenario_;
   transport::LcmBus& bus_;
-  StateFeedbackController controller_;
+  ControllerNodeCore core_;
   transport::ProcessNode node_;
   std::unique_ptr<transport::SampleChannel> estimate_channel_, actuation_channel_;
   transport::ImpairedPublisher actuation_;
-  std::uint64_t estimates_ = 0, outside_run_ = 0;
+  std::uint64_t outside_run_ = 0, malformed_residuals_ = 0;
+  std::int64_t t0_ns_ = 0;
 };
 
 }  // namespace ncs

@@ -26,6 +26,7 @@ class RunEvaluator {
 
   struct Result {
     std::uint64_t samples = 0;
+    std::uint64_t unscored = 0;  ///< samples without the truth of k and k + 1 (set by RunRecorder)
     bool stable = true;
     std::string unstable_reason;
     double cost = 0.0;

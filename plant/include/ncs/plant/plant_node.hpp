@@ -1,32 +1,35 @@
-// ncs-plant: the PlantSimulator on absolute real-time deadlines, its links over their transports.
+// ncs-plant: the PlantNodeCore on absolute real-time deadlines, its links over their transports.
 #pragma once
 
-#include "ncs/plant/plant_simulator.hpp"
+#include <memory>
+
+#include "ncs/plant/plant_node_core.hpp"
 #include "ncs/transport/node.hpp"
 #include "ncs/transport/node_main.hpp"
-#include "ncs/transport/translators.hpp"
 
 namespace ncs {
 
-class PlantNode final : public transport::Node {
+class PlantNode final : public transport::Node, private PlantNodeCore::Outputs {
  public:
   explicit PlantNode(const transport::NodeContext& ctx);
 
  private:
+  void send_sensor(const SensorSample& sample, std::int64_t now_ns) override;
+  void publish_truth(const TruthSample& truth, std::int64_t now_ns) override;
   void start(std::int64_t t0_ns);
   void tick(std::uint64_t missed);
-  void take_sample();
   void on_actuation(const transport::WireSample& msg);
 
-  const Scenario& s_;
+  const Scenario& scenario_;
   transport::EventLoop& loop_;
   transport::LcmBus& bus_;
-  PlantSimulator sim_;
+  PlantNodeCore core_;
   transport::ProcessNode node_;
   std::unique_ptr<transport::SampleChannel> sensor_channel_, actuation_channel_;
   transport::ImpairedPublisher sensor_;
   std::int64_t t0_ns_ = 0;
-  std::uint64_t deadline_misses_ = 0, samples_ = 0, early_commands_ = 0;
+  std::uint64_t deadline_misses_ = 0, early_commands_ = 0;
+  std::uint64_t rejected_seen_ = 0;  // actuation-channel rejections already flagged
 };
 
 }  // namespace ncs

@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "ncs/core/counters.hpp"
 #include "ncs/core/scenario.hpp"
 #include "ncs/transport/wire_sample.hpp"
 
@@ -18,7 +19,7 @@ namespace ncs::transport {
 class EventLoop;
 class LcmBus;
 
-using Counters = std::vector<std::pair<std::string, std::int64_t>>;
+using Counters = CounterList;
 
 /// What a link carries: sensor = (y, u_applied), estimate = x̂, actuation = u.
 enum class SampleKind { kSensor, kEstimate, kActuation };

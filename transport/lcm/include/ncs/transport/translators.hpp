@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "ncs/core/samples.hpp"
 #include "ncs/core/types.hpp"
 #include "ncs/transport/wire_sample.hpp"
 
@@ -20,22 +21,18 @@ ncs::sensor_t to_sensor(const SampleHeader& h, const Vector& y, const Vector& u_
                         std::int64_t sent_ns);
 ncs::estimate_t to_estimate(const SampleHeader& h, const Vector& x_hat, std::int64_t sent_ns);
 ncs::actuation_t to_actuation(const SampleHeader& h, const Vector& u, std::int64_t sent_ns);
-ncs::truth_t to_truth(const SampleHeader& h, const Vector& x, const Vector& u_applied,
-                      std::int64_t sent_ns);
+ncs::truth_t to_truth(const TruthSample& truth, std::int64_t sent_ns);
 
 /// Expected sizes: p outputs, m inputs, n states.
 bool from_wire(const ncs::sensor_t& msg, int p, int m, WireSample& out);
 bool from_wire(const ncs::estimate_t& msg, int n, WireSample& out);
 bool from_wire(const ncs::actuation_t& msg, int m, WireSample& out);
-bool from_wire(const ncs::truth_t& msg, int n, int m, WireSample& out);
+bool from_wire(const ncs::truth_t& msg, int n, int m, int p, TruthSample& out);
 
-/// Per-detector monitor state for residual_t.
-struct DetectorState {
-  std::string name;
-  double statistic = 0.0, threshold = 0.0;
-  bool alarm = false;
-};
-ncs::residual_t to_residual(const SampleHeader& h, double z,
-                            const std::vector<DetectorState>& detectors, std::int64_t sent_ns);
+ncs::residual_t to_residual(const ResidualReport& report, std::int64_t sent_ns);
+/// A residual report with p outputs (r empty or of size p) and at most kMaxDetectors
+/// detectors whose arrays agree in length; statistics may be non-finite, names not empty.
+bool from_wire(const ncs::residual_t& msg, int p, ResidualReport& out);
+inline constexpr std::size_t kMaxDetectors = 64;
 
 }  // namespace ncs::transport

@@ -1,0 +1,42 @@
+#include "ncs/controller/controller_node_core.hpp"
+
+#include <cmath>
+
+namespace ncs {
+
+ControllerNodeCore::ControllerNodeCore(const Scenario& s, const SystemDesign& d, Outputs& outputs)
+    : controller_(s, d), outputs_(outputs) {}
+
+void ControllerNodeCore::on_estimate(const EstimateSample& estimate, std::int64_t now_ns) {
+  ++estimates_;
+  const Command& cmd = controller_.on_estimate(estimate.header, estimate.x_hat);
+  ++commands_;
+  outputs_.send_command({cmd.header, cmd.u}, now_ns);
+}
+
+void ControllerNodeCore::on_residual(const ResidualReport& report, std::int64_t now_ns) {
+  const bool any = report.any_alarm();
+  controller_.on_alarm(any, report.header.t_ns);
+  // A report without an innovation is the monitor's tick for a sample that never came: no
+  // estimate will answer it, so the reaction sends its own command.
+  if (!any || !std::isnan(report.z) ||
+      controller_.reaction() == StateFeedbackController::AlarmReaction::kIgnore)
+    return;
+  SampleHeader h;
+  h.k = report.header.k;
+  h.t_ns = report.header.t_ns;
+  const Command& cmd = controller_.react(h);
+  ++commands_;
+  ++reactions_;
+  outputs_.send_command({cmd.header, cmd.u}, now_ns);
+}
+
+CounterList ControllerNodeCore::counters() const {
+  CounterList out;
+  add_counter(out, "estimates", estimates_);
+  add_counter(out, "commands", commands_);
+  add_counter(out, "reactions", reactions_);
+  return out;
+}
+
+}  // namespace ncs

@@ -1,0 +1,72 @@
+// The typed samples that travel between the loop's nodes, in both modes: `ncs sim` hands
+// them through its virtual-time links, `ncs run` through the transports. Vectors are
+// absolute, in the model's units; times are plant time [ns since the run's t0].
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "ncs/core/types.hpp"
+
+namespace ncs {
+
+/// The plant's measurement y_k, with the input it applied over [t_{k−1}, t_k).
+struct SensorSample {
+  SampleHeader header;
+  Vector y;
+  Vector u_applied;
+};
+
+/// The estimator's x̂_{k|k} (header flags carry kFlagAlarm).
+struct EstimateSample {
+  SampleHeader header;
+  Vector x_hat;
+};
+
+/// The controller's command answering sample k.
+struct ActuationSample {
+  SampleHeader header;
+  Vector u;
+};
+
+/// Ground truth at t_k, for scoring only: the true state, the input in effect over
+/// [t_{k−1}, t_k) and the measurement the plant produced (before any link or attacker).
+struct TruthSample {
+  SampleHeader header;
+  Vector x;
+  Vector u_applied;
+  Vector y;
+};
+
+/// One detector's state after a sample (or a tick without one).
+struct DetectorReading {
+  std::string name;
+  double statistic = 0.0, threshold = 0.0;
+  bool alarm = false;
+};
+
+/// The monitor's verdict on sample k. Without an innovation (the tick's report for a
+/// sample that never came) z is NaN and r is empty.
+struct ResidualReport {
+  SampleHeader header;
+  double z = 0.0;  ///< r_kᵀ S_k⁻¹ r_k
+  Vector r;        ///< y_k − C x̂_{k|k−1}, output units
+  std::vector<DetectorReading> detectors;
+  bool any_alarm() const {
+    for (const auto& d : detectors)
+      if (d.alarm) return true;
+    return false;
+  }
+};
+
+/// The attacker's ground truth for one intercepted sample, for scoring only.
+struct AttackEvent {
+  std::uint64_t k = 0;
+  bool on_sensor = true;  ///< sensor link, else actuation
+  bool active = false;    ///< inside the attack window
+  bool tampered = false;  ///< the values passed on differ from the genuine ones
+  int action = 0;         ///< AttackVerdict::Action
+  Vector delta;           ///< y' − y or u' − u as injected
+};
+
+}  // namespace ncs

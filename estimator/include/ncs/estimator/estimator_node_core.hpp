@@ -1,0 +1,53 @@
+// What the estimator node does with each event, whatever carries it: the Estimator and its
+// monitor behind the sensor link, the estimate it sends and the residual report it
+// publishes. `ncs sim` and ncs-estimator both run this; only their outputs differ.
+// Times are plant time [ns since t0].
+#pragma once
+
+#include <optional>
+
+#include "ncs/core/counters.hpp"
+#include "ncs/core/samples.hpp"
+#include "ncs/estimator/estimator.hpp"
+
+namespace ncs {
+
+class EstimatorNodeCore {
+ public:
+  /// Where the node's messages go: a transport in ncs-estimator, a virtual link in ncs sim.
+  class Outputs {
+   public:
+    virtual ~Outputs() = default;
+    virtual void send_estimate(const EstimateSample& estimate, std::int64_t now_ns) = 0;
+    virtual void publish_residual(const ResidualReport& report, std::int64_t now_ns) = 0;
+  };
+
+  EstimatorNodeCore(const Scenario& scenario, const SystemDesign& design, Outputs& outputs);
+
+  /// A sensor sample arrived: estimate, then report the residual.
+  void on_sensor(const SensorSample& sample, std::int64_t now_ns);
+  /// A command as the controller sent it (before any attacker on the actuation link).
+  void on_command(const ActuationSample& command);
+  /// The period's clock at t_k (k ≥ 1): the network-level detectors see silence, and a
+  /// sample k − 1 that never came gets its alarm report without a residual.
+  void on_tick(std::int64_t now_ns);
+  /// A sensor sample failed authentication on its way here.
+  void on_auth_failure() { estimator_.on_auth_failure(); }
+  /// The sensor link's transport missed its deadline (DDS deadline QoS).
+  void on_deadline_missed() { estimator_.on_deadline_missed(); }
+
+  const Estimator& estimator() const { return estimator_; }
+  /// accepted, missing, stale, duplicate, malformed.
+  CounterList counters() const;
+
+ private:
+  void report(const SampleHeader& h, const Innovation* innovation, std::int64_t now_ns);
+
+  Estimator estimator_;
+  Outputs& outputs_;
+  std::int64_t period_ns_;
+  std::optional<std::uint64_t> last_accepted_;
+  ResidualReport report_;
+};
+
+}  // namespace ncs

@@ -1,0 +1,70 @@
+#include "ncs/estimator/estimator_node_core.hpp"
+
+#include <cmath>
+
+namespace ncs {
+
+EstimatorNodeCore::EstimatorNodeCore(const Scenario& s, const SystemDesign& d, Outputs& outputs)
+    : estimator_(s, d),
+      outputs_(outputs),
+      period_ns_(static_cast<std::int64_t>(std::llround(s.plant.Ts * 1e9))) {
+  for (const auto& det : estimator_.monitor().detectors())
+    report_.detectors.push_back({det->name(), 0.0, det->threshold(), false});
+}
+
+void EstimatorNodeCore::on_sensor(const SensorSample& sample, std::int64_t now_ns) {
+  // The plant's report of commands that failed authentication feeds the "auth" detector.
+  if (sample.header.flags & kFlagAuthFailure) estimator_.on_auth_failure();
+  const auto est = estimator_.on_measurement(sample.header, sample.y, sample.u_applied, now_ns);
+  if (!est) return;
+  last_accepted_ = est->header.k;
+  outputs_.send_estimate({est->header, *est->x_hat}, now_ns);
+  report(est->header, est->innovation, now_ns);
+}
+
+void EstimatorNodeCore::on_command(const ActuationSample& command) {
+  estimator_.on_command(command.header.k, command.u);
+}
+
+void EstimatorNodeCore::on_tick(std::int64_t now_ns) {
+  if (!estimator_.on_tick(now_ns)) return;
+  // Tick at t_k: sample k − 1 had its whole period. When it never arrived (a DoS, a cut
+  // link), the alarm goes out for it without a residual.
+  const auto k = static_cast<std::uint64_t>(now_ns / period_ns_);
+  if (k == 0 || (last_accepted_ && *last_accepted_ >= k - 1)) return;
+  SampleHeader h;
+  h.k = k - 1;
+  h.t_ns = static_cast<std::int64_t>(k - 1) * period_ns_;
+  h.flags = kFlagAlarm;
+  report(h, nullptr, now_ns);
+}
+
+void EstimatorNodeCore::report(const SampleHeader& h, const Innovation* innovation,
+                               std::int64_t now_ns) {
+  const auto& dets = estimator_.monitor().detectors();
+  for (std::size_t i = 0; i < dets.size(); ++i) {
+    report_.detectors[i].statistic = dets[i]->statistic();
+    report_.detectors[i].alarm = estimator_.monitor().alarms()[i];
+  }
+  report_.header = h;
+  report_.z = innovation ? innovation->z : std::nan("");
+  if (innovation) {
+    report_.r = innovation->r;
+  } else {
+    report_.r.resize(0);
+  }
+  outputs_.publish_residual(report_, now_ns);
+}
+
+CounterList EstimatorNodeCore::counters() const {
+  const auto& e = estimator_.counters();
+  CounterList out;
+  add_counter(out, "accepted", e.accepted);
+  add_counter(out, "missing", e.missing);
+  add_counter(out, "stale", e.stale);
+  add_counter(out, "duplicate", e.duplicate);
+  add_counter(out, "malformed", e.malformed);
+  return out;
+}
+
+}  // namespace ncs

@@ -1,0 +1,78 @@
+// One recorder for both modes: `ncs sim` and `ncs run` feed it the same sample events
+// (truth, the measurement as received, estimate, residual report, command), and it
+// writes timeseries.csv and scores the run with one RunEvaluator. Same files, same
+// columns, same meaning, whichever mode ran.
+#pragma once
+
+#include <cstdint>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "ncs/core/samples.hpp"
+#include "ncs/launch/evaluation.hpp"
+
+namespace ncs {
+
+class RunRecorder {
+ public:
+  /// `window`: rows kept before a row is scored and written (late messages within it
+  /// still count); 0 keeps the whole run. `csv`: where timeseries.csv goes (null: none).
+  RunRecorder(const Scenario& scenario, const SystemDesign& design, std::ostream* csv,
+              std::size_t window);
+
+  /// The plant's truth at t_k: x_k, the input over [t_{k−1}, t_k), the genuine y_k.
+  void on_truth(const TruthSample& truth);
+  /// The measurement as it reached the estimator's side of the sensor link (after
+  /// impairments and any attacker); the first copy of each k counts.
+  void on_received(const SensorSample& sample);
+  void on_estimate(const EstimateSample& estimate);
+  void on_residual(const ResidualReport& report);
+  /// A command as the controller sent it (before any attacker).
+  void on_command(const ActuationSample& command);
+
+  /// Scores and writes what is left; call once, at the end.
+  RunEvaluator::Result finish();
+
+  /// Messages for samples outside 0..N, and messages for rows already scored.
+  std::uint64_t out_of_range() const { return out_of_range_; }
+  std::uint64_t too_late() const { return too_late_; }
+  /// Samples without the truth of k and k + 1 (not in the cost or the state metrics).
+  std::uint64_t unscored() const { return unscored_; }
+
+  /// The CSV header: `t [s]`, `k`, then per state `x.NAME`, `xhat.NAME`, per output
+  /// `y.NAME` (genuine), `y_rx.NAME` (received), `r.NAME`, per input `u_cmd.NAME` (sent),
+  /// `u.NAME` (applied over [t_k, t_{k+1})), per detector `D.stat`, `D.threshold`,
+  /// `D.alarm`, and `attack_active`. NAME carries the unit, e.g. `x.theta [rad]`.
+  static std::string csv_header(const Scenario& scenario,
+                                const std::vector<std::string>& detectors);
+
+ private:
+  struct Row {
+    std::uint64_t k = ~0ull;
+    bool truth = false, received = false, estimated = false, residual = false, commanded = false;
+    Vector x, u_before, y, y_rx, x_hat, r, u_cmd;
+    std::vector<double> stat, threshold;
+    std::vector<bool> alarm;
+  };
+  /// The row of sample k, scoring the rows that fall out of the window first; null for a k
+  /// outside the run or already scored.
+  Row* row(std::uint64_t k);
+  void score_through(std::uint64_t last);
+  void score(const Row& r, const Row* next);
+  void write(const Row& r, const Row* next);
+
+  const Scenario& scenario_;
+  std::ostream* csv_;
+  std::vector<std::string> names_;
+  RunEvaluator eval_;
+  std::uint64_t samples_;   // N: rows 0..N−1 are scored; truth N closes row N − 1
+  std::vector<Row> rows_;   // ring of rows, indexed k mod size
+  std::uint64_t next_ = 0;  // the oldest row not yet scored
+  std::uint64_t attack_first_ = 0, attack_last_ = 0;
+  bool attacked_ = false;
+  std::uint64_t out_of_range_ = 0, too_late_ = 0, unscored_ = 0;
+  std::string line_;
+};
+
+}  // namespace ncs

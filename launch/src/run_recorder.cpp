@@ -1,0 +1,203 @@
+#include "ncs/launch/run_recorder.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <iterator>
+
+namespace ncs {
+
+namespace {
+
+void append(std::string& line, const Vector& v, bool present, Eigen::Index size) {
+  for (Eigen::Index i = 0; i < size; ++i) {
+    if (present) {
+      fmt::format_to(std::back_inserter(line), ",{:.10g}", v(i));
+    } else {
+      line += ',';  // a lost sample is an empty cell
+    }
+  }
+}
+
+std::vector<std::string> detector_names(const Scenario& s, const SystemDesign& d) {
+  std::vector<std::string> names;
+  const Estimator probe(s, d);  // the monitor's detectors, in its order
+  for (const auto& det : probe.monitor().detectors()) names.push_back(det->name());
+  return names;
+}
+
+}  // namespace
+
+std::string RunRecorder::csv_header(const Scenario& s, const std::vector<std::string>& detectors) {
+  std::string h = "t [s],k";
+  const auto columns = [&h](const char* prefix, const std::vector<std::string>& names) {
+    for (const auto& n : names) fmt::format_to(std::back_inserter(h), ",{}.{}", prefix, n);
+  };
+  const auto states = s.model->state_names(), outputs = s.model->output_names(),
+             inputs = s.model->input_names();
+  columns("x", states);
+  columns("xhat", states);
+  columns("y", outputs);
+  columns("y_rx", outputs);
+  columns("r", outputs);
+  columns("u_cmd", inputs);
+  columns("u", inputs);
+  for (const auto& d : detectors)
+    fmt::format_to(std::back_inserter(h), ",{0}.stat,{0}.threshold,{0}.alarm", d);
+  h += ",attack_active";
+  return h;
+}
+
+RunRecorder::RunRecorder(const Scenario& s, const SystemDesign& d, std::ostream* csv,
+                         std::size_t window)
+    : scenario_(s),
+      csv_(csv),
+      names_(detector_names(s, d)),
+      eval_(s, d, names_),
+      samples_(s.samples()) {
+  // Row N is kept too: its truth closes the interval of row N − 1.
+  const std::uint64_t all = samples_ + 1;
+  rows_.resize(static_cast<std::size_t>(window == 0 ? all : std::min<std::uint64_t>(window, all)));
+  attacked_ = s.attack.has_value();
+  std::tie(attack_first_, attack_last_) = s.attack_window();
+  if (csv_) *csv_ << csv_header(s, names_) << '\n';
+}
+
+RunRecorder::Row* RunRecorder::row(std::uint64_t k) {
+  if (k > samples_) {
+    ++out_of_range_;
+    return nullptr;
+  }
+  if (k < next_) {
+    ++too_late_;
+    return nullptr;
+  }
+  const std::uint64_t size = rows_.size();
+  // Make room: every row that would share k's slot is older and gets scored now.
+  if (k >= next_ + size) score_through(k - size);
+  Row& r = rows_[static_cast<std::size_t>(k % size)];
+  if (r.k != k) {
+    const auto n = static_cast<std::size_t>(names_.size());
+    r = Row{};
+    r.k = k;
+    r.stat.assign(n, 0.0);
+    r.threshold.assign(n, 0.0);
+    r.alarm.assign(n, false);
+  }
+  return &r;
+}
+
+void RunRecorder::on_truth(const TruthSample& t) {
+  Row* r = row(t.header.k);
+  if (r == nullptr || r->truth) return;
+  r->truth = true;
+  r->x = t.x;
+  r->u_before = t.u_applied;
+  r->y = t.y;
+}
+
+void RunRecorder::on_received(const SensorSample& s) {
+  Row* r = row(s.header.k);
+  if (r == nullptr || r->received) return;
+  r->received = true;
+  r->y_rx = s.y;
+}
+
+void RunRecorder::on_estimate(const EstimateSample& e) {
+  Row* r = row(e.header.k);
+  if (r == nullptr || r->estimated) return;
+  r->estimated = true;
+  r->x_hat = e.x_hat;
+}
+
+void RunRecorder::on_residual(const ResidualReport& rep) {
+  Row* r = row(rep.header.k);
+  if (r == nullptr || r->residual) return;
+  r->residual = true;
+  r->r = rep.r;
+  for (std::size_t j = 0; j < names_.size(); ++j) {
+    r->stat[j] = std::nan("");
+    for (const auto& d : rep.detectors) {
+      if (d.name != names_[j]) continue;
+      r->stat[j] = d.statistic;
+      r->threshold[j] = d.threshold;
+      r->alarm[j] = d.alarm;
+    }
+  }
+}
+
+void RunRecorder::on_command(const ActuationSample& c) {
+  Row* r = row(c.header.k);
+  if (r == nullptr || r->commanded) return;
+  r->commanded = true;
+  r->u_cmd = c.u;
+}
+
+void RunRecorder::score_through(std::uint64_t last) {
+  const std::uint64_t size = rows_.size();
+  for (; next_ <= last && next_ < samples_; ++next_) {
+    Row& r = rows_[static_cast<std::size_t>(next_ % size)];
+    const Row& n = rows_[static_cast<std::size_t>((next_ + 1) % size)];
+    const Row* cur = r.k == next_ ? &r : nullptr;
+    const Row* next = n.k == next_ + 1 && n.truth ? &n : nullptr;
+    if (cur == nullptr) {
+      ++unscored_;  // nothing at all was heard of this sample
+      if (csv_) {
+        Row empty;
+        empty.k = next_;
+        empty.stat.assign(names_.size(), 0.0);
+        empty.threshold.assign(names_.size(), 0.0);
+        empty.alarm.assign(names_.size(), false);
+        write(empty, next);
+      }
+      continue;
+    }
+    score(*cur, next);
+    if (csv_) write(*cur, next);
+  }
+}
+
+void RunRecorder::score(const Row& r, const Row* next) {
+  if (r.residual) eval_.on_alarms(r.k, r.alarm);
+  // Sample k is scored with the input applied over [t_k, t_{k+1}), which truth k+1 reports.
+  if (!r.truth || next == nullptr) {
+    ++unscored_;
+    return;
+  }
+  eval_.on_truth(r.k, r.x, next->u_before);
+  if (r.estimated) eval_.on_estimate(r.k, r.x, r.x_hat);
+}
+
+void RunRecorder::write(const Row& r, const Row* next) {
+  const auto& m = *scenario_.model;
+  line_.clear();
+  fmt::format_to(std::back_inserter(line_), "{:.9f},{}",
+                 static_cast<double>(r.k) * scenario_.plant.Ts, r.k);
+  append(line_, r.x, r.truth, m.n());
+  append(line_, r.x_hat, r.estimated, m.n());
+  append(line_, r.y, r.truth, m.p());
+  append(line_, r.y_rx, r.received, m.p());
+  append(line_, r.r, r.residual && r.r.size() == m.p(), m.p());
+  append(line_, r.u_cmd, r.commanded, m.m());
+  append(line_, next ? next->u_before : Vector(), next != nullptr, m.m());
+  for (std::size_t i = 0; i < names_.size(); ++i) {
+    if (r.residual) {
+      fmt::format_to(std::back_inserter(line_), ",{:.10g},{:.10g},{}", r.stat[i], r.threshold[i],
+                     r.alarm[i] ? 1 : 0);
+    } else {
+      line_ += ",,,";
+    }
+  }
+  const bool active = attacked_ && r.k >= attack_first_ && r.k < attack_last_;
+  line_ += active ? ",1\n" : ",0\n";
+  *csv_ << line_;
+}
+
+RunEvaluator::Result RunRecorder::finish() {
+  score_through(samples_);
+  RunEvaluator::Result r = eval_.finish();
+  r.unscored = unscored_;
+  return r;
+}
+
+}  // namespace ncs

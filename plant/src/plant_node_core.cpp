@@ -1,0 +1,43 @@
+#include "ncs/plant/plant_node_core.hpp"
+
+#include <algorithm>
+#include <utility>
+
+namespace ncs {
+
+PlantNodeCore::PlantNodeCore(const Scenario& s, std::uint64_t seed, Outputs& outputs)
+    : sim_(s.model, s.plant, seed), outputs_(outputs), last_sample_(s.samples()) {}
+
+void PlantNodeCore::take_sample() {
+  sim_.advance_to(next_sample_ns());
+  const Measurement& meas = sim_.sample();  // x_k, including the process noise w_{k−1}
+  SensorSample sample{meas.header, meas.y, meas.u_applied};
+  if (std::exchange(auth_failure_pending_, false)) sample.header.flags |= kFlagAuthFailure;
+  const std::int64_t now = meas.header.t_ns;
+  outputs_.send_sensor(sample, now);
+  outputs_.publish_truth({meas.header, sim_.state(), meas.u_applied, meas.y}, now);
+  ++samples_;
+}
+
+void PlantNodeCore::on_actuation(const ActuationSample& command, std::int64_t now_ns) {
+  if (samples_ == 0) {
+    ++early_commands_;  // before sample 0: no sample to answer
+    return;
+  }
+  const std::int64_t t = std::min(now_ns, next_sample_ns());
+  if (t > sim_.time_ns()) sim_.advance_to(t);
+  sim_.apply_command(command.header.k, command.u);
+}
+
+CounterList PlantNodeCore::counters() const {
+  const auto& pc = sim_.counters();
+  CounterList out;
+  add_counter(out, "samples", samples_);
+  add_counter(out, "commands_applied", pc.applied);
+  add_counter(out, "commands_stale", pc.stale + early_commands_);
+  add_counter(out, "commands_malformed", pc.malformed);
+  add_counter(out, "safe_input", pc.safe_input);
+  return out;
+}
+
+}  // namespace ncs
