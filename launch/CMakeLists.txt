@@ -13,6 +13,9 @@ add_library(ncs_launch
   src/commands.cpp
   src/run.cpp
   src/run_isolation.cpp
+  src/run_listener.cpp
+  src/run_hosts.cpp
+  src/progress_line.cpp
   src/experiments.cpp
 )
 add_library(ncs::launch ALIAS ncs_launch)

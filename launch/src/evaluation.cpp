@@ -53,7 +53,7 @@ std::pair<std::uint64_t, std::uint64_t> binomial_interval(std::uint64_t n, doubl
 
 RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
                            std::vector<std::string> detector_names)
-    : s_(s),
+    : scenario_(s),
       probe_(s, d),
       x_target_(d.op.x),
       u_target_(d.op.u),
@@ -89,17 +89,19 @@ void RunEvaluator::on_truth(std::uint64_t k, const Vector& x, const Vector& u) {
   Rdu_.noalias() = R_ * du_;
   cost_sum_ += dx_.dot(Qdx_) + du_.dot(Rdu_);
   max_abs_ = max_abs_.cwiseMax(dx_.cwiseAbs());
-  if (s_.attack && k >= attack_first_) max_deviation_ = max_deviation_.cwiseMax(dx_.cwiseAbs());
+  if (scenario_.attack && k >= attack_first_)
+    max_deviation_ = max_deviation_.cwiseMax(dx_.cwiseAbs());
   if (!left_region_) {
-    if (!s_.model->in_valid_region(x)) {
+    if (!scenario_.model->in_valid_region(x)) {
       std::string why;
-      s_.model->in_valid_region(x, &why);
+      scenario_.model->in_valid_region(x, &why);
       left_region_ = true;
-      reason_ = fmt::format("at t = {:.3f} s: {}", static_cast<double>(k) * s_.plant.Ts, why);
+      reason_ =
+          fmt::format("at t = {:.3f} s: {}", static_cast<double>(k) * scenario_.plant.Ts, why);
     } else if (dx_.cwiseAbs().maxCoeff() > divergence_bound_) {
       left_region_ = true;
       reason_ = fmt::format("at t = {:.3f} s: a state deviation exceeded {:.3g}",
-                            static_cast<double>(k) * s_.plant.Ts, divergence_bound_);
+                            static_cast<double>(k) * scenario_.plant.Ts, divergence_bound_);
     }
   }
 }
@@ -108,28 +110,28 @@ void RunEvaluator::on_estimate(std::uint64_t k, const Vector& x, const Vector& x
   ++estimate_samples_;
   const Vector e = x - x_hat;
   sq_err_sum_ += e.cwiseAbs2();
-  if (s_.attack && k >= attack_first_) max_bias_ = max_bias_.cwiseMax(e.cwiseAbs());
+  if (scenario_.attack && k >= attack_first_) max_bias_ = max_bias_.cwiseMax(e.cwiseAbs());
   // Same yardstick as for the state: an error past it is an estimate that has run away.
   if (!estimate_diverged_ && !(e.cwiseAbs().maxCoeff() <= divergence_bound_)) {
     estimate_diverged_ = true;
     estimate_reason_ = fmt::format("at t = {:.3f} s: an estimation error exceeded {:.3g}",
-                                   static_cast<double>(k) * s_.plant.Ts, divergence_bound_);
+                                   static_cast<double>(k) * scenario_.plant.Ts, divergence_bound_);
   }
 }
 
 void RunEvaluator::on_alarms(std::uint64_t k, const std::vector<bool>& alarms) {
-  const bool in_window = s_.attack && k >= attack_first_ && k < attack_last_;
+  const bool in_window = scenario_.attack && k >= attack_first_ && k < attack_last_;
   for (std::size_t i = 0; i < alarms.size() && i < names_.size(); ++i) {
-    const double t = static_cast<double>(k) * s_.plant.Ts;
-    if (s_.attack && alarms[i] && k >= attack_first_ && !first_detection_[i])
-      first_detection_[i] = t - s_.attack->start_s;
+    const double t = static_cast<double>(k) * scenario_.plant.Ts;
+    if (scenario_.attack && alarms[i] && k >= attack_first_ && !first_detection_[i])
+      first_detection_[i] = t - scenario_.attack->start_s;
     if (in_window) {
       ++window_monitored_[i];
       window_alarms_[i] += alarms[i] ? 1 : 0;
       continue;
     }
     ++monitored_[i];
-    if (s_.attack && k < attack_first_) {
+    if (scenario_.attack && k < attack_first_) {
       ++pre_monitored_[i];
       pre_alarms_[i] += alarms[i] ? 1 : 0;
     }
@@ -167,11 +169,11 @@ RunEvaluator::Result RunEvaluator::finish() const {
     if (d.window_alarms > 0) d.detection_delay_s = first_detection_[i];
     r.detectors.push_back(d);
   }
-  r.attacked = s_.attack.has_value();
+  r.attacked = scenario_.attack.has_value();
   r.max_state_deviation = max_deviation_;
   r.max_estimation_bias = max_bias_;
 
-  const auto& e = s_.expect;
+  const auto& e = scenario_.expect;
   if (e.stable && *e.stable != r.stable) {
     r.failures.push_back(*e.stable
                              ? "expected a stable loop, but it was not (" + r.unstable_reason + ")"
@@ -188,7 +190,7 @@ RunEvaluator::Result RunEvaluator::finish() const {
   for (Eigen::Index i = 0; i < e.max_rms_estimation_error.size(); ++i) {
     if (!(r.rms_estimation_error(i) <= e.max_rms_estimation_error(i))) {
       r.failures.push_back(fmt::format("rms estimation error of {} is {:.6g} > {:.6g}",
-                                       s_.model->state_names()[static_cast<std::size_t>(i)],
+                                       scenario_.model->state_names()[static_cast<std::size_t>(i)],
                                        r.rms_estimation_error(i), e.max_rms_estimation_error(i)));
     }
   }
@@ -204,7 +206,7 @@ RunEvaluator::Result RunEvaluator::finish() const {
             fmt::format("{}: {} false alarms in {} samples, outside the {:g} % interval [{}, {}] "
                         "of alpha = {:g}",
                         d.name, d.alarms, d.monitored, 100 * *e.false_alarms_calibrated, lo, hi,
-                        s_.monitor.alpha));
+                        scenario_.monitor.alpha));
       }
     }
   }
@@ -215,7 +217,7 @@ RunEvaluator::Result RunEvaluator::finish() const {
 std::pair<std::uint64_t, std::uint64_t> RunEvaluator::alarm_interval(const std::string& name,
                                                                      std::uint64_t n,
                                                                      double confidence) const {
-  const double alpha = s_.monitor.alpha;
+  const double alpha = scenario_.monitor.alpha;
   auto [lo, hi] = binomial_interval(n, alpha, confidence);
   for (const auto& det : probe_.monitor().detectors()) {
     if (det->name() != name) continue;
@@ -231,7 +233,7 @@ std::pair<std::uint64_t, std::uint64_t> RunEvaluator::alarm_interval(const std::
 }
 
 void RunEvaluator::check_attack(Result& r) const {
-  const auto& e = s_.expect;
+  const auto& e = scenario_.expect;
   auto find = [&](const std::string& name) -> const Result::DetectorResult& {
     for (const auto& d : r.detectors)
       if (d.name == name) return d;
@@ -241,7 +243,7 @@ void RunEvaluator::check_attack(Result& r) const {
     const auto& d = find(name);
     if (d.window_alarms == 0) {
       r.failures.push_back(fmt::format("{} did not detect the {} attack ({} samples in the window)",
-                                       name, s_.attack->kind, d.window_monitored));
+                                       name, scenario_.attack->kind, d.window_monitored));
     } else if (e.max_detection_delay_s && !(*d.detection_delay_s <= *e.max_detection_delay_s)) {
       r.failures.push_back(fmt::format("{} detected after {:.3f} s > max_detection_delay_s {:.3f}",
                                        name, *d.detection_delay_s, *e.max_detection_delay_s));
@@ -261,10 +263,10 @@ void RunEvaluator::check_attack(Result& r) const {
     if (d.window_alarms > hi) {
       r.failures.push_back(fmt::format(
           "{}: {} alarms in {} attacked samples, above the {:g} % bound {} of alpha = {:g}", name,
-          d.window_alarms, d.window_monitored, 100 * confidence, hi, s_.monitor.alpha));
+          d.window_alarms, d.window_monitored, 100 * confidence, hi, scenario_.monitor.alpha));
     }
   }
-  const auto& names = s_.model->state_names();
+  const auto& names = scenario_.model->state_names();
   for (Eigen::Index i = 0; i < e.min_state_deviation.size(); ++i) {
     if (!(r.max_state_deviation(i) >= e.min_state_deviation(i))) {
       r.failures.push_back(fmt::format(

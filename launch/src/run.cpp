@@ -13,36 +13,22 @@
 
 #include <array>
 #include <cerrno>
-#include <chrono>
 #include <cstring>
 #include <filesystem>
-#include <lcm/lcm-cpp.hpp>
 #include <memory>
-#include <ncs/actuation_t.hpp>
-#include <ncs/attack_t.hpp>
 #include <ncs/control_t.hpp>
-#include <ncs/estimate_t.hpp>
 #include <ncs/heartbeat_t.hpp>
-#include <ncs/residual_t.hpp>
-#include <ncs/sensor_t.hpp>
-#include <ncs/truth_t.hpp>
 #include <optional>
 #include <stdexcept>
-#include <string_view>
 
-extern char** environ;
-
-#include "ncs/dds/config.hpp"
 #include "ncs/dds/hosts.hpp"
-#include "ncs/dds/security.hpp"
-#include "ncs/estimator/estimator.hpp"
-#include "ncs/launch/run_recorder.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/file_descriptor.hpp"
 #include "ncs/transport/lcm_bus.hpp"
-#include "ncs/transport/links.hpp"
 #include "ncs/transport/protocol.hpp"
-#include "ncs/transport/translators.hpp"
+#include "progress_line.hpp"
+#include "run_hosts.hpp"
+#include "run_listener.hpp"
 
 namespace ncs {
 
@@ -158,13 +144,13 @@ std::string describe_status(int status) {
 class Launcher {
  public:
   Launcher(const Scenario& s, const SystemDesign& d, const RunOptions& opt, std::ostream& err)
-      : s_(s),
-        d_(d),
-        opt_(opt),
+      : scenario_(s),
+        design_(d),
+        options_(opt),
         err_(err),
         loop_(transport::EventLoop::Options{true, [this](int signo) { on_signal(signo); }}),
-        N_(s.samples()),
-        recorder_(s, d, opt.timeseries_csv, 0) {
+        progress_line_(err, opt.progress_in_place),
+        N_(s.samples()) {
     url_ = run_lcm_url(s, opt.lcm_url);
     bin_dir_ = opt.bin_dir.empty() ? executable_directory() : opt.bin_dir;
     std::vector<const char*> names = {transport::kPlant, transport::kEstimator,
@@ -185,7 +171,7 @@ class Launcher {
   enum class Phase { kWaitingReady, kStarting, kRunning, kStopping, kFinished };
 
   void fail(std::string message) {
-    clear_progress();
+    progress_line_.clear();
     fmt::print(err_, "ncs run: {}\n", message);
     result_.errors.push_back(std::move(message));
   }
@@ -210,8 +196,7 @@ class Launcher {
   }
 
   bool build_hosts();
-  void make_pki();
-  std::vector<std::string> child_environment(const Child& c) const;
+  std::vector<std::string> child_names() const;
   void spawn(Child& c);
   void watch_output(Child& c, FileDescriptor& fd, std::string& buf);
   void on_child_exit(Child& c);
@@ -224,23 +209,16 @@ class Launcher {
   void check_finished();
   void finish();
   void progress(bool final_line);
-  void clear_progress();
-  void subscribe();
-  void record(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
-  void on_command_sent(const actuation_t& msg, int m);
-  void score();
-  static void record_thunk(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
-                           Launcher* self) {
-    self->record(rbuf, channel);
-  }
+  void listen();
 
-  const Scenario& s_;
-  const SystemDesign& d_;
-  const RunOptions& opt_;
+  const Scenario& scenario_;
+  const SystemDesign& design_;
+  const RunOptions& options_;
   std::ostream& err_;
   transport::EventLoop loop_;
   std::unique_ptr<transport::LcmBus> bus_;
-  std::unique_ptr<lcm::LogFile> log_;
+  std::unique_ptr<RunListener> listener_;  // event log, recorder, latencies
+  ProgressLine progress_line_;
   std::string url_, bin_dir_;
   std::vector<Child> children_;
   Phase phase_ = Phase::kWaitingReady;
@@ -250,104 +228,64 @@ class Launcher {
   std::vector<transport::TimerId> phase_timers_;
   std::uint64_t signals_ = 0;
   std::uint64_t stops_sent_ = 0;
-  bool progress_shown_ = false;
   bool reached_running_ = false;  // every process acknowledged START
 
   std::uint64_t N_;
   bool draining_ = false;
-  RunRecorder recorder_;  // what the launcher hears, scored as ncs sim scores it
-  std::uint64_t truths_ = 0, alarms_ = 0, malformed_ = 0;
-  std::uint64_t attack_messages_ = 0;        // attack_t ground truth heard from ncs-attacker
   std::unique_ptr<dds::HostNetwork> hosts_;  // [hosts]: one network namespace per host
   std::string pki_dir_;                      // [dds] security: the run's throw-away PKI
-  std::vector<std::unique_ptr<transport::SampleChannel>> mirrors_;  // links not on LCM
-  // Samples heard per link (sensor, estimate, actuation); a CAN sample has no send time,
-  // so these are not the latency recorders' counts.
-  std::array<std::uint64_t, 3> heard_{};
-  LatencyRecorder sensor_latency_, estimate_latency_, actuation_latency_, end_to_end_;
-  std::optional<std::uint64_t> last_actuation_k_;
-  std::int64_t eventnum_ = 0;
   RunResult result_;
 };
 
-// [hosts]: one network namespace per host, joined by a bridge in the launcher's own private
-// namespace. False (after saying how to run on real hosts) when they cannot be made.
+std::vector<std::string> Launcher::child_names() const {
+  std::vector<std::string> names;
+  for (const auto& c : children_) names.push_back(c.name);
+  return names;
+}
+
+// [hosts]: false (after saying how to run on real hosts) when they cannot be made.
 bool Launcher::build_hosts() {
-  std::vector<std::pair<std::string, std::string>> placements;
-  for (const auto& c : children_) placements.emplace_back(c.name, s_.hosts.at(c.name));
   try {
-    hosts_ = std::make_unique<dds::HostNetwork>(dds::HostNetwork::hosts_of(placements));
-    for (const auto& [process, host] : placements) hosts_->place(process, host);
+    hosts_ = build_run_hosts(scenario_, child_names(), err_);
   } catch (const std::exception& e) {
-    hosts_.reset();
     fail(fmt::format("cannot build the scenario's [hosts] as network namespaces{}: {}",
                      ::geteuid() == 0 ? "" : " (this needs root)", e.what()));
-    fmt::print(err_, "{}", manual_host_commands(s_, opt_.scenario_path, url_));
+    fmt::print(err_, "{}", manual_host_commands(scenario_, options_.scenario_path, url_));
     return false;
-  }
-  // The launcher's DDS mirrors listen on the bridge, which reaches every host.
-  if (::setenv(dds::kInterfaceEnv, dds::HostNetwork::kBridge, 1) != 0)
-    transport::throw_errno(errno, "setenv(NCS_DDS_INTERFACE)");
-  for (const auto& h : hosts_->hosts()) {
-    std::vector<std::string> on;
-    for (const auto& [process, host] : placements)
-      if (host == h.name) on.push_back(process);
-    fmt::print(err_, "ncs run: host {} ({} on {}): {}\n", h.name, h.address, h.interface,
-               fmt::join(on, ", "));
   }
   return true;
 }
 
-// [dds] security = true: a CA and an identity for every process and for the launcher's
-// mirrors, thrown away with the run directory.
-void Launcher::make_pki() {
-  std::string run_dir = opt_.run_dir;
-  if (run_dir.empty() && !opt_.event_log.empty())
-    run_dir = std::filesystem::path(opt_.event_log).parent_path().string();
-  if (run_dir.empty()) run_dir = ".";
-  pki_dir_ = std::filesystem::absolute(std::filesystem::path(run_dir) / "pki").string();
-  std::error_code ec;
-  std::filesystem::remove_all(pki_dir_, ec);  // the last run's, whose CA has expired or will
-  if (ec) throw std::runtime_error(fmt::format("cannot remove {}: {}", pki_dir_, ec.message()));
-  const dds::ThrowAwayPki pki(pki_dir_);
-  for (const auto& c : children_) (void)pki.identity(c.name);
-  (void)pki.identity("launcher");
-  if (::setenv("NCS_DDS_SECURITY_DIR", pki_dir_.c_str(), 1) != 0 ||
-      ::setenv("NCS_DDS_IDENTITY", "launcher", 1) != 0)
-    transport::throw_errno(errno, "setenv(NCS_DDS_SECURITY_DIR, NCS_DDS_IDENTITY)");
-  fmt::print(err_, "ncs run: DDS Security on, throw-away PKI in {}\n", pki_dir_);
+void Launcher::listen() {
+  RunListener::Hooks hooks;
+  hooks.heartbeat = [this](const heartbeat_t& hb) { on_heartbeat(hb); };
+  hooks.command_heard = [this](std::uint64_t k) {
+    if (draining_ && k >= N_) begin_stop();
+  };
+  listener_ = std::make_unique<RunListener>(scenario_, design_, loop_, *bus_, options_.event_log,
+                                            options_.timeseries_csv, std::move(hooks));
 }
 
-// The launcher's environment, with the host's interface and the process's own identity in
-// place of the launcher's.
-std::vector<std::string> Launcher::child_environment(const Child& c) const {
-  const char* host_env = hosts_ ? hosts_->environment_of(c.name.c_str()) : nullptr;
-  const bool secured = !pki_dir_.empty();
-  const auto replaced = [&](std::string_view entry) {
-    const auto is = [&](std::string_view key) {
-      return entry.size() > key.size() && entry.substr(0, key.size()) == key &&
-             entry[key.size()] == '=';
-    };
-    return (host_env != nullptr && is(dds::kInterfaceEnv)) ||
-           (secured && (is("NCS_DDS_SECURITY_DIR") || is("NCS_DDS_IDENTITY")));
-  };
-  std::vector<std::string> env;
-  for (char** e = environ; *e != nullptr; ++e)
-    if (!replaced(*e)) env.emplace_back(*e);
-  if (host_env != nullptr) env.emplace_back(host_env);
-  if (secured) {
-    env.push_back("NCS_DDS_SECURITY_DIR=" + pki_dir_);
-    env.push_back("NCS_DDS_IDENTITY=" + c.name);
-  }
-  return env;
+void Launcher::progress(bool final_line) {
+  std::uint64_t drops = 0;
+  for (const auto& c : children_)
+    for (const auto& [key, value] : c.counters)
+      if (key.rfind("link.", 0) == 0 && key.size() > 8 &&
+          key.compare(key.size() - 8, 8, ".dropped") == 0)
+        drops += static_cast<std::uint64_t>(value);
+  const double t = std::max(0.0, run_time_s(monotonic_ns()));
+  progress_line_.show(
+      fmt::format("t = {:6.2f} s / {:g} s  samples {}  alarms {}  drops {}", t,
+                  scenario_.duration_s, listener_->truths(), listener_->alarms(), drops),
+      final_line);
 }
 
 void Launcher::spawn(Child& c) {
-  const auto args = process_argv(c.exe, opt_.scenario_path, url_);
+  const auto args = process_argv(c.exe, options_.scenario_path, url_);
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
-  const auto env = child_environment(c);
+  const auto env = child_environment(c.name, hosts_.get(), pki_dir_);
   std::vector<char*> envp;
   for (const auto& e : env) envp.push_back(const_cast<char*>(e.c_str()));
   envp.push_back(nullptr);
@@ -405,11 +343,11 @@ void Launcher::spawn(Child& c) {
     c.pid = -1;
     c.exited = true;
     c.status = status;
-    throw std::runtime_error(failure[0] == 1
-                                 ? fmt::format("cannot move ncs-{} into host {}: setns: {}", c.name,
-                                               s_.hosts.at(c.name), std::strerror(exec_errno))
-                                 : fmt::format("cannot start ncs-{} ({}): {}", c.name, c.exe,
-                                               std::strerror(exec_errno)));
+    throw std::runtime_error(
+        failure[0] == 1 ? fmt::format("cannot move ncs-{} into host {}: setns: {}", c.name,
+                                      scenario_.hosts.at(c.name), std::strerror(exec_errno))
+                        : fmt::format("cannot start ncs-{} ({}): {}", c.name, c.exe,
+                                      std::strerror(exec_errno)));
   }
 
   const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, pid, 0));
@@ -442,13 +380,13 @@ void Launcher::watch_output(Child& c, FileDescriptor& fd, std::string& buf) {
     const bool eof = n <= 0;
     std::size_t start = 0;
     for (std::size_t nl; (nl = buf.find('\n', start)) != std::string::npos; start = nl + 1) {
-      clear_progress();
+      progress_line_.clear();
       fmt::print(err_, "[{}] {}\n", c.name, std::string_view(buf).substr(start, nl - start));
     }
     buf.erase(0, start);
     if (eof) {
       if (!buf.empty()) {
-        clear_progress();
+        progress_line_.clear();
         fmt::print(err_, "[{}] {}\n", c.name, buf);
         buf.clear();
       }
@@ -525,21 +463,24 @@ void Launcher::publish_control(std::int8_t command) {
 void Launcher::all_ready() {
   phase_ = Phase::kStarting;
   t0_ns_ = monotonic_ns() + transport::kStartLeadNs;
+  listener_->set_t0(*t0_ns_);
   start_timer_ = loop_.add_periodic(monotonic_ns(), transport::kHeartbeatPeriodNs,
                                     [this](std::uint64_t) { publish_control(control_t::START); });
-  phase_timers_.push_back(loop_.add_timer_at(*t0_ns_ + opt_.ready_timeout_ns, [this] {
+  phase_timers_.push_back(loop_.add_timer_at(*t0_ns_ + options_.ready_timeout_ns, [this] {
     if (phase_ != Phase::kStarting) return;
     fail(fmt::format("no RUNNING heartbeat within {:g} s of START from: {}",
-                     static_cast<double>(opt_.ready_timeout_ns) * 1e-9, missing(&Child::running)));
+                     static_cast<double>(options_.ready_timeout_ns) * 1e-9,
+                     missing(&Child::running)));
     begin_stop();
   }));
-  const auto run_end = *t0_ns_ + static_cast<std::int64_t>(s_.duration_s * 1e9) + kRunOverrunNs;
+  const auto run_end =
+      *t0_ns_ + static_cast<std::int64_t>(scenario_.duration_s * 1e9) + kRunOverrunNs;
   phase_timers_.push_back(loop_.add_timer_at(run_end, [this] {
     if (phase_ >= Phase::kStopping) return;
     fail(fmt::format("the plant did not report DONE by t = {:.3f} s", run_time_s(monotonic_ns())));
     begin_stop();
   }));
-  for (const auto& [name, at_s] : opt_.kill_at) {
+  for (const auto& [name, at_s] : options_.kill_at) {
     phase_timers_.push_back(
         loop_.add_timer_at(*t0_ns_ + static_cast<std::int64_t>(at_s * 1e9), [this, name] {
           Child* c = find(name);
@@ -549,8 +490,8 @@ void Launcher::all_ready() {
           ::kill(c->pid, SIGKILL);
         }));
   }
-  if (opt_.progress) {
-    const std::int64_t period = opt_.progress_in_place ? 250'000'000 : 1'000'000'000;
+  if (options_.progress) {
+    const std::int64_t period = options_.progress_in_place ? 250'000'000 : 1'000'000'000;
     progress_timer_ =
         loop_.add_periodic(*t0_ns_ + period, period, [this](std::uint64_t) { progress(false); });
   }
@@ -561,12 +502,13 @@ void Launcher::all_ready() {
 void Launcher::drain_then_stop() {
   if (draining_) return;
   draining_ = true;
-  if (last_actuation_k_ && *last_actuation_k_ >= N_) {
+  if (const auto k = listener_->last_command_k(); k && *k >= N_) {
     begin_stop();
     return;
   }
   std::int64_t worst_ns = kDrainMarginNs;
-  for (const auto* l : {&s_.links.sensor, &s_.links.estimate, &s_.links.actuation}) {
+  for (const auto* l :
+       {&scenario_.links.sensor, &scenario_.links.estimate, &scenario_.links.actuation}) {
     worst_ns += static_cast<std::int64_t>((l->impair.delay_s + 4 * l->impair.jitter_s) * 1e9);
   }
   phase_timers_.push_back(loop_.add_timer_at(monotonic_ns() + worst_ns, [this] { begin_stop(); }));
@@ -585,25 +527,26 @@ void Launcher::begin_stop() {
   }
   stop_timer_ = loop_.add_periodic(monotonic_ns(), transport::kHeartbeatPeriodNs,
                                    [this](std::uint64_t) { publish_control(control_t::STOP); });
-  const std::int64_t term_at = monotonic_ns() + opt_.stop_grace_ns;
+  const std::int64_t term_at = monotonic_ns() + options_.stop_grace_ns;
   phase_timers_.push_back(loop_.add_timer_at(term_at, [this] {
     for (auto& c : children_) {
       if (c.pid <= 0) continue;
       fail(fmt::format("{} did not exit within {:g} s of STOP, sending SIGTERM", c.name,
-                       static_cast<double>(opt_.stop_grace_ns) * 1e-9));
+                       static_cast<double>(options_.stop_grace_ns) * 1e-9));
       ::kill(c.pid, SIGTERM);
     }
   }));
-  phase_timers_.push_back(loop_.add_timer_at(term_at + opt_.term_grace_ns, [this] {
+  phase_timers_.push_back(loop_.add_timer_at(term_at + options_.term_grace_ns, [this] {
     for (auto& c : children_) {
       if (c.external && !c.exited) {  // not ours to signal: stop waiting for it
-        fail(fmt::format("{} sent no DONE heartbeat within {:g} s of STOP", c.name,
-                         static_cast<double>(opt_.stop_grace_ns + opt_.term_grace_ns) * 1e-9));
+        fail(fmt::format(
+            "{} sent no DONE heartbeat within {:g} s of STOP", c.name,
+            static_cast<double>(options_.stop_grace_ns + options_.term_grace_ns) * 1e-9));
         c.exited = true;
       }
       if (c.pid <= 0) continue;
       fail(fmt::format("{} ignored SIGTERM for {:g} s, sending SIGKILL", c.name,
-                       static_cast<double>(opt_.term_grace_ns) * 1e-9));
+                       static_cast<double>(options_.term_grace_ns) * 1e-9));
       ::kill(c.pid, SIGKILL);
     }
   }));
@@ -620,135 +563,6 @@ void Launcher::check_finished() {
   loop_.stop();
 }
 
-void Launcher::progress(bool final_line) {
-  std::uint64_t drops = 0;
-  for (const auto& c : children_)
-    for (const auto& [key, value] : c.counters)
-      if (key.rfind("link.", 0) == 0 && key.size() > 8 &&
-          key.compare(key.size() - 8, 8, ".dropped") == 0)
-        drops += static_cast<std::uint64_t>(value);
-  const double t = std::max(0.0, run_time_s(monotonic_ns()));
-  const std::string line = fmt::format("t = {:6.2f} s / {:g} s  samples {}  alarms {}  drops {}", t,
-                                       s_.duration_s, truths_, alarms_, drops);
-  if (opt_.progress_in_place) {
-    fmt::print(err_, "\r\033[K{}", line);
-    progress_shown_ = !final_line;
-    if (final_line) fmt::print(err_, "\n");
-  } else {
-    fmt::print(err_, "{}\n", line);
-  }
-  err_.flush();
-}
-
-void Launcher::clear_progress() {
-  if (!progress_shown_) return;
-  fmt::print(err_, "\r\033[K");
-  progress_shown_ = false;
-}
-
-void Launcher::record(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  if (!log_) return;
-  lcm::LogEvent ev{};
-  ev.eventnum = eventnum_++;
-  ev.timestamp = rbuf->recv_utime;
-  ev.channel = channel;
-  ev.datalen = static_cast<std::int32_t>(rbuf->data_size);
-  ev.data = rbuf->data;
-  if (log_->writeEvent(&ev) == 0) ++result_.events_logged;
-}
-
-void Launcher::subscribe() {
-  auto& bus = *bus_;
-  if (!opt_.event_log.empty()) {
-    log_ = std::make_unique<lcm::LogFile>(opt_.event_log, "w");
-    if (!log_->good()) throw std::runtime_error("cannot write " + opt_.event_log);
-    lcm::Subscription* all = bus.lcm().subscribeFunction(".*", &Launcher::record_thunk, this);
-    if (all == nullptr) throw std::runtime_error("LCM: cannot subscribe to every channel");
-    all->setQueueCapacity(transport::LcmBus::kSubscriptionQueueCapacity);
-  }
-  // CAN and DDS links are heard through mirrors onto the launcher's LCM bus, so the one
-  // scoring path below serves every transport.
-  mirrors_ = transport::mirror_links_to_lcm({s_, loop_, bus});
-  const int n = s_.model->n(), m = s_.model->m(), p = s_.model->p();
-  bus.subscribe<ncs::attack_t>(
-      transport::kAttackChannel,
-      [this](const ncs::attack_t&, const lcm::ReceiveBuffer&) { ++attack_messages_; });
-  bus.subscribe<heartbeat_t>(
-      transport::kHeartbeatChannel,
-      [this](const heartbeat_t& hb, const lcm::ReceiveBuffer&) { on_heartbeat(hb); });
-  bus.subscribe<truth_t>(transport::kTruthChannel,
-                         [this, n, m, p](const truth_t& msg, const lcm::ReceiveBuffer&) {
-                           TruthSample t;
-                           if (!transport::from_wire(msg, n, m, p, t)) return void(++malformed_);
-                           ++truths_;
-                           recorder_.on_truth(t);
-                         });
-  bus.subscribe<residual_t>(transport::kResidualChannel,
-                            [this, p](const residual_t& msg, const lcm::ReceiveBuffer&) {
-                              ResidualReport r;
-                              if (!transport::from_wire(msg, p, r)) return void(++malformed_);
-                              if (r.any_alarm()) ++alarms_;
-                              recorder_.on_residual(r);
-                            });
-  // The measurement as the estimator's side of the link carries it (after any attacker).
-  bus.subscribe<sensor_t>(s_.links.sensor.channel,
-                          [this, p, m](const sensor_t& msg, const lcm::ReceiveBuffer&) {
-                            ++heard_[0];
-                            if (msg.sent_ns > 0) sensor_latency_.add(monotonic_ns() - msg.sent_ns);
-                            transport::WireSample w;
-                            if (!transport::from_wire(msg, p, m, w)) return void(++malformed_);
-                            recorder_.on_received({w.header, w.a, w.b});
-                          });
-  bus.subscribe<estimate_t>(s_.links.estimate.channel,
-                            [this, n](const estimate_t& msg, const lcm::ReceiveBuffer&) {
-                              ++heard_[1];
-                              if (msg.sent_ns > 0)
-                                estimate_latency_.add(monotonic_ns() - msg.sent_ns);
-                              transport::WireSample w;
-                              if (!transport::from_wire(msg, n, w)) return void(++malformed_);
-                              recorder_.on_estimate({w.header, w.a});
-                            });
-  // The commands as sent, and as they reach the plant: one channel unless intercepted.
-  const std::string sent = transport::sender_channel(s_, s_.links.actuation);
-  const bool intercepted = sent != s_.links.actuation.channel;
-  if (intercepted) {
-    bus.subscribe<actuation_t>(sent, [this, m](const actuation_t& msg, const lcm::ReceiveBuffer&) {
-      on_command_sent(msg, m);
-    });
-  }
-  bus.subscribe<actuation_t>(
-      s_.links.actuation.channel,
-      [this, m, intercepted](const actuation_t& msg, const lcm::ReceiveBuffer&) {
-        const std::int64_t now = monotonic_ns();
-        ++heard_[2];
-        if (msg.sent_ns > 0) actuation_latency_.add(now - msg.sent_ns);
-        if (!intercepted) on_command_sent(msg, m);
-        // The plant applies only a command newer than the last one (no duplicates, no stale).
-        if (t0_ns_ && msg.k >= 0 &&
-            (!last_actuation_k_ || static_cast<std::uint64_t>(msg.k) > *last_actuation_k_)) {
-          last_actuation_k_ = static_cast<std::uint64_t>(msg.k);
-          end_to_end_.add(now - (*t0_ns_ + msg.t_ns));
-          if (draining_ && *last_actuation_k_ >= N_) begin_stop();
-        }
-      });
-}
-
-void Launcher::on_command_sent(const actuation_t& msg, int m) {
-  transport::WireSample w;
-  if (!transport::from_wire(msg, m, w)) return void(++malformed_);
-  recorder_.on_command({w.header, w.a});
-}
-
-void Launcher::score() {
-  result_.score = recorder_.finish();
-  if (recorder_.unscored() > 0)
-    fmt::print(err_, "ncs run: {} of {} samples not scored (truth message missing)\n",
-               recorder_.unscored(), N_);
-  if (recorder_.out_of_range() + malformed_ > 0)
-    fmt::print(err_, "ncs run: ignored {} messages with k outside 0..{} and {} malformed ones\n",
-               recorder_.out_of_range(), N_, malformed_);
-}
-
 void Launcher::finish() {
   // Messages still queued (the last DONE heartbeats, sent just before the processes exited).
   for (int i = 0; i < 100000; ++i) {
@@ -756,7 +570,7 @@ void Launcher::finish() {
     if (::poll(&pfd, 1, 0) <= 0 || !(pfd.revents & POLLIN)) break;
     bus_->handle_ready();
   }
-  clear_progress();
+  progress_line_.clear();
   for (const auto& c : children_)
     if (!c.done && c.exited && c.spawned)
       fmt::print(err_,
@@ -772,9 +586,7 @@ void Launcher::finish() {
     }
     return 0;
   };
-  auto link = [&](const char* process, const char* name, const LatencyRecorder& latency,
-                  std::uint64_t heard) {
-    const std::string prefix = fmt::format("link.{}.", name);
+  result_.links = listener_->links([&](const char* process, const std::string& prefix) {
     LinkCounters lc;
     lc.sent = counter(process, prefix + "sent");
     lc.delivered = counter(process, prefix + "delivered");
@@ -782,20 +594,15 @@ void Launcher::finish() {
     lc.duplicated = counter(process, prefix + "duplicated");
     lc.reordered = counter(process, prefix + "reordered");
     lc.late = counter(process, prefix + "late");
-    auto j = link_json(lc, latency);
-    j["received_by_launcher"] = heard;  // what the launcher itself heard
-    return j;
-  };
-  result_.links = {
-      {"sensor", link(transport::kPlant, "sensor", sensor_latency_, heard_[0])},
-      {"estimate", link(transport::kEstimator, "estimate", estimate_latency_, heard_[1])},
-      {"actuation", link(transport::kController, "actuation", actuation_latency_, heard_[2])}};
-  result_.end_to_end_latency_us = end_to_end_.summary_us();
+    return lc;
+  });
+  result_.end_to_end_latency_us = listener_->end_to_end_latency_us();
   result_.deadline_misses = counter(transport::kPlant, "deadline_misses");
   // The nodes' counters under the names each reports, as ncs sim reports them.
   result_.counters = nlohmann::json::object();
   for (const auto& c : children_) result_.counters[c.name] = c.counters;
-  if (s_.attack) result_.counters[transport::kAttacker]["ground_truth_messages"] = attack_messages_;
+  if (scenario_.attack)
+    result_.counters[transport::kAttacker]["ground_truth_messages"] = listener_->attack_messages();
   result_.processes = nlohmann::json::object();
   for (const auto& c : children_) {
     nlohmann::json j;
@@ -811,12 +618,13 @@ void Launcher::finish() {
     result_.processes[c.name] = std::move(j);
   }
   result_.started = reached_running_;
-  if (result_.started) score();
+  result_.events_logged = listener_->events_logged();
+  if (result_.started) result_.score = listener_->score(err_);
 }
 
 RunResult Launcher::run() {
   wall_start_ns_ = monotonic_ns();
-  if (!opt_.spawn_processes) return coordinate();
+  if (!options_.spawn_processes) return coordinate();
   // Nothing starts unless every executable is there.
   std::vector<std::string> absent;
   for (const auto& c : children_)
@@ -828,12 +636,18 @@ RunResult Launcher::run() {
   }
 
   // Hosts and PKI before the launcher's own LCM and DDS: both read the environment set here.
-  if (!s_.hosts.empty() && !build_hosts()) return std::move(result_);
-  if (s_.dds.security) make_pki();
+  if (!scenario_.hosts.empty() && !build_hosts()) return std::move(result_);
+  if (scenario_.dds.security) {
+    // The PKI lives in the run directory: the given one, else the event log's.
+    std::string run_dir = options_.run_dir;
+    if (run_dir.empty() && !options_.event_log.empty())
+      run_dir = std::filesystem::path(options_.event_log).parent_path().string();
+    pki_dir_ = make_run_pki(run_dir, child_names(), err_);
+  }
 
   bus_ = std::make_unique<transport::LcmBus>(url_);
   bus_->attach(loop_);
-  subscribe();
+  listen();
 
   try {
     for (auto& c : children_) spawn(c);
@@ -844,10 +658,11 @@ RunResult Launcher::run() {
     begin_stop();
   }
   if (phase_ == Phase::kWaitingReady) {
-    phase_timers_.push_back(loop_.add_timer_at(wall_start_ns_ + opt_.ready_timeout_ns, [this] {
+    phase_timers_.push_back(loop_.add_timer_at(wall_start_ns_ + options_.ready_timeout_ns, [this] {
       if (phase_ != Phase::kWaitingReady) return;
       fail(fmt::format("no READY heartbeat within {:g} s from: {}",
-                       static_cast<double>(opt_.ready_timeout_ns) * 1e-9, missing(&Child::ready)));
+                       static_cast<double>(options_.ready_timeout_ns) * 1e-9,
+                       missing(&Child::ready)));
       begin_stop();
     }));
   }
@@ -876,12 +691,13 @@ RunResult Launcher::coordinate() {
   for (auto& c : children_) c.external = true;
   bus_ = std::make_unique<transport::LcmBus>(url_);
   bus_->attach(loop_);
-  subscribe();
+  listen();
   fmt::print(err_, "ncs run: waiting for {} to report READY on {}\n", missing(&Child::ready), url_);
-  phase_timers_.push_back(loop_.add_timer_at(wall_start_ns_ + opt_.ready_timeout_ns, [this] {
+  phase_timers_.push_back(loop_.add_timer_at(wall_start_ns_ + options_.ready_timeout_ns, [this] {
     if (phase_ != Phase::kWaitingReady) return;
     fail(fmt::format("no READY heartbeat within {:g} s from: {}",
-                     static_cast<double>(opt_.ready_timeout_ns) * 1e-9, missing(&Child::ready)));
+                     static_cast<double>(options_.ready_timeout_ns) * 1e-9,
+                     missing(&Child::ready)));
     begin_stop();
   }));
   loop_.run();

@@ -63,7 +63,7 @@ class RunEvaluator {
   /// alarms cluster (windows), and [0, binomial hi] for detectors with fixed limits.
   std::pair<std::uint64_t, std::uint64_t> alarm_interval(const std::string& name, std::uint64_t n,
                                                          double confidence) const;
-  const Scenario& s_;
+  const Scenario& scenario_;
   Estimator probe_;  // the run's detectors as configured: their calibration facts
   Vector x_target_, u_target_;
   Matrix Q_, R_;

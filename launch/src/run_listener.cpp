@@ -1,0 +1,139 @@
+#include "run_listener.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ostream.h>
+
+#include <ncs/attack_t.hpp>
+#include <ncs/estimate_t.hpp>
+#include <ncs/residual_t.hpp>
+#include <ncs/sensor_t.hpp>
+#include <ncs/truth_t.hpp>
+#include <stdexcept>
+
+#include "ncs/transport/links.hpp"
+#include "ncs/transport/protocol.hpp"
+#include "ncs/transport/translators.hpp"
+
+namespace ncs {
+
+using transport::monotonic_ns;
+
+RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::EventLoop& loop,
+                         transport::LcmBus& bus, const std::string& event_log, std::ostream* csv,
+                         Hooks hooks)
+    : scenario_(s), hooks_(std::move(hooks)), recorder_(s, d, csv, 0) {
+  if (!event_log.empty()) {
+    log_ = std::make_unique<lcm::LogFile>(event_log, "w");
+    if (!log_->good()) throw std::runtime_error("cannot write " + event_log);
+    lcm::Subscription* all = bus.lcm().subscribeFunction(".*", &RunListener::record_thunk, this);
+    if (all == nullptr) throw std::runtime_error("LCM: cannot subscribe to every channel");
+    all->setQueueCapacity(transport::LcmBus::kSubscriptionQueueCapacity);
+  }
+  // CAN and DDS links are heard through mirrors onto the launcher's LCM bus, so the one
+  // scoring path below serves every transport.
+  mirrors_ = transport::mirror_links_to_lcm({s, loop, bus});
+  const int n = s.model->n(), m = s.model->m(), p = s.model->p();
+  bus.subscribe<ncs::attack_t>(
+      transport::kAttackChannel,
+      [this](const ncs::attack_t&, const lcm::ReceiveBuffer&) { ++attack_messages_; });
+  bus.subscribe<heartbeat_t>(
+      transport::kHeartbeatChannel,
+      [this](const heartbeat_t& hb, const lcm::ReceiveBuffer&) { hooks_.heartbeat(hb); });
+  bus.subscribe<truth_t>(transport::kTruthChannel,
+                         [this, n, m, p](const truth_t& msg, const lcm::ReceiveBuffer&) {
+                           TruthSample t;
+                           if (!transport::from_wire(msg, n, m, p, t)) return void(++malformed_);
+                           ++truths_;
+                           recorder_.on_truth(t);
+                         });
+  bus.subscribe<residual_t>(transport::kResidualChannel,
+                            [this, p](const residual_t& msg, const lcm::ReceiveBuffer&) {
+                              ResidualReport r;
+                              if (!transport::from_wire(msg, p, r)) return void(++malformed_);
+                              if (r.any_alarm()) ++alarms_;
+                              recorder_.on_residual(r);
+                            });
+  // The measurement as the estimator's side of the link carries it (after any attacker).
+  bus.subscribe<sensor_t>(s.links.sensor.channel,
+                          [this, p, m](const sensor_t& msg, const lcm::ReceiveBuffer&) {
+                            ++heard_[0];
+                            if (msg.sent_ns > 0) sensor_latency_.add(monotonic_ns() - msg.sent_ns);
+                            transport::WireSample w;
+                            if (!transport::from_wire(msg, p, m, w)) return void(++malformed_);
+                            recorder_.on_received({w.header, w.a, w.b});
+                          });
+  bus.subscribe<estimate_t>(s.links.estimate.channel,
+                            [this, n](const estimate_t& msg, const lcm::ReceiveBuffer&) {
+                              ++heard_[1];
+                              if (msg.sent_ns > 0)
+                                estimate_latency_.add(monotonic_ns() - msg.sent_ns);
+                              transport::WireSample w;
+                              if (!transport::from_wire(msg, n, w)) return void(++malformed_);
+                              recorder_.on_estimate({w.header, w.a});
+                            });
+  // The commands as sent, and as they reach the plant: one channel unless intercepted.
+  const std::string sent = transport::sender_channel(s, s.links.actuation);
+  const bool intercepted = sent != s.links.actuation.channel;
+  if (intercepted) {
+    bus.subscribe<actuation_t>(
+        sent, [this](const actuation_t& msg, const lcm::ReceiveBuffer&) { on_command_sent(msg); });
+  }
+  bus.subscribe<actuation_t>(
+      s.links.actuation.channel,
+      [this, intercepted](const actuation_t& msg, const lcm::ReceiveBuffer&) {
+        const std::int64_t now = monotonic_ns();
+        ++heard_[2];
+        if (msg.sent_ns > 0) actuation_latency_.add(now - msg.sent_ns);
+        if (!intercepted) on_command_sent(msg);
+        // The plant applies only a command newer than the last one (no duplicates, no stale).
+        if (t0_ns_ && msg.k >= 0 &&
+            (!last_actuation_k_ || static_cast<std::uint64_t>(msg.k) > *last_actuation_k_)) {
+          last_actuation_k_ = static_cast<std::uint64_t>(msg.k);
+          end_to_end_.add(now - (*t0_ns_ + msg.t_ns));
+          if (hooks_.command_heard) hooks_.command_heard(*last_actuation_k_);
+        }
+      });
+}
+
+void RunListener::on_command_sent(const actuation_t& msg) {
+  transport::WireSample w;
+  if (!transport::from_wire(msg, scenario_.model->m(), w)) return void(++malformed_);
+  recorder_.on_command({w.header, w.a});
+}
+
+void RunListener::record(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  lcm::LogEvent ev{};
+  ev.eventnum = eventnum_++;
+  ev.timestamp = rbuf->recv_utime;
+  ev.channel = channel;
+  ev.datalen = static_cast<std::int32_t>(rbuf->data_size);
+  ev.data = rbuf->data;
+  if (log_->writeEvent(&ev) == 0) ++events_logged_;
+}
+
+RunEvaluator::Result RunListener::score(std::ostream& err) {
+  RunEvaluator::Result r = recorder_.finish();
+  const std::uint64_t N = scenario_.samples();
+  if (recorder_.unscored() > 0)
+    fmt::print(err, "ncs run: {} of {} samples not scored (truth message missing)\n",
+               recorder_.unscored(), N);
+  if (recorder_.out_of_range() + malformed_ > 0)
+    fmt::print(err, "ncs run: ignored {} messages with k outside 0..{} and {} malformed ones\n",
+               recorder_.out_of_range(), N, malformed_);
+  return r;
+}
+
+nlohmann::json RunListener::links(
+    const std::function<LinkCounters(const char*, const std::string&)>& link_counters) const {
+  auto link = [&](const char* process, const char* name, const LatencyRecorder& latency,
+                  std::uint64_t heard) {
+    auto j = link_json(link_counters(process, fmt::format("link.{}.", name)), latency);
+    j["received_by_launcher"] = heard;  // what the launcher itself heard
+    return j;
+  };
+  return {{"sensor", link(transport::kPlant, "sensor", sensor_latency_, heard_[0])},
+          {"estimate", link(transport::kEstimator, "estimate", estimate_latency_, heard_[1])},
+          {"actuation", link(transport::kController, "actuation", actuation_latency_, heard_[2])}};
+}
+
+}  // namespace ncs
