@@ -216,6 +216,11 @@ class Launcher {
   const RunOptions& options_;
   std::ostream& err_;
   transport::EventLoop loop_;
+  // [hosts]: one network namespace per host. Declared before the bus and the listener so
+  // it outlives them: a DDS participant on a host's interface cannot wake its receive
+  // threads to shut down once the interface is gone.
+  std::unique_ptr<dds::HostNetwork> hosts_;
+  std::string pki_dir_;  // [dds] security: the run's throw-away PKI
   std::unique_ptr<transport::LcmBus> bus_;
   std::unique_ptr<RunListener> listener_;  // event log, recorder, latencies
   ProgressLine progress_line_;
@@ -232,8 +237,6 @@ class Launcher {
 
   std::uint64_t N_;
   bool draining_ = false;
-  std::unique_ptr<dds::HostNetwork> hosts_;  // [hosts]: one network namespace per host
-  std::string pki_dir_;                      // [dds] security: the run's throw-away PKI
   RunResult result_;
 };
 
