@@ -1,6 +1,7 @@
 #include "ncs/launch/simulation.hpp"
 
 #include <chrono>
+#include <deque>
 #include <functional>
 #include <limits>
 #include <optional>
@@ -18,16 +19,20 @@ namespace ncs {
 
 namespace {
 
-// Events at one instant keep the order they were scheduled in.
+// Events at one instant keep the order they were scheduled in. An event is a handler and
+// a slot in its owner's pool, so nothing allocates per sample once the pools are warm.
 class EventQueue {
  public:
-  void at(std::int64_t t_ns, std::function<void()> f) { queue_.push({t_ns, seq_++, std::move(f)}); }
+  using Handler = void (*)(void* owner, std::uint32_t slot);
+  void at(std::int64_t t_ns, Handler handler, void* owner, std::uint32_t slot) {
+    queue_.push({t_ns, seq_++, handler, owner, slot});
+  }
   /// Runs every event due before t_ns, including those they schedule.
   void run_before(std::int64_t t_ns) {
     while (!queue_.empty() && queue_.top().t_ns < t_ns) {
-      auto f = std::move(const_cast<Event&>(queue_.top()).f);
+      const Event e = queue_.top();
       queue_.pop();
-      f();
+      e.handler(e.owner, e.slot);
     }
   }
 
@@ -35,7 +40,9 @@ class EventQueue {
   struct Event {
     std::int64_t t_ns;
     std::uint64_t seq;
-    std::function<void()> f;
+    Handler handler;
+    void* owner;
+    std::uint32_t slot;
     bool operator>(const Event& o) const { return t_ns != o.t_ns ? t_ns > o.t_ns : seq > o.seq; }
   };
   std::priority_queue<Event, std::vector<Event>, std::greater<>> queue_;
@@ -44,26 +51,65 @@ class EventQueue {
 
 // One channel of a link, as LCM has them: every subscriber hears every sample. A sample
 // that fails authentication (a tampered one on a SecOC link, from a sender without the
-// keys) reaches no subscriber; each receiving node counts it.
+// keys) reaches no subscriber; each receiving node counts it. Samples in flight wait in a
+// pool of slots.
 template <class Sample>
 class VirtualChannel {
  public:
   using Handler = std::function<void(const Sample&, std::int64_t now_ns)>;
+  explicit VirtualChannel(EventQueue& queue) : queue_(queue) {}
   void subscribe(Handler h) { handlers_.push_back(std::move(h)); }
   void on_rejected(std::function<void()> f) { rejected_handlers_.push_back(std::move(f)); }
-  void deliver(const Sample& s, std::int64_t now_ns, bool authentic) {
-    if (!authentic) {
-      ++rejected_;
-      for (const auto& f : rejected_handlers_) f();
-      return;
+  /// Delivers `s` to every subscriber at at_ns; `sent_ns` feeds `latency` when given.
+  void deliver_at(const Sample& s, std::int64_t at_ns, bool authentic,
+                  LatencyRecorder* latency = nullptr, std::int64_t sent_ns = 0) {
+    std::uint32_t slot;
+    if (free_.empty()) {
+      slot = static_cast<std::uint32_t>(pool_.size());
+      pool_.emplace_back();
+    } else {
+      slot = free_.back();
+      free_.pop_back();
     }
-    for (const auto& h : handlers_) h(s, now_ns);
+    InFlight& f = pool_[slot];
+    f.sample = s;  // reuses the slot's vectors: no allocation once warm
+    f.at_ns = at_ns;
+    f.sent_ns = sent_ns;
+    f.latency = latency;
+    f.authentic = authentic;
+    queue_.at(at_ns, &VirtualChannel::fire, this, slot);
   }
   std::uint64_t rejected() const { return rejected_; }
 
  private:
+  struct InFlight {
+    Sample sample;
+    std::int64_t at_ns = 0, sent_ns = 0;
+    LatencyRecorder* latency = nullptr;
+    bool authentic = true;
+  };
+  static void fire(void* self, std::uint32_t slot) {
+    static_cast<VirtualChannel*>(self)->deliver(slot);
+  }
+  void deliver(std::uint32_t slot) {
+    // Handlers may send on this channel again: the pool (a deque) keeps this slot in
+    // place, and the slot is freed only once every handler has seen it.
+    const InFlight& f = pool_[slot];
+    if (f.latency) f.latency->add(f.at_ns - f.sent_ns);
+    if (!f.authentic) {
+      ++rejected_;
+      for (const auto& r : rejected_handlers_) r();
+    } else {
+      for (const auto& h : handlers_) h(f.sample, f.at_ns);
+    }
+    free_.push_back(slot);
+  }
+
+  EventQueue& queue_;
   std::vector<Handler> handlers_;
   std::vector<std::function<void()>> rejected_handlers_;
+  std::deque<InFlight> pool_;
+  std::vector<std::uint32_t> free_;
   std::uint64_t rejected_ = 0;
 };
 
@@ -71,24 +117,18 @@ class VirtualChannel {
 template <class Sample>
 class VirtualSender {
  public:
-  VirtualSender(EventQueue& queue, VirtualChannel<Sample>& channel, const LinkConfig& link,
-                std::uint64_t seed, std::size_t wire_bytes)
-      : queue_(queue), channel_(channel), link_(link.impair, seed, link.name), bytes_(wire_bytes) {}
+  VirtualSender(VirtualChannel<Sample>& channel, const LinkConfig& link, std::uint64_t seed,
+                std::size_t wire_bytes)
+      : channel_(channel), link_(link.impair, seed, link.name), bytes_(wire_bytes) {}
 
   void send(const Sample& s, std::int64_t now_ns) {
     const auto d = link_.offer(now_ns, bytes_);
-    for (int c = 0; c < d.copies; ++c) {
-      const std::int64_t at = d.delivery_ns[static_cast<std::size_t>(c)];
-      queue_.at(at, [this, s, at, now_ns] {
-        latency_.add(at - now_ns);
-        channel_.deliver(s, at, true);
-      });
-    }
+    for (int c = 0; c < d.copies; ++c)
+      channel_.deliver_at(s, d.delivery_ns[static_cast<std::size_t>(c)], true, &latency_, now_ns);
   }
   nlohmann::json json() const { return link_json(link_.counters(), latency_); }
 
  private:
-  EventQueue& queue_;
   VirtualChannel<Sample>& channel_;
   ImpairedLink link_;
   std::size_t bytes_;
@@ -120,11 +160,11 @@ class VirtualLoop final : PlantNodeCore::Outputs,
         plant_(s, opt.seed, *this),
         estimator_(s, d, *this),
         controller_(s, d, *this),
-        sensor_tx_(queue_, mitm(s.links.sensor) ? sensor_upstream_ : sensor_, s.links.sensor,
-                   opt.seed, sensor_bytes(s.model->p(), s.model->m())),
-        estimate_tx_(queue_, estimate_, s.links.estimate, opt.seed, vector_bytes(s.model->n())),
-        actuation_tx_(queue_, mitm(s.links.actuation) ? actuation_upstream_ : actuation_,
-                      s.links.actuation, opt.seed, vector_bytes(s.model->m())) {
+        sensor_tx_(mitm(s.links.sensor) ? sensor_upstream_ : sensor_, s.links.sensor, opt.seed,
+                   sensor_bytes(s.model->p(), s.model->m())),
+        estimate_tx_(estimate_, s.links.estimate, opt.seed, vector_bytes(s.model->n())),
+        actuation_tx_(mitm(s.links.actuation) ? actuation_upstream_ : actuation_, s.links.actuation,
+                      opt.seed, vector_bytes(s.model->m())) {
     if (s.attack) attacker_.emplace(s, d, static_cast<AttackerNodeCore::Outputs&>(*this));
     // Receivers, in the order the processes subscribe: the node, then the launcher.
     sensor_.subscribe(
@@ -218,20 +258,20 @@ class VirtualLoop final : PlantNodeCore::Outputs,
   void forward_sensor(const SensorSample& y, std::int64_t at, bool tampered) override {
     const bool authentic =
         !tampered || attacker_->attacker().authenticates_on(scenario_.links.sensor);
-    queue_.at(at, [this, y, at, authentic] { sensor_.deliver(y, at, authentic); });
+    sensor_.deliver_at(y, at, authentic);
   }
   void forward_actuation(const ActuationSample& u, std::int64_t at, bool tampered) override {
     const bool authentic =
         !tampered || attacker_->attacker().authenticates_on(scenario_.links.actuation);
-    queue_.at(at, [this, u, at, authentic] { actuation_.deliver(u, at, authentic); });
+    actuation_.deliver_at(u, at, authentic);
   }
   void report_attack(const AttackEvent&, std::int64_t) override { ++attack_events_; }
 
   const Scenario& scenario_;
   EventQueue queue_;
-  VirtualChannel<SensorSample> sensor_, sensor_upstream_;
-  VirtualChannel<EstimateSample> estimate_;
-  VirtualChannel<ActuationSample> actuation_, actuation_upstream_;
+  VirtualChannel<SensorSample> sensor_{queue_}, sensor_upstream_{queue_};
+  VirtualChannel<EstimateSample> estimate_{queue_};
+  VirtualChannel<ActuationSample> actuation_{queue_}, actuation_upstream_{queue_};
   RunRecorder recorder_;
   PlantNodeCore plant_;
   EstimatorNodeCore estimator_;
