@@ -1,4 +1,7 @@
-add_library(ncs_core
+# ncs_core_base: the code every part shares. ncs::core is what the parts link: the base
+# plus every registered kind (plant/ adds its models), so whatever loads a scenario knows
+# all of them.
+add_library(ncs_core_base
   src/slicot.cpp
   src/state_space.cpp
   src/analysis.cpp
@@ -6,10 +9,13 @@ add_library(ncs_core
   src/models.cpp
   src/random.cpp
   src/impaired_link.cpp
+  src/registry.cpp
   src/scenario.cpp
   src/system_design.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scenario.cpp
 )
+add_library(ncs_core INTERFACE)
+target_link_libraries(ncs_core INTERFACE ncs_core_base)
 add_library(ncs::core ALIAS ncs_core)
 
 # The built-in default scenario is the shipped cart-pole file, compiled in.
@@ -17,11 +23,11 @@ file(READ ${PROJECT_SOURCE_DIR}/scenarios/cart_pole.toml NCS_DEFAULT_SCENARIO)
 configure_file(src/default_scenario.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_scenario.cpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/scenarios/cart_pole.toml)
-target_include_directories(ncs_core PUBLIC
+target_include_directories(ncs_core_base PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(ncs_core
-  PUBLIC Eigen3::Eigen Boost::headers
-  PRIVATE ncs::warnings tomlplusplus::tomlplusplus fmt::fmt
-          ${SLICOT_LIBRARY} LAPACK::LAPACK)
+# toml++ and fmt are public: kinds read their own tables with ncs/core/table_reader.hpp.
+target_link_libraries(ncs_core_base
+  PUBLIC Eigen3::Eigen Boost::headers tomlplusplus::tomlplusplus fmt::fmt
+  PRIVATE ncs::warnings ${SLICOT_LIBRARY} LAPACK::LAPACK)
 # SLICOT is Fortran; link its runtime explicitly for the static archive case.
-target_link_libraries(ncs_core PRIVATE gfortran)
+target_link_libraries(ncs_core_base PRIVATE gfortran)

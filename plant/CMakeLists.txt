@@ -1,3 +1,19 @@
+# Plant models, one file each, registering themselves in model_registry(). Nothing calls
+# into these files, so a plain static archive would lose them at link time: they are
+# linked whole into ncs::core's interface, so every target that loads a scenario (every
+# process, `ncs`, the tests) has all models without naming them. The archive links only
+# the core base, so it stays outside any link cycle (a cycle would repeat it, and a whole
+# archive twice registers each model twice).
+add_library(ncs_plant_models
+  src/models/cart_pole.cpp
+  src/models/dc_motor.cpp
+  src/models/double_integrator.cpp
+  src/models/linear.cpp
+  src/models/quadruple_tank.cpp
+)
+target_link_libraries(ncs_plant_models PUBLIC ncs_core_base PRIVATE ncs::warnings)
+target_link_libraries(ncs_core INTERFACE "$<LINK_LIBRARY:WHOLE_ARCHIVE,ncs_plant_models>")
+
 add_library(ncs_plant src/plant_simulator.cpp)
 add_library(ncs::plant ALIAS ncs_plant)
 target_include_directories(ncs_plant PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -1,12 +1,15 @@
-// Plant models: continuous (possibly nonlinear) dynamics with their linearisation.
+// Plant models: continuous (possibly nonlinear) dynamics with their linearisation. The
+// models themselves live in plant/ (one file each) and register in model_registry().
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
 #include <variant>
 #include <vector>
 
+#include "ncs/core/registry.hpp"
 #include "ncs/core/state_space.hpp"
 
 namespace ncs {
@@ -69,11 +72,6 @@ class PlantModel {
 /// check the analytic linearisations.
 StateSpace numerical_linearization(const PlantModel& model, const Vector& x, const Vector& u);
 
-/// The parameters each model kind accepts, with defaults and units.
-const std::vector<ParameterSpec>& model_parameters(const std::string& kind);
-/// Kinds known to make_model.
-std::vector<std::string> model_kinds();
-
 /// Model parameters for `linear`: the matrices come separately.
 struct LinearModelMatrices {
   Matrix A, B, C, D;
@@ -81,9 +79,38 @@ struct LinearModelMatrices {
   double Ts = 0.0;  ///< sample period of a discrete model [s]
 };
 
+class TableReader;
+
+/// What a plant model registers: its parameters and how to build it.
+struct ModelKind {
+  std::vector<ParameterSpec> parameters;  ///< read and validated by the scenario reader
+  /// Builds the model from validated parameters (missing ones take the default);
+  /// `linear` is non-null only for models that read matrices (see read_matrices).
+  std::function<std::unique_ptr<PlantModel>(const ParameterSet&, const LinearModelMatrices*)> make;
+  /// Reads [plant] keys beyond the parameters (linear: A, B, C, D, discrete) at sample
+  /// period Ts; null for models that have none.
+  std::function<void(TableReader&, double Ts, LinearModelMatrices&)> read_matrices;
+};
+
+/// Every plant model by kind name; plant/ fills it (each model file registers itself).
+Registry<ModelKind>& model_registry();
+
+/// The parameters each model kind accepts, with defaults and units.
+const std::vector<ParameterSpec>& model_parameters(const std::string& kind);
+/// Kinds known to make_model.
+std::vector<std::string> model_kinds();
+
 /// Builds a model; `params` must already be validated against model_parameters(kind)
 /// (missing ones take the default). Throws std::invalid_argument for an unknown kind.
 std::unique_ptr<PlantModel> make_model(const std::string& kind, const ParameterSet& params,
                                        const LinearModelMatrices* linear = nullptr);
+
+/// Helpers for a model's constructor: the parameter's value or the spec's default.
+ParameterSpec numeric_parameter(std::string name, std::string unit, std::string doc,
+                                Vector default_value);
+Vector parameter_vector(const ParameterSet& ps, const std::string& kind, const std::string& name);
+double parameter_scalar(const ParameterSet& ps, const std::string& kind, const std::string& name);
+std::string parameter_choice(const ParameterSet& ps, const std::string& kind,
+                             const std::string& name);
 
 }  // namespace ncs

@@ -10,14 +10,9 @@
 
 #include "ncs/core/impaired_link.hpp"
 #include "ncs/core/models.hpp"
+#include "ncs/core/registry.hpp"
 
 namespace ncs {
-
-/// Bad scenario input: the message starts with "FILE:LINE: key.path: ".
-class ScenarioError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct PlantConfig {
   std::string model;
