@@ -1,4 +1,29 @@
-add_library(ncs_estimator src/observer.cpp src/detectors.cpp src/estimator.cpp)
+# Detectors, one file each, and their offline calibration. They register themselves in
+# detector_registry() and nothing calls into their files, so, like plant/'s models, the
+# archive is linked whole into ncs::core's interface: every scenario reader knows every
+# detector. It needs only the core base and headers (observer.hpp's Innovation).
+add_library(ncs_detectors
+  src/detector.cpp
+  src/residual_monitor.cpp
+  src/detectors/arrival.cpp
+  src/detectors/auth.cpp
+  src/detectors/chi2.cpp
+  src/detectors/cusum.cpp
+  src/detectors/mewma.cpp
+  src/detectors/sequence.cpp
+  src/detectors/watermark.cpp
+  src/detectors/window_chi2.cpp
+  src/calibration/cusum_threshold.cpp
+  src/calibration/dispersion.cpp
+  src/calibration/mewma_threshold.cpp
+)
+target_include_directories(ncs_detectors PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(ncs_detectors
+  PUBLIC ncs_core_base
+  PRIVATE ncs::warnings fmt::fmt Boost::headers nlohmann_json::nlohmann_json)
+target_link_libraries(ncs_core INTERFACE "$<LINK_LIBRARY:WHOLE_ARCHIVE,ncs_detectors>")
+
+add_library(ncs_estimator src/observer.cpp src/estimator.cpp)
 add_library(ncs::estimator ALIAS ncs_estimator)
 target_include_directories(ncs_estimator PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_estimator PUBLIC ncs::core PRIVATE ncs::warnings fmt::fmt Boost::headers)

@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 
+#include "ncs/core/detector_kinds.hpp"
 #include "ncs/core/table_reader.hpp"
 
 namespace ncs {
@@ -16,9 +17,6 @@ namespace ncs {
 extern const char* const kDefaultScenarioText;  // generated from scenarios/cart_pole.toml
 
 namespace {
-
-const std::vector<std::string> kDetectorKinds = {"chi2",      "cusum",    "window_chi2", "mewma",
-                                                 "watermark", "sequence", "arrival",     "auth"};
 
 void read_plant(TableReader& r, Scenario& s) {
   auto& p = s.plant;
@@ -148,7 +146,9 @@ void read_monitor(TableReader& r, Scenario& s) {
       r.fail(r.find("alpha"), "alpha", fmt::format("must be in (0, 0.5), got {}", *a));
     mo.alpha = *a;
   }
-  if (auto d = r.opt_strings("detectors", kDetectorKinds)) mo.detectors = *d;
+  const auto& kinds = detector_registry();
+  if (kinds.empty()) throw std::logic_error("no detector registered: link ncs::core");
+  if (auto d = r.opt_kinds("detectors", kinds)) mo.detectors = *d;
   for (std::size_t i = 0; i < mo.detectors.size(); ++i) {
     for (std::size_t j = 0; j < i; ++j) {
       if (mo.detectors[i] == mo.detectors[j]) {
@@ -157,40 +157,9 @@ void read_monitor(TableReader& r, Scenario& s) {
       }
     }
   }
-  mo.cusum_bias = r.opt_double("cusum_bias");
-  if (mo.cusum_bias && !(*mo.cusum_bias > s.model->p())) {
-    r.fail(r.find("cusum_bias"), "cusum_bias",
-           fmt::format("must exceed the residual's mean p = {} or the statistic drifts up, got {}",
-                       s.model->p(), *mo.cusum_bias));
-  }
-  auto count = [&](const char* key, int def, int min) {
-    const auto v = r.opt_int(key);
-    if (!v) return def;
-    if (*v < min || *v > 1000000)
-      r.fail(r.find(key), key, fmt::format("must be {}..1000000, got {}", min, *v));
-    return static_cast<int>(*v);
-  };
-  mo.window = count("window", mo.window, 1);
-  mo.watermark_window = count("watermark_window", mo.window, 1);
-  mo.max_missing = count("max_missing", mo.max_missing, 0);
-  if (auto l = r.opt_double("mewma_lambda")) {
-    if (!(*l > 0.0 && *l <= 1.0))
-      r.fail(r.find("mewma_lambda"), "mewma_lambda", fmt::format("must be in (0, 1], got {}", *l));
-    mo.mewma_lambda = *l;
-  }
-  mo.max_interarrival_s = 5.0 * s.plant.Ts;
-  if (auto g = r.opt_double("max_interarrival_s")) {
-    if (!(*g > 0.0) || !std::isfinite(*g)) {
-      r.fail(r.find("max_interarrival_s"), "max_interarrival_s",
-             fmt::format("must be > 0 [s], got {}", *g));
-    }
-    mo.max_interarrival_s = *g;
-  }
-  const bool watermark_test =
-      std::find(mo.detectors.begin(), mo.detectors.end(), "watermark") != mo.detectors.end();
-  if (watermark_test && !(s.controller.watermark_sigma > 0.0)) {
-    r.fail(r.find("detectors"), "detectors",
-           "the watermark test needs an excitation: set [controller] watermark_sigma > 0");
+  // Each detector reads its own keys (listed or not: a key of an unlisted one is no typo).
+  for (const auto& name : kinds.names()) {
+    if (const auto& read = kinds.at(name).read) read(r, s);
   }
 }
 
@@ -578,6 +547,11 @@ Scenario parse(const toml::table& root, const std::string& source) {
 }
 
 }  // namespace
+
+Registry<DetectorKind>& detector_registry() {
+  static Registry<DetectorKind> registry("detector");
+  return registry;
+}
 
 std::uint64_t Scenario::samples() const {
   return static_cast<std::uint64_t>(std::floor(duration_s / plant.Ts + 1e-9));

@@ -255,14 +255,26 @@ TEST(Thresholds, MewmaCalibrationIsCachedOnDisk) {
   EXPECT_EQ(fs::path(c.cache_file).parent_path(), dir / "ncs");
   const auto loaded = read_mewma_cache(c.cache_file, 3, 0.35, 0.02);
   ASSERT_TRUE(loaded.has_value());
-  EXPECT_EQ(loaded->threshold, c.threshold);                                // bit-exact: hex floats
+  EXPECT_EQ(loaded->threshold, c.threshold);  // bit-exact: JSON numbers round-trip doubles
   EXPECT_FALSE(read_mewma_cache(c.cache_file, 3, 0.35, 0.01).has_value());  // another key
   // The same key again is the same object (memory), and a detector uses it.
   EXPECT_EQ(&mewma_calibration(3, 0.35, 0.02), &c);
   EXPECT_EQ(MewmaDetector(3, 0.02, 0.35).threshold(), c.threshold);
-  // A damaged entry is not trusted.
+  EXPECT_EQ(fs::path(c.cache_file).extension(), ".json");
+  // A damaged entry is not trusted: the old text format, a wrong type, a missing field.
   std::ofstream(c.cache_file) << "ncs-mewma-calibration v=1 p=3 h=oops\n";
   EXPECT_FALSE(read_mewma_cache(c.cache_file, 3, 0.35, 0.02).has_value());
+  std::ofstream(c.cache_file) << R"({"format": "ncs-mewma-calibration", "version": 1, "p": 3,
+    "lambda": 0.35, "alpha": 0.02, "threshold": "12", "arl": 50, "arl_std_error": 1,
+    "paths": 8000, "path_length": 400, "seed": 1})";
+  EXPECT_FALSE(read_mewma_cache(c.cache_file, 3, 0.35, 0.02).has_value());
+  std::ofstream(c.cache_file) << R"({"format": "ncs-mewma-calibration", "version": 1, "p": 3,
+    "lambda": 0.35, "alpha": 0.02, "threshold": 12.5, "arl": 50, "arl_std_error": 1,
+    "paths": 8000, "path_length": 400, "seed": 1})";
+  const auto handwritten = read_mewma_cache(c.cache_file, 3, 0.35, 0.02);
+  ASSERT_TRUE(handwritten.has_value());  // the same entry well-formed is read
+  EXPECT_EQ(handwritten->threshold, 12.5);
+  EXPECT_EQ(handwritten->path_length, 400u);
   fs::remove_all(dir);
 }
 
@@ -823,4 +835,38 @@ TEST(Network, ATransportDeadlineMissIsOneArrivalAlarm) {
   EXPECT_TRUE(arr.update(s));
   s.arrival_ns = 35 * ms;
   EXPECT_FALSE(arr.update(s));
+}
+
+// ---------------------------------------------------------------- registry
+
+// The detectors register from their own files (estimator/src/detectors/); ncs::core links
+// them whole, so the scenario reader and the monitor see every one.
+TEST(Registry, EveryDetectorIsRegisteredThroughCore) {
+  EXPECT_EQ(detector_registry().names(),
+            (std::vector<std::string>{"arrival", "auth", "chi2", "cusum", "mewma", "sequence",
+                                      "watermark", "window_chi2"}));
+  MonitorConfig c;
+  c.detectors = detector_registry().names();
+  c.max_interarrival_s = 0.05;
+  const ResidualMonitor mon(c, 2, 0.01);
+  ASSERT_EQ(mon.detectors().size(), c.detectors.size());
+  for (std::size_t i = 0; i < c.detectors.size(); ++i)
+    EXPECT_EQ(mon.detectors()[i]->name(), c.detectors[i]);  // each builds the one it names
+}
+
+TEST(Registry, AnUnknownDetectorIsRefusedWithTheNearest) {
+  try {
+    load_scenario_string(loop_scenario("", "applied", R"(["chi2", "cusm"])"), "bad.toml");
+    FAIL() << "accepted an unknown detector";
+  } catch (const ScenarioError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("bad.toml:", 0), 0u) << what;
+    EXPECT_NE(what.find("monitor.detectors: 'cusm' is not one of: arrival, auth, chi2, cusum, "
+                        "mewma, sequence, watermark, window_chi2 (did you mean 'cusum'?)"),
+              std::string::npos)
+        << what;
+  }
+  MonitorConfig c;
+  c.detectors = {"chi2", "cusum_"};
+  EXPECT_THROW(ResidualMonitor(c, 2, 0.01), std::invalid_argument);
 }

@@ -16,82 +16,16 @@
 #pragma once
 
 #include <cstdint>
-#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include "ncs/core/scenario.hpp"
-#include "ncs/estimator/observer.hpp"
+#include "ncs/estimator/calibration.hpp"
+#include "ncs/estimator/detector.hpp"
+#include "ncs/estimator/residual_monitor.hpp"
 
 namespace ncs {
-
-/// Everything a detector may look at for one accepted sample.
-struct MonitorSample {
-  const Innovation* innovation = nullptr;  ///< r_k, S_k, z_k, p (always set by the estimator)
-  /// h_k = C B e_{k−1}: the residual's response to the watermark excitation if the
-  /// measurement ignored it (see WatermarkDetector); nullptr when there is no watermark.
-  const Vector* watermark_response = nullptr;
-  std::uint64_t k = 0;          ///< sample index
-  std::int64_t arrival_ns = 0;  ///< when the sample reached the estimator [ns], any monotonic clock
-  std::uint64_t missed_before = 0;  ///< samples lost between the previous accepted one and this
-};
-
-class Detector {
- public:
-  virtual ~Detector() = default;
-  virtual std::string name() const = 0;
-  /// One accepted sample; returns true when the detector is in alarm at it.
-  virtual bool update(const MonitorSample& sample) = 0;
-  /// Time passes without a sample (now_ns in the clock of MonitorSample::arrival_ns);
-  /// returns true when in alarm. Only the network detectors react.
-  virtual bool on_tick(std::int64_t /*now_ns*/) { return false; }
-  /// A sample was discarded as stale or duplicate.
-  virtual void on_discarded() {}
-  /// The transport rejected a frame that failed authentication.
-  virtual void on_auth_failure() {}
-  /// The transport's deadline QoS saw a sample period pass without a sample (DDS).
-  virtual void on_deadline_missed() {}
-
-  /// The monitored statistic after the last update (compared with threshold()).
-  virtual double statistic() const = 0;
-  virtual double threshold() const = 0;
-  /// True when the alarm is statistic() < threshold() (the watermark test), not >.
-  virtual bool alarms_below() const { return false; }
-  /// True when the threshold comes from α (see the header comment); false for fixed limits.
-  virtual bool alpha_calibrated() const { return true; }
-  /// Alarms more than this many samples apart are independent under H0 (1: each sample's
-  /// alarm is independent of the others; cusum/mewma alarms are a renewal process, also 1).
-  virtual int alarm_memory() const { return 1; }
-  /// Var(false-alarm count) / (n α (1 − α)) for long nominal runs: 1 for independent
-  /// alarms (chi2; cusum and mewma, whose near-geometric run lengths make it ≈ 1), > 1
-  /// for the windowed detectors whose alarms cluster. Widen a binomial interval by its
-  /// square root (false_alarm_rate_interval()).
-  virtual double alarm_dispersion() const { return 1.0; }
-  virtual void reset() = 0;
-  /// An independent copy with the same state: lets an attacker that knows the detector
-  /// try a sample on the copy ("would this alarm?") without touching the original.
-  virtual std::unique_ptr<Detector> clone() const = 0;
-  /// Samples skipped because their residual could not be used (non-finite, or S_k not
-  /// positive definite): counted, never silently folded into the statistic.
-  std::uint64_t unusable() const { return unusable_; }
-
- protected:
-  std::uint64_t unusable_ = 0;
-};
-
-/// Two-sided interval for a detector's false-alarm rate over n monitored samples at
-/// `confidence` (normal approximation with the detector's alarm_dispersion()).
-std::pair<double, double> false_alarm_rate_interval(const Detector& detector, std::uint64_t n,
-                                                    double alpha, double confidence);
-/// alarm_dispersion() of window_chi2: from the autocorrelation of the alarm indicator of a
-/// long seeded run of i.i.d. χ²_p (computed once per (p, α, W) per process).
-double window_chi2_dispersion(int dof, double alpha, int window);
-/// alarm_dispersion() of the watermark test for a constant per-sample v: the window
-/// statistics are Gaussian with correlation (W − j)/W at lag j, so the alarm indicators'
-/// correlations follow from the bivariate normal orthant probability (numerical).
-double watermark_dispersion(double alpha, int window);
 
 /// Alarm when z_k > τ with P(χ²_p > τ) = α.
 class ChiSquareDetector final : public Detector {
@@ -162,38 +96,6 @@ class WindowChiSquareDetector final : public Detector {
   std::size_t next_ = 0, fill_ = 0;
   double sum_ = 0.0;
 };
-
-/// Result of the MEWMA threshold calibration (see mewma_calibration()).
-struct MewmaCalibration {
-  int dof = 0;
-  double lambda = 0.0, alpha = 0.0;
-  double threshold = 0.0;         ///< h: alarm when T²_k > h
-  double arl = 0.0;               ///< in-control ARL at h estimated by the calibration runs
-  double arl_std_error = 0.0;     ///< its Monte Carlo standard error
-  int paths = 0;                  ///< independent in-control runs
-  std::uint64_t path_length = 0;  ///< each run's length (censoring point), samples
-  std::uint64_t seed = 0;
-  std::string source;      ///< "computed", "memory" or "disk"
-  std::string cache_file;  ///< the on-disk cache entry (empty: no cache directory)
-  std::string cache_note;  ///< why the disk cache was not used, if it was not
-};
-
-/// h with in-control ARL 1/α for a MEWMA on i.i.d. N(0, I_p) vectors — which whitened
-/// innovations are under H0 — by a seeded Monte Carlo of `paths` runs. Computed once per
-/// (p, λ, α) per process and cached on disk (under $XDG_CACHE_HOME/ncs, else
-/// ~/.cache/ncs) keyed by (p, λ, α) and the calibration version; a cache that cannot be
-/// read or written only costs the computation (noted in cache_note).
-const MewmaCalibration& mewma_calibration(int dof, double lambda, double alpha);
-/// The cache entry in `file` if it holds a valid calibration for exactly (p, λ, α) and
-/// this calibration version.
-std::optional<MewmaCalibration> read_mewma_cache(const std::string& file, int dof, double lambda,
-                                                 double alpha);
-/// The same Monte Carlo without any cache (tests: another seed gives an independent check).
-MewmaCalibration mewma_calibrate(int dof, double lambda, double alpha, std::uint64_t seed,
-                                 int paths);
-/// Monte Carlo in-control ARL of the MEWMA at threshold h (independent runs from `seed`).
-double mewma_average_run_length(int dof, double lambda, double h, std::uint64_t seed, int paths,
-                                double* std_error = nullptr);
 
 /// Multivariate EWMA (Lowry et al.) on whitened residuals w_k = L_k⁻¹ r_k, S_k = L_k L_kᵀ:
 /// m_k = λ w_k + (1 − λ) m_{k−1}, T²_k = m_kᵀ m_k / c_k with the exact variance
@@ -330,50 +232,6 @@ class AuthFailureDetector final : public Detector {
     return stat_ > 0;
   }
   std::uint64_t pending_ = 0, stat_ = 0;
-};
-
-/// χ² quantile: τ with P(χ²_dof > τ) = alpha (Boost.Math).
-double chi_square_threshold(int dof, double alpha);
-
-/// Average run length of a one-sided CUSUM g⁺ = max(0, g + X − b), alarm when g > h,
-/// for i.i.d. increments X with CDF `cdf`, starting at g = 0 (Brook–Evans, `states` cells).
-double cusum_average_run_length(const std::function<double(double)>& cdf, double b, double h,
-                                int states = 200);
-/// h with in-control ARL = target for χ²_dof increments (bisection on the ARL).
-double cusum_threshold_for_arl(int dof, double b, double target_arl);
-
-/// Runs the configured detectors, by name from [monitor] detectors: chi2, cusum,
-/// window_chi2, mewma, watermark, sequence, arrival, auth. alarms() has one flag per
-/// detector, in that order, for the latest update or tick.
-class ResidualMonitor {
- public:
-  /// Ts: the sample period [s] (the arrival limit defaults to 5·Ts).
-  ResidualMonitor(const MonitorConfig& config, int dof, double Ts);
-  /// Residual detectors only, other settings at their defaults.
-  ResidualMonitor(int dof, double alpha, const std::vector<std::string>& kinds,
-                  std::optional<double> cusum_bias);
-  /// One accepted sample (a lost sample feeds nothing). True when any detector alarms.
-  bool update(const MonitorSample& sample);
-  bool update(const Innovation& innovation);  ///< no watermark, no network information
-  /// Time passes (now in the arrival clock): the network detectors check for silence.
-  bool on_tick(std::int64_t now_ns);
-  void on_discarded();
-  void on_auth_failure();
-  /// A transport deadline (DDS) passed without a sample: for the arrival detector.
-  void on_deadline_missed();
-
-  /// Copies carry every detector's state (an attacker's own copy of the monitor).
-  ResidualMonitor(const ResidualMonitor& other);
-  ResidualMonitor& operator=(const ResidualMonitor& other);
-  ResidualMonitor(ResidualMonitor&&) = default;
-  ResidualMonitor& operator=(ResidualMonitor&&) = default;
-
-  const std::vector<std::unique_ptr<Detector>>& detectors() const { return detectors_; }
-  const std::vector<bool>& alarms() const { return alarms_; }
-
- private:
-  std::vector<std::unique_ptr<Detector>> detectors_;
-  std::vector<bool> alarms_;
 };
 
 }  // namespace ncs

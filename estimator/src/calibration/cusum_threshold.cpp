@@ -1,0 +1,70 @@
+#include <boost/math/distributions/chi_squared.hpp>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <tuple>
+
+#include "ncs/core/state_space.hpp"
+#include "ncs/estimator/calibration.hpp"
+
+namespace ncs {
+
+double chi_square_threshold(int dof, double alpha) {
+  if (dof < 1) throw std::invalid_argument("chi-square detector: dof must be >= 1");
+  if (!(alpha > 0.0 && alpha < 1.0)) throw std::invalid_argument("alpha must be in (0, 1)");
+  return boost::math::quantile(boost::math::complement(boost::math::chi_squared(dof), alpha));
+}
+
+double cusum_average_run_length(const std::function<double(double)>& cdf, double b, double h,
+                                int states) {
+  // State 0 is the atom g = 0; states 1..N are cells ((j−1)w, jw] of [0, h] represented
+  // by their midpoints. ARL from g = 0 is the first entry of (I − R)⁻¹ 1.
+  const int N = states;
+  const double w = h / N;
+  // From a midpoint (i − ½)w the edges of cell j sit at b + (j − i + ½)w: the chain only
+  // needs the CDF at 2N + 1 points, F_edge[d] = F(b + (d − N + ½) w).
+  std::vector<double> edge(static_cast<std::size_t>(2 * N + 1));
+  for (int d = 0; d <= 2 * N; ++d) edge[static_cast<std::size_t>(d)] = cdf(b + (d - N + 0.5) * w);
+  auto F = [&](int i, int j) {  // F(b − g_i + j w) for i ≥ 1
+    return edge[static_cast<std::size_t>(j - i + N)];
+  };
+  Matrix IR = Matrix::Identity(N + 1, N + 1);
+  for (int i = 0; i <= N; ++i) {
+    double prev = i == 0 ? cdf(b) : F(i, 0);
+    IR(i, 0) -= prev;
+    for (int j = 1; j <= N; ++j) {
+      const double cur = i == 0 ? cdf(b + j * w) : F(i, j);
+      IR(i, j) -= cur - prev;
+      prev = cur;
+    }
+  }
+  const Vector arl = IR.partialPivLu().solve(Vector::Ones(N + 1));
+  return arl(0);
+}
+
+double cusum_threshold_for_arl(int dof, double b, double target_arl) {
+  // Thresholds are a pure function of (dof, b, ARL) and cost a few hundred LU solves:
+  // compute each once per process.
+  static std::mutex mu;
+  static std::map<std::tuple<int, double, double>, double> cache;
+  const std::lock_guard lock(mu);
+  const auto key = std::make_tuple(dof, b, target_arl);
+  if (auto it = cache.find(key); it != cache.end()) return it->second;
+
+  const boost::math::chi_squared chi(dof);
+  auto cdf = [&](double x) { return x <= 0.0 ? 0.0 : boost::math::cdf(chi, x); };
+  double lo = 0.0, hi = 1.0;
+  while (cusum_average_run_length(cdf, b, hi) < target_arl) {
+    lo = hi;
+    hi *= 2.0;
+    if (hi > 1e6) throw std::runtime_error("cusum: no threshold reaches the target run length");
+  }
+  for (int it = 0; it < 60 && hi - lo > 1e-5 * hi; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (cusum_average_run_length(cdf, b, mid) < target_arl ? lo : hi) = mid;
+  }
+  cache.emplace(key, hi);
+  return hi;
+}
+
+}  // namespace ncs
