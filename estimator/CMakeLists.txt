@@ -26,7 +26,11 @@ target_link_libraries(ncs_core INTERFACE "$<LINK_LIBRARY:WHOLE_ARCHIVE,ncs_detec
 add_library(ncs_estimator src/observer.cpp src/estimator.cpp)
 add_library(ncs::estimator ALIAS ncs_estimator)
 target_include_directories(ncs_estimator PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(ncs_estimator PUBLIC ncs::core PRIVATE ncs::warnings fmt::fmt Boost::headers)
+# The core base, not ncs::core: the attack kinds in ncs::core's interface link this
+# library, and ncs::core here would close a cycle. Its users link ncs::core themselves.
+target_link_libraries(ncs_estimator
+  PUBLIC ncs_core_base "$<LINK_LIBRARY:WHOLE_ARCHIVE,ncs_detectors>"
+  PRIVATE ncs::warnings fmt::fmt Boost::headers)
 
 add_library(ncs_estimator_node src/estimator_node.cpp)
 add_library(ncs::estimator_node ALIAS ncs_estimator_node)

@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 
+#include "ncs/core/attack_kinds.hpp"
 #include "ncs/core/detector_kinds.hpp"
 #include "ncs/core/table_reader.hpp"
 
@@ -166,13 +167,14 @@ void read_monitor(TableReader& r, Scenario& s) {
 void read_attack(TableReader& r, Scenario& s) {
   AttackConfig a;
   const int n = s.model->n(), m = s.model->m(), q = s.model->p();
-  const auto kind = r.opt_string("kind", {"bias", "ramp", "surge", "replay", "stealthy",
-                                          "zero_dynamics", "covert", "dos", "delay"});
-  if (!kind) r.fail(nullptr, "kind", "required: which attack to run");
-  a.kind = *kind;
-  const bool actuator_kind = a.kind == "zero_dynamics";
+  const auto& kinds = attack_registry();
+  if (kinds.empty()) throw std::logic_error("no attack registered: link ncs::core");
+  const auto kind_name = r.opt_kind("kind", kinds);
+  if (!kind_name) r.fail(nullptr, "kind", "required: which attack to run");
+  a.kind = *kind_name;
+  const AttackKind& kind = kinds.at(a.kind);
   a.position = r.opt_string("position", {"mitm", "inject", "compromised_sensor", "actuator"})
-                   .value_or(actuator_kind ? "actuator" : "mitm");
+                   .value_or(kind.actuator_default ? "actuator" : "mitm");
   a.start_s = r.opt_double("start_s").value_or(0.0);
   if (!(a.start_s >= 0.0 && a.start_s < s.duration_s))
     r.fail(r.find("start_s"), "start_s",
@@ -189,7 +191,8 @@ void read_attack(TableReader& r, Scenario& s) {
   } else {
     a.knows.keys = a.position == "compromised_sensor";
   }
-  const int bias_size = a.kind == "covert" ? m : q;
+  // The signal keys every kind may carry; each kind's check says which it needs.
+  const int bias_size = kind.input_bias ? m : q;
   a.bias = r.opt_vector("bias", bias_size).value_or(Vector::Zero(bias_size));
   a.ramp_in_s = r.opt_double("ramp_in_s").value_or(0.0);
   a.slope = r.opt_vector("slope", q).value_or(Vector::Zero(q));
@@ -207,37 +210,11 @@ void read_attack(TableReader& r, Scenario& s) {
     a.sweep.assign(f.data(), f.data() + f.size());
   }
 
-  auto need = [&](bool ok, const char* key, const std::string& why) {
-    if (!ok) r.fail(r.has(key) ? r.find(key) : nullptr, key, why);
-  };
-  need(a.ramp_in_s >= 0.0 && a.surge_s >= 0.0 && a.delay_s >= 0.0, "ramp_in_s",
-       "times must be >= 0");
-  need(a.margin > 0.0 && a.margin < 1.0, "margin", "must be in (0, 1)");
-  const bool shaping = a.kind == "stealthy" || a.kind == "surge";
-  if (shaping) {
-    need(a.direction.size() == n && a.direction.norm() > 0.0, "direction",
-         fmt::format("{} needs a non-zero state direction of {} entries", a.kind, n));
-    need(a.knows.model && a.knows.kalman_gain, "knows",
-         a.kind + " needs knows.model and knows.kalman_gain: it runs its own estimator copy");
-    need(!a.knows.detector.empty() && a.knows.threshold, "knows",
-         a.kind + " needs knows.detector and knows.threshold: it shapes that statistic");
-  }
-  if (a.kind == "surge") need(a.surge_s > 0.0, "surge_s", "surge needs surge_s > 0");
-  if (a.kind == "zero_dynamics" || a.kind == "covert")
-    need(a.knows.model, "knows", a.kind + " needs knows.model");
-  if (a.kind == "zero_dynamics") {
-    need(a.position == "actuator" || a.position == "inject", "position",
-         "zero_dynamics acts on the actuation link: position \"actuator\" or \"inject\"");
-    need(a.magnitude > 0.0, "magnitude", "zero_dynamics needs magnitude > 0");
-  }
-  if (a.kind == "covert")
-    need(a.position == "mitm", "position",
-         "covert needs the mitm position on both sensor and actuation links");
-  if (a.kind == "replay")
-    need(a.record_s > 0.0 && a.record_s <= a.start_s + 1e-12, "record_s",
-         "replay records record_s seconds before start_s: 0 < record_s <= start_s");
-  if (a.kind == "delay") need(a.delay_s > 0.0, "delay_ms", "delay needs delay_ms > 0");
-  if (a.position == "actuator" && a.kind != "zero_dynamics" && a.kind != "dos" && a.kind != "delay")
+  r.require(a.ramp_in_s >= 0.0 && a.surge_s >= 0.0 && a.delay_s >= 0.0, "ramp_in_s",
+            "times must be >= 0");
+  r.require(a.margin > 0.0 && a.margin < 1.0, "margin", "must be in (0, 1)");
+  if (kind.check) kind.check(r, a, s);
+  if (a.position == "actuator" && !kind.may_sit_on_actuator)
     r.fail(r.find("position"), "position", a.kind + " alters sensor values, not the actuator");
   s.attack = a;
 }
@@ -557,34 +534,45 @@ std::uint64_t Scenario::samples() const {
   return static_cast<std::uint64_t>(std::floor(duration_s / plant.Ts + 1e-9));
 }
 
+Registry<AttackKind>& attack_registry() {
+  static Registry<AttackKind> registry("attack");
+  return registry;
+}
+
 AttackConfig AttackConfig::scaled(double f) const {
   AttackConfig a = *this;
-  if (kind == "covert") {
-    // The question a covert sweep asks is how good the model must be, and the exact-model
-    // base has no size to scale: the factors are the relative model errors themselves.
-    a.model_error = f;
-  } else if (kind == "ramp") {
-    a.slope *= f;
-  } else if (kind == "zero_dynamics") {
-    a.magnitude *= f;
-  } else if (kind == "delay") {
-    a.delay_s *= f;
-  } else if (kind == "stealthy") {
-    a.margin = std::min(f * margin, 0.999);
+  if (const auto& scale = attack_registry().at(kind).scale) {
+    scale(a, f);
   } else {
-    a.bias *= f;  // bias, surge
+    a.bias *= f;
   }
   return a;
 }
 
 bool AttackConfig::on_sensor_link() const {
-  if (kind == "dos" || kind == "delay") return link == "sensor";
-  return kind != "zero_dynamics" && position != "actuator";
+  switch (attack_registry().at(kind).links) {
+    case AttackLinks::kSensor:
+    case AttackLinks::kSensorAndActuation:
+      return position != "actuator";
+    case AttackLinks::kActuation:
+      return false;
+    case AttackLinks::kChosen:
+      return link == "sensor";
+  }
+  return false;
 }
 
 bool AttackConfig::on_actuation_link() const {
-  if (kind == "dos" || kind == "delay") return link == "actuation";
-  return kind == "zero_dynamics" || kind == "covert";
+  switch (attack_registry().at(kind).links) {
+    case AttackLinks::kSensor:
+      return false;
+    case AttackLinks::kActuation:
+    case AttackLinks::kSensorAndActuation:
+      return true;
+    case AttackLinks::kChosen:
+      return link == "actuation";
+  }
+  return false;
 }
 
 std::pair<std::uint64_t, std::uint64_t> Scenario::attack_window() const {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <string>
 
+#include "ncs/attacker/attack.hpp"
 #include "ncs/attacker/attacker.hpp"
 #include "ncs/core/system_design.hpp"
 #include "ncs/estimator/detectors.hpp"
@@ -208,7 +209,30 @@ TEST(AttackScenario, RefusesAttacksItsKnowledgeCannotSupport) {
   refused("kind = \"replay\"\nstart_s = 5\nrecord_s = 10", "record_s");
   refused("kind = \"bias\"\nbias = [1, 2, 3]", "attack.bias");
   refused("kind = \"teleport\"", "attack.kind");
+  refused("kind = \"stealth\"", "attack.kind: 'stealth' is not one of: ");
+  refused("kind = \"stealth\"", "(did you mean 'stealthy'?)");
   refused("kind = \"bias\"\nstart_s = 500", "start_s");
+}
+
+// Each kind registers from its own file (attacker/src/attacks/); the scenario reader, which
+// reads the [attack] table and its knowledge checks, knows exactly the same kinds.
+TEST(AttackScenario, EveryKindIsRegisteredAndKnownToTheScenarioReader) {
+  const auto names = attack_registry().names();
+  EXPECT_EQ(names, (std::vector<std::string>{"bias", "covert", "delay", "dos", "ramp", "replay",
+                                             "stealthy", "surge", "zero_dynamics"}));
+  std::string known;
+  try {
+    load_scenario_string(tank("P-", "kind = \"teleport\""), "a.toml");
+  } catch (const ScenarioError& e) {
+    known = e.what();
+  }
+  const auto list = known.substr(known.find("is not one of: ") + 15);
+  std::size_t listed = 1;
+  for (char c : list) listed += c == ',';
+  EXPECT_EQ(listed, names.size()) << known;
+  for (const auto& name : names)
+    EXPECT_NE((", " + list + ",").find(", " + name + ","), std::string::npos)
+        << name << ": " << known;
 }
 
 TEST(AttackScenario, DetectionExpectationsNeedAnAttack) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -32,11 +33,16 @@ struct AttackPosition {
   bool spoofs = false;     ///< inject: cannot stop genuine samples, only add its own
 };
 
+class Attack;  // one kind's behaviour (attack.hpp)
+
 class Attacker {
  public:
   /// Throws DesignError when the attack cannot be built (e.g. a system without invariant
   /// zeros for zero_dynamics).
   Attacker(const Scenario& scenario, const SystemDesign& design);
+  ~Attacker();
+  Attacker(Attacker&&) noexcept;
+  Attacker& operator=(Attacker&&) noexcept;
 
   const AttackPosition& position() const { return position_; }
   /// Inside [start_s, start_s + duration_s).
@@ -58,45 +64,15 @@ class Attacker {
   const Vector& injected_dy() const { return dy_; }
   const Vector& injected_du() const { return du_; }
   /// zero_dynamics: the zero used and its input direction (empty otherwise).
-  std::optional<Complex> zero() const { return zero_; }
-  const Vector& zero_input_direction() const { return zero_u_; }
+  std::optional<Complex> zero() const;
+  const Vector& zero_input_direction() const;
 
  private:
-  void shadow_predict(std::uint64_t k, const Vector& u_applied);
-  Vector shaped_residual(double kappa) const;
-  double allowed_statistic() const;
-  void shadow_correct(const Vector& y);
-
   AttackConfig a_;
-  OperatingPoint op_;
-  StateSpace d_;
   AttackPosition position_;
   std::uint64_t first_ = 0, last_ = 0;
   double Ts_ = 0.0;
-
-  // stealthy / surge: the attacker's copy of the estimator and of the detector it knows.
-  std::optional<LinearObserver> shadow_;
-  std::optional<std::uint64_t> shadow_k_;
-  Matrix M_fixed_, V_;
-  bool time_varying_ = true;
-  double chi2_tau_ = 0.0, cusum_b_ = 0.0, cusum_h_ = 0.0, cusum_g_ = 0.0;
-  Vector push_;  // the direction in deviation coordinates, unit length
-
-  // replay
-  std::vector<Vector> recorded_;
-  std::uint64_t record_first_ = 0;
-
-  // zero_dynamics
-  std::optional<Complex> zero_;
-  Vector zero_u_;  // real part of the input direction, |·|∞ = 1
-  Vector zero_u_im_;
-
-  // covert: the attacker's model of what its actuator injection did to the state
-  Matrix A_att_, B_att_;
-  Vector x_att_;
-  std::vector<Vector> a_history_;  // a_k by k mod size
-  std::vector<std::uint64_t> a_k_;
-
+  std::unique_ptr<Attack> attack_;  // the kind's behaviour, from attack_registry()
   Vector dy_, du_;
 };
 

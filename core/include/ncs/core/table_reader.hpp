@@ -257,6 +257,11 @@ class TableReader {
     return TableReader(*t, full(key), file_);
   }
 
+  /// Refuses the table when `ok` is false, at `key` if the table has it.
+  void require(bool ok, const std::string& key, const std::string& why) {
+    if (!ok) fail(has(key) ? find(key) : nullptr, key, why);
+  }
+
   /// Refuses keys nobody read.
   void finish() const {
     for (auto&& [k, v] : table_) {
