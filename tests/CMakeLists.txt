@@ -50,6 +50,8 @@ add_executable(test_lcm_bus lcm/test_lcm_bus.cpp)
 target_link_libraries(test_lcm_bus PRIVATE ncs::warnings ncs::lcm GTest::gtest_main)
 gtest_discover_tests(test_lcm_bus PROPERTIES LABELS lcm DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+ncs_unit_test(test_link_factory unit/test_link_factory.cpp)
+target_link_libraries(test_link_factory PRIVATE ncs::links)
 ncs_unit_test(test_translators unit/test_translators.cpp)
 target_link_libraries(test_translators PRIVATE ncs::lcm)
 add_executable(test_nodes lcm/test_nodes.cpp)

@@ -2,35 +2,74 @@
 
 #include <fmt/format.h>
 
+#include <functional>
 #include <stdexcept>
 
 #include "ncs/can/can_sample_channel.hpp"  // transport "can"
+#include "ncs/core/registry.hpp"
 #include "ncs/dds/lcm_mirror.hpp"
-#include "ncs/dds/sample_channel.hpp"  // transport "dds"
+#include "ncs/dds/sample_channel.hpp"            // transport "dds"
 #include "ncs/transport/lcm_sample_channel.hpp"  // transport "lcm"
 
 namespace ncs::transport {
 
+namespace {
+
+struct TransportKind {
+  std::function<std::unique_ptr<SampleChannel>(const LinkConfig&, SampleKind, const ChannelContext&,
+                                               const std::string& channel_override)>
+      open;
+  /// `ncs run` hears the link on LCM without a mirror channel (lcm is LCM; dds mirrors its
+  /// links itself, with a deeper reader history than a link's own reader).
+  bool heard_on_lcm = false;
+};
+
+// Every transport, by the name a scenario gives it. An explicit list rather than
+// self-registration: this is the one library that links every transport, and the list's
+// order is the order in which an error names them.
+const Registry<TransportKind>& transports() {
+  static const Registry<TransportKind> registry = [] {
+    Registry<TransportKind> r("transport", Registry<TransportKind>::Order::kAdded);
+    r.add("lcm", {[](const LinkConfig& link, SampleKind kind, const ChannelContext& ctx,
+                     const std::string& channel_override) {
+                    const auto& model = *ctx.scenario.model;
+                    return open_lcm_sample_channel(
+                        ctx.bus, channel_override.empty() ? link.channel : channel_override, kind,
+                        SampleShape{model.n(), model.m(), model.p()});
+                  },
+                  true});
+    r.add("can", {[](const LinkConfig& link, SampleKind kind, const ChannelContext& ctx,
+                     const std::string& channel_override) {
+                    return can::open_can_sample_channel(link, kind, ctx, channel_override);
+                  },
+                  false});
+    r.add("dds", {[](const LinkConfig& link, SampleKind kind, const ChannelContext& ctx,
+                     const std::string& channel_override) {
+                    // The channel override names the DDS topic (the attacker's
+                    // man-in-the-middle position).
+                    const auto& model = *ctx.scenario.model;
+                    return dds::open_dds_sample_channel(
+                        link, kind, SampleShape{model.n(), model.m(), model.p()}, ctx.loop,
+                        channel_override);
+                  },
+                  true});
+    return r;
+  }();
+  return registry;
+}
+
+const TransportKind& transport_of(const LinkConfig& link) {
+  if (const auto* t = transports().find(link.transport)) return *t;
+  throw std::runtime_error(fmt::format("link {}: unknown transport: {}", link.name,
+                                       unknown_name_message(link.transport, transports().names())));
+}
+
+}  // namespace
 
 std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, SampleKind kind,
                                                    const ChannelContext& ctx,
                                                    const std::string& channel_override) {
-  const auto& model = *ctx.scenario.model;
-  const SampleShape shape{model.n(), model.m(), model.p()};
-  if (link.transport == "lcm") {
-    return open_lcm_sample_channel(
-        ctx.bus, channel_override.empty() ? link.channel : channel_override, kind, shape);
-  }
-  // transport "can"
-  if (link.transport == "can")
-    return can::open_can_sample_channel(link, kind, ctx, channel_override);
-  // transport "dds"
-  if (link.transport == "dds") {
-    // The channel override names the DDS topic (the attacker's man-in-the-middle position).
-    return dds::open_dds_sample_channel(link, kind, shape, ctx.loop, channel_override);
-  }
-  throw std::runtime_error(fmt::format("link {}: transport \"{}\" is not available in this build",
-                                       link.name, link.transport));
+  return transport_of(link).open(link, kind, ctx, channel_override);
 }
 
 std::vector<std::unique_ptr<SampleChannel>> mirror_links_to_lcm(const ChannelContext& ctx) {
@@ -44,9 +83,10 @@ std::vector<std::unique_ptr<SampleChannel>> mirror_links_to_lcm(const ChannelCon
   for (const auto& [link, kind] : {std::pair{&links.sensor, SampleKind::kSensor},
                                    std::pair{&links.estimate, SampleKind::kEstimate},
                                    std::pair{&links.actuation, SampleKind::kActuation}}) {
-    if (link->transport == "lcm" || link->transport == "dds") continue;
+    if (transport_of(*link).heard_on_lcm) continue;
     auto rx = open_sample_channel(*link, kind, ctx);
-    std::shared_ptr<SampleChannel> lcm = open_lcm_sample_channel(ctx.bus, link->channel, kind, shape);
+    std::shared_ptr<SampleChannel> lcm =
+        open_lcm_sample_channel(ctx.bus, link->channel, kind, shape);
     rx->subscribe([lcm](const WireSample& sample) { lcm->send(sample); });
     out.push_back(std::move(rx));
   }
