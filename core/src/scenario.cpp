@@ -3,9 +3,11 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -18,6 +20,30 @@ namespace ncs {
 extern const char* const kDefaultScenarioText;  // generated from scenarios/cart_pole.toml
 
 namespace {
+
+// A [plant] key that another model reads is a mismatch, not a typo: say whose it is.
+void refuse_other_models_keys(TableReader& r, const Registry<ModelKind>& models,
+                              const std::string& model) {
+  const ModelKind& own = models.at(model);
+  const auto owned = [&](const std::string& key) {
+    return std::any_of(own.parameters.begin(), own.parameters.end(),
+                       [&](const ParameterSpec& p) { return p.name == key; }) ||
+           std::find(own.matrix_keys.begin(), own.matrix_keys.end(), key) != own.matrix_keys.end();
+  };
+  std::map<std::string, std::vector<std::string>> owners;  // key → the models that read it
+  for (const auto& name : models.names()) {
+    if (name == model) continue;
+    const ModelKind& other = models.at(name);
+    for (const auto& p : other.parameters)
+      if (!owned(p.name)) owners[p.name].push_back('"' + name + '"');
+    for (const auto& key : other.matrix_keys)
+      if (!owned(key)) owners[key].push_back('"' + name + '"');
+  }
+  for (const auto& [key, names] : owners) {
+    if (r.has(key))
+      r.fail(r.find(key), key, fmt::format("only for model = {}", fmt::join(names, " or ")));
+  }
+}
 
 void read_plant(TableReader& r, Scenario& s) {
   auto& p = s.plant;
@@ -37,6 +63,7 @@ void read_plant(TableReader& r, Scenario& s) {
       p.params[spec.name] = *v;
     }
   }
+  refuse_other_models_keys(r, models, p.model);
   if (kind.read_matrices) kind.read_matrices(r, p.Ts, p.linear);
   s.model = kind.make(p.params, kind.read_matrices ? &p.linear : nullptr);
   const int n = s.model->n(), m = s.model->m(), q = s.model->p();

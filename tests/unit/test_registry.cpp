@@ -88,3 +88,22 @@ TEST(Registry, ScenarioNamesFileLineKeyAndTheNearestModel) {
                  "double_integrator, linear, quadruple_tank (did you mean 'cart_pole'?)");
   }
 }
+
+// A key of another model is named as such, where a key of no model is unknown.
+TEST(Registry, AnotherModelsKeyIsRefusedAsTheirs) {
+  const auto error_of = [](const std::string& text) {
+    try {
+      load_scenario_string(text, "s.toml");
+    } catch (const ScenarioError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const std::string head = "name = \"t\"\n[plant]\nTs = 0.1\n";
+  EXPECT_EQ(error_of(head + "model = \"cart_pole\"\nA = [[1.0]]\n"),
+            "s.toml:5: plant.A: only for model = \"linear\"");
+  EXPECT_EQ(error_of(head + "model = \"dc_motor\"\ng = 9.81\n"),
+            "s.toml:5: plant.g: only for model = \"cart_pole\" or \"quadruple_tank\"");
+  EXPECT_EQ(error_of(head + "model = \"dc_motor\"\nb = 0.2\nlength = 1\n"),
+            "s.toml:6: unknown key 'plant.length'");  // b is the motor's own
+}

@@ -95,7 +95,8 @@ class CartPole final : public PlantModel {
      [](const ParameterSet& ps, const LinearModelMatrices*) {
        return std::make_unique<CartPole>(ps);
      },
-     nullptr});
+     nullptr,
+     {}});
 
 }  // namespace
 }  // namespace ncs

@@ -64,7 +64,8 @@ class DcMotor final : public PlantModel {
      [](const ParameterSet& ps, const LinearModelMatrices*) {
        return std::make_unique<DcMotor>(ps);
      },
-     nullptr});
+     nullptr,
+     {}});
 
 }  // namespace
 }  // namespace ncs

@@ -53,7 +53,8 @@ class DoubleIntegrator final : public PlantModel {
      [](const ParameterSet& ps, const LinearModelMatrices*) {
        return std::make_unique<DoubleIntegrator>(ps);
      },
-     nullptr});
+     nullptr,
+     {}});
 
 }  // namespace
 }  // namespace ncs

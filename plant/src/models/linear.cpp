@@ -74,7 +74,8 @@ void read_matrices(TableReader& r, double Ts, LinearModelMatrices& lm) {
        if (!lm) throw std::invalid_argument("model 'linear' needs A, B, C (and D)");
        return std::make_unique<LinearModel>(*lm);
      },
-     read_matrices});
+     read_matrices,
+     {"A", "B", "C", "D", "discrete"}});
 
 }  // namespace
 }  // namespace ncs

@@ -139,7 +139,8 @@ class QuadrupleTank final : public PlantModel {
      [](const ParameterSet& ps, const LinearModelMatrices*) {
        return std::make_unique<QuadrupleTank>(ps);
      },
-     nullptr});
+     nullptr,
+     {}});
 
 }  // namespace
 }  // namespace ncs

@@ -90,6 +90,8 @@ struct ModelKind {
   /// Reads [plant] keys beyond the parameters (linear: A, B, C, D, discrete) at sample
   /// period Ts; null for models that have none.
   std::function<void(TableReader&, double Ts, LinearModelMatrices&)> read_matrices;
+  /// The keys read_matrices reads; on another model they are refused as belonging here.
+  std::vector<std::string> matrix_keys;
 };
 
 /// Every plant model by kind name; plant/ fills it (each model file registers itself).
