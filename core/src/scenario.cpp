@@ -281,63 +281,52 @@ void read_expect(TableReader& r, Scenario& s) {
   }
 }
 
-// [links.NAME] transport, channel and [links.NAME.impair] (times in ms, as netem users write them).
-void read_link(TableReader& r, LinkConfig& link, double Ts) {
-  link.transport = r.opt_string("transport", {"lcm", "can", "dds"}).value_or(link.transport);
-  link.channel = r.opt_string("channel").value_or(link.channel);
-  // CAN keys (docs/can.md); refused on other transports so a typo'd transport is not silent.
-  if (link.transport != "can") {
-    for (const char* key : {"iface", "id", "fd", "protection", "key_file", "data_id", "scale"}) {
-      if (r.has(key))
-        r.fail(r.find(key), key,
-               fmt::format("only for transport = \"can\" (this link is \"{}\")", link.transport));
-    }
-  } else {
-    auto& can = link.can;
-    can.iface = r.opt_string("iface").value_or(can.iface);
-    if (can.iface.empty() || can.iface.size() >= 16 || can.iface.find('/') != std::string::npos)
-      r.fail(r.find("iface"), "iface", fmt::format("'{}' is not an interface name", can.iface));
-    can.fd = r.opt_bool("fd").value_or(can.fd);
-    // Default blocks: actuation first (lowest id wins arbitration), FD blocks 0x80 higher so
-    // one DBC describes both layouts.
-    const std::uint32_t block = link.name == "actuation" ? 0x100
-                                : link.name == "sensor"  ? 0x110
-                                                         : 0x120;
-    can.base_id = block + (can.fd ? 0x80u : 0u);
-    if (auto id = r.opt_int("id")) {
-      if (*id < 0 || *id > 0x7FF - 15)
-        r.fail(r.find("id"), "id",
-               fmt::format("{} is outside 0..{} (an 11-bit id block of 16 ids)", *id, 0x7FF - 15));
-      can.base_id = static_cast<std::uint32_t>(*id);
-    }
-    can.data_id = can.base_id;
-    if (auto data_id = r.opt_int("data_id")) {
-      if (*data_id < 0 || *data_id > 0xFFFF - 15)
-        r.fail(r.find("data_id"), "data_id",
-               fmt::format("{} is outside 0..{}", *data_id, 0xFFFF - 15));
-      can.data_id = static_cast<std::uint32_t>(*data_id);
-    }
-    const auto protection = r.opt_string("protection", {"none", "e2e", "secoc"}).value_or("none");
-    can.protection = protection == "e2e"     ? CanProtection::kE2e
-                     : protection == "secoc" ? CanProtection::kSecoc
-                                             : CanProtection::kNone;
-    can.key_file = r.opt_string("key_file").value_or("");
-    if (can.protection == CanProtection::kSecoc && can.key_file.empty())
-      r.fail(nullptr, "key_file", "required with protection = \"secoc\"");
-    if (can.protection != CanProtection::kSecoc && !can.key_file.empty())
-      r.fail(r.find("key_file"), "key_file", "only used with protection = \"secoc\"");
-    if (auto scale = r.opt_double("scale")) {
-      if (can.fd) r.fail(r.find("scale"), "scale", "CAN FD links carry float32, not scaled int16");
-      if (!(*scale > 0.0) || !std::isfinite(*scale))
-        r.fail(r.find("scale"), "scale", fmt::format("must be > 0, got {}", *scale));
-      can.scale = *scale;
-    }
+// [links.NAME] keys for transport = "can" (docs/can.md).
+void read_can_link(TableReader& r, LinkConfig& link) {
+  auto& can = link.can;
+  can.iface = r.opt_string("iface").value_or(can.iface);
+  if (can.iface.empty() || can.iface.size() >= 16 || can.iface.find('/') != std::string::npos)
+    r.fail(r.find("iface"), "iface", fmt::format("'{}' is not an interface name", can.iface));
+  can.fd = r.opt_bool("fd").value_or(can.fd);
+  // Default blocks: actuation first (lowest id wins arbitration), FD blocks 0x80 higher so
+  // one DBC describes both layouts.
+  const std::uint32_t block = link.name == "actuation" ? 0x100
+                              : link.name == "sensor"  ? 0x110
+                                                       : 0x120;
+  can.base_id = block + (can.fd ? 0x80u : 0u);
+  if (auto id = r.opt_int("id")) {
+    if (*id < 0 || *id > 0x7FF - 15)
+      r.fail(r.find("id"), "id",
+             fmt::format("{} is outside 0..{} (an 11-bit id block of 16 ids)", *id, 0x7FF - 15));
+    can.base_id = static_cast<std::uint32_t>(*id);
   }
-  // [links.NAME.dds] (docs/dds.md): topic, partition, domain and QoS of a DDS link.
+  can.data_id = can.base_id;
+  if (auto data_id = r.opt_int("data_id")) {
+    if (*data_id < 0 || *data_id > 0xFFFF - 15)
+      r.fail(r.find("data_id"), "data_id",
+             fmt::format("{} is outside 0..{}", *data_id, 0xFFFF - 15));
+    can.data_id = static_cast<std::uint32_t>(*data_id);
+  }
+  const auto protection = r.opt_string("protection", {"none", "e2e", "secoc"}).value_or("none");
+  can.protection = protection == "e2e"     ? CanProtection::kE2e
+                   : protection == "secoc" ? CanProtection::kSecoc
+                                           : CanProtection::kNone;
+  can.key_file = r.opt_string("key_file").value_or("");
+  if (can.protection == CanProtection::kSecoc && can.key_file.empty())
+    r.fail(nullptr, "key_file", "required with protection = \"secoc\"");
+  if (can.protection != CanProtection::kSecoc && !can.key_file.empty())
+    r.fail(r.find("key_file"), "key_file", "only used with protection = \"secoc\"");
+  if (auto scale = r.opt_double("scale")) {
+    if (can.fd) r.fail(r.find("scale"), "scale", "CAN FD links carry float32, not scaled int16");
+    if (!(*scale > 0.0) || !std::isfinite(*scale))
+      r.fail(r.find("scale"), "scale", fmt::format("must be > 0, got {}", *scale));
+    can.scale = *scale;
+  }
+}
+
+// [links.NAME.dds] (docs/dds.md): topic, partition, domain and QoS of a DDS link.
+void read_dds_link(TableReader& r, LinkConfig& link) {
   if (auto dds = r.opt_table("dds")) {
-    if (link.transport != "dds")
-      r.fail(r.find("dds"), "dds",
-             fmt::format("only for transport = \"dds\" (this link is \"{}\")", link.transport));
     auto& d = link.dds;
     d.topic = dds->opt_string("topic").value_or(d.topic);
     const auto name_ok = [](const std::string& n, bool allow_empty) {
@@ -378,6 +367,46 @@ void read_link(TableReader& r, LinkConfig& link, double Ts) {
     }
     dds->finish();
   }
+}
+
+// What a link's transport reads from its [links.NAME] table; the link factory
+// (transport/links/) opens the channels under the same names.
+struct TransportOptions {
+  std::vector<std::string> keys;  ///< its keys, refused on links of another transport
+  void (*read)(TableReader&, LinkConfig&) = nullptr;
+  bool ip = true;  ///< carried over IP, so it links processes on different [hosts]
+};
+
+// In the order the scenario reader names them.
+const Registry<TransportOptions>& transports() {
+  static const Registry<TransportOptions> registry = [] {
+    Registry<TransportOptions> r("transport", Registry<TransportOptions>::Order::kAdded);
+    r.add("lcm", {{}, nullptr, true});
+    r.add("can", {{"iface", "id", "fd", "protection", "key_file", "data_id", "scale"},
+                  read_can_link,
+                  false});
+    r.add("dds", {{"dds"}, read_dds_link, true});
+    return r;
+  }();
+  return registry;
+}
+
+// [links.NAME] transport, channel and [links.NAME.impair] (times in ms, as netem users write them).
+void read_link(TableReader& r, LinkConfig& link, double Ts) {
+  const auto& kinds = transports();
+  link.transport = r.opt_kind("transport", kinds).value_or(link.transport);
+  link.channel = r.opt_string("channel").value_or(link.channel);
+  // Another transport's keys are refused, so that a typo'd transport is not silent.
+  for (const auto& other : kinds.names()) {
+    if (other == link.transport) continue;
+    for (const auto& key : kinds.at(other).keys) {
+      if (r.has(key))
+        r.fail(r.find(key), key,
+               fmt::format("only for transport = \"{}\" (this link is \"{}\")", other,
+                           link.transport));
+    }
+  }
+  if (const auto read = kinds.at(link.transport).read) read(r, link);
   auto& im = link.impair;
   im.late_after_s = Ts;
   auto imp = r.opt_table("impair");
@@ -473,11 +502,14 @@ void read_hosts(TableReader& r, Scenario& s) {
     s.hosts[process] = *host;
   }
   // The host namespaces carry IP only: a CAN interface stays in the launcher's namespace.
+  std::vector<std::string> ip;
+  for (const auto& name : transports().names())
+    if (transports().at(name).ip) ip.push_back(name);
   for (const LinkConfig* link : {&s.links.sensor, &s.links.estimate, &s.links.actuation}) {
-    if (link->transport == "can")
+    if (!transports().at(link->transport).ip)
       r.fail(nullptr, "",
-             fmt::format("link {} uses transport = \"can\"; [hosts] needs lcm or dds links",
-                         link->name));
+             fmt::format("link {} uses transport = \"{}\"; [hosts] needs {} links", link->name,
+                         link->transport, fmt::join(ip, " or ")));
   }
 }
 

@@ -107,3 +107,24 @@ TEST(Registry, AnotherModelsKeyIsRefusedAsTheirs) {
   EXPECT_EQ(error_of(head + "model = \"dc_motor\"\nb = 0.2\nlength = 1\n"),
             "s.toml:6: unknown key 'plant.length'");  // b is the motor's own
 }
+
+// The scenario reader names transports as the link factory does, and refuses a key of
+// another transport as that transport's.
+TEST(Registry, TransportsAreKindsOfTheScenarioReaderToo) {
+  const auto error_of = [](const std::string& links) {
+    try {
+      load_scenario_string(
+          "name = \"t\"\n[plant]\nmodel = \"double_integrator\"\nTs = 0.1\n" + links, "s.toml");
+    } catch (const ScenarioError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(error_of("[links.sensor]\ntransport = \"dsd\"\n"),
+            "s.toml:6: links.sensor.transport: 'dsd' is not one of: lcm, can, dds (did you mean "
+            "'dds'?)");
+  EXPECT_EQ(error_of("[links.sensor]\ntransport = \"dds\"\niface = \"vcan0\"\n"),
+            "s.toml:7: links.sensor.iface: only for transport = \"can\" (this link is \"dds\")");
+  EXPECT_EQ(error_of("[links.sensor.dds]\ntopic = \"x\"\n"),
+            "s.toml:5: links.sensor.dds: only for transport = \"dds\" (this link is \"lcm\")");
+}
