@@ -3,11 +3,17 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
+
+#include "ncs/core/attack_kinds.hpp"
+#include "ncs/core/detector_kinds.hpp"
+#include "ncs/core/table_reader.hpp"
 
 namespace ncs {
 
@@ -15,285 +21,51 @@ extern const char* const kDefaultScenarioText;  // generated from scenarios/cart
 
 namespace {
 
-// Reads one TOML table, remembering what it consumed so that leftovers are reported as
-// unknown keys. Every error names the file, the line and the full key path.
-class TableReader {
- public:
-  TableReader(const toml::table& t, std::string path, std::string file)
-      : t_(t), path_(std::move(path)), file_(std::move(file)) {}
-
-  [[noreturn]] void fail(const toml::node* n, const std::string& key,
-                         const std::string& msg) const {
-    const auto line = n ? n->source().begin.line : t_.source().begin.line;
-    throw ScenarioError(fmt::format("{}:{}: {}: {}", file_, line, full(key), msg));
+// A [plant] key that another model reads is a mismatch, not a typo: say whose it is.
+void refuse_other_models_keys(TableReader& r, const Registry<ModelKind>& models,
+                              const std::string& model) {
+  const ModelKind& own = models.at(model);
+  const auto owned = [&](const std::string& key) {
+    return std::any_of(own.parameters.begin(), own.parameters.end(),
+                       [&](const ParameterSpec& p) { return p.name == key; }) ||
+           std::find(own.matrix_keys.begin(), own.matrix_keys.end(), key) != own.matrix_keys.end();
+  };
+  std::map<std::string, std::vector<std::string>> owners;  // key → the models that read it
+  for (const auto& name : models.names()) {
+    if (name == model) continue;
+    const ModelKind& other = models.at(name);
+    for (const auto& p : other.parameters)
+      if (!owned(p.name)) owners[p.name].push_back('"' + name + '"');
+    for (const auto& key : other.matrix_keys)
+      if (!owned(key)) owners[key].push_back('"' + name + '"');
   }
-  std::string full(const std::string& key) const {
-    if (key.empty()) return path_;
-    return path_.empty() ? key : path_ + "." + key;
+  for (const auto& [key, names] : owners) {
+    if (r.has(key))
+      r.fail(r.find(key), key, fmt::format("only for model = {}", fmt::join(names, " or ")));
   }
-
-  const toml::node* find(const std::string& key) {
-    used_.insert(key);
-    return t_.get(key);
-  }
-  bool has(const std::string& key) const { return t_.contains(key); }
-
-  double number(const toml::node* n, const std::string& key) const {
-    if (auto f = n->as_floating_point()) return f->get();
-    if (auto i = n->as_integer()) return static_cast<double>(i->get());
-    fail(n, key, fmt::format("expected a number, got {}", type_name(*n)));
-  }
-
-  std::optional<double> opt_double(const std::string& key) {
-    const auto* n = find(key);
-    if (!n) return std::nullopt;
-    return number(n, key);
-  }
-  double req_double(const std::string& key) {
-    auto v = opt_double(key);
-    if (!v) fail(nullptr, key, "required key is missing");
-    return *v;
-  }
-  double positive(const std::string& key, std::optional<double> def = std::nullopt) {
-    const auto* n = t_.get(key);
-    auto v = opt_double(key);
-    if (!v && def) return *def;
-    if (!v) fail(nullptr, key, "required key is missing");
-    if (!(*v > 0.0) || !std::isfinite(*v)) fail(n, key, fmt::format("must be > 0, got {}", *v));
-    return *v;
-  }
-  std::optional<std::int64_t> opt_int(const std::string& key) {
-    const auto* n = find(key);
-    if (!n) return std::nullopt;
-    if (auto i = n->as_integer()) return i->get();
-    fail(n, key, fmt::format("expected an integer, got {}", type_name(*n)));
-  }
-  std::optional<bool> opt_bool(const std::string& key) {
-    const auto* n = find(key);
-    if (!n) return std::nullopt;
-    if (auto b = n->as_boolean()) return b->get();
-    fail(n, key, fmt::format("expected true or false, got {}", type_name(*n)));
-  }
-  std::optional<std::string> opt_string(const std::string& key,
-                                        const std::vector<std::string>& choices = {}) {
-    const auto* n = find(key);
-    if (!n) return std::nullopt;
-    const auto* s = n->as_string();
-    if (!s) fail(n, key, fmt::format("expected a string, got {}", type_name(*n)));
-    if (!choices.empty() && std::find(choices.begin(), choices.end(), s->get()) == choices.end()) {
-      fail(n, key, fmt::format("'{}' is not one of: {}", s->get(), fmt::join(choices, ", ")));
-    }
-    return s->get();
-  }
-  std::optional<std::vector<std::string>> opt_strings(const std::string& key,
-                                                      const std::vector<std::string>& choices) {
-    const auto* n = find(key);
-    if (!n) return std::nullopt;
-    const auto* a = n->as_array();
-    if (!a) fail(n, key, fmt::format("expected an array of strings, got {}", type_name(*n)));
-    std::vector<std::string> out;
-    for (const auto& e : *a) {
-      const auto* s = e.as_string();
-      if (!s) fail(&e, key, "expected an array of strings");
-      if (std::find(choices.begin(), choices.end(), s->get()) == choices.end()) {
-        fail(&e, key, fmt::format("'{}' is not one of: {}", s->get(), fmt::join(choices, ", ")));
-      }
-      out.push_back(s->get());
-    }
-    return out;
-  }
-
-  /// A vector of `size` numbers (size < 0: any length).
-  std::optional<Vector> opt_vector(const std::string& key, int size) {
-    const auto* n = find(key);
-    if (!n) return std::nullopt;
-    return vector_of(n, key, size);
-  }
-  Vector vector_of(const toml::node* n, const std::string& key, int size) const {
-    if (n->is_number() && size == 1) return Vector::Constant(1, number(n, key));
-    const auto* a = n->as_array();
-    if (!a)
-      fail(n, key, fmt::format("expected an array of {} numbers, got {}", size, type_name(*n)));
-    if (size >= 0 && static_cast<int>(a->size()) != size) {
-      fail(n, key, fmt::format("expected {} numbers, got {}", size, a->size()));
-    }
-    Vector v(static_cast<Eigen::Index>(a->size()));
-    for (std::size_t i = 0; i < a->size(); ++i) {
-      const auto& e = *a->get(i);
-      if (!e.is_number()) fail(&e, key, fmt::format("element {} is not a number", i));
-      v(static_cast<Eigen::Index>(i)) = number(&e, key);
-    }
-    return v;
-  }
-
-  /// A rows×cols matrix as an array of rows; for a square matrix a flat array is its
-  /// diagonal and, for 1×1, a bare number is accepted. rows/cols < 0: any size.
-  std::optional<Matrix> opt_matrix(const std::string& key, int rows, int cols) {
-    const auto* n = find(key);
-    if (!n) return std::nullopt;
-    std::string want = "a matrix";
-    if (rows >= 0 && cols >= 0) {
-      want = fmt::format("a {}x{} matrix", rows, cols);
-    } else if (rows >= 0) {
-      want = fmt::format("a matrix with {} rows", rows);
-    } else if (cols >= 0) {
-      want = fmt::format("a matrix with {} columns", cols);
-    }
-    if (n->is_number()) {
-      if (rows == 1 && cols == 1) return Matrix::Constant(1, 1, number(n, key));
-      fail(n, key, fmt::format("expected {}, got a number", want));
-    }
-    const auto* a = n->as_array();
-    if (!a || a->empty()) fail(n, key, fmt::format("expected {} (an array of rows)", want));
-    if (!a->get(0)->is_array()) {  // flat array: the diagonal
-      const Vector d = vector_of(n, key, -1);
-      if (rows >= 0 && (rows != cols || d.size() != rows)) {
-        fail(n, key,
-             fmt::format("expected {}; a flat array of {} numbers is a {}x{} diagonal", want,
-                         d.size(), d.size(), d.size()));
-      }
-      return Matrix(d.asDiagonal());
-    }
-    const auto r = static_cast<int>(a->size());
-    const auto c = static_cast<int>(a->get(0)->as_array()->size());
-    if ((rows >= 0 && r != rows) || (cols >= 0 && c != cols)) {
-      fail(n, key, fmt::format("expected {}, got {}x{}", want, r, c));
-    }
-    Matrix M(r, c);
-    for (int i = 0; i < r; ++i) {
-      const auto* row = a->get(static_cast<std::size_t>(i));
-      if (!row->is_array() || static_cast<int>(row->as_array()->size()) != c) {
-        fail(row, key, fmt::format("row {} does not have {} numbers", i + 1, c));
-      }
-      M.row(i) = vector_of(row, key, c).transpose();
-    }
-    if (!M.allFinite()) fail(n, key, "contains a non-finite number");
-    return M;
-  }
-  Matrix matrix_or(const std::string& key, int rows, int cols, const Matrix& def) {
-    auto m = opt_matrix(key, rows, cols);
-    return m ? *m : def;
-  }
-  std::optional<Matrix> opt_covariance(const std::string& key, int size) {
-    const auto* n = t_.get(key);
-    auto M = opt_matrix(key, size, size);
-    if (!M) return M;
-    if (!M->isApprox(M->transpose(), 1e-12)) fail(n, key, "a covariance must be symmetric");
-    Eigen::SelfAdjointEigenSolver<Matrix> es(*M);
-    if (es.eigenvalues().minCoeff() < -1e-12) {
-      fail(n, key,
-           fmt::format("a covariance must be positive semi-definite (eigenvalue {:.3g})",
-                       es.eigenvalues().minCoeff()));
-    }
-    return M;
-  }
-
-  /// Poles: numbers, or [re, im] pairs.
-  std::optional<ComplexVector> opt_poles(const std::string& key) {
-    const auto* n = find(key);
-    if (!n) return std::nullopt;
-    const auto* a = n->as_array();
-    if (!a) fail(n, key, "expected an array of poles (numbers or [re, im] pairs)");
-    ComplexVector out;
-    for (const auto& e : *a) {
-      if (e.is_number()) {
-        out.emplace_back(number(&e, key), 0.0);
-      } else if (const auto* pair = e.as_array(); pair && pair->size() == 2 &&
-                                                  pair->get(0)->is_number() &&
-                                                  pair->get(1)->is_number()) {
-        out.emplace_back(number(pair->get(0), key), number(pair->get(1), key));
-      } else {
-        fail(&e, key, "a pole is a number or an [re, im] pair");
-      }
-    }
-    return out;
-  }
-
-  std::optional<TableReader> opt_table(const std::string& key) {
-    const auto* n = find(key);
-    if (!n) return std::nullopt;
-    const auto* t = n->as_table();
-    if (!t) fail(n, key, fmt::format("expected a table, got {}", type_name(*n)));
-    return TableReader(*t, full(key), file_);
-  }
-
-  /// Refuses keys nobody read.
-  void finish() const {
-    for (auto&& [k, v] : t_) {
-      const std::string key(k.str());
-      if (!used_.count(key)) {
-        throw ScenarioError(
-            fmt::format("{}:{}: unknown key '{}'", file_, k.source().begin.line, full(key)));
-      }
-    }
-  }
-  const std::string& file() const { return file_; }
-
- private:
-  static std::string type_name(const toml::node& n) {
-    switch (n.type()) {
-      case toml::node_type::table:
-        return "a table";
-      case toml::node_type::array:
-        return "an array";
-      case toml::node_type::string:
-        return "a string";
-      case toml::node_type::integer:
-        return "an integer";
-      case toml::node_type::floating_point:
-        return "a float";
-      case toml::node_type::boolean:
-        return "a boolean";
-      default:
-        return "a date/time";
-    }
-  }
-
-  const toml::table& t_;
-  std::string path_, file_;
-  std::set<std::string> used_;
-};
-
-const std::vector<std::string> kDetectorKinds = {"chi2",      "cusum",    "window_chi2", "mewma",
-                                                 "watermark", "sequence", "arrival",     "auth"};
+}
 
 void read_plant(TableReader& r, Scenario& s) {
   auto& p = s.plant;
-  p.model = r.opt_string("model", model_kinds()).value_or("");
+  const auto& models = model_registry();
+  if (models.empty()) throw std::logic_error("no plant model registered: link ncs::core");
+  p.model = r.opt_kind("model", models).value_or("");
   if (p.model.empty()) r.fail(nullptr, "model", "required key is missing");
   p.Ts = r.positive("Ts");
 
-  // Model parameters, validated against the model's own schema.
-  for (const auto& spec : model_parameters(p.model)) {
+  // Model parameters, validated against the model's own schema; keys beyond them (the
+  // linear model's matrices) are the model's to read.
+  const ModelKind& kind = models.at(p.model);
+  for (const auto& spec : kind.parameters) {
     if (!spec.choices.empty()) {
       if (auto c = r.opt_string(spec.name, spec.choices)) p.params[spec.name] = *c;
     } else if (auto v = r.opt_vector(spec.name, static_cast<int>(spec.default_value.size()))) {
       p.params[spec.name] = *v;
     }
   }
-  if (p.model == "linear") {
-    auto A = r.opt_matrix("A", -1, -1);
-    if (!A) r.fail(nullptr, "A", "required for model = \"linear\"");
-    const int n = static_cast<int>(A->rows());
-    if (A->cols() != n)
-      r.fail(nullptr, "A", fmt::format("must be square, got {}x{}", n, A->cols()));
-    auto B = r.opt_matrix("B", n, -1);
-    if (!B) r.fail(nullptr, "B", "required for model = \"linear\"");
-    auto C = r.opt_matrix("C", -1, n);
-    if (!C) r.fail(nullptr, "C", "required for model = \"linear\"");
-    const int m = static_cast<int>(B->cols()), q = static_cast<int>(C->rows());
-    p.linear.A = *A;
-    p.linear.B = *B;
-    p.linear.C = *C;
-    p.linear.D = r.matrix_or("D", q, m, Matrix::Zero(q, m));
-    p.linear.discrete = r.opt_bool("discrete").value_or(false);
-    p.linear.Ts = p.Ts;
-  } else {
-    for (const char* k : {"A", "B", "C", "D", "discrete"}) {
-      if (r.has(k)) r.fail(r.find(k), k, "only for model = \"linear\"");
-    }
-  }
-  s.model = make_model(p.model, p.params, p.model == "linear" ? &p.linear : nullptr);
+  refuse_other_models_keys(r, models, p.model);
+  if (kind.read_matrices) kind.read_matrices(r, p.Ts, p.linear);
+  s.model = kind.make(p.params, kind.read_matrices ? &p.linear : nullptr);
   const int n = s.model->n(), m = s.model->m(), q = s.model->p();
   const auto op = s.model->operating_point();
 
@@ -402,7 +174,9 @@ void read_monitor(TableReader& r, Scenario& s) {
       r.fail(r.find("alpha"), "alpha", fmt::format("must be in (0, 0.5), got {}", *a));
     mo.alpha = *a;
   }
-  if (auto d = r.opt_strings("detectors", kDetectorKinds)) mo.detectors = *d;
+  const auto& kinds = detector_registry();
+  if (kinds.empty()) throw std::logic_error("no detector registered: link ncs::core");
+  if (auto d = r.opt_kinds("detectors", kinds)) mo.detectors = *d;
   for (std::size_t i = 0; i < mo.detectors.size(); ++i) {
     for (std::size_t j = 0; j < i; ++j) {
       if (mo.detectors[i] == mo.detectors[j]) {
@@ -411,53 +185,23 @@ void read_monitor(TableReader& r, Scenario& s) {
       }
     }
   }
-  mo.cusum_bias = r.opt_double("cusum_bias");
-  if (mo.cusum_bias && !(*mo.cusum_bias > s.model->p())) {
-    r.fail(r.find("cusum_bias"), "cusum_bias",
-           fmt::format("must exceed the residual's mean p = {} or the statistic drifts up, got {}",
-                       s.model->p(), *mo.cusum_bias));
-  }
-  auto count = [&](const char* key, int def, int min) {
-    const auto v = r.opt_int(key);
-    if (!v) return def;
-    if (*v < min || *v > 1000000)
-      r.fail(r.find(key), key, fmt::format("must be {}..1000000, got {}", min, *v));
-    return static_cast<int>(*v);
-  };
-  mo.window = count("window", mo.window, 1);
-  mo.watermark_window = count("watermark_window", mo.window, 1);
-  mo.max_missing = count("max_missing", mo.max_missing, 0);
-  if (auto l = r.opt_double("mewma_lambda")) {
-    if (!(*l > 0.0 && *l <= 1.0))
-      r.fail(r.find("mewma_lambda"), "mewma_lambda", fmt::format("must be in (0, 1], got {}", *l));
-    mo.mewma_lambda = *l;
-  }
-  mo.max_interarrival_s = 5.0 * s.plant.Ts;
-  if (auto g = r.opt_double("max_interarrival_s")) {
-    if (!(*g > 0.0) || !std::isfinite(*g)) {
-      r.fail(r.find("max_interarrival_s"), "max_interarrival_s",
-             fmt::format("must be > 0 [s], got {}", *g));
-    }
-    mo.max_interarrival_s = *g;
-  }
-  const bool watermark_test =
-      std::find(mo.detectors.begin(), mo.detectors.end(), "watermark") != mo.detectors.end();
-  if (watermark_test && !(s.controller.watermark_sigma > 0.0)) {
-    r.fail(r.find("detectors"), "detectors",
-           "the watermark test needs an excitation: set [controller] watermark_sigma > 0");
+  // Each detector reads its own keys (listed or not: a key of an unlisted one is no typo).
+  for (const auto& name : kinds.names()) {
+    if (const auto& read = kinds.at(name).read) read(r, s);
   }
 }
 
 void read_attack(TableReader& r, Scenario& s) {
   AttackConfig a;
   const int n = s.model->n(), m = s.model->m(), q = s.model->p();
-  const auto kind = r.opt_string("kind", {"bias", "ramp", "surge", "replay", "stealthy",
-                                          "zero_dynamics", "covert", "dos", "delay"});
-  if (!kind) r.fail(nullptr, "kind", "required: which attack to run");
-  a.kind = *kind;
-  const bool actuator_kind = a.kind == "zero_dynamics";
+  const auto& kinds = attack_registry();
+  if (kinds.empty()) throw std::logic_error("no attack registered: link ncs::core");
+  const auto kind_name = r.opt_kind("kind", kinds);
+  if (!kind_name) r.fail(nullptr, "kind", "required: which attack to run");
+  a.kind = *kind_name;
+  const AttackKind& kind = kinds.at(a.kind);
   a.position = r.opt_string("position", {"mitm", "inject", "compromised_sensor", "actuator"})
-                   .value_or(actuator_kind ? "actuator" : "mitm");
+                   .value_or(kind.actuator_default ? "actuator" : "mitm");
   a.start_s = r.opt_double("start_s").value_or(0.0);
   if (!(a.start_s >= 0.0 && a.start_s < s.duration_s))
     r.fail(r.find("start_s"), "start_s",
@@ -474,7 +218,8 @@ void read_attack(TableReader& r, Scenario& s) {
   } else {
     a.knows.keys = a.position == "compromised_sensor";
   }
-  const int bias_size = a.kind == "covert" ? m : q;
+  // The signal keys every kind may carry; each kind's check says which it needs.
+  const int bias_size = kind.input_bias ? m : q;
   a.bias = r.opt_vector("bias", bias_size).value_or(Vector::Zero(bias_size));
   a.ramp_in_s = r.opt_double("ramp_in_s").value_or(0.0);
   a.slope = r.opt_vector("slope", q).value_or(Vector::Zero(q));
@@ -492,37 +237,11 @@ void read_attack(TableReader& r, Scenario& s) {
     a.sweep.assign(f.data(), f.data() + f.size());
   }
 
-  auto need = [&](bool ok, const char* key, const std::string& why) {
-    if (!ok) r.fail(r.has(key) ? r.find(key) : nullptr, key, why);
-  };
-  need(a.ramp_in_s >= 0.0 && a.surge_s >= 0.0 && a.delay_s >= 0.0, "ramp_in_s",
-       "times must be >= 0");
-  need(a.margin > 0.0 && a.margin < 1.0, "margin", "must be in (0, 1)");
-  const bool shaping = a.kind == "stealthy" || a.kind == "surge";
-  if (shaping) {
-    need(a.direction.size() == n && a.direction.norm() > 0.0, "direction",
-         fmt::format("{} needs a non-zero state direction of {} entries", a.kind, n));
-    need(a.knows.model && a.knows.kalman_gain, "knows",
-         a.kind + " needs knows.model and knows.kalman_gain: it runs its own estimator copy");
-    need(!a.knows.detector.empty() && a.knows.threshold, "knows",
-         a.kind + " needs knows.detector and knows.threshold: it shapes that statistic");
-  }
-  if (a.kind == "surge") need(a.surge_s > 0.0, "surge_s", "surge needs surge_s > 0");
-  if (a.kind == "zero_dynamics" || a.kind == "covert")
-    need(a.knows.model, "knows", a.kind + " needs knows.model");
-  if (a.kind == "zero_dynamics") {
-    need(a.position == "actuator" || a.position == "inject", "position",
-         "zero_dynamics acts on the actuation link: position \"actuator\" or \"inject\"");
-    need(a.magnitude > 0.0, "magnitude", "zero_dynamics needs magnitude > 0");
-  }
-  if (a.kind == "covert")
-    need(a.position == "mitm", "position",
-         "covert needs the mitm position on both sensor and actuation links");
-  if (a.kind == "replay")
-    need(a.record_s > 0.0 && a.record_s <= a.start_s + 1e-12, "record_s",
-         "replay records record_s seconds before start_s: 0 < record_s <= start_s");
-  if (a.kind == "delay") need(a.delay_s > 0.0, "delay_ms", "delay needs delay_ms > 0");
-  if (a.position == "actuator" && a.kind != "zero_dynamics" && a.kind != "dos" && a.kind != "delay")
+  r.require(a.ramp_in_s >= 0.0 && a.surge_s >= 0.0 && a.delay_s >= 0.0, "ramp_in_s",
+            "times must be >= 0");
+  r.require(a.margin > 0.0 && a.margin < 1.0, "margin", "must be in (0, 1)");
+  if (kind.check) kind.check(r, a, s);
+  if (a.position == "actuator" && !kind.may_sit_on_actuator)
     r.fail(r.find("position"), "position", a.kind + " alters sensor values, not the actuator");
   s.attack = a;
 }
@@ -562,63 +281,52 @@ void read_expect(TableReader& r, Scenario& s) {
   }
 }
 
-// [links.NAME] transport, channel and [links.NAME.impair] (times in ms, as netem users write them).
-void read_link(TableReader& r, LinkConfig& link, double Ts) {
-  link.transport = r.opt_string("transport", {"lcm", "can", "dds"}).value_or(link.transport);
-  link.channel = r.opt_string("channel").value_or(link.channel);
-  // CAN keys (docs/can.md); refused on other transports so a typo'd transport is not silent.
-  if (link.transport != "can") {
-    for (const char* key : {"iface", "id", "fd", "protection", "key_file", "data_id", "scale"}) {
-      if (r.has(key))
-        r.fail(r.find(key), key,
-               fmt::format("only for transport = \"can\" (this link is \"{}\")", link.transport));
-    }
-  } else {
-    auto& can = link.can;
-    can.iface = r.opt_string("iface").value_or(can.iface);
-    if (can.iface.empty() || can.iface.size() >= 16 || can.iface.find('/') != std::string::npos)
-      r.fail(r.find("iface"), "iface", fmt::format("'{}' is not an interface name", can.iface));
-    can.fd = r.opt_bool("fd").value_or(can.fd);
-    // Default blocks: actuation first (lowest id wins arbitration), FD blocks 0x80 higher so
-    // one DBC describes both layouts.
-    const std::uint32_t block = link.name == "actuation" ? 0x100
-                                : link.name == "sensor"  ? 0x110
-                                                         : 0x120;
-    can.base_id = block + (can.fd ? 0x80u : 0u);
-    if (auto id = r.opt_int("id")) {
-      if (*id < 0 || *id > 0x7FF - 15)
-        r.fail(r.find("id"), "id",
-               fmt::format("{} is outside 0..{} (an 11-bit id block of 16 ids)", *id, 0x7FF - 15));
-      can.base_id = static_cast<std::uint32_t>(*id);
-    }
-    can.data_id = can.base_id;
-    if (auto data_id = r.opt_int("data_id")) {
-      if (*data_id < 0 || *data_id > 0xFFFF - 15)
-        r.fail(r.find("data_id"), "data_id",
-               fmt::format("{} is outside 0..{}", *data_id, 0xFFFF - 15));
-      can.data_id = static_cast<std::uint32_t>(*data_id);
-    }
-    const auto protection = r.opt_string("protection", {"none", "e2e", "secoc"}).value_or("none");
-    can.protection = protection == "e2e"     ? CanProtection::kE2e
-                     : protection == "secoc" ? CanProtection::kSecoc
-                                             : CanProtection::kNone;
-    can.key_file = r.opt_string("key_file").value_or("");
-    if (can.protection == CanProtection::kSecoc && can.key_file.empty())
-      r.fail(nullptr, "key_file", "required with protection = \"secoc\"");
-    if (can.protection != CanProtection::kSecoc && !can.key_file.empty())
-      r.fail(r.find("key_file"), "key_file", "only used with protection = \"secoc\"");
-    if (auto scale = r.opt_double("scale")) {
-      if (can.fd) r.fail(r.find("scale"), "scale", "CAN FD links carry float32, not scaled int16");
-      if (!(*scale > 0.0) || !std::isfinite(*scale))
-        r.fail(r.find("scale"), "scale", fmt::format("must be > 0, got {}", *scale));
-      can.scale = *scale;
-    }
+// [links.NAME] keys for transport = "can" (docs/can.md).
+void read_can_link(TableReader& r, LinkConfig& link) {
+  auto& can = link.can;
+  can.iface = r.opt_string("iface").value_or(can.iface);
+  if (can.iface.empty() || can.iface.size() >= 16 || can.iface.find('/') != std::string::npos)
+    r.fail(r.find("iface"), "iface", fmt::format("'{}' is not an interface name", can.iface));
+  can.fd = r.opt_bool("fd").value_or(can.fd);
+  // Default blocks: actuation first (lowest id wins arbitration), FD blocks 0x80 higher so
+  // one DBC describes both layouts.
+  const std::uint32_t block = link.name == "actuation" ? 0x100
+                              : link.name == "sensor"  ? 0x110
+                                                       : 0x120;
+  can.base_id = block + (can.fd ? 0x80u : 0u);
+  if (auto id = r.opt_int("id")) {
+    if (*id < 0 || *id > 0x7FF - 15)
+      r.fail(r.find("id"), "id",
+             fmt::format("{} is outside 0..{} (an 11-bit id block of 16 ids)", *id, 0x7FF - 15));
+    can.base_id = static_cast<std::uint32_t>(*id);
   }
-  // [links.NAME.dds] (docs/dds.md): topic, partition, domain and QoS of a DDS link.
+  can.data_id = can.base_id;
+  if (auto data_id = r.opt_int("data_id")) {
+    if (*data_id < 0 || *data_id > 0xFFFF - 15)
+      r.fail(r.find("data_id"), "data_id",
+             fmt::format("{} is outside 0..{}", *data_id, 0xFFFF - 15));
+    can.data_id = static_cast<std::uint32_t>(*data_id);
+  }
+  const auto protection = r.opt_string("protection", {"none", "e2e", "secoc"}).value_or("none");
+  can.protection = protection == "e2e"     ? CanProtection::kE2e
+                   : protection == "secoc" ? CanProtection::kSecoc
+                                           : CanProtection::kNone;
+  can.key_file = r.opt_string("key_file").value_or("");
+  if (can.protection == CanProtection::kSecoc && can.key_file.empty())
+    r.fail(nullptr, "key_file", "required with protection = \"secoc\"");
+  if (can.protection != CanProtection::kSecoc && !can.key_file.empty())
+    r.fail(r.find("key_file"), "key_file", "only used with protection = \"secoc\"");
+  if (auto scale = r.opt_double("scale")) {
+    if (can.fd) r.fail(r.find("scale"), "scale", "CAN FD links carry float32, not scaled int16");
+    if (!(*scale > 0.0) || !std::isfinite(*scale))
+      r.fail(r.find("scale"), "scale", fmt::format("must be > 0, got {}", *scale));
+    can.scale = *scale;
+  }
+}
+
+// [links.NAME.dds] (docs/dds.md): topic, partition, domain and QoS of a DDS link.
+void read_dds_link(TableReader& r, LinkConfig& link) {
   if (auto dds = r.opt_table("dds")) {
-    if (link.transport != "dds")
-      r.fail(r.find("dds"), "dds",
-             fmt::format("only for transport = \"dds\" (this link is \"{}\")", link.transport));
     auto& d = link.dds;
     d.topic = dds->opt_string("topic").value_or(d.topic);
     const auto name_ok = [](const std::string& n, bool allow_empty) {
@@ -659,6 +367,46 @@ void read_link(TableReader& r, LinkConfig& link, double Ts) {
     }
     dds->finish();
   }
+}
+
+// What a link's transport reads from its [links.NAME] table; the link factory
+// (transport/links/) opens the channels under the same names.
+struct TransportOptions {
+  std::vector<std::string> keys;  ///< its keys, refused on links of another transport
+  void (*read)(TableReader&, LinkConfig&) = nullptr;
+  bool ip = true;  ///< carried over IP, so it links processes on different [hosts]
+};
+
+// In the order the scenario reader names them.
+const Registry<TransportOptions>& transports() {
+  static const Registry<TransportOptions> registry = [] {
+    Registry<TransportOptions> r("transport", Registry<TransportOptions>::Order::kAdded);
+    r.add("lcm", {{}, nullptr, true});
+    r.add("can", {{"iface", "id", "fd", "protection", "key_file", "data_id", "scale"},
+                  read_can_link,
+                  false});
+    r.add("dds", {{"dds"}, read_dds_link, true});
+    return r;
+  }();
+  return registry;
+}
+
+// [links.NAME] transport, channel and [links.NAME.impair] (times in ms, as netem users write them).
+void read_link(TableReader& r, LinkConfig& link, double Ts) {
+  const auto& kinds = transports();
+  link.transport = r.opt_kind("transport", kinds).value_or(link.transport);
+  link.channel = r.opt_string("channel").value_or(link.channel);
+  // Another transport's keys are refused, so that a typo'd transport is not silent.
+  for (const auto& other : kinds.names()) {
+    if (other == link.transport) continue;
+    for (const auto& key : kinds.at(other).keys) {
+      if (r.has(key))
+        r.fail(r.find(key), key,
+               fmt::format("only for transport = \"{}\" (this link is \"{}\")", other,
+                           link.transport));
+    }
+  }
+  if (const auto read = kinds.at(link.transport).read) read(r, link);
   auto& im = link.impair;
   im.late_after_s = Ts;
   auto imp = r.opt_table("impair");
@@ -754,11 +502,14 @@ void read_hosts(TableReader& r, Scenario& s) {
     s.hosts[process] = *host;
   }
   // The host namespaces carry IP only: a CAN interface stays in the launcher's namespace.
+  std::vector<std::string> ip;
+  for (const auto& name : transports().names())
+    if (transports().at(name).ip) ip.push_back(name);
   for (const LinkConfig* link : {&s.links.sensor, &s.links.estimate, &s.links.actuation}) {
-    if (link->transport == "can")
+    if (!transports().at(link->transport).ip)
       r.fail(nullptr, "",
-             fmt::format("link {} uses transport = \"can\"; [hosts] needs lcm or dds links",
-                         link->name));
+             fmt::format("link {} uses transport = \"{}\"; [hosts] needs {} links", link->name,
+                         link->transport, fmt::join(ip, " or ")));
   }
 }
 
@@ -833,38 +584,54 @@ Scenario parse(const toml::table& root, const std::string& source) {
 
 }  // namespace
 
+Registry<DetectorKind>& detector_registry() {
+  static Registry<DetectorKind> registry("detector");
+  return registry;
+}
+
 std::uint64_t Scenario::samples() const {
   return static_cast<std::uint64_t>(std::floor(duration_s / plant.Ts + 1e-9));
 }
 
+Registry<AttackKind>& attack_registry() {
+  static Registry<AttackKind> registry("attack");
+  return registry;
+}
+
 AttackConfig AttackConfig::scaled(double f) const {
   AttackConfig a = *this;
-  if (kind == "covert") {
-    // The question a covert sweep asks is how good the model must be, and the exact-model
-    // base has no size to scale: the factors are the relative model errors themselves.
-    a.model_error = f;
-  } else if (kind == "ramp") {
-    a.slope *= f;
-  } else if (kind == "zero_dynamics") {
-    a.magnitude *= f;
-  } else if (kind == "delay") {
-    a.delay_s *= f;
-  } else if (kind == "stealthy") {
-    a.margin = std::min(f * margin, 0.999);
+  if (const auto& scale = attack_registry().at(kind).scale) {
+    scale(a, f);
   } else {
-    a.bias *= f;  // bias, surge
+    a.bias *= f;
   }
   return a;
 }
 
 bool AttackConfig::on_sensor_link() const {
-  if (kind == "dos" || kind == "delay") return link == "sensor";
-  return kind != "zero_dynamics" && position != "actuator";
+  switch (attack_registry().at(kind).links) {
+    case AttackLinks::kSensor:
+    case AttackLinks::kSensorAndActuation:
+      return position != "actuator";
+    case AttackLinks::kActuation:
+      return false;
+    case AttackLinks::kChosen:
+      return link == "sensor";
+  }
+  return false;
 }
 
 bool AttackConfig::on_actuation_link() const {
-  if (kind == "dos" || kind == "delay") return link == "actuation";
-  return kind == "zero_dynamics" || kind == "covert";
+  switch (attack_registry().at(kind).links) {
+    case AttackLinks::kSensor:
+      return false;
+    case AttackLinks::kActuation:
+    case AttackLinks::kSensorAndActuation:
+      return true;
+    case AttackLinks::kChosen:
+      return link == "actuation";
+  }
+  return false;
 }
 
 std::pair<std::uint64_t, std::uint64_t> Scenario::attack_window() const {
