@@ -4,6 +4,7 @@
 # transport reaches back.
 add_library(ncs_transport
   src/file_descriptor.cpp
+  src/child_process.cpp
   src/event_loop.cpp
   src/netns.cpp
 )
