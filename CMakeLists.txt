@@ -30,6 +30,8 @@ find_package(LAPACK REQUIRED)                # pulls BLAS as well
 find_library(SLICOT_LIBRARY NAMES slicot REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+# rtnetlink (links, addresses, routes, in any namespace) through one library, libnl-route-3.
+pkg_check_modules(NL REQUIRED IMPORTED_TARGET libnl-route-3.0)
 
 # Warnings for project targets only (dependencies are included as SYSTEM).
 add_library(ncs_warnings INTERFACE)

@@ -7,13 +7,14 @@ add_library(ncs_transport
   src/child_process.cpp
   src/event_loop.cpp
   src/netns.cpp
+  src/netlink.cpp
 )
 add_library(ncs::transport ALIAS ncs_transport)
 target_include_directories(ncs_transport PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_transport
   PUBLIC ncs::core
-  PRIVATE ncs::warnings fmt::fmt)
+  PRIVATE ncs::warnings fmt::fmt PkgConfig::NL)
 
 add_subdirectory(lcm)
 add_subdirectory(can)

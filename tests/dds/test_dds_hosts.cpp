@@ -110,7 +110,6 @@ class HostNetworkTest : public ::testing::Test {
     if (::geteuid() != 0) GTEST_SKIP() << "needs root: host namespaces, veth pairs and a bridge";
     if (!transport::can_create_network_namespace())
       GTEST_SKIP() << "unshare(CLONE_NEWNET) is not permitted here (needs CAP_SYS_ADMIN)";
-    if (std::system("ip -V >/dev/null 2>&1") != 0) GTEST_SKIP() << "iproute2's ip is missing";
     transport::enter_private_network_namespace();
     net_ = std::make_unique<HostNetwork>(std::vector<std::string>{"plant", "control", "attacker"});
   }

@@ -126,7 +126,6 @@ class HostsRunTest : public ::testing::Test {
   void SetUp() override {
     if (::geteuid() != 0)
       GTEST_SKIP() << "needs root for the launcher's network namespace and the hosts' ones";
-    if (std::system("ip -V >/dev/null 2>&1") != 0) GTEST_SKIP() << "iproute2's ip is missing";
   }
 };
 
@@ -159,14 +158,14 @@ TEST_F(HostsRunTest, LcmWithTtl0StaysOnEachHostSoTheRunNeverStarts) {
 }
 
 TEST_F(HostsRunTest, WithoutTheHostsItRefusesAndSaysHowToStartEachProcessByHand) {
-  // No `ip` on PATH: the hosts cannot be built, as without root and user namespaces.
-  const RunOutcome r =
-      run("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml", "manual", {}, {"PATH=/nonexistent"});
+  // Host namespaces turned off: the hosts are not built, as without root and user namespaces.
+  const RunOutcome r = run("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml", "manual", {},
+                           {"NCS_HOST_NAMESPACES=off"});
   EXPECT_EQ(r.exit_code, kExitRuntimeError);
   EXPECT_FALSE(r.summary.contains("processes"));
   const std::string& e = r.stderr_text;
   EXPECT_TRUE(has(e, "cannot build the scenario's [hosts] as network namespaces")) << e;
-  EXPECT_TRUE(has(e, "iproute2's ip not found")) << e;
+  EXPECT_TRUE(has(e, "host namespaces turned off (NCS_HOST_NAMESPACES=off)")) << e;
   const std::string scenario = source("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml");
   const std::string url = "'udpm://239.255.76.67:7667?ttl=1'";
   const auto field = e.find("  on host field:\n");

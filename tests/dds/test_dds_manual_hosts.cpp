@@ -59,7 +59,6 @@ TEST(ManualHosts, ProcessesStartedByHandOnTheirHostsRunUnderALauncherThatStartsN
   if (::geteuid() != 0) GTEST_SKIP() << "needs root: host namespaces, veth pairs and a bridge";
   if (!transport::can_create_network_namespace())
     GTEST_SKIP() << "unshare(CLONE_NEWNET) is not permitted here (needs CAP_SYS_ADMIN)";
-  if (std::system("ip -V >/dev/null 2>&1") != 0) GTEST_SKIP() << "iproute2's ip is missing";
   transport::enter_private_network_namespace();
 
   const std::string path = source("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml");

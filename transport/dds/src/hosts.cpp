@@ -3,57 +3,48 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <sched.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <stdexcept>
+#include <thread>
 
 #include "ncs/dds/config.hpp"
+#include "ncs/transport/netlink.hpp"
 
 namespace ncs::dds {
 
 namespace {
 
-int wait_exit(pid_t pid) {
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return -1;
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+// A fresh network namespace, kept alive by the returned descriptor alone (no process needs to
+// stay in it). A namespace is per thread, so a short-lived thread unshares and opens it; the
+// caller's namespace never changes.
+transport::FileDescriptor new_network_namespace(const std::string& host) {
+  int err = 0;
+  transport::FileDescriptor ns;
+  std::thread([&] {
+    if (::unshare(CLONE_NEWNET) != 0) {
+      err = errno;
+      return;
+    }
+    ns.reset(::open("/proc/thread-self/ns/net", O_RDONLY | O_CLOEXEC));
+    if (!ns.valid()) err = errno;
+  }).join();
+  if (err != 0) transport::throw_errno(err, fmt::format("unshare(CLONE_NEWNET) for host {}", host));
+  return ns;
 }
 
 }  // namespace
 
-void run_ip(const std::vector<std::string>& args, int netns_fd) {
-  std::vector<std::string> full{"ip"};
-  full.insert(full.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : full) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const std::string line = fmt::format("{}", fmt::join(full, " "));
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error(fmt::format("fork({}): {}", line, std::strerror(errno)));
-  if (pid == 0) {
-    if (netns_fd >= 0 && ::setns(netns_fd, CLONE_NEWNET) != 0) ::_exit(126);
-    ::execvp("ip", argv.data());
-    ::_exit(127);
-  }
-  const int code = wait_exit(pid);
-  if (code != 0)
-    throw std::runtime_error(fmt::format("`{}` failed (exit {}{})", line, code,
-                                         code == 127   ? ": iproute2's ip not found"
-                                         : code == 126 ? ": setns failed"
-                                                       : ""));
-}
-
 HostNetwork::HostNetwork(const std::vector<std::string>& host_names) {
+  if (const char* off = std::getenv(kHostNamespacesEnv);
+      off != nullptr && std::strcmp(off, "off") == 0)
+    throw std::runtime_error(
+        fmt::format("host namespaces turned off ({}=off)", kHostNamespacesEnv));
   if (!in_private_network_namespace())
     throw std::runtime_error(
         "host namespaces: refusing to build a bridge outside a private network namespace");
@@ -61,62 +52,28 @@ HostNetwork::HostNetwork(const std::vector<std::string>& host_names) {
     throw std::runtime_error(
         fmt::format("host namespaces: {} hosts (1..200 supported)", host_names.size()));
   try {
-    run_ip({"link", "add", kBridge, "type", "bridge", "mcast_snooping", "0"});
+    transport::RouteNetlink here;
+    here.add_bridge(kBridge, false);
     bridge_created_ = true;
-    run_ip({"link", "set", kBridge, "up", "multicast", "on"});
-    run_ip({"addr", "add", std::string(kBridgeAddress) + "/24", "dev", kBridge});
-    run_ip({"route", "replace", "224.0.0.0/4", "dev", kBridge});
+    here.set_up(kBridge, true, true);
+    here.add_address(kBridge, std::string(kBridgeAddress) + "/24");
+    here.add_route("224.0.0.0/4", kBridge, true);
     for (std::size_t i = 0; i < host_names.size(); ++i) {
       Host h;
       h.name = host_names[i];
       h.address = fmt::format("10.77.0.{}", i + 1);
       h.interface = "eth0";
       h.bridge_port = fmt::format("ncsv{}", i);
-      // The holder: a child alone in a new network namespace, asleep until we end it.
-      int ready[2];
-      if (::pipe2(ready, O_CLOEXEC) != 0)
-        throw std::runtime_error(fmt::format("pipe2(host {}): {}", h.name, std::strerror(errno)));
-      const pid_t parent = ::getpid();
-      const pid_t pid = ::fork();
-      if (pid < 0) {
-        ::close(ready[0]);
-        ::close(ready[1]);
-        throw std::runtime_error(fmt::format("fork(host {}): {}", h.name, std::strerror(errno)));
-      }
-      if (pid == 0) {
-        ::close(ready[0]);
-        ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-        const char ok = ::getppid() == parent && ::unshare(CLONE_NEWNET) == 0 ? 1 : 0;
-        [[maybe_unused]] const ssize_t w = ::write(ready[1], &ok, 1);
-        ::close(ready[1]);
-        if (ok == 0) ::_exit(1);
-        for (;;) ::pause();
-      }
-      ::close(ready[1]);
-      char ok = 0;
-      ssize_t n;
-      do {
-        n = ::read(ready[0], &ok, 1);
-      } while (n < 0 && errno == EINTR);
-      ::close(ready[0]);
-      h.holder = pid;
+      h.netns = new_network_namespace(h.name);
       hosts_.push_back(std::move(h));
-      Host& host = hosts_.back();
-      if (n != 1 || ok != 1)
-        throw std::runtime_error(
-            fmt::format("unshare(CLONE_NEWNET) for host {} failed", host.name));
-      const std::string ns_path = fmt::format("/proc/{}/ns/net", pid);
-      host.netns.reset(::open(ns_path.c_str(), O_RDONLY | O_CLOEXEC));
-      if (!host.netns.valid())
-        throw std::runtime_error(fmt::format("open({}): {}", ns_path, std::strerror(errno)));
-      run_ip({"link", "add", host.bridge_port, "type", "veth", "peer", "name", host.interface,
-              "netns", std::to_string(pid)});
-      run_ip({"link", "set", host.bridge_port, "master", kBridge, "up"});
-      const int fd = host.netns.get();
-      run_ip({"link", "set", "lo", "up"}, fd);
-      run_ip({"link", "set", host.interface, "up", "multicast", "on"}, fd);
-      run_ip({"addr", "add", host.address + "/24", "dev", host.interface}, fd);
-      run_ip({"route", "add", "224.0.0.0/4", "dev", host.interface}, fd);
+      const Host& host = hosts_.back();
+      here.add_veth(host.bridge_port, host.interface, host.netns.get());
+      here.set_master(host.bridge_port, kBridge);
+      transport::RouteNetlink inside(host.netns.get());
+      inside.set_up("lo", true);
+      inside.set_up(host.interface, true, true);
+      inside.add_address(host.interface, host.address + "/24");
+      inside.add_route("224.0.0.0/4", host.interface, false);
     }
   } catch (...) {
     teardown();
@@ -127,19 +84,11 @@ HostNetwork::HostNetwork(const std::vector<std::string>& host_names) {
 HostNetwork::~HostNetwork() { teardown(); }
 
 void HostNetwork::teardown() noexcept {
-  for (Host& h : hosts_) {
-    h.netns.reset();
-    if (h.holder > 0) {
-      ::kill(h.holder, SIGKILL);
-      wait_exit(h.holder);
-      h.holder = -1;
-    }
-  }
-  hosts_.clear();
+  hosts_.clear();  // each namespace, and the veth end in it, goes with its last descriptor
   if (bridge_created_) {
     bridge_created_ = false;
     try {
-      run_ip({"link", "del", kBridge});
+      transport::RouteNetlink().delete_link(kBridge);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "ncs: %s\n", e.what());  // the namespace dies with the run anyway
     }

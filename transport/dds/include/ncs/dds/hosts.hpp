@@ -20,25 +20,30 @@ class HostNetwork {
  public:
   struct Host {
     std::string name;
-    std::string address;              ///< 10.77.0.<i+1>, on `interface` inside the host
-    std::string interface;            ///< "eth0" inside the host's namespace
-    std::string bridge_port;          ///< the veth's peer on the bridge, "ncsv<i>"
-    pid_t holder = -1;                ///< a sleeping child that keeps the namespace alive
-    transport::FileDescriptor netns;  ///< /proc/<holder>/ns/net, for setns(2)
+    std::string address;      ///< 10.77.0.<i+1>, on `interface` inside the host
+    std::string interface;    ///< "eth0" inside the host's namespace
+    std::string bridge_port;  ///< the veth's peer on the bridge, "ncsv<i>"
+    transport::FileDescriptor
+        netns;  ///< the namespace (kept alive by this descriptor), for setns(2)
   };
 
   static constexpr const char* kBridge = "ncsbr0";
   static constexpr const char* kSubnet = "10.77.0.0/24";
   static constexpr const char* kBridgeAddress = "10.77.0.254";  ///< the launcher's own
 
-  /// Builds the namespaces and links with iproute2's `ip` (bridge with multicast snooping off,
+  /// Set to "off", HostNetwork refuses to build (a launcher then prints the command lines to
+  /// start each process by hand on real hosts).
+  static constexpr const char* kHostNamespacesEnv = "NCS_HOST_NAMESPACES";
+
+  /// Builds the namespaces and links over rtnetlink (bridge with multicast snooping off,
   /// so multicast floods without an IGMP querier; lo and eth0 up, 224.0.0.0/4 routed to
   /// eth0). The calling namespace gets kBridgeAddress on the bridge and its multicast route
-  /// moved there, so a launcher here reaches every host. Throws std::runtime_error naming
-  /// the failed step, and refuses outside a private network namespace. At most 200 hosts.
+  /// moved there, so a launcher here reaches every host. Throws naming the failed step and
+  /// interface, and refuses outside a private network namespace or with
+  /// NCS_HOST_NAMESPACES=off. At most 200 hosts.
   explicit HostNetwork(const std::vector<std::string>& host_names);
-  /// Ends the holders (their namespaces go with the last process in them) and deletes the
-  /// bridge.
+  /// Closes the namespaces (each goes with the last descriptor or process in it) and deletes
+  /// the bridge.
   ~HostNetwork();
   HostNetwork(const HostNetwork&) = delete;
   HostNetwork& operator=(const HostNetwork&) = delete;
@@ -81,9 +86,5 @@ class HostNetwork {
   std::vector<Placement> placements_;
   bool bridge_created_ = false;
 };
-
-/// Runs `ip args...` (iproute2), in `netns_fd`'s namespace when >= 0; throws
-/// std::runtime_error with the command line when it cannot start or exits non-zero.
-void run_ip(const std::vector<std::string>& args, int netns_fd = -1);
 
 }  // namespace ncs::dds
