@@ -24,7 +24,7 @@ target_link_libraries(test_dds_hosts PRIVATE ncs::warnings ncs::dds GTest::gtest
 gtest_discover_tests(test_dds_hosts PROPERTIES LABELS dds TIMEOUT 60 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
-# DDS Security with a throw-away PKI (openssl), an intruder in another process.
+# DDS Security with a throw-away PKI (OpenSSL's API), an intruder in another process.
 add_executable(test_dds_security test_dds_security.cpp)
 target_link_libraries(test_dds_security PRIVATE ncs::warnings ncs::dds GTest::gtest_main)
 gtest_discover_tests(test_dds_security PROPERTIES LABELS dds TIMEOUT 60 DISCOVERY_TIMEOUT 60

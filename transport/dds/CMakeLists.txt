@@ -1,5 +1,6 @@
 # ncs::dds: SampleChannel over Cyclone DDS (C API), types from msgs/ncs.idl through idlc.
 find_package(CycloneDDS 0.10 REQUIRED)
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)  # the throw-away DDS Security PKI
 
 # idlc output (ncs.c, ncs.h) lands in this directory's binary dir.
 idlc_generate(TARGET ncs_dds_idl FILES ${PROJECT_SOURCE_DIR}/msgs/ncs.idl)
@@ -25,4 +26,4 @@ add_library(ncs::dds ALIAS ncs_dds)
 target_include_directories(ncs_dds PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_dds
   PUBLIC ncs::lcm ncs::core CycloneDDS::ddsc
-  PRIVATE ncs_dds_types ncs::warnings fmt::fmt ${CMAKE_DL_LIBS})
+  PRIVATE ncs_dds_types ncs::warnings fmt::fmt OpenSSL::Crypto ${CMAKE_DL_LIBS})

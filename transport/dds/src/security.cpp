@@ -1,18 +1,23 @@
+// ThrowAwayPki: a CA, identities and signed governance and permissions through OpenSSL's API.
 #include "ncs/dds/security.hpp"
 
 #include <dlfcn.h>
-#include <fcntl.h>
 #include <fmt/format.h>
-#include <sys/wait.h>
-#include <unistd.h>
+#include <openssl/bio.h>
+#include <openssl/err.h>
+#include <openssl/evp.h>
+#include <openssl/pem.h>
+#include <openssl/pkcs7.h>
+#include <openssl/rand.h>
+#include <openssl/x509.h>
+#include <openssl/x509v3.h>
 
 #include <cctype>
-#include <cerrno>
-#include <cstring>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <stdexcept>
-#include <vector>
 
 namespace ncs::dds {
 
@@ -20,38 +25,110 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Runs `openssl args...` with its output on stderr only when it fails.
-void openssl(const std::vector<std::string>& args, const std::string& what) {
-  std::vector<std::string> full{"openssl"};
-  full.insert(full.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : full) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  int err[2];
-  if (::pipe2(err, O_CLOEXEC) != 0)
-    throw std::runtime_error(fmt::format("{}: pipe2: {}", what, std::strerror(errno)));
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error(fmt::format("{}: fork: {}", what, std::strerror(errno)));
-  if (pid == 0) {
-    ::dup2(err[1], STDERR_FILENO);
-    ::dup2(err[1], STDOUT_FILENO);
-    ::execvp("openssl", argv.data());
-    ::_exit(127);
+// The PKI through OpenSSL's API (no openssl command line at run time). Every failure names
+// its step and OpenSSL's reason.
+[[noreturn]] void fail(const std::string& what) {
+  std::string reasons;
+  for (unsigned long e; (e = ERR_get_error()) != 0;) {
+    char buf[256];
+    ERR_error_string_n(e, buf, sizeof buf);
+    reasons += reasons.empty() ? buf : std::string("; ") + buf;
   }
-  ::close(err[1]);
-  std::string output;
-  char buf[512];
-  ssize_t n;
-  while ((n = ::read(err[0], buf, sizeof buf)) > 0 || (n < 0 && errno == EINTR))
-    if (n > 0) output.append(buf, static_cast<std::size_t>(n));
-  ::close(err[0]);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  throw std::runtime_error(
+      fmt::format("DDS Security: {}: {}", what, reasons.empty() ? "OpenSSL failed" : reasons));
+}
+
+template <typename T>
+T* check(T* p, const std::string& what) {
+  if (p == nullptr) fail(what);
+  return p;
+}
+
+void check(int ok, const std::string& what) {
+  if (ok <= 0) fail(what);
+}
+
+struct Free {
+  void operator()(EVP_PKEY* p) const noexcept { EVP_PKEY_free(p); }
+  void operator()(X509* p) const noexcept { X509_free(p); }
+  void operator()(X509_EXTENSION* p) const noexcept { X509_EXTENSION_free(p); }
+  void operator()(BIO* p) const noexcept { BIO_free_all(p); }
+  void operator()(PKCS7* p) const noexcept { PKCS7_free(p); }
+};
+using Key = std::unique_ptr<EVP_PKEY, Free>;
+using Certificate = std::unique_ptr<X509, Free>;
+using Bio = std::unique_ptr<BIO, Free>;
+
+// An EC P-256 key, written as PEM to `path` (in the PKI's private directory).
+Key new_key(const std::string& path, const std::string& what) {
+  Key key(check(EVP_EC_gen("P-256"), what + " (EC P-256 key)"));
+  const Bio out(check(BIO_new_file(path.c_str(), "w"), fmt::format("{} (open {})", what, path)));
+  check(PEM_write_bio_PrivateKey(out.get(), key.get(), nullptr, nullptr, 0, nullptr, nullptr),
+        fmt::format("{} (write {})", what, path));
+  return key;
+}
+
+// A certificate for "CN=<subject>", valid from now for one day, signed (SHA-256) by
+// `issuer_key`; self-signed, and a CA, when `issuer` is null.
+Certificate new_certificate(const std::string& subject, EVP_PKEY* key, X509* issuer,
+                            EVP_PKEY* issuer_key, const std::string& what) {
+  Certificate cert(check(X509_new(), what));
+  check(X509_set_version(cert.get(), X509_VERSION_3), what);
+  // A random positive 63-bit serial: issuer and serial name a certificate.
+  unsigned char bytes[8];
+  check(RAND_bytes(bytes, sizeof bytes), what + " (serial)");
+  std::uint64_t serial = 0;
+  for (const unsigned char b : bytes) serial = (serial << 8) | b;
+  check(ASN1_INTEGER_set_uint64(X509_get_serialNumber(cert.get()), serial >> 1), what);
+  check(X509_gmtime_adj(X509_getm_notBefore(cert.get()), 0), what);
+  check(X509_gmtime_adj(X509_getm_notAfter(cert.get()), 24L * 3600), what);
+  X509_NAME* name = X509_get_subject_name(cert.get());
+  check(X509_NAME_add_entry_by_txt(name, "CN", MBSTRING_UTF8,
+                                   reinterpret_cast<const unsigned char*>(subject.c_str()), -1, -1,
+                                   0),
+        what + " (subject)");
+  check(X509_set_issuer_name(cert.get(), issuer != nullptr ? X509_get_subject_name(issuer) : name),
+        what + " (issuer)");
+  check(X509_set_pubkey(cert.get(), key), what);
+  if (issuer == nullptr) {
+    const std::unique_ptr<X509_EXTENSION, Free> ca(
+        check(X509V3_EXT_conf_nid(nullptr, nullptr, NID_basic_constraints, "critical,CA:TRUE"),
+              what + " (basicConstraints)"));
+    check(X509_add_ext(cert.get(), ca.get(), -1), what + " (basicConstraints)");
   }
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    throw std::runtime_error(fmt::format(
-        "{}: `{}` failed{}: {}", what, fmt::join(full, " "),
-        WIFEXITED(status) && WEXITSTATUS(status) == 127 ? " (openssl not found)" : "", output));
+  check(X509_sign(cert.get(), issuer_key, EVP_sha256()), what + " (signature)");
+  return cert;
+}
+
+void write_certificate(X509* cert, const std::string& path, const std::string& what) {
+  const Bio out(check(BIO_new_file(path.c_str(), "w"), fmt::format("{} (open {})", what, path)));
+  check(PEM_write_bio_X509(out.get(), cert), fmt::format("{} (write {})", what, path));
+}
+
+// `text` signed by the CA as S/MIME (detached, text/plain), as `openssl smime -sign -text`
+// writes it. PKCS#7 rather than CMS: Cyclone's access-control plugin reads it with
+// SMIME_read_PKCS7 and PKCS7_verify.
+void write_signed(const std::string& text, X509* signer, EVP_PKEY* key, const std::string& path,
+                  const std::string& what) {
+  const Bio in(check(BIO_new_mem_buf(text.data(), static_cast<int>(text.size())), what));
+  const int flags = PKCS7_DETACHED | PKCS7_TEXT | PKCS7_STREAM;
+  const std::unique_ptr<PKCS7, Free> p7(
+      check(PKCS7_sign(signer, key, nullptr, in.get(), flags), what));
+  const Bio out(check(BIO_new_file(path.c_str(), "w"), fmt::format("{} (open {})", what, path)));
+  check(SMIME_write_PKCS7(out.get(), p7.get(), in.get(), flags),
+        fmt::format("{} (write {})", what, path));
+}
+
+Key read_key(const std::string& path, const std::string& what) {
+  const Bio in(check(BIO_new_file(path.c_str(), "r"), fmt::format("{} (open {})", what, path)));
+  return Key(check(PEM_read_bio_PrivateKey(in.get(), nullptr, nullptr, nullptr),
+                   fmt::format("{} (read {})", what, path)));
+}
+
+Certificate read_certificate(const std::string& path, const std::string& what) {
+  const Bio in(check(BIO_new_file(path.c_str(), "r"), fmt::format("{} (open {})", what, path)));
+  return Certificate(check(PEM_read_bio_X509(in.get(), nullptr, nullptr, nullptr),
+                           fmt::format("{} (read {})", what, path)));
 }
 
 void write_file(const std::string& path, const std::string& text) {
@@ -146,17 +223,15 @@ ThrowAwayPki::ThrowAwayPki(std::string directory, std::string ca_name)
   ca_key_ = (d / "ca_key.pem").string();
   ca_cert_ = (d / "identity_ca.pem").string();
   governance_ = (d / "governance.p7s").string();
-  openssl({"ecparam", "-name", "prime256v1", "-genkey", "-noout", "-out", ca_key_}, "CA key");
-  openssl({"req", "-x509", "-new", "-key", ca_key_, "-out", ca_cert_, "-days", "1", "-subj",
-           "/CN=" + ca_name, "-addext", "basicConstraints=critical,CA:TRUE"},
-          "CA certificate");
+  const Key key = new_key(ca_key_, "CA key");
+  const Certificate cert =
+      new_certificate(ca_name, key.get(), nullptr, key.get(), "CA certificate");
+  write_certificate(cert.get(), ca_cert_, "CA certificate");
   // One CA signs identities and permissions alike.
   fs::copy_file(ca_cert_, d / "permissions_ca.pem");
-  const std::string xml = (d / "governance.xml").string();
-  write_file(xml, governance_xml());
-  openssl({"smime", "-sign", "-in", xml, "-text", "-out", governance_, "-signer", ca_cert_,
-           "-inkey", ca_key_},
-          "governance signature");
+  const std::string xml = governance_xml();
+  write_file((d / "governance.xml").string(), xml);
+  write_signed(xml, cert.get(), key.get(), governance_, "governance signature");
 }
 
 SecurityFiles ThrowAwayPki::identity(const std::string& name) const {
@@ -173,19 +248,15 @@ SecurityFiles ThrowAwayPki::identity(const std::string& name) const {
   s.permissions = (d / (name + "_permissions.p7s")).string();
   s.plugin_directory = plugins_;
   if (fs::exists(s.permissions)) return s;
-  const std::string csr = (d / (name + ".csr")).string();
-  openssl({"ecparam", "-name", "prime256v1", "-genkey", "-noout", "-out", s.identity_key},
-          "identity key of " + name);
-  openssl({"req", "-new", "-key", s.identity_key, "-out", csr, "-subj", "/CN=" + name},
-          "certificate request of " + name);
-  openssl({"x509", "-req", "-in", csr, "-CA", ca_cert_, "-CAkey", ca_key_, "-CAcreateserial",
-           "-out", s.identity_cert, "-days", "1"},
-          "identity certificate of " + name);
-  const std::string xml = (d / (name + "_permissions.xml")).string();
-  write_file(xml, permissions_xml(name));
-  openssl({"smime", "-sign", "-in", xml, "-text", "-out", s.permissions, "-signer", ca_cert_,
-           "-inkey", ca_key_},
-          "permissions signature of " + name);
+  const Key ca_key = read_key(ca_key_, "CA key");
+  const Certificate ca = read_certificate(ca_cert_, "CA certificate");
+  const Key key = new_key(s.identity_key, "identity key of " + name);
+  const Certificate cert =
+      new_certificate(name, key.get(), ca.get(), ca_key.get(), "identity certificate of " + name);
+  write_certificate(cert.get(), s.identity_cert, "identity certificate of " + name);
+  const std::string xml = permissions_xml(name);
+  write_file((d / (name + "_permissions.xml")).string(), xml);
+  write_signed(xml, ca.get(), ca_key.get(), s.permissions, "permissions signature of " + name);
   return s;
 }
 

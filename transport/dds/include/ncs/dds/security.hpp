@@ -1,6 +1,6 @@
 // A throw-away PKI for DDS Security, so a user need not learn one to secure a run: a CA,
 // per-participant identity certificates, and governance and permissions documents signed
-// (S/MIME) by the CA, all generated with the openssl command-line tool.
+// (S/MIME) by the CA, all made with OpenSSL's X509 and PKCS#7 API.
 #pragma once
 
 #include <string>
@@ -22,8 +22,8 @@ class ThrowAwayPki {
   ThrowAwayPki(std::string directory, std::string ca_name = "ncs throw-away CA");
 
   /// A key and certificate "CN=<name>" signed by this CA, and permissions for it (publish
-  /// and subscribe every topic on domains 0..230, the most DDS Security admits) signed by this CA. Files NAME_*.pem/p7s,
-  /// the layout security_from_environment() reads. Idempotent per name.
+  /// and subscribe every topic on domains 0..230, the most DDS Security admits) signed by this CA.
+  /// Files NAME_*.pem/p7s, the layout security_from_environment() reads. Idempotent per name.
   SecurityFiles identity(const std::string& name) const;
 
   [[nodiscard]] const std::string& directory() const { return dir_; }
