@@ -15,4 +15,4 @@ target_include_directories(ncs_can PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_can
   PUBLIC ncs::transport ncs::core
-  PRIVATE ncs::warnings fmt::fmt OpenSSL::Crypto)
+  PRIVATE ncs::warnings fmt::fmt OpenSSL::Crypto Boost::headers)
