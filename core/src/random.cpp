@@ -2,16 +2,15 @@
 
 #include <stdexcept>
 
+#include "ncs/core/splitmix.hpp"
+
 namespace ncs {
 
 std::uint64_t derive_seed(std::uint64_t seed, std::string_view name) {
   // FNV-1a of the name, mixed with the seed by SplitMix64's finaliser.
   std::uint64_t h = 1469598103934665603ull;
   for (unsigned char c : name) h = (h ^ c) * 1099511628211ull;
-  std::uint64_t z = seed + 0x9e3779b97f4a7c15ull * (h | 1);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  return z ^ (z >> 31);
+  return mix64(seed + kGoldenGamma * (h | 1));
 }
 
 RandomStream::RandomStream(std::uint64_t seed, std::string_view name)

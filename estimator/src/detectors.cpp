@@ -20,6 +20,8 @@
 #include <tuple>
 #include <utility>
 
+#include "ncs/core/splitmix.hpp"
+
 namespace ncs {
 
 double chi_square_threshold(int dof, double alpha) {
@@ -244,10 +246,7 @@ constexpr std::uint64_t kMewmaSeed = 0x6d65776d61;  // fixed: every process gets
 constexpr double kMewmaLengthInArls = 8.0;          // censoring at 8 ARL biases it by ~e⁻⁸
 
 std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t path) {
-  std::uint64_t x = seed ^ (path * 0x9e3779b97f4a7c15ull);
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
+  return mix64(seed ^ (path * kGoldenGamma));
 }
 
 // The running maxima of one in-control T² path: (k, T²_k) each time T² sets a new record.

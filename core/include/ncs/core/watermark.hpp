@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <numbers>
 
+#include "ncs/core/splitmix.hpp"
 #include "ncs/core/types.hpp"
 
 namespace ncs {
@@ -51,12 +52,6 @@ class WatermarkGenerator {
   }
 
  private:
-  static std::uint64_t splitmix64(std::uint64_t x) {
-    x += 0x9e3779b97f4a7c15ull;
-    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-    return x ^ (x >> 31);
-  }
   std::uint64_t bits(std::uint64_t k, std::uint64_t word) const {
     return splitmix64(splitmix64(splitmix64(seed_) ^ k) ^ (word * 0xd1b54a32d192ed03ull));
   }
