@@ -13,8 +13,8 @@ target_link_libraries(ncs_launch
   PUBLIC ncs::core ncs::plant ncs::estimator ncs::controller ncs::attacker nlohmann_json::nlohmann_json
   PRIVATE ncs::links ncs::vcan ncs::warnings fmt::fmt Boost::headers)
 
-add_executable(ncs src/main.cpp)
-target_link_libraries(ncs PRIVATE ncs::launch ncs::warnings CLI11::CLI11)
+add_executable(ncs src/main.cpp src/dbc_command.cpp)
+target_link_libraries(ncs PRIVATE ncs::launch ncs::can ncs::warnings CLI11::CLI11 fmt::fmt)
 
 # `ncs vcan up|down`: a library of its own so the vcan tests create interfaces the same way.
 add_library(ncs_vcan src/vcan.cpp)

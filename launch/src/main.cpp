@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "dbc_command.hpp"
 #include "ncs/launch/commands.hpp"
 #include "ncs/launch/experiments.hpp"
 #include "ncs/launch/vcan.hpp"
@@ -52,12 +53,16 @@ int main(int argc, char** argv) {
   x->add_option("--markdown", experiments.markdown, "Write the tables here (default: stdout)");
   x->add_flag("--quiet,-q", experiments.quiet, "No progress lines");
 
+  ncs::DbcCommand dbc;
+  ncs::add_dbc_command(app, dbc);
+
   CLI11_PARSE(app, argc, argv);
   if (*seed_opt) sim.seed = seed;
   try {
     if (*d) return ncs::run_design(design, std::cout, std::cerr);
     if (*r) return ncs::run_run(run, std::cout, std::cerr);
     if (*x) return ncs::run_experiments(experiments, std::cout, std::cerr);
+    if (dbc.parsed()) return ncs::run_dbc(dbc, std::cout, std::cerr);
     if (*v) {
       vcan.up = vcan_action == "up";
       return ncs::run_vcan(vcan, std::cout, std::cerr);

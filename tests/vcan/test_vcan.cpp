@@ -485,11 +485,12 @@ TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
                     out),
               0)
         << out;
-    // Sample 7: frame 0x110 carries FLAGS and y0, 0x111 carries y1 and u_applied.
+    // Sample 7: frame 0x110 carries FLAGS and y0 (the cart-pole's x), 0x111 carries y1
+    // (theta) and the applied input F, named as the model names them.
     EXPECT_NE(out.find("110 SEQ=7 AUTH="), std::string::npos) << out;
-    EXPECT_NE(out.find("FLAGS=2 E0=0.007"), std::string::npos) << out;
+    EXPECT_NE(out.find("FLAGS=2 x=0.007"), std::string::npos) << out;
     EXPECT_NE(out.find("111 SEQ=7 AUTH="), std::string::npos) << out;
-    EXPECT_NE(out.find("E1=-0.25 E2=3.5"), std::string::npos) << out;
+    EXPECT_NE(out.find("theta=-0.25 F_applied=3.5"), std::string::npos) << out;
     std::printf("cantools decoded %zu lines\n",
                 static_cast<std::size_t>(std::count(out.begin(), out.end(), '\n')));
   }

@@ -9,6 +9,7 @@ add_library(ncs_can
   src/codec.cpp
   src/can_socket.cpp
   src/can_sample_channel.cpp
+  src/dbc.cpp
 )
 add_library(ncs::can ALIAS ncs_can)
 target_include_directories(ncs_can PUBLIC
