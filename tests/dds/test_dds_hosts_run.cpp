@@ -132,7 +132,7 @@ class HostsRunTest : public ::testing::Test {
 }  // namespace
 
 TEST_F(HostsRunTest, ThreeHostsOverLcmWithTtl1RunTheAttackedLoop) {
-  const RunOutcome r = run("tests/dds/scenarios/cart_pole_bias_hosts.toml", "lcm");
+  const RunOutcome r = run("scenarios/cart_pole_bias_hosts.toml", "lcm");
   expect_attacked_loop_accounted_for(r);
   // LCM queues: over TTL 1 nothing is lost between the hosts.
   EXPECT_EQ(counter(r.summary, "attacker", "sensor.forwarded"), 1501);
@@ -140,14 +140,13 @@ TEST_F(HostsRunTest, ThreeHostsOverLcmWithTtl1RunTheAttackedLoop) {
 }
 
 TEST_F(HostsRunTest, ThreeHostsOverDdsRunTheAttackedLoop) {
-  expect_attacked_loop_accounted_for(
-      run("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml", "dds"));
+  expect_attacked_loop_accounted_for(run("scenarios/cart_pole_bias_hosts_dds.toml", "dds"));
 }
 
 TEST_F(HostsRunTest, LcmWithTtl0StaysOnEachHostSoTheRunNeverStarts) {
   // The traffic really crosses interfaces: with TTL 0 no heartbeat leaves a host, the
   // launcher on the bridge hears no READY and nothing runs.
-  const RunOutcome r = run("tests/dds/scenarios/cart_pole_bias_hosts.toml", "ttl0",
+  const RunOutcome r = run("scenarios/cart_pole_bias_hosts.toml", "ttl0",
                            {"--lcm-url", "udpm://239.255.76.67:7667?ttl=0"});
   EXPECT_EQ(r.exit_code, kExitRuntimeError);
   EXPECT_FALSE(r.summary.contains("processes"));
@@ -159,14 +158,14 @@ TEST_F(HostsRunTest, LcmWithTtl0StaysOnEachHostSoTheRunNeverStarts) {
 
 TEST_F(HostsRunTest, WithoutTheHostsItRefusesAndSaysHowToStartEachProcessByHand) {
   // Host namespaces turned off: the hosts are not built, as without root and user namespaces.
-  const RunOutcome r = run("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml", "manual", {},
-                           {"NCS_HOST_NAMESPACES=off"});
+  const RunOutcome r =
+      run("scenarios/cart_pole_bias_hosts_dds.toml", "manual", {}, {"NCS_HOST_NAMESPACES=off"});
   EXPECT_EQ(r.exit_code, kExitRuntimeError);
   EXPECT_FALSE(r.summary.contains("processes"));
   const std::string& e = r.stderr_text;
   EXPECT_TRUE(has(e, "cannot build the scenario's [hosts] as network namespaces")) << e;
   EXPECT_TRUE(has(e, "host namespaces turned off (NCS_HOST_NAMESPACES=off)")) << e;
-  const std::string scenario = source("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml");
+  const std::string scenario = source("scenarios/cart_pole_bias_hosts_dds.toml");
   const std::string url = "'udpm://239.255.76.67:7667?ttl=1'";
   const auto field = e.find("  on host field:\n");
   const auto control = e.find("  on host control:\n");
@@ -190,7 +189,7 @@ TEST_F(HostsRunTest, WithoutTheHostsItRefusesAndSaysHowToStartEachProcessByHand)
 }
 
 TEST_F(HostsRunTest, SecuredDdsLoopRunsWithAnIdentityPerProcess) {
-  const RunOutcome r = run("tests/dds/scenarios/cart_pole_dds_secure.toml", "secure");
+  const RunOutcome r = run("scenarios/cart_pole_dds_secure.toml", "secure");
   const json& j = r.summary;
   ASSERT_TRUE(j.contains("processes")) << "ncs run exited " << r.exit_code << " without a summary\n"
                                        << r.stderr_text;

@@ -61,7 +61,7 @@ TEST(ManualHosts, ProcessesStartedByHandOnTheirHostsRunUnderALauncherThatStartsN
     GTEST_SKIP() << "unshare(CLONE_NEWNET) is not permitted here (needs CAP_SYS_ADMIN)";
   transport::enter_private_network_namespace();
 
-  const std::string path = source("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml");
+  const std::string path = source("scenarios/cart_pole_bias_hosts_dds.toml");
   const Scenario s = load_scenario_file(path);
   const SystemDesign d = design_system(s);
   const std::string url = run_lcm_url(s, "");

@@ -62,7 +62,7 @@ class DdsRunTest : public ::testing::Test {
 }  // namespace
 
 TEST_F(DdsRunTest, CartPoleOverDdsStaysUprightAndEverySampleIsAccountedFor) {
-  const RunOutcome r = run("tests/dds/scenarios/cart_pole_dds.toml", "upright");
+  const RunOutcome r = run("scenarios/cart_pole_dds.toml", "upright");
   const json& j = r.summary;
   ASSERT_TRUE(j.contains("processes")) << "ncs run exited " << r.exit_code << " without a summary";
   EXPECT_TRUE(j["stable"].get<bool>());
@@ -129,7 +129,7 @@ TEST_F(DdsRunTest, LcmAndDdsGiveTheSameCostAndEstimationError) {
 TEST_F(DdsRunTest, AManInTheMiddleOverDdsRelaysTheLoopAndIsDetected) {
   // ncs-attacker takes the plant's samples from ncs_sensor_upstream and publishes the biased
   // ones on ncs_sensor: the attack position maps onto DDS topics as it does onto LCM channels.
-  const RunOutcome r = run("tests/dds/scenarios/cart_pole_bias_dds.toml", "bias");
+  const RunOutcome r = run("scenarios/cart_pole_bias_dds.toml", "bias");
   const json& j = r.summary;
   ASSERT_TRUE(j.contains("processes")) << "ncs run exited " << r.exit_code << " without a summary";
   EXPECT_EQ(r.exit_code, 0) << j["expect"].dump();  // stable, detected by chi2 and CUSUM in 0.5 s

@@ -546,8 +546,7 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
     w << "exec " << bin << "/ncs-" << process << " \"$@\"\n";
   }
   ASSERT_EQ(shell("chmod +x " + dir + "/bin/*", out), 0);
-  const std::string scenario =
-      std::string(NCS_SOURCE_DIR) + "/tests/vcan/scenarios/cart_pole_can.toml";
+  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_can.toml";
   const int rc =
       shell(bin + "/ncs run " + scenario + " --bin-dir " + dir + "/bin --out " + dir + "/run", out);
   const auto summary_text = read_file(dir + "/run/summary.json");
@@ -625,14 +624,42 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
   shell("rm -rf " + dir, out);
 }
 
+// The shipped CAN FD scenario as a user runs it: every link one FD frame per sample under
+// SecOC, nothing refused, the loop stable and its [expect] block met.
+TEST_F(Vcan, ShippedCanFdScenarioRunsWithSecoc) {
+  const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
+  const std::string dir = "/tmp/ncs_can_fd_" + std::to_string(::getpid());
+  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_can_fd.toml";
+  std::string out;
+  const int rc = shell(bin + "/ncs run " + scenario + " -q --out " + dir, out);
+  const auto text = read_file(dir + "/summary.json");
+  ASSERT_FALSE(text.empty()) << out;
+  const auto summary = nlohmann::json::parse(text);
+  EXPECT_EQ(rc, 0) << out << summary.at("expect").dump();
+  EXPECT_TRUE(summary.at("stable").get<bool>());
+  const auto& counters = [&](const char* p) -> const nlohmann::json& {
+    return summary.at("processes").at(p).at("counters");
+  };
+  EXPECT_GE(counters("estimator").at("accepted").get<int>(), 995);
+  EXPECT_GE(counters("controller").at("estimates").get<int>(), 995);
+  EXPECT_GE(counters("plant").at("commands_applied").get<int>(), 995);
+  for (const char* p : {"plant", "estimator", "controller"}) {
+    for (const auto& [name, value] : counters(p).items()) {
+      if (name.ends_with("auth_failures") || name.ends_with("not_fresh")) {
+        EXPECT_EQ(value.get<int>(), 0) << p << " " << name;
+      }
+    }
+  }
+  shell("rm -rf " + dir, out);
+}
+
 // The attacker between CAN links: ncs-attacker hears the plant's sensor frames on the
 // upstream ids and alone forwards them, biased, on the link's own ids. The launcher
 // scores it from its mirror of the link like any other run.
 TEST_F(Vcan, AttackerInTheMiddleOfCanLinksIsDetected) {
   const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
   const std::string dir = "/tmp/ncs_can_attack_" + std::to_string(::getpid());
-  const std::string scenario =
-      std::string(NCS_SOURCE_DIR) + "/tests/vcan/scenarios/cart_pole_can_bias.toml";
+  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_can_bias.toml";
   std::string out;
   const int rc = shell(bin + "/ncs run " + scenario + " -q --out " + dir, out);
   const auto text = read_file(dir + "/summary.json");
