@@ -68,7 +68,7 @@ add_executable(read_log lcm/read_log.c)
 target_link_libraries(read_log PRIVATE ncs::msgs_c)
 add_executable(test_run lcm/test_run.cpp)
 target_include_directories(test_run PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_run PRIVATE ncs::warnings ncs::msgs GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(test_run PRIVATE ncs::warnings ncs::msgs ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_run PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker read_log)
 gtest_discover_tests(test_run PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE

@@ -11,7 +11,7 @@ gtest_discover_tests(test_dds_channel PROPERTIES LABELS dds DISCOVERY_TIMEOUT 60
 # `ncs run` over DDS, end to end (real time, about 30 s in all).
 add_executable(test_dds_run test_dds_run.cpp)
 target_include_directories(test_dds_run PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_dds_run PRIVATE ncs::warnings GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(test_dds_run PRIVATE ncs::warnings ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_dds_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)

@@ -23,7 +23,7 @@ set_tests_properties(experiment.results_table_is_current PROPERTIES LABELS exper
 
 add_executable(test_experiments test_experiments.cpp)
 target_include_directories(test_experiments PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_experiments PRIVATE ncs::warnings ncs::launch GTest::gtest_main
+target_link_libraries(test_experiments PRIVATE ncs::warnings ncs::launch ncs::transport GTest::gtest_main
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(test_experiments PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")

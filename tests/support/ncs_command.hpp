@@ -1,13 +1,11 @@
 // Runs the built `ncs` command from a test, the way a user would, and waits for it.
 #pragma once
 
-#include <spawn.h>
-#include <sys/wait.h>
-
 #include <string>
+#include <system_error>
 #include <vector>
 
-extern char** environ;
+#include "ncs/transport/child_process.hpp"
 
 namespace ncs::test {
 
@@ -20,15 +18,15 @@ inline const std::string& ncs_executable() {
 /// not be started.
 inline int run_ncs(std::vector<std::string> args) {
   args.insert(args.begin(), ncs_executable());
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, ncs_executable().c_str(), nullptr, nullptr, argv.data(), environ) != 0)
+  transport::ChildOptions options;
+  options.argv = std::move(args);
+  try {
+    transport::ChildProcess child(std::move(options));
+    const transport::ExitStatus status = child.wait();
+    return status.exited() ? status.exit_code() : 128 + status.signal();
+  } catch (const std::system_error&) {
     return -1;
-  int status = 0;
-  if (::waitpid(pid, &status, 0) != pid) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
 }
 
 }  // namespace ncs::test
