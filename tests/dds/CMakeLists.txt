@@ -33,7 +33,7 @@ gtest_discover_tests(test_dds_security PROPERTIES LABELS dds TIMEOUT 60 DISCOVER
 # `ncs run` with [hosts] (three host namespaces, LCM TTL 1 and DDS) and [dds] security
 # (real time, about 70 s in all).
 add_executable(test_dds_hosts_run test_dds_hosts_run.cpp)
-target_link_libraries(test_dds_hosts_run PRIVATE ncs::warnings GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(test_dds_hosts_run PRIVATE ncs::warnings ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_dds_hosts_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_hosts_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)

@@ -2,20 +2,17 @@
 // joined by a bridge (plant in the field, estimator and controller in the control room, the
 // attacker on a gateway in the middle of the sensor link), over LCM with TTL 1 and over DDS;
 // and the cart-pole over secured DDS. Real time: 15 s per host run, 10 s for the secured one.
-#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
-extern char** environ;
+#include "ncs/transport/child_process.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -34,39 +31,27 @@ struct RunOutcome {
 };
 
 // `ncs run SCENARIO --out DIR -q EXTRA...` with `env` (empty: the test's own environment);
-// its stderr goes to DIR.stderr and is returned.
+// its stderr is returned.
 RunOutcome run(const std::string& scenario, const std::string& name,
                const std::vector<std::string>& extra = {}, std::vector<std::string> env = {}) {
   const auto dir =
       fs::temp_directory_path() / ("ncs-hosts-" + name + "-" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  const std::string err_file = dir.string() + ".stderr";
-  std::vector<std::string> args = {kNcs, "run", source(scenario), "--out", dir.string(), "-q"};
-  args.insert(args.end(), extra.begin(), extra.end());
-  std::vector<char*> argv, envp;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  for (auto& e : env) envp.push_back(e.data());
-  envp.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_file.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  ncs::transport::ChildOptions options;
+  options.argv = {kNcs, "run", source(scenario), "--out", dir.string(), "-q"};
+  options.argv.insert(options.argv.end(), extra.begin(), extra.end());
+  if (!env.empty()) options.environment = std::move(env);
   RunOutcome r;
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, kNcs.c_str(), &actions, nullptr, argv.data(),
-                             env.empty() ? environ : envp.data());
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) return r;
-  int status = 0;
-  if (::waitpid(pid, &status, 0) != pid) return r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  ncs::transport::ChildResult child;
+  try {
+    child = ncs::transport::run_child(std::move(options));
+  } catch (const std::system_error&) {
+    return r;
+  }
+  r.exit_code = child.status.exited() ? child.status.exit_code() : 128 + child.status.signal();
+  r.stderr_text = std::move(child.err);
   std::ifstream in(dir / "summary.json");
   if (in) r.summary = json::parse(in);
-  std::ifstream e(err_file);
-  std::ostringstream text;
-  text << e.rdbuf();
-  r.stderr_text = text.str();
   return r;
 }
 
