@@ -44,6 +44,8 @@ ncs_unit_test(test_event_loop unit/test_event_loop.cpp)
 target_link_libraries(test_event_loop PRIVATE ncs::transport)
 ncs_unit_test(test_child_process unit/test_child_process.cpp)
 target_link_libraries(test_child_process PRIVATE ncs::transport)
+ncs_unit_test(test_netlink unit/test_netlink.cpp)
+target_link_libraries(test_netlink PRIVATE ncs::transport)
 ncs_unit_test(test_detectors unit/test_detectors.cpp)
 target_link_libraries(test_detectors PRIVATE ncs::estimator ncs::controller ncs::launch Boost::headers)
 
