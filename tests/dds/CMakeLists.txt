@@ -11,7 +11,7 @@ gtest_discover_tests(test_dds_channel PROPERTIES LABELS dds DISCOVERY_TIMEOUT 60
 # `ncs run` over DDS, end to end (real time, about 30 s in all).
 add_executable(test_dds_run test_dds_run.cpp)
 target_include_directories(test_dds_run PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_dds_run PRIVATE ncs::warnings GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(test_dds_run PRIVATE ncs::warnings ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_dds_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
@@ -24,7 +24,7 @@ target_link_libraries(test_dds_hosts PRIVATE ncs::warnings ncs::dds GTest::gtest
 gtest_discover_tests(test_dds_hosts PROPERTIES LABELS dds TIMEOUT 60 DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
-# DDS Security with a throw-away PKI (openssl), an intruder in another process.
+# DDS Security with a throw-away PKI (OpenSSL's API), an intruder in another process.
 add_executable(test_dds_security test_dds_security.cpp)
 target_link_libraries(test_dds_security PRIVATE ncs::warnings ncs::dds GTest::gtest_main)
 gtest_discover_tests(test_dds_security PROPERTIES LABELS dds TIMEOUT 60 DISCOVERY_TIMEOUT 60
@@ -33,7 +33,7 @@ gtest_discover_tests(test_dds_security PROPERTIES LABELS dds TIMEOUT 60 DISCOVER
 # `ncs run` with [hosts] (three host namespaces, LCM TTL 1 and DDS) and [dds] security
 # (real time, about 70 s in all).
 add_executable(test_dds_hosts_run test_dds_hosts_run.cpp)
-target_link_libraries(test_dds_hosts_run PRIVATE ncs::warnings GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(test_dds_hosts_run PRIVATE ncs::warnings ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_dds_hosts_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_hosts_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)

@@ -59,10 +59,9 @@ TEST(ManualHosts, ProcessesStartedByHandOnTheirHostsRunUnderALauncherThatStartsN
   if (::geteuid() != 0) GTEST_SKIP() << "needs root: host namespaces, veth pairs and a bridge";
   if (!transport::can_create_network_namespace())
     GTEST_SKIP() << "unshare(CLONE_NEWNET) is not permitted here (needs CAP_SYS_ADMIN)";
-  if (std::system("ip -V >/dev/null 2>&1") != 0) GTEST_SKIP() << "iproute2's ip is missing";
   transport::enter_private_network_namespace();
 
-  const std::string path = source("tests/dds/scenarios/cart_pole_bias_hosts_dds.toml");
+  const std::string path = source("scenarios/cart_pole_bias_hosts_dds.toml");
   const Scenario s = load_scenario_file(path);
   const SystemDesign d = design_system(s);
   const std::string url = run_lcm_url(s, "");

@@ -485,11 +485,12 @@ TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
                     out),
               0)
         << out;
-    // Sample 7: frame 0x110 carries FLAGS and y0, 0x111 carries y1 and u_applied.
+    // Sample 7: frame 0x110 carries FLAGS and y0 (the cart-pole's x), 0x111 carries y1
+    // (theta) and the applied input F, named as the model names them.
     EXPECT_NE(out.find("110 SEQ=7 AUTH="), std::string::npos) << out;
-    EXPECT_NE(out.find("FLAGS=2 E0=0.007"), std::string::npos) << out;
+    EXPECT_NE(out.find("FLAGS=2 x=0.007"), std::string::npos) << out;
     EXPECT_NE(out.find("111 SEQ=7 AUTH="), std::string::npos) << out;
-    EXPECT_NE(out.find("E1=-0.25 E2=3.5"), std::string::npos) << out;
+    EXPECT_NE(out.find("theta=-0.25 F_applied=3.5"), std::string::npos) << out;
     std::printf("cantools decoded %zu lines\n",
                 static_cast<std::size_t>(std::count(out.begin(), out.end(), '\n')));
   }
@@ -545,8 +546,7 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
     w << "exec " << bin << "/ncs-" << process << " \"$@\"\n";
   }
   ASSERT_EQ(shell("chmod +x " + dir + "/bin/*", out), 0);
-  const std::string scenario =
-      std::string(NCS_SOURCE_DIR) + "/tests/vcan/scenarios/cart_pole_can.toml";
+  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_can.toml";
   const int rc =
       shell(bin + "/ncs run " + scenario + " --bin-dir " + dir + "/bin --out " + dir + "/run", out);
   const auto summary_text = read_file(dir + "/run/summary.json");
@@ -624,14 +624,42 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
   shell("rm -rf " + dir, out);
 }
 
+// The shipped CAN FD scenario as a user runs it: every link one FD frame per sample under
+// SecOC, nothing refused, the loop stable and its [expect] block met.
+TEST_F(Vcan, ShippedCanFdScenarioRunsWithSecoc) {
+  const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
+  const std::string dir = "/tmp/ncs_can_fd_" + std::to_string(::getpid());
+  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_can_fd.toml";
+  std::string out;
+  const int rc = shell(bin + "/ncs run " + scenario + " -q --out " + dir, out);
+  const auto text = read_file(dir + "/summary.json");
+  ASSERT_FALSE(text.empty()) << out;
+  const auto summary = nlohmann::json::parse(text);
+  EXPECT_EQ(rc, 0) << out << summary.at("expect").dump();
+  EXPECT_TRUE(summary.at("stable").get<bool>());
+  const auto& counters = [&](const char* p) -> const nlohmann::json& {
+    return summary.at("processes").at(p).at("counters");
+  };
+  EXPECT_GE(counters("estimator").at("accepted").get<int>(), 995);
+  EXPECT_GE(counters("controller").at("estimates").get<int>(), 995);
+  EXPECT_GE(counters("plant").at("commands_applied").get<int>(), 995);
+  for (const char* p : {"plant", "estimator", "controller"}) {
+    for (const auto& [name, value] : counters(p).items()) {
+      if (name.ends_with("auth_failures") || name.ends_with("not_fresh")) {
+        EXPECT_EQ(value.get<int>(), 0) << p << " " << name;
+      }
+    }
+  }
+  shell("rm -rf " + dir, out);
+}
+
 // The attacker between CAN links: ncs-attacker hears the plant's sensor frames on the
 // upstream ids and alone forwards them, biased, on the link's own ids. The launcher
 // scores it from its mirror of the link like any other run.
 TEST_F(Vcan, AttackerInTheMiddleOfCanLinksIsDetected) {
   const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
   const std::string dir = "/tmp/ncs_can_attack_" + std::to_string(::getpid());
-  const std::string scenario =
-      std::string(NCS_SOURCE_DIR) + "/tests/vcan/scenarios/cart_pole_can_bias.toml";
+  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_can_bias.toml";
   std::string out;
   const int rc = shell(bin + "/ncs run " + scenario + " -q --out " + dir, out);
   const auto text = read_file(dir + "/summary.json");

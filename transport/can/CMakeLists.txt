@@ -9,10 +9,11 @@ add_library(ncs_can
   src/codec.cpp
   src/can_socket.cpp
   src/can_sample_channel.cpp
+  src/dbc.cpp
 )
 add_library(ncs::can ALIAS ncs_can)
 target_include_directories(ncs_can PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_can
   PUBLIC ncs::transport ncs::core
-  PRIVATE ncs::warnings fmt::fmt OpenSSL::Crypto)
+  PRIVATE ncs::warnings fmt::fmt OpenSSL::Crypto Boost::headers)
