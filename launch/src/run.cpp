@@ -6,8 +6,6 @@
 #include <fmt/ostream.h>
 #include <poll.h>
 #include <signal.h>
-#include <sys/prctl.h>
-#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -22,6 +20,7 @@
 #include <stdexcept>
 
 #include "ncs/dds/hosts.hpp"
+#include "ncs/transport/child_process.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/file_descriptor.hpp"
 #include "ncs/transport/lcm_bus.hpp"
@@ -123,23 +122,19 @@ const char* state_name(std::int8_t state) {
 struct Child {
   std::string name;
   std::string exe;
-  pid_t pid = -1;
-  FileDescriptor pidfd, out, err;
+  std::optional<transport::ChildProcess> process;  // once started; kills and reaps on exit
+  FileDescriptor out, err;                         // its output, read into the launcher's
   std::string out_buf, err_buf;
   bool spawned = false;   // exec succeeded
   bool external = false;  // started by someone else (spawn_processes off): heard, not owned
-  bool exited = false;    // collected by waitpid, or never started
-  int status = 0;
+  bool exited = false;    // reaped, or never started
+  std::optional<transport::ExitStatus> status;
   std::int8_t state = -1;  // last heartbeat state, -1: none yet
   bool ready = false, running = false, done = false;
   std::map<std::string, std::int64_t> counters;
 };
 
-std::string describe_status(int status) {
-  if (WIFSIGNALED(status)) return fmt::format("signal {}", WTERMSIG(status));
-  if (WIFEXITED(status)) return fmt::format("exit code {}", WEXITSTATUS(status));
-  return "unknown status";
-}
+bool alive(const Child& c) { return c.process && c.process->running(); }
 
 class Launcher {
  public:
@@ -284,91 +279,29 @@ void Launcher::progress(bool final_line) {
 }
 
 void Launcher::spawn(Child& c) {
-  const auto args = process_argv(c.exe, options_.scenario_path, url_);
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  const auto env = child_environment(c.name, hosts_.get(), pki_dir_);
-  std::vector<char*> envp;
-  for (const auto& e : env) envp.push_back(const_cast<char*>(e.c_str()));
-  envp.push_back(nullptr);
-
-  std::array<int, 2> out{}, err{}, exec_status{};
-  transport::check_syscall(::pipe2(out.data(), O_CLOEXEC), "pipe2(child stdout)");
-  FileDescriptor out_r(out[0]), out_w(out[1]);
-  transport::check_syscall(::pipe2(err.data(), O_CLOEXEC), "pipe2(child stderr)");
-  FileDescriptor err_r(err[0]), err_w(err[1]);
-  transport::check_syscall(::pipe2(exec_status.data(), O_CLOEXEC), "pipe2(exec status)");
-  FileDescriptor status_r(exec_status[0]), status_w(exec_status[1]);
-
-  const pid_t parent = ::getpid();
-  const pid_t pid = ::fork();
-  if (pid < 0) transport::throw_errno(errno, "fork(ncs-" + c.name + ")");
-  if (pid == 0) {
-    // Child: async-signal-safe calls only, then exec.
-    ::dup2(out_w.get(), STDOUT_FILENO);
-    ::dup2(err_w.get(), STDERR_FILENO);
-    sigset_t none;
-    ::sigemptyset(&none);
-    ::sigprocmask(SIG_SETMASK, &none, nullptr);  // the EventLoop blocked SIGINT/SIGTERM
-    struct sigaction dfl {};
-    dfl.sa_handler = SIG_DFL;
-    for (int sig : {SIGINT, SIGTERM, SIGPIPE}) ::sigaction(sig, &dfl, nullptr);
-    ::setpgid(0, 0);  // a terminal's Ctrl-C reaches the launcher only, which stops them
-    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (::getppid() != parent) ::_exit(127);
-    // Into the process's host (no allocation: we are between fork and exec).
-    std::array<int, 2> failure{0, 0};  // {step: 1 setns, 2 exec; errno}
-    if (hosts_) failure[1] = hosts_->enter_host_of(c.name.c_str());
-    if (failure[1] != 0) {
-      failure[0] = 1;
-    } else {
-      ::execve(argv[0], argv.data(), envp.data());
-      failure = {2, errno};
-    }
-    [[maybe_unused]] const ssize_t n = ::write(status_w.get(), failure.data(), sizeof failure);
-    ::_exit(127);
-  }
-  c.pid = pid;
-  out_w.reset();
-  err_w.reset();
-  status_w.reset();
-  std::array<int, 2> failure{0, 0};
-  ssize_t n;
-  do {
-    n = ::read(status_r.get(), failure.data(), sizeof failure);  // EOF: exec succeeded
-  } while (n < 0 && errno == EINTR);
-  const int exec_errno = failure[1];
-  if (n > 0) {
-    int status = 0;
-    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-    }
-    c.pid = -1;
+  transport::ChildOptions o;
+  o.argv = process_argv(c.exe, options_.scenario_path, url_);
+  o.environment = child_environment(c.name, hosts_.get(), pki_dir_);
+  o.stdout_to = o.stderr_to = transport::ChildOutput::kPipe;
+  if (hosts_) o.network_namespace = hosts_->host(scenario_.hosts.at(c.name)).netns.get();
+  o.own_process_group = true;  // a terminal's Ctrl-C reaches the launcher only, which stops them
+  o.parent_death_signal = SIGTERM;
+  o.name = "ncs-" + c.name;
+  try {
+    c.process.emplace(std::move(o));
+  } catch (const transport::SpawnError& e) {
     c.exited = true;
-    c.status = status;
-    throw std::runtime_error(
-        failure[0] == 1 ? fmt::format("cannot move ncs-{} into host {}: setns: {}", c.name,
-                                      scenario_.hosts.at(c.name), std::strerror(exec_errno))
-                        : fmt::format("cannot start ncs-{} ({}): {}", c.name, c.exe,
-                                      std::strerror(exec_errno)));
+    throw std::runtime_error(e.step() == transport::SpawnError::Step::kSetns
+                                 ? fmt::format("cannot move ncs-{} into host {}: setns: {}", c.name,
+                                               scenario_.hosts.at(c.name),
+                                               std::strerror(e.code().value()))
+                                 : fmt::format("cannot start ncs-{} ({}): {}", c.name, c.exe,
+                                               std::strerror(e.code().value())));
   }
-
-  const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, pid, 0));
-  if (pidfd < 0) {
-    const int e = errno;
-    ::kill(pid, SIGKILL);
-    int status = 0;
-    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-    }
-    c.pid = -1;
-    c.exited = true;
-    transport::throw_errno(e, "pidfd_open(ncs-" + c.name + ")");
-  }
-  c.pidfd.reset(pidfd);
   c.spawned = true;
-  c.out = std::move(out_r);
-  c.err = std::move(err_r);
-  loop_.add_reader(c.pidfd.get(), [this, &c] { on_child_exit(c); });
+  c.out = std::move(c.process->stdout_pipe());
+  c.err = std::move(c.process->stderr_pipe());
+  loop_.add_reader(c.process->pidfd(), [this, &c] { on_child_exit(c); });
   watch_output(c, c.out, c.out_buf);
   watch_output(c, c.err, c.err_buf);
 }
@@ -401,21 +334,19 @@ void Launcher::watch_output(Child& c, FileDescriptor& fd, std::string& buf) {
 }
 
 void Launcher::on_child_exit(Child& c) {
-  int status = 0;
-  const pid_t r = ::waitpid(c.pid, &status, WNOHANG);
-  if (r == 0) return;  // not yet (spurious wake-up)
-  loop_.remove_reader(c.pidfd.get());
-  c.pidfd.reset();
+  const int pidfd = c.process->pidfd();
+  const auto status = c.process->try_wait();
+  if (!status) return;  // not yet (spurious wake-up)
+  loop_.remove_reader(pidfd);
   c.exited = true;
-  c.status = r == c.pid ? status : 0;
-  c.pid = -1;
+  c.status = status;
   if (phase_ < Phase::kStopping) {
     const std::int64_t now = monotonic_ns();
     fail(t0_ns_ ? fmt::format("{} exited unexpectedly at t = {:.3f} s ({})", c.name,
-                              run_time_s(now), describe_status(c.status))
+                              run_time_s(now), c.status->describe())
                 : fmt::format("{} exited unexpectedly during start-up, {:.3f} s after launch ({})",
                               c.name, static_cast<double>(now - wall_start_ns_) * 1e-9,
-                              describe_status(c.status)));
+                              c.status->describe()));
     // Before the start, or without the plant, the run cannot go on; otherwise it continues
     // until the plant finishes (on its safe input).
     if (phase_ != Phase::kRunning || c.name == transport::kPlant) begin_stop();
@@ -448,7 +379,7 @@ void Launcher::on_heartbeat(const heartbeat_t& hb) {
 void Launcher::on_signal(int signo) {
   if (++signals_ > 1) {
     for (auto& c : children_)
-      if (c.pid > 0) ::kill(c.pid, SIGKILL);
+      if (alive(c)) c.process->signal(SIGKILL);
     return;
   }
   fail(fmt::format("interrupted by signal {}, stopping the processes", signo));
@@ -487,10 +418,10 @@ void Launcher::all_ready() {
     phase_timers_.push_back(
         loop_.add_timer_at(*t0_ns_ + static_cast<std::int64_t>(at_s * 1e9), [this, name] {
           Child* c = find(name);
-          if (c == nullptr || c->exited || c->pid <= 0) return;
+          if (c == nullptr || c->exited || !alive(*c)) return;
           err_ << fmt::format("ncs run: fault injection: killing {} at t = {:.3f} s\n", name,
                               run_time_s(monotonic_ns()));
-          ::kill(c->pid, SIGKILL);
+          c->process->signal(SIGKILL);
         }));
   }
   if (options_.progress) {
@@ -533,10 +464,10 @@ void Launcher::begin_stop() {
   const std::int64_t term_at = monotonic_ns() + options_.stop_grace_ns;
   phase_timers_.push_back(loop_.add_timer_at(term_at, [this] {
     for (auto& c : children_) {
-      if (c.pid <= 0) continue;
+      if (!alive(c)) continue;
       fail(fmt::format("{} did not exit within {:g} s of STOP, sending SIGTERM", c.name,
                        static_cast<double>(options_.stop_grace_ns) * 1e-9));
-      ::kill(c.pid, SIGTERM);
+      c.process->signal(SIGTERM);
     }
   }));
   phase_timers_.push_back(loop_.add_timer_at(term_at + options_.term_grace_ns, [this] {
@@ -547,10 +478,10 @@ void Launcher::begin_stop() {
             static_cast<double>(options_.stop_grace_ns + options_.term_grace_ns) * 1e-9));
         c.exited = true;
       }
-      if (c.pid <= 0) continue;
+      if (!alive(c)) continue;
       fail(fmt::format("{} ignored SIGTERM for {:g} s, sending SIGKILL", c.name,
                        static_cast<double>(options_.term_grace_ns) * 1e-9));
-      ::kill(c.pid, SIGKILL);
+      c.process->signal(SIGKILL);
     }
   }));
   check_finished();
@@ -609,12 +540,11 @@ void Launcher::finish() {
   result_.processes = nlohmann::json::object();
   for (const auto& c : children_) {
     nlohmann::json j;
-    j["exit_code"] = c.spawned && c.exited && WIFEXITED(c.status)
-                         ? nlohmann::json(WEXITSTATUS(c.status))
+    j["exit_code"] = c.spawned && c.status && c.status->exited()
+                         ? nlohmann::json(c.status->exit_code())
                          : nlohmann::json();
-    j["signal"] = c.spawned && c.exited && WIFSIGNALED(c.status)
-                      ? nlohmann::json(WTERMSIG(c.status))
-                      : nlohmann::json();
+    j["signal"] = c.spawned && c.status && c.status->signaled() ? nlohmann::json(c.status->signal())
+                                                                : nlohmann::json();
     j["started"] = c.spawned || (c.external && c.ready);
     j["done"] = c.done;
     j["counters"] = c.counters;
@@ -673,14 +603,8 @@ RunResult Launcher::run() {
     if (phase_ != Phase::kFinished) loop_.run();
   } catch (...) {
     // The launcher itself failed (LCM error, a handler threw): never leave a child running.
-    for (auto& c : children_) {
-      if (c.pid <= 0) continue;
-      ::kill(c.pid, SIGKILL);
-      int status = 0;
-      while (::waitpid(c.pid, &status, 0) < 0 && errno == EINTR) {
-      }
-      c.pid = -1;
-    }
+    for (auto& c : children_)
+      if (alive(c)) c.process->kill_and_wait(SIGKILL);
     throw;
   }
   finish();
