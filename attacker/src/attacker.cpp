@@ -7,14 +7,14 @@
 namespace ncs {
 
 Attacker::Attacker(const Scenario& s, const SystemDesign& d)
-    : a_(s.attack.value()), Ts_(s.plant.Ts) {
+    : config_(s.attack.value()), Ts_(s.plant.Ts) {
   std::tie(first_, last_) = s.attack_window();
   dy_ = Vector::Zero(d.discrete.p());
   du_ = Vector::Zero(d.discrete.m());
-  position_.spoofs = a_.spoofs();
-  position_.sensor = a_.on_sensor_link();
-  position_.actuation = a_.on_actuation_link();
-  attack_ = attack_registry().at(a_.kind).make(AttackContext{s, d, a_, first_});
+  position_.spoofs = config_.spoofs();
+  position_.sensor = config_.on_sensor_link();
+  position_.actuation = config_.on_actuation_link();
+  attack_ = attack_registry().at(config_.kind).make(AttackContext{s, d, config_, first_});
 }
 
 Attacker::~Attacker() = default;
@@ -26,7 +26,7 @@ const Vector& Attacker::zero_input_direction() const { return attack_->zero_inpu
 
 bool Attacker::authenticates_on(const LinkConfig& link) const {
   const bool secoc = link.transport == "can" && link.can.protection == CanProtection::kSecoc;
-  return !secoc || a_.knows.keys;
+  return !secoc || config_.knows.keys;
 }
 
 AttackVerdict Attacker::on_sensor(const SampleHeader& h, Vector& y, Vector& u_applied) {

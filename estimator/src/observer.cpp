@@ -12,7 +12,7 @@ constexpr double kSteadyTolerance = 1e-12;
 
 LinearObserver::LinearObserver(const StateSpace& d, const Matrix& W, const Matrix& V, Gain gain,
                                const ObserverDesign& design, const Vector& x0, const Matrix& P0)
-    : d_(d), W_(W), V_(V), gain_(gain), M_ss_(design.M), P_prior_ss_(design.P_prior) {
+    : model_(d), W_(W), V_(V), gain_(gain), M_ss_(design.M), P_prior_ss_(design.P_prior) {
   const auto n = d.A.rows();
   if (x0.size() != n || P0.rows() != n || P0.cols() != n) {
     throw std::invalid_argument("observer: x0/P0 do not match the model size");
@@ -38,16 +38,16 @@ void LinearObserver::check_steady() {
 }
 
 void LinearObserver::predict(const Vector& u) {
-  x_prior_.noalias() = d_.A * x_post_;
-  x_prior_.noalias() += d_.B * u;
+  x_prior_.noalias() = model_.A * x_post_;
+  x_prior_.noalias() += model_.B * u;
   if (steady_) return;  // P_{k|k−1} stays at the fixed point
-  P_prior_ = d_.A * P_post_ * d_.A.transpose() + W_;
+  P_prior_ = model_.A * P_post_ * model_.A.transpose() + W_;
   P_prior_ = 0.5 * (P_prior_ + P_prior_.transpose());
   check_steady();
 }
 
 const Innovation& LinearObserver::correct(const Vector& y) {
-  innov_.r.noalias() = y - d_.C * x_prior_;
+  innov_.r.noalias() = y - model_.C * x_prior_;
   if (steady_) {
     innov_.S = S_ss_;
     Sinv_r_ = S_ss_ldlt_.solve(innov_.r);
@@ -56,13 +56,13 @@ const Innovation& LinearObserver::correct(const Vector& y) {
     P_post_ = P_post_ss_;
     return innov_;
   }
-  innov_.S = d_.C * P_prior_ * d_.C.transpose() + V_;
+  innov_.S = model_.C * P_prior_ * model_.C.transpose() + V_;
   const Eigen::LDLT<Matrix> ldlt(innov_.S);
   innov_.z = innov_.r.dot(ldlt.solve(innov_.r));
-  if (gain_ == Gain::kTimeVarying) M_ = ldlt.solve(d_.C * P_prior_).transpose();
+  if (gain_ == Gain::kTimeVarying) M_ = ldlt.solve(model_.C * P_prior_).transpose();
   x_post_.noalias() = x_prior_ + M_ * innov_.r;
   // Joseph form: right for any gain, and keeps P symmetric positive semi-definite.
-  IMC_ = Matrix::Identity(d_.A.rows(), d_.A.rows()) - M_ * d_.C;
+  IMC_ = Matrix::Identity(model_.A.rows(), model_.A.rows()) - M_ * model_.C;
   P_post_ = IMC_ * P_prior_ * IMC_.transpose() + M_ * V_ * M_.transpose();
   return innov_;
 }

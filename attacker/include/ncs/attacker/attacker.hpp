@@ -68,7 +68,7 @@ class Attacker {
   const Vector& zero_input_direction() const;
 
  private:
-  AttackConfig a_;
+  AttackConfig config_;  // the scenario's [attack] table
   AttackPosition position_;
   std::uint64_t first_ = 0, last_ = 0;
   double Ts_ = 0.0;

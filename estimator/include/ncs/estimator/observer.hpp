@@ -42,7 +42,7 @@ class LinearObserver {
  private:
   void check_steady();
 
-  StateSpace d_;
+  StateSpace model_;  // the discrete model (A, B, C, D) the filter runs on
   Matrix W_, V_;
   Gain gain_;
   Matrix M_ss_, P_prior_ss_, P_post_ss_, S_ss_;
