@@ -14,6 +14,7 @@
 #include "ncs/estimator/estimator_node_core.hpp"
 #include "ncs/launch/run_recorder.hpp"
 #include "ncs/plant/plant_node_core.hpp"
+#include "ncs/transport/protocol.hpp"
 
 namespace ncs {
 
@@ -237,11 +238,8 @@ class VirtualLoop final : PlantNodeCore::Outputs,
   // Recorded rows are scored this many samples after they start: later messages are late.
   static constexpr std::size_t kRecorderWindow = 4096;
 
-  bool mitm(const LinkConfig& link) const {
-    if (!scenario_.attack || scenario_.attack->spoofs()) return false;
-    return &link == &scenario_.links.sensor ? scenario_.attack->on_sensor_link()
-                                            : scenario_.attack->on_actuation_link();
-  }
+  // A man in the middle: the sender publishes upstream, and only the attacker forwards.
+  bool mitm(const LinkConfig& link) const { return transport::intercepted(scenario_, link); }
   void send_sensor(const SensorSample& y, std::int64_t now) override { sensor_tx_.send(y, now); }
   void publish_truth(const TruthSample& t, std::int64_t) override { recorder_.on_truth(t); }
   void send_estimate(const EstimateSample& e, std::int64_t now) override {
