@@ -25,7 +25,7 @@ target_link_libraries(test_seeding PRIVATE ncs::core)
 ncs_unit_test(test_scenario unit/test_scenario.cpp)
 target_link_libraries(test_scenario PRIVATE ncs::core)
 ncs_unit_test(test_sim unit/test_sim.cpp)
-target_link_libraries(test_sim PRIVATE ncs::launch)
+target_link_libraries(test_sim PRIVATE ncs::launch ncs::links)
 
 # Every shipped scenario meets its own [expect] block in virtual time.
 file(GLOB NCS_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios/*.toml)

@@ -14,6 +14,7 @@
 #include "ncs/estimator/estimator_node_core.hpp"
 #include "ncs/launch/run_recorder.hpp"
 #include "ncs/plant/plant_node_core.hpp"
+#include "ncs/transport/links.hpp"
 #include "ncs/transport/protocol.hpp"
 
 namespace ncs {
@@ -136,10 +137,10 @@ class VirtualSender {
   LatencyRecorder latency_;
 };
 
-// Payload bytes of each message's LCM encoding (fingerprint, header fields, arrays): what
-// a rate-capped link has to carry.
-std::size_t sensor_bytes(int p, int m) { return 8 + 24 + 4 + 2 + 8 * p + 2 + 8 * m; }
-std::size_t vector_bytes(int n) { return 8 + 24 + 4 + 2 + 8 * n; }
+// What a rate-capped link carries per sample: its transport's wire size, as in ncs run.
+std::size_t wire_bytes(const Scenario& s, const LinkConfig& link, transport::SampleKind kind) {
+  return transport::link_wire_bytes(link, kind, {s.model->n(), s.model->m(), s.model->p()});
+}
 
 nlohmann::json counters_json(const CounterList& list) {
   nlohmann::json j = nlohmann::json::object();
@@ -162,10 +163,12 @@ class VirtualLoop final : PlantNodeCore::Outputs,
         estimator_(s, d, *this),
         controller_(s, d, *this),
         sensor_tx_(mitm(s.links.sensor) ? sensor_upstream_ : sensor_, s.links.sensor, opt.seed,
-                   sensor_bytes(s.model->p(), s.model->m())),
-        estimate_tx_(estimate_, s.links.estimate, opt.seed, vector_bytes(s.model->n())),
+                   wire_bytes(s, s.links.sensor, transport::SampleKind::kSensor)),
+        estimate_tx_(estimate_, s.links.estimate, opt.seed,
+                     wire_bytes(s, s.links.estimate, transport::SampleKind::kEstimate)),
         actuation_tx_(mitm(s.links.actuation) ? actuation_upstream_ : actuation_, s.links.actuation,
-                      opt.seed, vector_bytes(s.model->m())) {
+                      opt.seed,
+                      wire_bytes(s, s.links.actuation, transport::SampleKind::kActuation)) {
     if (s.attack) attacker_.emplace(s, d, static_cast<AttackerNodeCore::Outputs&>(*this));
     // Receivers, in the order the processes subscribe: the node, then the launcher.
     sensor_.subscribe(

@@ -9,6 +9,8 @@
 
 #include "ncs/launch/commands.hpp"
 #include "ncs/launch/simulation.hpp"
+#include "ncs/transport/lcm_sample_channel.hpp"
+#include "ncs/transport/links.hpp"
 
 using namespace ncs;
 namespace fs = std::filesystem;
@@ -209,4 +211,22 @@ TEST(SimLinks, SensorLossKeepsFalseAlarmsCalibrated) {
   EXPECT_EQ(e["accepted"].get<std::uint64_t>() + e["missing"].get<std::uint64_t>(),
             s.samples() + 1);
   EXPECT_EQ(r.links["sensor"]["dropped"], e["missing"]);
+}
+
+TEST(SimLinks, RateCapCountsTheLinksOwnTransportsWireSize) {
+  // The cart-pole over CAN at 500 kbit/s: ncs sim holds each sample for its CAN frames'
+  // bit time, as the CAN channel's wire size makes ncs run do, not an LCM datagram's.
+  const Scenario s = load_scenario_file(scenario("cart_pole_can.toml"));
+  const auto r = simulate(s, design_system(s), {s.seed, nullptr});
+  const transport::SampleShape shape{s.model->n(), s.model->m(), s.model->p()};
+  const auto can_bytes =
+      transport::link_wire_bytes(s.links.sensor, transport::SampleKind::kSensor, shape);
+  const auto lcm_bytes =
+      transport::lcm_wire_bytes(transport::SampleKind::kSensor, static_cast<std::size_t>(shape.p),
+                                static_cast<std::size_t>(shape.m));
+  ASSERT_NE(can_bytes, lcm_bytes);
+  const double rate = s.links.sensor.impair.rate_bps;
+  EXPECT_NEAR(r.links["sensor"]["latency_us"]["p50"].get<double>(),
+              static_cast<double>(can_bytes) * 8.0 / rate * 1e6, 1.0);
+  EXPECT_TRUE(r.score.stable);
 }

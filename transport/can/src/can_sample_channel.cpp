@@ -46,6 +46,11 @@ constexpr FrameVerdict kRejections[] = {FrameVerdict::kUnknownId,  FrameVerdict:
 
 }  // namespace
 
+std::size_t can_wire_bytes(const LinkConfig& link, SampleKind kind, transport::SampleShape shape) {
+  return static_cast<std::size_t>(
+      (Encoder(layout_for(link, kind, shape), key_for(link)).sample_bits() + 7) / 8);
+}
+
 CanSampleChannel::CanSampleChannel(const LinkConfig& link, SampleKind kind,
                                    transport::SampleShape shape, std::int64_t period_ns,
                                    transport::EventLoop& loop)

@@ -287,14 +287,18 @@ bool DdsSampleChannel::decode(const void* sample, WireSample& out) const {
 }
 
 std::size_t DdsSampleChannel::wire_bytes(const WireSample& s) const {
+  return dds_wire_bytes(kind_, static_cast<std::size_t>(s.a.size()),
+                        static_cast<std::size_t>(s.b.size()));
+}
+
+std::size_t dds_wire_bytes(SampleKind kind, std::size_t a, std::size_t b) {
   // Serialized payload: 4-byte encapsulation header, then k, t_ns, flags, sent_ns and the
   // sequences (XCDR1 alignment, offsets from the payload start). Around it each sample
   // carries an RTPS header (20), INFO_TS (12) and a DATA submessage header (24).
   std::size_t offset = 8 + 8 + 4;     // k, t_ns, flags
   offset = (offset + 7) / 8 * 8 + 8;  // sent_ns
-  offset = cdr_sequence(offset, static_cast<std::size_t>(s.a.size()));
-  if (kind_ == SampleKind::kSensor)
-    offset = cdr_sequence(offset, static_cast<std::size_t>(s.b.size()));
+  offset = cdr_sequence(offset, a);
+  if (kind == SampleKind::kSensor) offset = cdr_sequence(offset, b);
   return 4 + offset + 20 + 12 + 24;
 }
 

@@ -50,10 +50,8 @@ class LcmSampleChannel final : public SampleChannel {
   }
 
   std::size_t wire_bytes(const WireSample& s) const override {
-    // Fingerprint, k, t_ns, sent_ns, flags, then each array with its int16 length.
-    std::size_t bytes = 8 + 3 * 8 + 4 + 2 + 8 * static_cast<std::size_t>(s.a.size());
-    if (kind_ == SampleKind::kSensor) bytes += 2 + 8 * static_cast<std::size_t>(s.b.size());
-    return bytes;
+    return lcm_wire_bytes(kind_, static_cast<std::size_t>(s.a.size()),
+                          static_cast<std::size_t>(s.b.size()));
   }
 
   std::uint64_t rejected() const override { return malformed_; }
@@ -84,6 +82,13 @@ class LcmSampleChannel final : public SampleChannel {
 };
 
 }  // namespace
+
+std::size_t lcm_wire_bytes(SampleKind kind, std::size_t a, std::size_t b) {
+  // Fingerprint, k, t_ns, sent_ns, flags, then each array with its int16 length.
+  std::size_t bytes = 8 + 3 * 8 + 4 + 2 + 8 * a;
+  if (kind == SampleKind::kSensor) bytes += 2 + 8 * b;
+  return bytes;
+}
 
 std::unique_ptr<SampleChannel> open_lcm_sample_channel(LcmBus& bus, std::string channel,
                                                        SampleKind kind, SampleShape shape) {

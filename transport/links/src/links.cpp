@@ -19,6 +19,8 @@ struct TransportKind {
   std::function<std::unique_ptr<SampleChannel>(const LinkConfig&, SampleKind, const ChannelContext&,
                                                const std::string& channel_override)>
       open;
+  /// Bytes one sample takes on the wire, for a link's bandwidth cap (ncs sim's too).
+  std::function<std::size_t(const LinkConfig&, SampleKind, SampleShape)> wire_bytes;
   /// `ncs run` hears the link on LCM without a mirror channel (lcm is LCM; dds mirrors its
   /// links itself, with a deeper reader history than a link's own reader).
   bool heard_on_lcm = false;
@@ -37,12 +39,16 @@ const Registry<TransportKind>& transports() {
                         ctx.bus, channel_override.empty() ? link.channel : channel_override, kind,
                         SampleShape{model.n(), model.m(), model.p()});
                   },
+                  [](const LinkConfig&, SampleKind kind, SampleShape shape) {
+                    const auto [a, b] = vector_sizes(kind, shape);
+                    return lcm_wire_bytes(kind, a, b);
+                  },
                   true});
     r.add("can", {[](const LinkConfig& link, SampleKind kind, const ChannelContext& ctx,
                      const std::string& channel_override) {
                     return can::open_can_sample_channel(link, kind, ctx, channel_override);
                   },
-                  false});
+                  can::can_wire_bytes, false});
     r.add("dds", {[](const LinkConfig& link, SampleKind kind, const ChannelContext& ctx,
                      const std::string& channel_override) {
                     // The channel override names the DDS topic (the attacker's
@@ -51,6 +57,10 @@ const Registry<TransportKind>& transports() {
                     return dds::open_dds_sample_channel(
                         link, kind, SampleShape{model.n(), model.m(), model.p()}, ctx.loop,
                         channel_override);
+                  },
+                  [](const LinkConfig&, SampleKind kind, SampleShape shape) {
+                    const auto [a, b] = vector_sizes(kind, shape);
+                    return dds::dds_wire_bytes(kind, a, b);
                   },
                   true});
     return r;
@@ -70,6 +80,10 @@ std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, Sampl
                                                    const ChannelContext& ctx,
                                                    const std::string& channel_override) {
   return transport_of(link).open(link, kind, ctx, channel_override);
+}
+
+std::size_t link_wire_bytes(const LinkConfig& link, SampleKind kind, SampleShape shape) {
+  return transport_of(link).wire_bytes(link, kind, shape);
 }
 
 std::vector<std::unique_ptr<SampleChannel>> mirror_links_to_lcm(const ChannelContext& ctx) {

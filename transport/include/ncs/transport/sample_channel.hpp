@@ -31,6 +31,21 @@ struct SampleShape {
   int p = 0;  ///< outputs
 };
 
+/// The sizes of a sample's two vectors: sensor (p, m), estimate (n, 0), actuation (m, 0).
+inline std::pair<std::size_t, std::size_t> vector_sizes(SampleKind kind, SampleShape shape) {
+  const auto n = static_cast<std::size_t>(shape.n), m = static_cast<std::size_t>(shape.m),
+             p = static_cast<std::size_t>(shape.p);
+  switch (kind) {
+    case SampleKind::kSensor:
+      return {p, m};
+    case SampleKind::kEstimate:
+      return {n, 0};
+    case SampleKind::kActuation:
+      return {m, 0};
+  }
+  return {0, 0};
+}
+
 class SampleChannel {
  public:
   using Handler = std::function<void(const WireSample&)>;

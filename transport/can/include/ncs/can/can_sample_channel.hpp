@@ -55,6 +55,11 @@ class CanSampleChannel final : public transport::SampleChannel {
 /// and only the man-in-the-middle gateway forwards to the link's own ids.
 inline constexpr std::uint32_t kUpstreamIdOffset = 0x400;
 
+/// Bytes (stuffed bits / 8) of the frames one `kind` sample takes on `link`, for its
+/// bandwidth cap; reads the link's key file for a SecOC link.
+std::size_t can_wire_bytes(const LinkConfig& link, transport::SampleKind kind,
+                           transport::SampleShape shape);
+
 /// The factory branch of open_sample_channel() for transport = "can". A `channel_override`
 /// other than the link's own channel (the attacker's upstream channel) moves the link to its
 /// upstream id block, base_id + kUpstreamIdOffset, on the same interface.

@@ -124,6 +124,10 @@ class DdsSampleChannel final : public transport::SampleChannel {
 /// (ncs_sensor_upstream); any other name is used as it is.
 std::string topic_for(const LinkConfig& link, const std::string& channel_override);
 
+/// Bytes one `kind` sample with vectors of sizes a and b occupies on the wire (payload and
+/// its RTPS framing), for a link's bandwidth cap.
+std::size_t dds_wire_bytes(transport::SampleKind kind, std::size_t a, std::size_t b);
+
 /// open_sample_channel()'s "dds" branch: the process participant of link.dds.domain_id,
 /// on topic_for(link, channel_override). Throws std::runtime_error naming the link.
 std::unique_ptr<DdsSampleChannel> open_dds_sample_channel(const LinkConfig& link, SampleKind kind,

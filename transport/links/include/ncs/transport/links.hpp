@@ -18,6 +18,11 @@ std::unique_ptr<SampleChannel> open_sample_channel(const LinkConfig& link, Sampl
                                                    const ChannelContext& ctx,
                                                    const std::string& channel_override = {});
 
+/// Bytes one `kind` sample takes on `link`'s transport (a CAN frame's stuffed bits / 8, an
+/// LCM datagram, a DDS sample with its RTPS framing): what its bandwidth cap counts, in
+/// ncs run and in ncs sim alike. Throws like open_sample_channel for an unknown transport.
+std::size_t link_wire_bytes(const LinkConfig& link, SampleKind kind, SampleShape shape);
+
 /// Blocks until every channel this process opened on a transport with discovery (DDS)
 /// has matched a peer, up to timeout_ns [ns]; returns at once when there is none. Call
 /// after every channel is open and subscribed, before reporting ready. Throws
