@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "ncs/attacker/attack.hpp"
+#include "ncs/core/link_security.hpp"
 
 namespace ncs {
 
@@ -25,8 +26,7 @@ std::optional<Complex> Attacker::zero() const { return attack_->zero(); }
 const Vector& Attacker::zero_input_direction() const { return attack_->zero_input_direction(); }
 
 bool Attacker::authenticates_on(const LinkConfig& link) const {
-  const bool secoc = link.transport == "can" && link.can.protection == CanProtection::kSecoc;
-  return !secoc || config_.knows.keys;
+  return !authenticates_every_sample(link) || config_.knows.keys;
 }
 
 AttackVerdict Attacker::on_sensor(const SampleHeader& h, Vector& y, Vector& u_applied) {

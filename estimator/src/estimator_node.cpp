@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "ncs/core/link_security.hpp"
 #include "ncs/transport/protocol.hpp"
 #include "ncs/transport/translators.hpp"
 
@@ -57,8 +58,7 @@ void EstimatorNode::on_sensor(const transport::WireSample& msg) {
     return;
   }
   // Frames that failed authentication on this link feed the monitor's "auth" detector.
-  const bool secoc = scenario_.links.sensor.transport == "can" &&
-                     scenario_.links.sensor.can.protection == CanProtection::kSecoc;
+  const bool secoc = authenticates_every_sample(scenario_.links.sensor);
   for (; secoc && rejected_seen_ < sensor_channel_->rejected(); ++rejected_seen_)
     core_.on_auth_failure();
   core_.on_sensor({msg.header, msg.a, msg.b}, plant_time(transport::monotonic_ns()));

@@ -1,5 +1,6 @@
 #include "ncs/plant/plant_node.hpp"
 
+#include "ncs/core/link_security.hpp"
 #include "ncs/transport/protocol.hpp"
 #include "ncs/transport/translators.hpp"
 
@@ -67,8 +68,7 @@ void PlantNode::on_actuation(const transport::WireSample& msg) {
     return;
   }
   // Commands that failed authentication on a SecOC link are flagged on the next sample.
-  const bool secoc = scenario_.links.actuation.transport == "can" &&
-                     scenario_.links.actuation.can.protection == CanProtection::kSecoc;
+  const bool secoc = authenticates_every_sample(scenario_.links.actuation);
   for (; secoc && rejected_seen_ < actuation_channel_->rejected(); ++rejected_seen_)
     core_.on_auth_failure();
   core_.on_actuation({msg.header, msg.a}, transport::monotonic_ns() - t0_ns_);
