@@ -52,7 +52,7 @@ LinkConfig bench_link(const std::string& topic) {
         dds::open_dds_sample_channel(bench_link("bench_pong"), SampleKind::kSensor, kShape, loop);
     auto ping =
         dds::open_dds_sample_channel(bench_link("bench_ping"), SampleKind::kSensor, kShape, loop);
-    ping->subscribe([&](const WireSample& s) { pong->send(s); });
+    ping->subscribe([&](const LinkMessage& message) { pong->send(message); });
     loop.run();
   } catch (const std::exception& e) {
     std::cerr << "bench_dds ponger: " << e.what() << '\n';
@@ -68,15 +68,13 @@ nlohmann::json dds_latency(pid_t ponger, int round_trips) {
       dds::open_dds_sample_channel(bench_link("bench_pong"), SampleKind::kSensor, kShape, loop);
   LatencyRecorder one_way;
   int done = 0;
-  WireSample s;
-  s.a = Vector::Zero(2);
-  s.b = Vector::Zero(1);
+  LinkMessage s{SensorSample{{}, Vector::Zero(2), Vector::Zero(1)}};
   auto send_ping = [&] {
     s.sent_ns = monotonic_ns();
     ping->send(s);
   };
   std::int64_t* last_pong = nullptr;
-  pong->subscribe([&](const WireSample& m) {
+  pong->subscribe([&](const LinkMessage& m) {
     if (last_pong != nullptr) *last_pong = monotonic_ns();
     one_way.add((monotonic_ns() - m.sent_ns) / 2);
     if (++done >= round_trips) {
@@ -104,7 +102,7 @@ nlohmann::json dds_latency(pid_t ponger, int round_trips) {
   ::waitpid(ponger, nullptr, 0);
   auto j = one_way.summary_us();
   j["round_trips"] = one_way.count();
-  j["bytes"] = ping->wire_bytes(s);
+  j["bytes"] = ping->wire_bytes(s.sample);
   j["qos"] = "best_effort, keep_last 1";
   j["lost_round_trips"] = lost;
   return j;
@@ -129,7 +127,7 @@ nlohmann::json lcm_latency(pid_t ponger, int round_trips) {
   int done = 0;
   const SampleHeader h;
   const Vector y = Vector::Zero(2), u = Vector::Zero(1);
-  auto ping = [&] { bus.publish("BENCH_PING", to_sensor(h, y, u, monotonic_ns())); };
+  auto ping = [&] { bus.publish("BENCH_PING", to_wire(SensorSample{h, y, u}, monotonic_ns())); };
   bool echoing = false;
   bus.subscribe<ncs::sensor_t>(
       "BENCH_PONG", [&](const ncs::sensor_t& m, const lcm::ReceiveBuffer&) {
@@ -151,7 +149,7 @@ nlohmann::json lcm_latency(pid_t ponger, int round_trips) {
   ::waitpid(ponger, nullptr, 0);
   auto j = one_way.summary_us();
   j["round_trips"] = one_way.count();
-  j["bytes"] = to_sensor(h, y, u, 0).getEncodedSize();
+  j["bytes"] = to_wire(SensorSample{h, y, u}, 0).getEncodedSize();
   return j;
 }
 

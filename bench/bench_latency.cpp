@@ -51,7 +51,7 @@ nlohmann::json raw_lcm_latency(int round_trips) {
   int done = 0;
   SampleHeader h;
   const Vector y = Vector::Zero(2), u = Vector::Zero(1);  // the cart-pole's sensor_t
-  auto ping = [&] { bus.publish("BENCH_PING", to_sensor(h, y, u, monotonic_ns())); };
+  auto ping = [&] { bus.publish("BENCH_PING", to_wire(SensorSample{h, y, u}, monotonic_ns())); };
   bool echoing = false;
   bus.subscribe<ncs::sensor_t>(
       "BENCH_PONG", [&](const ncs::sensor_t& m, const lcm::ReceiveBuffer&) {
@@ -73,7 +73,7 @@ nlohmann::json raw_lcm_latency(int round_trips) {
   ::waitpid(child, nullptr, 0);
   auto j = one_way.summary_us();
   j["round_trips"] = one_way.count();
-  j["bytes"] = to_sensor(h, y, u, 0).getEncodedSize();
+  j["bytes"] = to_wire(SensorSample{h, y, u}, 0).getEncodedSize();
   return j;
 }
 

@@ -6,7 +6,7 @@
 
 namespace {
 
-void run(benchmark::State& state, const char* integrator) {
+void run(benchmark::State& state, ncs::Integrator integrator) {
   ncs::Scenario s = ncs::default_scenario();
   s.plant.integrator = integrator;
   s.duration_s = 1000.0;  // 10⁵ samples per iteration
@@ -27,8 +27,8 @@ void run(benchmark::State& state, const char* integrator) {
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
-void BM_SimCartPoleLinearPlant(benchmark::State& state) { run(state, "exact"); }
-void BM_SimCartPoleNonlinearRk4(benchmark::State& state) { run(state, "rk4"); }
+void BM_SimCartPoleLinearPlant(benchmark::State& state) { run(state, ncs::Integrator::kExact); }
+void BM_SimCartPoleNonlinearRk4(benchmark::State& state) { run(state, ncs::Integrator::kRk4); }
 
 }  // namespace
 

@@ -8,6 +8,7 @@ add_library(ncs_transport
   src/event_loop.cpp
   src/netns.cpp
   src/netlink.cpp
+  src/sample_channel.cpp
 )
 add_library(ncs::transport ALIAS ncs_transport)
 target_include_directories(ncs_transport PUBLIC

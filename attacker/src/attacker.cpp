@@ -12,9 +12,9 @@ Attacker::Attacker(const Scenario& s, const SystemDesign& d)
   std::tie(first_, last_) = s.attack_window();
   dy_ = Vector::Zero(d.discrete.p());
   du_ = Vector::Zero(d.discrete.m());
-  position_.spoofs = config_.spoofs();
-  position_.sensor = config_.on_sensor_link();
-  position_.actuation = config_.on_actuation_link();
+  tapped_.spoofs = config_.spoofs();
+  tapped_.sensor = config_.on_sensor_link();
+  tapped_.actuation = config_.on_actuation_link();
   attack_ = attack_registry().at(config_.kind).make(AttackContext{s, d, config_, first_});
 }
 
@@ -38,7 +38,7 @@ AttackVerdict Attacker::on_sensor(const SampleHeader& h, Vector& y, Vector& u_ap
   if (v.action != AttackVerdict::Action::kForward) return v;  // dropped or held as it was
   dy_ = y - y_in;
   v.tampered = v.tampered || dy_.cwiseAbs().maxCoeff() > 0.0;
-  if (position_.spoofs && v.tampered) v.action = AttackVerdict::Action::kSpoof;
+  if (tapped_.spoofs && v.tampered) v.action = AttackVerdict::Action::kSpoof;
   return v;
 }
 
@@ -51,7 +51,7 @@ AttackVerdict Attacker::on_actuation(const SampleHeader& h, Vector& u) {
   if (v.action != AttackVerdict::Action::kForward) return v;
   u += du_;
   v.tampered = du_.cwiseAbs().maxCoeff() > 0.0;
-  if (position_.spoofs && v.tampered) v.action = AttackVerdict::Action::kSpoof;
+  if (tapped_.spoofs && v.tampered) v.action = AttackVerdict::Action::kSpoof;
   return v;
 }
 

@@ -40,22 +40,23 @@ AttackerNode::AttackerNode(const transport::NodeContext& c)
       tap.out = transport::open_sample_channel(link, kind, c.channels());
     }
   };
-  const auto& position = core_.attacker().position();
-  if (position.sensor) {
+  const auto& tapped = core_.attacker().tapped_links();
+  if (tapped.sensor) {
     open(sensor_, scenario_.links.sensor, transport::SampleKind::kSensor);
-    sensor_.in->subscribe([this](const transport::WireSample& m) {
+    sensor_.in->on<SensorSample>([this](const SensorSample& sample, std::int64_t sent_ns) {
       if (!node_.running()) return void(++outside_run_);
-      heard_sent_ns_ = m.sent_ns;
-      core_.on_sensor({m.header, m.a, m.b}, plant_time());
+      heard_sent_ns_ = sent_ns;
+      core_.on_sensor(sample, plant_time());
     });
   }
-  if (position.actuation) {
+  if (tapped.actuation) {
     open(actuation_, scenario_.links.actuation, transport::SampleKind::kActuation);
-    actuation_.in->subscribe([this](const transport::WireSample& m) {
-      if (!node_.running()) return void(++outside_run_);
-      heard_sent_ns_ = m.sent_ns;
-      core_.on_actuation({m.header, m.a}, plant_time());
-    });
+    actuation_.in->on<ActuationSample>(
+        [this](const ActuationSample& command, std::int64_t sent_ns) {
+          if (!node_.running()) return void(++outside_run_);
+          heard_sent_ns_ = sent_ns;
+          core_.on_actuation(command, plant_time());
+        });
   }
   node_.on_start([this](std::int64_t t0) { t0_ns_ = t0; });
   node_.counters([this] {
@@ -70,25 +71,25 @@ AttackerNode::AttackerNode(const transport::NodeContext& c)
   node_.ready();
 }
 
-void AttackerNode::forward(const Tap& tap, transport::WireSample sample, std::int64_t at_ns) {
+void AttackerNode::forward(const Tap& tap, transport::LinkMessage message, std::int64_t at_ns) {
   transport::SampleChannel& wire = tap.wire();
   const std::int64_t delay = at_ns - plant_time();
   if (delay <= 0) {
-    wire.send(sample);
+    wire.send(message);
     return;
   }
-  auto copy = std::make_shared<transport::WireSample>(std::move(sample));
+  auto copy = std::make_shared<transport::LinkMessage>(std::move(message));
   loop_.add_timer_at(transport::monotonic_ns() + delay, [&wire, copy] { wire.send(*copy); });
 }
 
 // The receiver's own authentication decides about tampered samples on this side.
 void AttackerNode::forward_sensor(const SensorSample& s, std::int64_t at_ns, bool /*tampered*/) {
-  forward(sensor_, {s.header, s.y, s.u_applied, heard_sent_ns_}, at_ns);
+  forward(sensor_, {s, heard_sent_ns_}, at_ns);
 }
 
 void AttackerNode::forward_actuation(const ActuationSample& s, std::int64_t at_ns,
                                      bool /*tampered*/) {
-  forward(actuation_, {s.header, s.u, Vector(), heard_sent_ns_}, at_ns);
+  forward(actuation_, {s, heard_sent_ns_}, at_ns);
 }
 
 void AttackerNode::report_attack(const AttackEvent& e, std::int64_t /*now_ns*/) {

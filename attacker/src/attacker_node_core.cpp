@@ -4,8 +4,8 @@ namespace ncs {
 
 AttackerNodeCore::AttackerNodeCore(const Scenario& s, const SystemDesign& d, Outputs& outputs)
     : attacker_(s, d), outputs_(outputs), spoofs_(s.attack && s.attack->spoofs()) {
-  sensor_.used = attacker_.position().sensor;
-  actuation_.used = attacker_.position().actuation;
+  sensor_.used = attacker_.tapped_links().sensor;
+  actuation_.used = attacker_.tapped_links().actuation;
 }
 
 bool AttackerNodeCore::news(Tap& tap, std::uint64_t k) {

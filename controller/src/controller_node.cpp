@@ -16,12 +16,12 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
           c.scenario.links.actuation, transport::SampleKind::kActuation, c.channels(),
           transport::sender_channel(c.scenario, c.scenario.links.actuation))),
       actuation_(*actuation_channel_, c.loop, c.scenario.links.actuation, c.seed) {
-  estimate_channel_->subscribe([this](const transport::WireSample& m) {
+  estimate_channel_->on<EstimateSample>([this](const EstimateSample& estimate, std::int64_t) {
     if (!node_.running()) {
       ++outside_run_;  // before START or after STOP: not part of this run
       return;
     }
-    core_.on_estimate({m.header, m.a}, plant_time());
+    core_.on_estimate(estimate, plant_time());
   });
   bus_.subscribe<ncs::residual_t>(
       transport::kResidualChannel,
@@ -53,7 +53,7 @@ void ControllerNode::on_residual(const ncs::residual_t& msg) {
 
 void ControllerNode::send_command(const ActuationSample& command, std::int64_t /*now_ns*/) {
   const std::int64_t now = transport::monotonic_ns();
-  actuation_.send({command.header, command.u, Vector(), now}, now);
+  actuation_.send(command, now);
 }
 
 }  // namespace ncs

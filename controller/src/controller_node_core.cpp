@@ -19,9 +19,7 @@ void ControllerNodeCore::on_residual(const ResidualReport& report, std::int64_t 
   controller_.on_alarm(any, report.header.t_ns);
   // A report without an innovation is the monitor's tick for a sample that never came: no
   // estimate will answer it, so the reaction sends its own command.
-  if (!any || !std::isnan(report.z) ||
-      controller_.reaction() == StateFeedbackController::AlarmReaction::kIgnore)
-    return;
+  if (!any || !std::isnan(report.z) || controller_.reaction() == AlarmReaction::kIgnore) return;
   SampleHeader h;
   h.k = report.header.k;
   h.t_ns = report.header.t_ns;

@@ -5,21 +5,12 @@
 
 namespace ncs {
 
-namespace {
-StateFeedbackController::AlarmReaction parse_reaction(const std::string& s) {
-  if (s == "ignore") return StateFeedbackController::AlarmReaction::kIgnore;
-  if (s == "hold") return StateFeedbackController::AlarmReaction::kHold;
-  if (s == "safe") return StateFeedbackController::AlarmReaction::kSafe;
-  throw std::invalid_argument("controller: on_alarm must be ignore, hold or safe, got '" + s + "'");
-}
-}  // namespace
-
 StateFeedbackController::StateFeedbackController(const Scenario& s, const SystemDesign& d)
     : K_(d.K),
       x_target_(d.op.x),
       u_ff_(d.op.u),
       safe_u_(s.plant.safe_u.size() == d.op.u.size() ? s.plant.safe_u : d.op.u),
-      reaction_(parse_reaction(s.controller.on_alarm)),
+      reaction_(s.controller.on_alarm),
       hold_ns_(static_cast<std::int64_t>(std::llround(s.controller.alarm_hold_s * 1e9))),
       watermark_(s.controller.watermark_seed, s.controller.watermark_sigma,
                  static_cast<int>(d.op.u.size())) {

@@ -88,9 +88,9 @@ void read_plant(TableReader& r, Scenario& s) {
   }
   p.safe_u = r.opt_vector("safe_u", m).value_or(op.u);
   const bool linear_model = s.model->is_linear();
-  p.integrator =
-      r.opt_string("integrator", {"rk4", "exact"}).value_or(linear_model ? "exact" : "rk4");
-  if (s.model->discrete() && p.integrator == "rk4") p.integrator = "exact";
+  p.integrator = r.opt_option<Integrator>("integrator")
+                     .value_or(linear_model ? Integrator::kExact : Integrator::kRk4);
+  if (s.model->discrete()) p.integrator = Integrator::kExact;  // nothing to integrate
   if (auto ss = r.opt_int("substeps")) {
     if (*ss < 1 || *ss > 10000) r.fail(r.find("substeps"), "substeps", "must be 1..10000");
     p.substeps = static_cast<int>(*ss);
@@ -108,8 +108,8 @@ PoleDomain read_domain(TableReader& r) {
 void read_controller(TableReader& r, Scenario& s) {
   auto& c = s.controller;
   const int n = s.model->n(), m = s.model->m(), q = s.model->p();
-  c.kind = r.opt_string("kind", {"lqr", "place"}).value_or("lqr");
-  if (c.kind == "lqr") {
+  c.kind = r.opt_option<ControllerKind>("kind").value_or(ControllerKind::kLqr);
+  if (c.kind == ControllerKind::kLqr) {
     c.Q = r.matrix_or("Q", n, n, Matrix::Identity(n, n));
     c.R = r.matrix_or("R", m, m, Matrix::Identity(m, m));
   } else {
@@ -137,7 +137,7 @@ void read_controller(TableReader& r, Scenario& s) {
   } else {
     c.watermark_seed = s.seed ^ 0x5761746572ull;  // private to the loop, not the attacker
   }
-  c.on_alarm = r.opt_string("on_alarm", {"ignore", "hold", "safe"}).value_or("ignore");
+  c.on_alarm = r.opt_option<AlarmReaction>("on_alarm").value_or(AlarmReaction::kIgnore);
   if (auto hold = r.opt_double("alarm_hold_s")) {
     if (!(*hold >= 0.0) || !std::isfinite(*hold))
       r.fail(r.find("alarm_hold_s"), "alarm_hold_s", fmt::format("must be >= 0, got {}", *hold));
@@ -148,21 +148,21 @@ void read_controller(TableReader& r, Scenario& s) {
 void read_estimator(TableReader& r, Scenario& s) {
   auto& e = s.estimator;
   const int n = s.model->n(), q = s.model->p();
-  e.kind = r.opt_string("kind", {"kalman", "luenberger"}).value_or("kalman");
-  e.gain = r.opt_string("gain", {"time_varying", "steady"}).value_or("time_varying");
-  if (e.kind == "luenberger") {
+  e.kind = r.opt_option<EstimatorKind>("kind").value_or(EstimatorKind::kKalman);
+  e.gain = r.opt_option<KalmanGain>("gain").value_or(KalmanGain::kTimeVarying);
+  if (e.kind == EstimatorKind::kLuenberger) {
     auto poles = r.opt_poles("poles");
     if (!poles) r.fail(nullptr, "poles", "required for kind = \"luenberger\"");
     if (static_cast<int>(poles->size()) != n) {
       r.fail(r.find("poles"), "poles", fmt::format("expected {} poles, got {}", n, poles->size()));
     }
     e.poles = *poles;
-    e.gain = "steady";
+    e.gain = KalmanGain::kSteady;
   }
   e.poles_domain = read_domain(r);
   e.W = r.opt_covariance("W", n).value_or(s.plant.W);
   e.V = r.opt_covariance("V", q).value_or(s.plant.V);
-  e.input = r.opt_string("input", {"applied", "commanded"}).value_or("applied");
+  e.input = r.opt_option<EstimatorInput>("input").value_or(EstimatorInput::kApplied);
   e.x0 = r.opt_vector("x0", n).value_or(s.model->operating_point().x);
   e.P0 = r.opt_covariance("P0", n).value_or(Matrix());
 }
@@ -200,8 +200,9 @@ void read_attack(TableReader& r, Scenario& s) {
   if (!kind_name) r.fail(nullptr, "kind", "required: which attack to run");
   a.kind = *kind_name;
   const AttackKind& kind = kinds.at(a.kind);
-  a.position = r.opt_string("position", {"mitm", "inject", "compromised_sensor", "actuator"})
-                   .value_or(kind.actuator_default ? "actuator" : "mitm");
+  a.position =
+      r.opt_option<AttackPosition>("position")
+          .value_or(kind.actuator_default ? AttackPosition::kActuator : AttackPosition::kMitm);
   a.start_s = r.opt_double("start_s").value_or(0.0);
   if (!(a.start_s >= 0.0 && a.start_s < s.duration_s))
     r.fail(r.find("start_s"), "start_s",
@@ -213,10 +214,10 @@ void read_attack(TableReader& r, Scenario& s) {
     a.knows.kalman_gain = k->opt_bool("kalman_gain").value_or(true);
     a.knows.detector = k->opt_string("detector", {"chi2", "cusum"}).value_or("");
     a.knows.threshold = k->opt_bool("threshold").value_or(true);
-    a.knows.keys = k->opt_bool("keys").value_or(a.position == "compromised_sensor");
+    a.knows.keys = k->opt_bool("keys").value_or(a.position == AttackPosition::kCompromisedSensor);
     k->finish();
   } else {
-    a.knows.keys = a.position == "compromised_sensor";
+    a.knows.keys = a.position == AttackPosition::kCompromisedSensor;
   }
   // The signal keys every kind may carry; each kind's check says which it needs.
   const int bias_size = kind.input_bias ? m : q;
@@ -229,7 +230,7 @@ void read_attack(TableReader& r, Scenario& s) {
   a.margin = r.opt_double("margin").value_or(0.95);
   a.magnitude = r.opt_double("magnitude").value_or(0.0);
   a.model_error = r.opt_double("model_error").value_or(0.0);
-  a.link = r.opt_string("link", {"sensor", "actuation"}).value_or("sensor");
+  a.link = r.opt_option<AttackedLink>("link").value_or(AttackedLink::kSensor);
   a.delay_s = r.opt_double("delay_ms").value_or(0.0) * 1e-3;
   if (const auto* node = r.find("sweep")) {
     const Vector f = r.vector_of(node, "sweep", -1);
@@ -241,7 +242,7 @@ void read_attack(TableReader& r, Scenario& s) {
             "times must be >= 0");
   r.require(a.margin > 0.0 && a.margin < 1.0, "margin", "must be in (0, 1)");
   if (kind.check) kind.check(r, a, s);
-  if (a.position == "actuator" && !kind.may_sit_on_actuator)
+  if (a.position == AttackPosition::kActuator && !kind.may_sit_on_actuator)
     r.fail(r.find("position"), "position", a.kind + " alters sensor values, not the actuator");
   s.attack = a;
 }
@@ -612,11 +613,11 @@ bool AttackConfig::on_sensor_link() const {
   switch (attack_registry().at(kind).links) {
     case AttackLinks::kSensor:
     case AttackLinks::kSensorAndActuation:
-      return position != "actuator";
+      return position != AttackPosition::kActuator;
     case AttackLinks::kActuation:
       return false;
     case AttackLinks::kChosen:
-      return link == "sensor";
+      return link == AttackedLink::kSensor;
   }
   return false;
 }
@@ -629,7 +630,7 @@ bool AttackConfig::on_actuation_link() const {
     case AttackLinks::kSensorAndActuation:
       return true;
     case AttackLinks::kChosen:
-      return link == "actuation";
+      return link == AttackedLink::kActuation;
   }
   return false;
 }

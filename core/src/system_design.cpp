@@ -39,7 +39,7 @@ SystemDesign design_system(const Scenario& s) {
       slicot::invariant_zeros(d.discrete.A, d.discrete.B, d.discrete.C, d.discrete.D);
 
   const auto& c = s.controller;
-  if (c.kind == "lqr") {
+  if (c.kind == ControllerKind::kLqr) {
     d.K = design_lqr(d.discrete, c.Q, c.R).K;
   } else {
     const auto poles =
@@ -54,7 +54,7 @@ SystemDesign design_system(const Scenario& s) {
   if (c.reference.size() > 0) reference_feedforward(d.discrete, d.Nx, d.Nu);
 
   const auto& e = s.estimator;
-  if (e.kind == "kalman") {
+  if (e.kind == EstimatorKind::kKalman) {
     d.observer = design_kalman(d.discrete, e.W, e.V);
   } else {
     const auto poles =

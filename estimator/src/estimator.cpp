@@ -4,10 +4,10 @@ namespace ncs {
 
 Estimator::Estimator(const Scenario& s, const SystemDesign& d)
     : op_(d.op),
-      use_applied_(s.estimator.input == "applied"),
+      use_applied_(s.estimator.input == EstimatorInput::kApplied),
       observer_(d.discrete, s.estimator.W, s.estimator.V,
-                s.estimator.gain == "steady" ? LinearObserver::Gain::kFixed
-                                             : LinearObserver::Gain::kTimeVarying,
+                s.estimator.gain == KalmanGain::kSteady ? LinearObserver::Gain::kFixed
+                                                        : LinearObserver::Gain::kTimeVarying,
                 d.observer, s.estimator.x0 - d.op.x, d.P0),
       monitor_(s.monitor, d.discrete.p(), s.plant.Ts),
       watermark_(s.controller.watermark_seed, s.controller.watermark_sigma, d.discrete.m()),

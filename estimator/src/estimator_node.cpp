@@ -23,12 +23,13 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
           c.scenario.links.actuation, transport::SampleKind::kActuation, c.channels(),
           transport::sender_channel(c.scenario, c.scenario.links.actuation))),
       estimate_(*estimate_channel_, c.loop, c.scenario.links.estimate, c.seed) {
-  sensor_channel_->subscribe([this](const transport::WireSample& m) { on_sensor(m); });
+  sensor_channel_->on<SensorSample>(
+      [this](const SensorSample& sample, std::int64_t) { on_sensor(sample); });
   // A DDS deadline on the sensor link: the transport hears the silence first.
   sensor_channel_->notify_deadline_missed([this] { core_.on_deadline_missed(); });
   // The commands the controller sends: bridge lost samples, or the "commanded" input model.
-  actuation_channel_->subscribe([this](const transport::WireSample& m) {
-    core_.on_command({m.header, m.a});  // malformed ones never get here: the plant counts them
+  actuation_channel_->on<ActuationSample>([this](const ActuationSample& command, std::int64_t) {
+    core_.on_command(command);  // malformed ones never get here: the plant counts them
   });
   // The network-level detectors look at the clock once a period: silence is news too.
   node_.on_start([this](std::int64_t t0) {
@@ -52,7 +53,7 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
   node_.ready();
 }
 
-void EstimatorNode::on_sensor(const transport::WireSample& msg) {
+void EstimatorNode::on_sensor(const SensorSample& sample) {
   if (!node_.running()) {
     ++outside_run_;  // before START or after STOP: not part of this run
     return;
@@ -61,12 +62,12 @@ void EstimatorNode::on_sensor(const transport::WireSample& msg) {
   const bool secoc = authenticates_every_sample(scenario_.links.sensor);
   for (; secoc && rejected_seen_ < sensor_channel_->rejected(); ++rejected_seen_)
     core_.on_auth_failure();
-  core_.on_sensor({msg.header, msg.a, msg.b}, plant_time(transport::monotonic_ns()));
+  core_.on_sensor(sample, plant_time(transport::monotonic_ns()));
 }
 
 void EstimatorNode::send_estimate(const EstimateSample& estimate, std::int64_t /*now_ns*/) {
   const std::int64_t now = transport::monotonic_ns();
-  estimate_.send({estimate.header, estimate.x_hat, Vector(), now}, now);
+  estimate_.send(estimate, now);
 }
 
 void EstimatorNode::publish_residual(const ResidualReport& report, std::int64_t /*now_ns*/) {

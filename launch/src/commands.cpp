@@ -64,7 +64,7 @@ nlohmann::json summary_json(const Scenario& s, std::uint64_t seed, const char* m
   if (s.attack) {
     const auto& a = *s.attack;
     j["attack"] = {{"kind", a.kind},
-                   {"position", a.position},
+                   {"position", to_string(a.position)},
                    {"start_s", a.start_s},
                    {"duration_s", a.duration_s},
                    {"impact", j["impact"]}};

@@ -115,7 +115,7 @@ nlohmann::json attack_design_json(const Scenario& s, const SystemDesign& d) {
   const auto& a = *s.attack;
   const auto [first, last] = s.attack_window();
   nlohmann::json j = {{"kind", a.kind},
-                      {"position", a.position},
+                      {"position", to_string(a.position)},
                       {"sensor_link", a.on_sensor_link()},
                       {"actuation_link", a.on_actuation_link()},
                       {"first_sample", first},
@@ -158,8 +158,8 @@ nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
   j["structure_continuous"] = structure_json(d.structure_continuous);
   j["invariant_zeros"] = complex_json(d.invariant_zeros);
   j["invariant_zeros_discrete"] = complex_json(d.invariant_zeros_discrete);
-  j["controller"] = s.controller.kind;
-  j["estimator"] = s.estimator.kind;
+  j["controller"] = to_string(s.controller.kind);
+  j["estimator"] = to_string(s.estimator.kind);
   j["K"] = matrix_json(d.K);
   j["L"] = matrix_json(d.observer.L);
   j["M"] = matrix_json(d.observer.M);
@@ -213,10 +213,13 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
     << "): " << complex_text(d.invariant_zeros) << "\n";
   if (!d.model.discrete())
     o << "invariant zeros (z): " << complex_text(d.invariant_zeros_discrete) << "\n";
-  o << fmt::format("\ncontroller ({}): u = -K x\n  K =\n", s.controller.kind) << matrix_text(d.K);
+  o << fmt::format("\ncontroller ({}): u = -K x\n  K =\n", to_string(s.controller.kind))
+    << matrix_text(d.K);
   o << "  eig(A - BK) = " << complex_text(d.eig_controller) << "\n";
-  o << fmt::format("\nestimator ({}{}):\n", s.estimator.kind,
-                   s.estimator.kind == "kalman" ? ", " + s.estimator.gain + " gain" : "");
+  o << fmt::format("\nestimator ({}{}):\n", to_string(s.estimator.kind),
+                   s.estimator.kind == EstimatorKind::kKalman
+                       ? fmt::format(", {} gain", to_string(s.estimator.gain))
+                       : "");
   o << "  predictor gain L (x^[k+1|k] = A x^ + B u + L r):\n" << matrix_text(d.observer.L);
   o << "  filter gain M    (x^[k|k] = x^[k|k-1] + M r, L = A M):\n" << matrix_text(d.observer.M);
   o << "  eig(A - LC) = " << complex_text(d.observer.eig) << "\n";

@@ -58,18 +58,22 @@ RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::Ev
                           [this, p, m](const sensor_t& msg, const lcm::ReceiveBuffer&) {
                             ++heard_[0];
                             if (msg.sent_ns > 0) sensor_latency_.add(monotonic_ns() - msg.sent_ns);
-                            transport::WireSample w;
-                            if (!transport::from_wire(msg, p, m, w)) return void(++malformed_);
-                            recorder_.on_received({w.header, w.a, w.b});
+                            SensorSample sample;
+                            std::int64_t sent_ns = 0;
+                            if (!transport::from_wire(msg, p, m, sample, sent_ns))
+                              return void(++malformed_);
+                            recorder_.on_received(sample);
                           });
   bus.subscribe<estimate_t>(s.links.estimate.channel,
                             [this, n](const estimate_t& msg, const lcm::ReceiveBuffer&) {
                               ++heard_[1];
                               if (msg.sent_ns > 0)
                                 estimate_latency_.add(monotonic_ns() - msg.sent_ns);
-                              transport::WireSample w;
-                              if (!transport::from_wire(msg, n, w)) return void(++malformed_);
-                              recorder_.on_estimate({w.header, w.a});
+                              EstimateSample estimate;
+                              std::int64_t sent_ns = 0;
+                              if (!transport::from_wire(msg, n, estimate, sent_ns))
+                                return void(++malformed_);
+                              recorder_.on_estimate(estimate);
                             });
   // The commands as sent, and as they reach the plant: one channel unless intercepted.
   const std::string sent = transport::sender_channel(s, s.links.actuation);
@@ -96,9 +100,10 @@ RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::Ev
 }
 
 void RunListener::on_command_sent(const actuation_t& msg) {
-  transport::WireSample w;
-  if (!transport::from_wire(msg, scenario_.model->m(), w)) return void(++malformed_);
-  recorder_.on_command({w.header, w.a});
+  ActuationSample command;
+  std::int64_t sent_ns = 0;
+  if (!transport::from_wire(msg, scenario_.model->m(), command, sent_ns)) return void(++malformed_);
+  recorder_.on_command(command);
 }
 
 void RunListener::record(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {

@@ -194,12 +194,12 @@ class VirtualLoop final : PlantNodeCore::Outputs,
       recorder_.on_command(u);
     });
     if (attacker_) {
-      const auto& pos = attacker_->attacker().position();
-      if (pos.sensor)
+      const auto& tapped = attacker_->attacker().tapped_links();
+      if (tapped.sensor)
         (mitm(s.links.sensor) ? sensor_upstream_ : sensor_)
             .subscribe(
                 [this](const SensorSample& y, std::int64_t t) { attacker_->on_sensor(y, t); });
-      if (pos.actuation)
+      if (tapped.actuation)
         (mitm(s.links.actuation) ? actuation_upstream_ : actuation_)
             .subscribe([this](const ActuationSample& u, std::int64_t t) {
               attacker_->on_actuation(u, t);

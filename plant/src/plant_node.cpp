@@ -18,7 +18,8 @@ PlantNode::PlantNode(const transport::NodeContext& c)
       actuation_channel_(transport::open_sample_channel(
           c.scenario.links.actuation, transport::SampleKind::kActuation, c.channels())),
       sensor_(*sensor_channel_, c.loop, c.scenario.links.sensor, c.seed) {
-  actuation_channel_->subscribe([this](const transport::WireSample& m) { on_actuation(m); });
+  actuation_channel_->on<ActuationSample>(
+      [this](const ActuationSample& command, std::int64_t) { on_actuation(command); });
   node_.on_start([this](std::int64_t t0) { start(t0); });
   node_.counters([this] {
     transport::Counters out = core_.counters();
@@ -55,14 +56,14 @@ void PlantNode::tick(std::uint64_t missed) {
 
 void PlantNode::send_sensor(const SensorSample& sample, std::int64_t /*now_ns*/) {
   const std::int64_t now = transport::monotonic_ns();
-  sensor_.send({sample.header, sample.y, sample.u_applied, now}, now);
+  sensor_.send(sample, now);
 }
 
 void PlantNode::publish_truth(const TruthSample& truth, std::int64_t /*now_ns*/) {
-  bus_.publish(transport::kTruthChannel, transport::to_truth(truth, transport::monotonic_ns()));
+  bus_.publish(transport::kTruthChannel, transport::to_wire(truth, transport::monotonic_ns()));
 }
 
-void PlantNode::on_actuation(const transport::WireSample& msg) {
+void PlantNode::on_actuation(const ActuationSample& command) {
   if (!node_.running()) {
     ++early_commands_;  // from a previous run, or before START
     return;
@@ -71,7 +72,7 @@ void PlantNode::on_actuation(const transport::WireSample& msg) {
   const bool secoc = authenticates_every_sample(scenario_.links.actuation);
   for (; secoc && rejected_seen_ < actuation_channel_->rejected(); ++rejected_seen_)
     core_.on_auth_failure();
-  core_.on_actuation({msg.header, msg.a}, transport::monotonic_ns() - t0_ns_);
+  core_.on_actuation(command, transport::monotonic_ns() - t0_ns_);
 }
 
 }  // namespace ncs

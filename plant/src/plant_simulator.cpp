@@ -12,7 +12,7 @@ PlantSimulator::PlantSimulator(std::shared_ptr<const PlantModel> model, const Pl
     : model_(std::move(model)),
       cfg_(config),
       period_ns_(static_cast<std::int64_t>(std::llround(config.Ts * 1e9))),
-      exact_(config.integrator == "exact" || model_->discrete()),
+      exact_(config.integrator == Integrator::kExact || model_->discrete()),
       process_rng_(seed, "plant.process_noise"),
       measurement_rng_(seed, "plant.measurement_noise"),
       process_noise_(config.W),

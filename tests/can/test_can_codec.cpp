@@ -12,9 +12,10 @@
 
 using namespace ncs;
 using namespace ncs::can;
+using transport::header_of;
+using transport::LinkMessage;
 using transport::SampleKind;
 using transport::SampleShape;
-using transport::WireSample;
 
 namespace {
 
@@ -36,14 +37,20 @@ CanLinkConfig config(bool fd, CanProtection p, std::uint32_t base = 0x110) {
   return c;
 }
 
-WireSample sensor_sample(std::uint64_t k, double y0 = 0.125, double y1 = -1.5, double u = 7.25) {
-  WireSample s;
+SensorSample sensor_sample(std::uint64_t k, double y0 = 0.125, double y1 = -1.5, double u = 7.25) {
+  SensorSample s;
   s.header.k = k;
   s.header.t_ns = static_cast<std::int64_t>(k) * kPeriod;
   s.header.flags = kFlagSaturated | kFlagAlarm;
-  s.a = Vector{{y0, y1}};
-  s.b = Vector{{u}};
+  s.y = Vector{{y0, y1}};
+  s.u_applied = Vector{{u}};
   return s;
+}
+
+// The decoder's last completed sample, as the link's sample type.
+template <class S>
+const S& decoded(const Decoder& decoder) {
+  return std::get<S>(decoder.sample().sample);
 }
 
 struct Pair {
@@ -90,28 +97,29 @@ TEST(CanCodec, ClassicRoundTripIsQuantisedToScale) {
     EXPECT_EQ(frames[0].len, 8);
     EXPECT_EQ(frames[0].data[0], 200);
     ASSERT_EQ(link.feed(frames), FrameVerdict::kSample) << static_cast<int>(p);
-    const auto& s = link.dec.sample();
+    const auto& s = decoded<SensorSample>(link.dec);
     EXPECT_EQ(s.header.k, 200u);
     EXPECT_EQ(s.header.t_ns, 200 * kPeriod);
     EXPECT_EQ(s.header.flags, kFlagSaturated | kFlagAlarm);
-    EXPECT_NEAR(s.a(0), 0.123, 1e-12);
-    EXPECT_NEAR(s.a(1), -1.5, 1e-12);
-    EXPECT_NEAR(s.b(0), 7.251, 1e-12);
+    EXPECT_NEAR(s.y(0), 0.123, 1e-12);
+    EXPECT_NEAR(s.y(1), -1.5, 1e-12);
+    EXPECT_NEAR(s.u_applied(0), 7.251, 1e-12);
   }
 }
 
 TEST(CanCodec, FdRoundTripIsFloat32) {
   for (const auto p : {CanProtection::kNone, CanProtection::kE2e, CanProtection::kSecoc}) {
     Pair link(config(true, p, 0x1A0), SampleKind::kEstimate);
-    WireSample s;
+    EstimateSample s;
     s.header.k = 77;
-    s.a = Vector{{1.0 / 3.0, -2e5, 1e-7, 42.0}};
+    s.x_hat = Vector{{1.0 / 3.0, -2e5, 1e-7, 42.0}};
     const auto frames = link.enc.encode(s);
     ASSERT_EQ(frames.size(), 1u);
     EXPECT_TRUE(frames[0].fd);
     ASSERT_EQ(link.feed(frames), FrameVerdict::kSample);
     for (int i = 0; i < 4; ++i)
-      EXPECT_EQ(link.dec.sample().a(i), static_cast<double>(static_cast<float>(s.a(i))));
+      EXPECT_EQ(decoded<EstimateSample>(link.dec).x_hat(i),
+                static_cast<double>(static_cast<float>(s.x_hat(i))));
   }
 }
 
@@ -123,8 +131,8 @@ RC_GTEST_PROP(CanCodec, ClassicRoundTripWithinHalfAStep,
                y1 = std::max<int>(r1, -32767) * scale;
   const auto frames = link.enc.encode(sensor_sample(k % 200, y0, y1, 1.0));
   RC_ASSERT(link.feed(frames) == FrameVerdict::kSample);
-  RC_ASSERT(std::abs(link.dec.sample().a(0) - y0) <= scale / 2 + 1e-12);
-  RC_ASSERT(std::abs(link.dec.sample().a(1) - y1) <= 1e-12);
+  RC_ASSERT(std::abs(decoded<SensorSample>(link.dec).y(0) - y0) <= scale / 2 + 1e-12);
+  RC_ASSERT(std::abs(decoded<SensorSample>(link.dec).y(1) - y1) <= 1e-12);
 }
 
 TEST(CanCodec, Int16SaturatesAndReservesNaN) {
@@ -146,7 +154,7 @@ TEST(CanCodec, Int16SaturatesAndReservesNaN) {
   // encoded faithfully and the receiver refuses the sample as malformed.
   Pair link(config(false, CanProtection::kNone), SampleKind::kSensor);
   ASSERT_EQ(link.feed(link.enc.encode(sensor_sample(1, 0.0, 0.0, 99.0))), FrameVerdict::kSample);
-  EXPECT_DOUBLE_EQ(link.dec.sample().b(0), 32.767);
+  EXPECT_DOUBLE_EQ(decoded<SensorSample>(link.dec).u_applied(0), 32.767);
   EXPECT_EQ(link.enc.saturated(), 1u);
   EXPECT_EQ(link.feed(link.enc.encode(sensor_sample(2, std::nan(""), 0.0, 0.0))),
             FrameVerdict::kMalformed);
@@ -154,9 +162,9 @@ TEST(CanCodec, Int16SaturatesAndReservesNaN) {
 
 TEST(CanCodec, FdNaNSampleIsMalformed) {
   Pair link(config(true, CanProtection::kNone), SampleKind::kActuation);
-  WireSample s;
+  ActuationSample s;
   s.header.k = 5;
-  s.a = Vector{{std::numeric_limits<double>::quiet_NaN()}};
+  s.u = Vector{{std::numeric_limits<double>::quiet_NaN()}};
   EXPECT_EQ(link.feed(link.enc.encode(s)), FrameVerdict::kMalformed);
 }
 
@@ -178,11 +186,11 @@ TEST(CanCodec, AFreshReceiverTakesTheFirstSeqAsK) {
   // Only the low 8 bits travel: a receiver that starts after sample 255 is 256·j behind and,
   // with secoc, cannot authenticate (docs/can.md: receivers start with the run).
   Pair link(config(false, CanProtection::kNone), SampleKind::kActuation);
-  WireSample s;
-  s.a = Vector{{1.0}};
+  ActuationSample s;
+  s.u = Vector{{1.0}};
   s.header.k = 300;
   ASSERT_EQ(link.feed(link.enc.encode(s)), FrameVerdict::kSample);
-  EXPECT_EQ(link.dec.sample().header.k, 44u);
+  EXPECT_EQ(header_of(link.dec.sample().sample).k, 44u);
   Pair secured(config(false, CanProtection::kSecoc), SampleKind::kActuation);
   EXPECT_EQ(secured.feed(secured.enc.encode(s)), FrameVerdict::kAuthFailed);
 }
@@ -191,20 +199,20 @@ TEST(CanCodec, CounterWrapsAroundOverManySamples) {
   for (const auto p : {CanProtection::kNone, CanProtection::kE2e, CanProtection::kSecoc}) {
     Pair link(config(false, p), SampleKind::kEstimate);
     for (std::uint64_t k = 0; k < 1000; k += (k % 7 == 0 ? 3 : 1)) {  // with gaps (lost samples)
-      WireSample s;
+      EstimateSample s;
       s.header.k = k;
-      s.a = Vector{{1.0, 2.0, 3.0, static_cast<double>(k % 30)}};
+      s.x_hat = Vector{{1.0, 2.0, 3.0, static_cast<double>(k % 30)}};
       ASSERT_EQ(link.feed(link.enc.encode(s)), FrameVerdict::kSample) << k;
-      ASSERT_EQ(link.dec.sample().header.k, k);
+      ASSERT_EQ(header_of(link.dec.sample().sample).k, k);
     }
   }
 }
 
 TEST(CanCodec, E2eRejectsCorruptionAndRepeats) {
   Pair link(config(false, CanProtection::kE2e), SampleKind::kActuation);
-  WireSample s;
+  ActuationSample s;
   s.header.k = 10;
-  s.a = Vector{{1.5}};
+  s.u = Vector{{1.5}};
   auto frames = link.enc.encode(s);
   // The CRC is CRC-8 SAE J1850 over data id (low, high), SEQ, then bytes 2..7.
   const std::uint8_t covered[] = {0x10,
@@ -275,8 +283,8 @@ TEST(CanCodec, SecocRejectsForgeriesAndReplays) {
 TEST(CanCodec, SecocMacCoversFullFreshness) {
   // Two samples 256 apart have the same SEQ and payload; the MAC differs (full FV inside).
   Pair link(config(false, CanProtection::kSecoc), SampleKind::kActuation);
-  WireSample s;
-  s.a = Vector{{1.0}};
+  ActuationSample s;
+  s.u = Vector{{1.0}};
   s.header.k = 5;
   const auto a = link.enc.encode(s);
   s.header.k = 5 + 256;
@@ -307,9 +315,9 @@ TEST(CanCodec, BadFramesAreClassified) {
   EXPECT_EQ(link.dec.accept(f), FrameVerdict::kPartial);
   // Actuation has one element: frame 0's e0 only; estimate's last frame pads with NaN code.
   Pair est(config(false, CanProtection::kNone), SampleKind::kEstimate);
-  WireSample e;
+  EstimateSample e;
   e.header.k = 4;
-  e.a = Vector{{1.0, 2.0, 3.0, 4.0}};
+  e.x_hat = Vector{{1.0, 2.0, 3.0, 4.0}};
   auto ef = est.enc.encode(e);
   EXPECT_EQ(static_cast<std::int16_t>(ef[2].data[6] | (ef[2].data[7] << 8)), kInt16Nan);
   ef[2].data[7] = 0;  // padding 0x8000 -> 0x0000
@@ -318,8 +326,8 @@ TEST(CanCodec, BadFramesAreClassified) {
 
 TEST(CanCodec, IncompleteSamplesAreCountedWhenANewerOneStarts) {
   Pair link(config(false, CanProtection::kNone), SampleKind::kEstimate);
-  WireSample e;
-  e.a = Vector{{1.0, 2.0, 3.0, 4.0}};
+  EstimateSample e;
+  e.x_hat = Vector{{1.0, 2.0, 3.0, 4.0}};
   e.header.k = 1;
   auto first = link.enc.encode(e);
   e.header.k = 2;
@@ -328,7 +336,7 @@ TEST(CanCodec, IncompleteSamplesAreCountedWhenANewerOneStarts) {
   EXPECT_EQ(link.dec.accept(first[1]), FrameVerdict::kPartial);
   EXPECT_EQ(link.feed(second), FrameVerdict::kSample);  // first[2] was lost
   EXPECT_EQ(link.dec.incomplete(), 1u);
-  EXPECT_EQ(link.dec.sample().header.k, 2u);
+  EXPECT_EQ(header_of(link.dec.sample().sample).k, 2u);
   // A duplicate of a whole sample (no protection) is delivered again, as LCM would.
   EXPECT_EQ(link.feed(second), FrameVerdict::kSample);
 }
@@ -336,8 +344,8 @@ TEST(CanCodec, IncompleteSamplesAreCountedWhenANewerOneStarts) {
 TEST(CanCodec, EncodeRefusesWrongSizes) {
   Encoder enc(LinkLayout(config(false, CanProtection::kNone), SampleKind::kSensor, kCartPole),
               std::nullopt);
-  WireSample s = sensor_sample(1);
-  s.b = Vector();
+  SensorSample s = sensor_sample(1);
+  s.u_applied = Vector();
   EXPECT_THROW(enc.encode(s), std::invalid_argument);
   EXPECT_THROW(
       Encoder(LinkLayout(config(false, CanProtection::kSecoc), SampleKind::kSensor, kCartPole),

@@ -120,14 +120,16 @@ TEST(CanDbc, EveryFrameAndSignalOfTheCartPoleMatchesTheEncoder) {
       cfg.fd = fd;
       cfg.base_id = fd ? c.fd_base : c.classic_base;
       Encoder enc(LinkLayout(cfg, c.kind, kCartPole), std::nullopt);
-      transport::WireSample s;
-      s.header.k = 0x1234;
-      s.header.flags = 0x5;
+      transport::LinkSample s = transport::empty_sample(c.kind);
+      transport::header_of(s).k = 0x1234;
+      transport::header_of(s).flags = 0x5;
       const int na = enc.layout().elements_a(), nb = enc.layout().elements_b();
       ASSERT_EQ(static_cast<std::size_t>(na + nb), c.names.size());
-      s.a.resize(na);
-      s.b.resize(nb);
-      for (int i = 0; i < na + nb; ++i) (i < na ? s.a(i) : s.b(i - na)) = (i + 1) * 1e-3;
+      const auto vectors = transport::vectors_of(s);
+      vectors.first->resize(na);
+      if (vectors.second) vectors.second->resize(nb);
+      for (int i = 0; i < na + nb; ++i)
+        (i < na ? (*vectors.first)(i) : (*vectors.second)(i - na)) = (i + 1) * 1e-3;
       int seen = 0;
       for (const Frame& f : enc.encode(s)) {
         SCOPED_TRACE(fmt::format("id 0x{:03X}", f.id));

@@ -20,7 +20,10 @@
 using namespace ncs;
 using namespace ncs::dds;
 using transport::EventLoop;
+using transport::header_of;
+using transport::LinkMessage;
 using transport::monotonic_ns;
+using transport::vectors_of;
 
 namespace {
 
@@ -37,15 +40,15 @@ LinkConfig dds_link(const std::string& name, const std::string& topic) {
   return l;
 }
 
-WireSample sample(std::uint64_t k, Vector a, Vector b = {}) {
-  WireSample s;
-  s.header.k = k;
-  s.header.t_ns = static_cast<std::int64_t>(k) * 10 * kMs;
-  s.header.flags = 5;
-  s.a = std::move(a);
-  s.b = std::move(b);
-  s.sent_ns = monotonic_ns();
-  return s;
+SampleHeader header(std::uint64_t k) { return {k, static_cast<std::int64_t>(k) * 10 * kMs, 5}; }
+LinkMessage sensor(std::uint64_t k, Vector y, Vector u_applied) {
+  return {SensorSample{header(k), std::move(y), std::move(u_applied)}, monotonic_ns()};
+}
+LinkMessage estimate(std::uint64_t k, Vector x_hat) {
+  return {EstimateSample{header(k), std::move(x_hat)}, monotonic_ns()};
+}
+LinkMessage actuation(std::uint64_t k, Vector u) {
+  return {ActuationSample{header(k), std::move(u)}, monotonic_ns()};
 }
 
 Vector vec(std::initializer_list<double> v) {
@@ -98,10 +101,10 @@ class DdsChannelTest : public ::testing::Test {
   // A connected writer end and reader end of `l`, discovery complete.
   std::pair<std::unique_ptr<DdsSampleChannel>, std::unique_ptr<DdsSampleChannel>> pair(
       const LinkConfig& writer_link, const LinkConfig& reader_link, SampleKind kind,
-      std::vector<WireSample>& received) {
+      std::vector<LinkMessage>& received) {
     auto w = std::make_unique<DdsSampleChannel>(publisher_, writer_link, kind, kShape, *loop_);
     auto r = std::make_unique<DdsSampleChannel>(subscriber_, reader_link, kind, kShape, *loop_);
-    r->subscribe([&received](const WireSample& s) { received.push_back(s); });
+    r->subscribe([&received](const LinkMessage& m) { received.push_back(m); });
     EXPECT_TRUE(w->wait_for_peers(1, kGuardNs)) << w->topic_name();
     EXPECT_TRUE(r->wait_for_peers(1, kGuardNs)) << r->topic_name();
     return {std::move(w), std::move(r)};
@@ -127,16 +130,16 @@ TEST_F(DdsChannelTest, EachSampleKindRoundTripsWithItsValuesIntact) {
   struct Case {
     SampleKind kind;
     const char* name;
-    WireSample sent;
+    LinkMessage sent;
   };
   const double tiny = std::numeric_limits<double>::denorm_min();
   const std::vector<Case> cases = {
-      {SampleKind::kSensor, "sensor", sample(7, vec({0.25, -1.5e300}), vec({3.0}))},
-      {SampleKind::kEstimate, "estimate", sample(8, vec({tiny, -0.0}))},
-      {SampleKind::kActuation, "actuation", sample(9, vec({-20.0 / 3.0}))},
+      {SampleKind::kSensor, "sensor", sensor(7, vec({0.25, -1.5e300}), vec({3.0}))},
+      {SampleKind::kEstimate, "estimate", estimate(8, vec({tiny, -0.0}))},
+      {SampleKind::kActuation, "actuation", actuation(9, vec({-20.0 / 3.0}))},
   };
   for (const auto& c : cases) {
-    std::vector<WireSample> received;
+    std::vector<LinkMessage> received;
     auto [w, r] = pair(dds_link(c.name, std::string("rt_") + c.name),
                        dds_link(c.name, std::string("rt_") + c.name), c.kind, received);
     loop_->add_timer_at(monotonic_ns(), [&, &wr = w] { EXPECT_TRUE(wr->send(c.sent)); });
@@ -146,18 +149,23 @@ TEST_F(DdsChannelTest, EachSampleKindRoundTripsWithItsValuesIntact) {
     loop_->run();
     loop_->cancel(poll);
     ASSERT_EQ(received.size(), 1u) << c.name;
-    const WireSample& got = received[0];
-    EXPECT_EQ(got.header.k, c.sent.header.k);
-    EXPECT_EQ(got.header.t_ns, c.sent.header.t_ns);
-    EXPECT_EQ(got.header.flags, c.sent.header.flags);
+    const LinkMessage& got = received[0];
+    ASSERT_EQ(got.sample.index(), c.sent.sample.index());
+    EXPECT_EQ(header_of(got.sample).k, header_of(c.sent.sample).k);
+    EXPECT_EQ(header_of(got.sample).t_ns, header_of(c.sent.sample).t_ns);
+    EXPECT_EQ(header_of(got.sample).flags, header_of(c.sent.sample).flags);
     EXPECT_EQ(got.sent_ns, c.sent.sent_ns);
-    ASSERT_EQ(got.a.size(), c.sent.a.size());
-    for (Eigen::Index i = 0; i < got.a.size(); ++i) {
-      EXPECT_EQ(got.a(i), c.sent.a(i)) << c.name << " a" << i;
-      EXPECT_EQ(std::signbit(got.a(i)), std::signbit(c.sent.a(i)));
+    const auto got_vectors = vectors_of(got.sample), sent_vectors = vectors_of(c.sent.sample);
+    const Vector &got_first = *got_vectors.first, &sent_first = *sent_vectors.first;
+    ASSERT_EQ(got_first.size(), sent_first.size());
+    for (Eigen::Index i = 0; i < got_first.size(); ++i) {
+      EXPECT_EQ(got_first(i), sent_first(i)) << c.name << " element " << i;
+      EXPECT_EQ(std::signbit(got_first(i)), std::signbit(sent_first(i)));
     }
-    ASSERT_EQ(got.b.size(), c.sent.b.size());
-    for (Eigen::Index i = 0; i < got.b.size(); ++i) EXPECT_EQ(got.b(i), c.sent.b(i));
+    ASSERT_EQ(got_vectors.second == nullptr, sent_vectors.second == nullptr);
+    if (got_vectors.second) {
+      EXPECT_EQ(*got_vectors.second, *sent_vectors.second);
+    }
     const DdsChannelCounters rc = r->counters(), wc = w->counters();
     EXPECT_EQ(wc.published, 1u);
     EXPECT_EQ(rc.received, 1u);
@@ -168,7 +176,7 @@ TEST_F(DdsChannelTest, EachSampleKindRoundTripsWithItsValuesIntact) {
 }
 
 TEST_F(DdsChannelTest, MalformedSamplesAreCountedAndNeverReachTheHandler) {
-  std::vector<WireSample> received;
+  std::vector<LinkMessage> received;
   // Reliable, so every sample arrives and the count is exact.
   LinkConfig l = dds_link("sensor", "malformed_sensor");
   l.dds.reliability = "reliable";
@@ -176,18 +184,18 @@ TEST_F(DdsChannelTest, MalformedSamplesAreCountedAndNeverReachTheHandler) {
   auto [w, r] = pair(l, l, SampleKind::kSensor, received);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
-  std::vector<WireSample> bad = {
-      sample(1, vec({1.0, 2.0, 3.0}), vec({0.0})),  // three outputs, p = 2
-      sample(2, vec({1.0, nan}), vec({0.0})),       // NaN
-      sample(3, vec({1.0, 2.0}), vec({inf})),       // inf in u_applied
-      sample(4, vec({1.0, 2.0}), Vector{}),         // u_applied missing
+  std::vector<LinkMessage> bad = {
+      sensor(1, vec({1.0, 2.0, 3.0}), vec({0.0})),  // three outputs, p = 2
+      sensor(2, vec({1.0, nan}), vec({0.0})),       // NaN
+      sensor(3, vec({1.0, 2.0}), vec({inf})),       // inf in u_applied
+      sensor(4, vec({1.0, 2.0}), Vector{}),         // u_applied missing
   };
-  WireSample negative_t = sample(5, vec({1.0, 2.0}), vec({0.0}));
-  negative_t.header.t_ns = -1;
+  LinkMessage negative_t = sensor(5, vec({1.0, 2.0}), vec({0.0}));
+  header_of(negative_t.sample).t_ns = -1;
   bad.push_back(negative_t);
   loop_->add_timer_at(monotonic_ns(), [&, &wr = w] {
     for (const auto& s : bad) EXPECT_TRUE(wr->send(s));
-    EXPECT_TRUE(wr->send(sample(42, vec({1.0, 2.0}), vec({0.5}))));
+    EXPECT_TRUE(wr->send(sensor(42, vec({1.0, 2.0}), vec({0.5}))));
   });
   const auto poll = loop_->add_periodic(monotonic_ns(), kMs, [&, &rr = r](std::uint64_t) {
     if (rr->counters().received >= 6) loop_->stop();
@@ -195,7 +203,7 @@ TEST_F(DdsChannelTest, MalformedSamplesAreCountedAndNeverReachTheHandler) {
   loop_->run();
   loop_->cancel(poll);
   ASSERT_EQ(received.size(), 1u);
-  EXPECT_EQ(received[0].header.k, 42u);
+  EXPECT_EQ(header_of(received[0].sample).k, 42u);
   const DdsChannelCounters c = r->counters();
   EXPECT_EQ(c.received, 6u);
   EXPECT_EQ(c.malformed, 5u);
@@ -208,7 +216,7 @@ TEST_F(DdsChannelTest, MalformedSamplesAreCountedAndNeverReachTheHandler) {
 }
 
 TEST_F(DdsChannelTest, MissedDeadlinesAreCountedOnBothEnds) {
-  std::vector<WireSample> received;
+  std::vector<LinkMessage> received;
   LinkConfig l = dds_link("actuation", "deadline_actuation");
   l.dds.deadline_s = 0.02;
   auto [w, r] = pair(l, l, SampleKind::kActuation, received);
@@ -219,7 +227,7 @@ TEST_F(DdsChannelTest, MissedDeadlinesAreCountedOnBothEnds) {
   });
   // One sample, then silence: the reader's 20 ms deadline lapses again and again.
   loop_->add_timer_at(monotonic_ns(),
-                      [&, &wr = w] { EXPECT_TRUE(wr->send(sample(1, vec({0.1})))); });
+                      [&, &wr = w] { EXPECT_TRUE(wr->send(actuation(1, vec({0.1})))); });
   loop_->run();
   EXPECT_EQ(received.size(), 1u);
   EXPECT_GE(reported, 3u);
@@ -227,7 +235,7 @@ TEST_F(DdsChannelTest, MissedDeadlinesAreCountedOnBothEnds) {
   EXPECT_GE(w->counters().offered_deadline_missed, 1u);
 
   // Without a deadline nothing is counted over the same silence.
-  std::vector<WireSample> received2;
+  std::vector<LinkMessage> received2;
   auto [w2, r2] = pair(dds_link("actuation", "no_deadline"), dds_link("actuation", "no_deadline"),
                        SampleKind::kActuation, received2);
   std::uint64_t reported2 = 0;
@@ -236,7 +244,7 @@ TEST_F(DdsChannelTest, MissedDeadlinesAreCountedOnBothEnds) {
     if (total >= reported + 3) loop_->stop();  // the first link's clock times the silence
   });
   loop_->add_timer_at(monotonic_ns(),
-                      [&, &wr = w2] { EXPECT_TRUE(wr->send(sample(1, vec({0.1})))); });
+                      [&, &wr = w2] { EXPECT_TRUE(wr->send(actuation(1, vec({0.1})))); });
   loop_->run();
   EXPECT_EQ(reported2, 0u);
   EXPECT_EQ(r2->counters().deadline_missed, 0u);
@@ -250,7 +258,7 @@ TEST_F(DdsChannelTest, IncompatibleReliabilityDoesNotMatch) {
   requested.dds.reliability = "reliable";
   DdsSampleChannel w(publisher_, offered, SampleKind::kSensor, kShape, *loop_);
   DdsSampleChannel r(subscriber_, requested, SampleKind::kSensor, kShape, *loop_);
-  r.subscribe([](const WireSample&) {});
+  r.subscribe([](const LinkMessage&) {});
   ASSERT_TRUE(wait_status(w.writer(), DDS_OFFERED_INCOMPATIBLE_QOS_STATUS, kGuardNs));
   dds_offered_incompatible_qos_status_t st{};
   check(dds_get_offered_incompatible_qos_status(w.writer(), &st), "status");
@@ -267,16 +275,16 @@ TEST_F(DdsChannelTest, HistoryDepthDecidesWhatABacklogKeeps) {
     LinkConfig l = dds_link("sensor", "depth_" + std::to_string(depth));
     l.dds.reliability = "reliable";
     l.dds.history_depth = depth;
-    std::vector<WireSample> received;
+    std::vector<LinkMessage> received;
     auto [w, r] = pair(l, l, SampleKind::kSensor, received);
     for (std::uint64_t k = 1; k <= 5; ++k)
-      ASSERT_TRUE(w->send(sample(k, vec({1.0, 2.0}), vec({0.0}))));
+      ASSERT_TRUE(w->send(sensor(k, vec({1.0, 2.0}), vec({0.0}))));
     check(dds_wait_for_acks(w->writer(), kGuardNs), "dds_wait_for_acks");
     loop_->run_until(monotonic_ns());  // the eventfd is readable: one dispatch takes them all
     const std::vector<std::uint64_t> want =
         depth == 1 ? std::vector<std::uint64_t>{5} : std::vector<std::uint64_t>{1, 2, 3, 4, 5};
     std::vector<std::uint64_t> got;
-    for (const auto& s : received) got.push_back(s.header.k);
+    for (const auto& m : received) got.push_back(header_of(m.sample).k);
     EXPECT_EQ(got, want) << "depth " << depth;
     // What KEEP_LAST left out is counted: 5 = delivered + superseded.
     EXPECT_EQ(r->counters().delivered, want.size());
@@ -293,9 +301,9 @@ TEST_F(DdsChannelTest, PartitionsSeparateEndpointsOnOneTopic) {
   // Announced before reader_a, so once reader_a has matched, reader_b's announcement (same
   // participant, same reliable discovery stream) has been processed too.
   DdsSampleChannel reader_b(subscriber_, b, SampleKind::kEstimate, kShape, *loop_);
-  reader_b.subscribe([](const WireSample&) {});
+  reader_b.subscribe([](const LinkMessage&) {});
   DdsSampleChannel reader_a(subscriber_, a, SampleKind::kEstimate, kShape, *loop_);
-  reader_a.subscribe([](const WireSample&) {});
+  reader_a.subscribe([](const LinkMessage&) {});
   ASSERT_TRUE(w.wait_for_peers(1, kGuardNs));
   ASSERT_TRUE(reader_a.wait_for_peers(1, kGuardNs));
   EXPECT_EQ(w.peers(), 1u);

@@ -169,8 +169,9 @@ TEST_F(HostNetworkTest, DdsOnEachHostsVethFindsAndServesTheOtherHosts) {
     EventLoop loop;
     auto ch = open_dds_sample_channel(dds_link(), SampleKind::kSensor, kShape, loop);
     int result = 2;
-    ch->subscribe([&](const WireSample& s) {
-      result = s.header.k > 0 && s.a.size() == 2 && s.a(0) == 0.5 && s.b.size() == 1 ? 0 : 1;
+    ch->on<SensorSample>([&](const SensorSample& s, std::int64_t) {
+      result =
+          s.header.k > 0 && s.y.size() == 2 && s.y(0) == 0.5 && s.u_applied.size() == 1 ? 0 : 1;
       loop.stop();
     });
     if (!ch->wait_for_peers(1, 10'000 * kMs)) return 3;
@@ -186,12 +187,11 @@ TEST_F(HostNetworkTest, DdsOnEachHostsVethFindsAndServesTheOtherHosts) {
     if (!ch->wait_for_peers(2, 10'000 * kMs)) return 3;
     std::uint64_t k = 0;
     loop.add_periodic(monotonic_ns(), 10 * kMs, [&](std::uint64_t) {
-      WireSample s;
+      SensorSample s;
       s.header.k = ++k;
-      s.a = Vector::Constant(2, 0.5);
-      s.b = Vector::Constant(1, 1.0);
-      s.sent_ns = monotonic_ns();
-      ch->send(s);
+      s.y = Vector::Constant(2, 0.5);
+      s.u_applied = Vector::Constant(1, 1.0);
+      ch->send({s, monotonic_ns()});
     });
     loop.run();
     return 0;

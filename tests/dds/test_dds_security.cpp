@@ -23,6 +23,8 @@
 using namespace ncs;
 using namespace ncs::dds;
 using transport::EventLoop;
+using transport::header_of;
+using transport::LinkMessage;
 using transport::monotonic_ns;
 
 namespace fs = std::filesystem;
@@ -41,13 +43,12 @@ LinkConfig sensor_link() {
   return l;
 }
 
-WireSample sample(std::uint64_t k) {
-  WireSample s;
+LinkMessage sample(std::uint64_t k) {
+  SensorSample s;
   s.header.k = k;
-  s.a = Vector::Constant(2, 0.5);
-  s.b = Vector::Constant(1, 0.0);
-  s.sent_ns = monotonic_ns();
-  return s;
+  s.y = Vector::Constant(2, 0.5);
+  s.u_applied = Vector::Constant(1, 0.0);
+  return {s, monotonic_ns()};
 }
 
 // The intruder, in its own process: a writer on the loop's sensor topic that waits up to
@@ -87,8 +88,9 @@ Outcome run_loop(const SecurityFiles& reader_id, const SecurityFiles& writer_id,
   auto rp = std::make_shared<Participant>(domain, reader_id);
   auto wp = std::make_shared<Participant>(domain, writer_id);
   DdsSampleChannel r(rp, sensor_link(), SampleKind::kSensor, kShape, loop);
-  r.subscribe(
-      [&](const WireSample& s) { ++(s.header.k == kInjectedK ? out.injected : out.legit); });
+  r.subscribe([&](const LinkMessage& m) {
+    ++(header_of(m.sample).k == kInjectedK ? out.injected : out.legit);
+  });
   DdsSampleChannel w(wp, sensor_link(), SampleKind::kSensor, kShape, loop);
   EXPECT_TRUE(w.wait_for_peers(1, 10'000 * kMs)) << "the legitimate writer found no reader";
   std::uint64_t k = 0;

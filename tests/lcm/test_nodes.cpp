@@ -91,18 +91,19 @@ TEST_F(NodeTest, EstimatorCountsAndDropsBadMessagesAndSurvives) {
 
   SampleHeader h;
   const Vector y = Vector::Zero(2), u = Vector::Zero(1);
-  bus.publish("NCS_SENSOR", to_sensor(h, y, u, monotonic_ns()));  // good
-  bus.publish("NCS_SENSOR", to_actuation(h, u, monotonic_ns()));  // foreign fingerprint
+  bus.publish("NCS_SENSOR", to_wire(SensorSample{h, y, u}, monotonic_ns()));  // good
+  bus.publish("NCS_SENSOR", to_wire(ActuationSample{h, u}, monotonic_ns()));  // foreign fingerprint
   auto bytes = std::vector<std::uint8_t>(64, 0xab);
   bus.publish_bytes("NCS_SENSOR", bytes.data(), 5);  // truncated
   h.k = 1;
-  bus.publish("NCS_SENSOR", to_sensor(h, Vector::Zero(3), u, monotonic_ns()));  // wrong size
-  auto nan = to_sensor(h, y, u, monotonic_ns());
+  bus.publish("NCS_SENSOR",
+              to_wire(SensorSample{h, Vector::Zero(3), u}, monotonic_ns()));  // wrong size
+  auto nan = to_wire(SensorSample{h, y, u}, monotonic_ns());
   nan.y[0] = std::nan("");
   bus.publish("NCS_SENSOR", nan);  // non-finite
   h.k = 2;
-  bus.publish("NCS_SENSOR", to_sensor(h, y, u, monotonic_ns()));  // good again
-  bus.publish("NCS_SENSOR", to_sensor(h, y, u, monotonic_ns()));  // duplicate
+  bus.publish("NCS_SENSOR", to_wire(SensorSample{h, y, u}, monotonic_ns()));  // good again
+  bus.publish("NCS_SENSOR", to_wire(SensorSample{h, y, u}, monotonic_ns()));  // duplicate
 
   ncs::control_t stop;
   stop.command = ncs::control_t::STOP;

@@ -55,8 +55,8 @@ TEST(Attacker, BiasRampsInThenHoldsOnlyInsideTheWindow) {
   Designed t(tank(
       "P-", "kind = \"bias\"\nstart_s = 10\nduration_s = 20\nbias = [0.2, 0.0]\nramp_in_s = 4"));
   Attacker a(t.s, t.d);
-  EXPECT_TRUE(a.position().sensor);
-  EXPECT_FALSE(a.position().actuation);
+  EXPECT_TRUE(a.tapped_links().sensor);
+  EXPECT_FALSE(a.tapped_links().actuation);
   const Vector y0 = Vector::Constant(2, 5.0), u = Vector::Constant(2, 3.0);
   for (std::uint64_t k : {9u, 10u, 12u, 14u, 29u, 30u}) {
     Vector y = y0, uu = u;
@@ -161,7 +161,7 @@ TEST(Attacker, CovertWithAnExactModelRemovesItsOwnFootprint) {
 TEST(Attacker, DosDropsAndDelayHoldsOnlyTheirLink) {
   Designed dos(tank("P-", "kind = \"dos\"\nlink = \"actuation\"\nstart_s = 2\nduration_s = 3"));
   Attacker a(dos.s, dos.d);
-  EXPECT_FALSE(a.position().sensor);
+  EXPECT_FALSE(a.tapped_links().sensor);
   Vector u = Vector::Zero(2);
   EXPECT_EQ(a.on_actuation(at(1), u).action, AttackVerdict::Action::kForward);
   EXPECT_EQ(a.on_actuation(at(2), u).action, AttackVerdict::Action::kDrop);

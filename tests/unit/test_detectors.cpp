@@ -709,8 +709,8 @@ TEST(Controller, HoldKeepsTheLastCommandBeforeTheAlarmAndSafeAppliesSafeU) {
   const SystemDesign d = design_system(base);
   Scenario hold_s = base, safe_s = base, ignore_s = base;
   for (Scenario* sc : {&hold_s, &safe_s, &ignore_s}) sc->controller.watermark_sigma = 0.0;
-  safe_s.controller.on_alarm = "safe";
-  ignore_s.controller.on_alarm = "ignore";
+  safe_s.controller.on_alarm = AlarmReaction::kSafe;
+  ignore_s.controller.on_alarm = AlarmReaction::kIgnore;
   StateFeedbackController hold(hold_s, d), safe(safe_s, d), ignore(ignore_s, d);
   const std::int64_t Ts = 10000000;
   const Vector x1 = d.op.x + Vector{{0.1, 0.0}}, x2 = d.op.x + Vector{{0.5, 0.3}};
@@ -781,7 +781,7 @@ TEST(ScenarioKeys, NewMonitorAndControllerKeysAreParsedAndValidated) {
   EXPECT_EQ(s.monitor.max_missing, 5);
   EXPECT_DOUBLE_EQ(s.monitor.max_interarrival_s, 0.05);  // 5 Ts
   EXPECT_DOUBLE_EQ(s.controller.watermark_sigma, 0.3);
-  EXPECT_EQ(s.controller.on_alarm, "safe");
+  EXPECT_EQ(s.controller.on_alarm, AlarmReaction::kSafe);
   EXPECT_DOUBLE_EQ(s.controller.alarm_hold_s, 0.5);
   auto error = [](const std::string& text) {
     try {

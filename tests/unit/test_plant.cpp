@@ -8,7 +8,7 @@ using namespace ncs;
 namespace {
 
 // Open-loop trajectory of the cart-pole under a fixed input sequence (noise-free).
-Matrix trajectory(int substeps, const std::string& integrator) {
+Matrix trajectory(int substeps, Integrator integrator) {
   Scenario s = default_scenario();
   s.plant.W.setZero();
   s.plant.V.setZero();
@@ -30,11 +30,11 @@ Matrix trajectory(int substeps, const std::string& integrator) {
 
 TEST(Plant, Rk4AtDefaultSubstepsMatchesAFineReference) {
   // 4 sub-steps of 2.5 ms on the cart-pole (fastest mode ~5.6 rad/s) against 256.
-  const Matrix coarse = trajectory(PlantConfig{}.substeps, "rk4");
-  const Matrix fine = trajectory(256, "rk4");
+  const Matrix coarse = trajectory(PlantConfig{}.substeps, Integrator::kRk4);
+  const Matrix fine = trajectory(256, Integrator::kRk4);
   EXPECT_LT((coarse - fine).cwiseAbs().maxCoeff(), 1e-7);
   // And the nonlinear plant really differs from its linearisation at 0.05 rad and beyond.
-  const Matrix linear = trajectory(1, "exact");
+  const Matrix linear = trajectory(1, Integrator::kExact);
   EXPECT_GT((coarse - linear).cwiseAbs().maxCoeff(), 1e-5);
 }
 
@@ -42,9 +42,9 @@ TEST(Plant, ExactZohAgreesWithRk4OnALinearModel) {
   Scenario s = load_scenario_string(
       "[plant]\nmodel = \"double_integrator\"\nTs = 0.1\nx0 = [1.0, -0.5]\n", "di.toml");
   PlantConfig rk = s.plant, ex = s.plant;
-  rk.integrator = "rk4";
+  rk.integrator = Integrator::kRk4;
   rk.substeps = 50;
-  ex.integrator = "exact";
+  ex.integrator = Integrator::kExact;
   PlantSimulator a(s.model, rk, 1), b(s.model, ex, 1);
   for (int k = 0; k < 20; ++k) {
     // Change the input mid-interval too: both must integrate piecewise.

@@ -32,53 +32,64 @@ Msg through_wire(const Msg& in) {
 
 TEST(Translators, SensorRoundTrip) {
   const Vector y{{0.1, -0.2}}, u{{3.0}};
-  const auto msg = through_wire(to_sensor(header(42), y, u, 123));
-  WireSample s;
-  ASSERT_TRUE(from_wire(msg, 2, 1, s));
+  const auto msg = through_wire(to_wire(SensorSample{header(42), y, u}, 123));
+  SensorSample s;
+  std::int64_t sent_ns = 0;
+  ASSERT_TRUE(from_wire(msg, 2, 1, s, sent_ns));
   EXPECT_EQ(s.header.k, 42u);
   EXPECT_EQ(s.header.t_ns, 420'000'000);
   EXPECT_EQ(s.header.flags, kFlagSaturated);
-  EXPECT_EQ(s.sent_ns, 123);
-  EXPECT_EQ(s.a, y);
-  EXPECT_EQ(s.b, u);
+  EXPECT_EQ(sent_ns, 123);
+  EXPECT_EQ(s.y, y);
+  EXPECT_EQ(s.u_applied, u);
 }
 
 TEST(Translators, EstimateActuationTruthRoundTrip) {
   const Vector x{{1.0, 2.0, 3.0, 4.0}}, u{{-1.5}};
-  WireSample s;
-  ASSERT_TRUE(from_wire(through_wire(to_estimate(header(7), x, 1)), 4, s));
-  EXPECT_EQ(s.a, x);
-  ASSERT_TRUE(from_wire(through_wire(to_actuation(header(8), u, 2)), 1, s));
-  EXPECT_EQ(s.a, u);
-  EXPECT_EQ(s.header.k, 8u);
+  std::int64_t sent_ns = 0;
+  EstimateSample e;
+  ASSERT_TRUE(from_wire(through_wire(to_wire(EstimateSample{header(7), x}, 1)), 4, e, sent_ns));
+  EXPECT_EQ(e.x_hat, x);
+  EXPECT_EQ(sent_ns, 1);
+  ActuationSample a;
+  ASSERT_TRUE(from_wire(through_wire(to_wire(ActuationSample{header(8), u}, 2)), 1, a, sent_ns));
+  EXPECT_EQ(a.u, u);
+  EXPECT_EQ(a.header.k, 8u);
   const Vector y{{0.5, -0.5}};
   TruthSample t;
-  ASSERT_TRUE(from_wire(through_wire(to_truth({header(9), x, u, y}, 3)), 4, 1, 2, t));
+  ASSERT_TRUE(from_wire(through_wire(to_wire(TruthSample{header(9), x, u, y}, 3)), 4, 1, 2, t));
   EXPECT_EQ(t.header.k, 9u);
   EXPECT_EQ(t.x, x);
   EXPECT_EQ(t.u_applied, u);
   EXPECT_EQ(t.y, y);
-  EXPECT_FALSE(from_wire(to_truth({header(9), x, u, y}, 3), 4, 1, 3, t));  // 3 outputs expected
+  EXPECT_FALSE(from_wire(to_wire(TruthSample{header(9), x, u, y}, 3), 4, 1, 3, t));  // 3 outputs
 }
 
 TEST(Translators, WrongSizesAreMalformed) {
   const Vector y{{0.1, -0.2}}, u{{3.0}};
-  WireSample s;
-  EXPECT_FALSE(from_wire(to_sensor(header(1), y, u, 0), 3, 1, s));  // a 3-output plant
-  EXPECT_FALSE(from_wire(to_sensor(header(1), y, u, 0), 2, 2, s));
-  EXPECT_FALSE(from_wire(to_actuation(header(1), y, 0), 1, s));
-  auto lying = to_sensor(header(1), y, u, 0);
+  SensorSample s;
+  ActuationSample a;
+  std::int64_t sent_ns = 0;
+  const auto sensor = to_wire(SensorSample{header(1), y, u}, 0);
+  EXPECT_FALSE(from_wire(sensor, 3, 1, s, sent_ns));  // a 3-output plant
+  EXPECT_FALSE(from_wire(sensor, 2, 2, s, sent_ns));
+  EXPECT_FALSE(from_wire(to_wire(ActuationSample{header(1), y}, 0), 1, a, sent_ns));
+  auto lying = sensor;
   lying.ny = 5;  // the length field disagrees with the array
-  EXPECT_FALSE(from_wire(lying, 5, 1, s));
+  EXPECT_FALSE(from_wire(lying, 5, 1, s, sent_ns));
 }
 
 TEST(Translators, NonFiniteValuesAndNegativeIndicesAreMalformed) {
-  WireSample s;
-  EXPECT_FALSE(from_wire(to_actuation(header(1), Vector{{std::nan("")}}, 0), 1, s));
-  EXPECT_FALSE(from_wire(to_estimate(header(1), Vector{{INFINITY, 0.0}}, 0), 2, s));
-  auto neg = to_actuation(header(1), Vector{{1.0}}, 0);
+  ActuationSample a;
+  EstimateSample e;
+  std::int64_t sent_ns = 0;
+  EXPECT_FALSE(
+      from_wire(to_wire(ActuationSample{header(1), Vector{{std::nan("")}}}, 0), 1, a, sent_ns));
+  EXPECT_FALSE(
+      from_wire(to_wire(EstimateSample{header(1), Vector{{INFINITY, 0.0}}}, 0), 2, e, sent_ns));
+  auto neg = to_wire(ActuationSample{header(1), Vector{{1.0}}}, 0);
   neg.k = -3;
-  EXPECT_FALSE(from_wire(neg, 1, s));
+  EXPECT_FALSE(from_wire(neg, 1, a, sent_ns));
 }
 
 TEST(Translators, ResidualCarriesEveryDetector) {

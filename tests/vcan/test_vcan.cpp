@@ -37,7 +37,6 @@ using namespace ncs::can;
 using transport::EventLoop;
 using transport::SampleKind;
 using transport::SampleShape;
-using transport::WireSample;
 
 namespace {
 
@@ -95,14 +94,20 @@ LinkConfig can_link(const std::string& name, const std::string& iface, bool fd,
   return link;
 }
 
-WireSample sensor(std::uint64_t k) {
-  WireSample s;
+SensorSample sensor(std::uint64_t k) {
+  SensorSample s;
   s.header.k = k;
   s.header.t_ns = static_cast<std::int64_t>(k) * kPeriodNs;
   s.header.flags = kFlagSafeInput;
-  s.a = Vector{{0.001 * static_cast<double>(k % 1000), -0.25}};
-  s.b = Vector{{3.5}};
+  s.y = Vector{{0.001 * static_cast<double>(k % 1000), -0.25}};
+  s.u_applied = Vector{{3.5}};
   return s;
+}
+
+// The decoder's last completed sample, as the link's sample type.
+template <class S>
+const S& decoded(const Decoder& decoder) {
+  return std::get<S>(decoder.sample().sample);
 }
 
 std::string write_key_file() {
@@ -220,11 +225,11 @@ TEST_F(Vcan, SampleChannelLoopbackClassicAndFd) {
       EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
       CanSampleChannel tx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
       CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
-      std::vector<WireSample> got;
-      rx.subscribe([&](const WireSample& s) { got.push_back(s); });
+      std::vector<SensorSample> got;
+      rx.on<SensorSample>([&](const SensorSample& s, std::int64_t) { got.push_back(s); });
       const int n = 600;  // k wraps past 255 twice
       for (int k = 0; k < n; ++k) {
-        ASSERT_TRUE(tx.send(sensor(static_cast<std::uint64_t>(k))));
+        ASSERT_TRUE(tx.send({sensor(static_cast<std::uint64_t>(k))}));
         if (k % 50 == 49) {
           ASSERT_TRUE(run_until(loop, [&] { return static_cast<int>(got.size()) == k + 1; }));
         }
@@ -235,9 +240,9 @@ TEST_F(Vcan, SampleChannelLoopbackClassicAndFd) {
         EXPECT_EQ(s.header.k, static_cast<std::uint64_t>(k));
         EXPECT_EQ(s.header.t_ns, k * kPeriodNs);
         EXPECT_EQ(s.header.flags, kFlagSafeInput);
-        EXPECT_NEAR(s.a(0), 0.001 * (k % 1000), fd ? 1e-7 : 1e-9);
-        EXPECT_DOUBLE_EQ(s.a(1), -0.25);
-        EXPECT_DOUBLE_EQ(s.b(0), 3.5);
+        EXPECT_NEAR(s.y(0), 0.001 * (k % 1000), fd ? 1e-7 : 1e-9);
+        EXPECT_DOUBLE_EQ(s.y(1), -0.25);
+        EXPECT_DOUBLE_EQ(s.u_applied(0), 3.5);
       }
       EXPECT_EQ(rx.rejected(), 0u);
       EXPECT_EQ(counter(tx, "frames_sent"), n * (fd ? 1 : 2));
@@ -251,8 +256,8 @@ TEST_F(Vcan, BadFramesAreCountedAndDropped) {
   const auto link = can_link("sensor", "vcan0", false, CanProtection::kE2e);
   EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
   CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
-  std::vector<WireSample> got;
-  rx.subscribe([&](const WireSample& s) { got.push_back(s); });
+  std::vector<SensorSample> got;
+  rx.on<SensorSample>([&](const SensorSample& s, std::int64_t) { got.push_back(s); });
   Encoder enc(LinkLayout(link.can, SampleKind::kSensor, kCartPole), std::nullopt);
   CanSocket raw("vcan0", {});
   const auto now = transport::monotonic_ns();
@@ -290,7 +295,7 @@ TEST_F(Vcan, SecocRejectsForgeriesAndReplays) {
   CanSampleChannel genuine(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
   CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
   std::vector<std::uint64_t> got;
-  rx.subscribe([&](const WireSample& s) { got.push_back(s.header.k); });
+  rx.on<SensorSample>([&](const SensorSample& s, std::int64_t) { got.push_back(s.header.k); });
   CanSocket forger("vcan0", {});
   CanSocket tap("vcan0", {.fd = false, .ids = {0x110, 0x111}, .receive_buffer_bytes = 8 << 20});
   std::mt19937_64 rng(20260101);
@@ -303,7 +308,7 @@ TEST_F(Vcan, SecocRejectsForgeriesAndReplays) {
   for (int sent = 0; sent < forged_total; sent += batch) {
     while (tap.receive()) {
     }  // the previous batch's forgeries
-    ASSERT_TRUE(genuine.send(sensor(k)));
+    ASSERT_TRUE(genuine.send({sensor(k)}));
     for (int i = 0; i < 2; ++i) {
       auto f = tap.receive();
       ASSERT_TRUE(f.has_value());
@@ -341,7 +346,7 @@ TEST_F(Vcan, SecocRejectsForgeriesAndReplays) {
   ASSERT_TRUE(run_until(loop, [&] { return counter(rx, "not_fresh") == 3; }));
   EXPECT_EQ(got.size(), k);
   // And the genuine stream goes on.
-  ASSERT_TRUE(genuine.send(sensor(k)));
+  ASSERT_TRUE(genuine.send({sensor(k)}));
   ASSERT_TRUE(run_until(loop, [&] { return got.size() == k + 1; }));
   std::remove(key.c_str());
 }
@@ -358,15 +363,16 @@ TEST_F(Vcan, BusLoadAt500kbitMatchesReference) {
   CanSampleChannel tx(link, SampleKind::kActuation, kCartPole, kPeriodNs, loop);
   CanSampleChannel rx(link, SampleKind::kActuation, kCartPole, kPeriodNs, loop);
   std::vector<std::int64_t> stamps;
-  rx.subscribe([&](const WireSample&) { stamps.push_back(rx.last_sample_timestamp_ns()); });
+  rx.subscribe(
+      [&](const transport::LinkMessage&) { stamps.push_back(rx.last_sample_timestamp_ns()); });
   transport::ImpairedPublisher publisher(tx, loop, link, 1);
   const int frames = 2000;  // about 0.54 s of bus time
   // Offered all at once, a little ahead, so the first frame is not late behind the setup.
   const std::int64_t t0 = transport::monotonic_ns() + 200 * kMs;
   for (int k = 0; k < frames; ++k) {
-    WireSample s;
+    ActuationSample s;
     s.header.k = static_cast<std::uint64_t>(k);
-    s.a = Vector{{0.5}};
+    s.u = Vector{{0.5}};
     publisher.send(s, t0);  // all offered at once: the cap serialises them
   }
   ASSERT_TRUE(run_until(loop, [&] { return static_cast<int>(stamps.size()) == frames; }))
@@ -430,7 +436,7 @@ TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
     loop.run_until(transport::monotonic_ns() + 2 * kMs);
   }
   const int n = 20;
-  for (int k = 0; k < n; ++k) ASSERT_TRUE(tx.send(sensor(static_cast<std::uint64_t>(k))));
+  for (int k = 0; k < n; ++k) ASSERT_TRUE(tx.send({sensor(static_cast<std::uint64_t>(k))}));
   marker.data[0] = 0xEE;  // the end
   ASSERT_TRUE(probe.send(marker, transport::monotonic_ns()));
   while (read_file(log).find("11F#EE") == std::string::npos) {
@@ -461,8 +467,9 @@ TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
       f.data[i] = static_cast<std::uint8_t>(std::stoul(hex.substr(2 * i, 2), nullptr, 16));
     ++frames;
     if (dec.accept(f) == FrameVerdict::kSample) {
-      EXPECT_EQ(dec.sample().header.k, static_cast<std::uint64_t>(samples));
-      EXPECT_DOUBLE_EQ(dec.sample().a(0), sensor(dec.sample().header.k).a(0));
+      const auto& got = decoded<SensorSample>(dec);
+      EXPECT_EQ(got.header.k, static_cast<std::uint64_t>(samples));
+      EXPECT_DOUBLE_EQ(got.y(0), sensor(got.header.k).y(0));
       ++samples;
     }
   }
@@ -505,7 +512,7 @@ TEST_F(Vcan, ErrorFramesAreCounted) {
   CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
   CanSampleChannel tx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
   int samples = 0;
-  rx.subscribe([&](const WireSample&) { ++samples; });
+  rx.subscribe([&](const transport::LinkMessage&) { ++samples; });
   const int raw = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
   ASSERT_GE(raw, 0);
   sockaddr_can addr{};
@@ -519,7 +526,7 @@ TEST_F(Vcan, ErrorFramesAreCounted) {
   for (int i = 0; i < 3; ++i)
     ASSERT_EQ(::write(raw, &error, sizeof error), static_cast<ssize_t>(sizeof error));
   ::close(raw);
-  ASSERT_TRUE(tx.send(sensor(0)));
+  ASSERT_TRUE(tx.send({sensor(0)}));
   ASSERT_TRUE(run_until(loop, [&] { return samples == 1 && counter(rx, "error_frames") == 3; }))
       << counter(rx, "error_frames") << " error frames, " << samples << " samples";
   EXPECT_EQ(counter(rx, "frames_received"), 2);  // the sample's two frames only
@@ -599,7 +606,8 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
     f.len = static_cast<std::uint8_t>(hex.size() / 2);
     for (std::size_t i = 0; i < f.len; ++i)
       f.data[i] = static_cast<std::uint8_t>(std::stoul(hex.substr(2 * i, 2), nullptr, 16));
-    if (dec.accept(f) == FrameVerdict::kSample) bus_y[dec.sample().header.k] = dec.sample().a;
+    if (dec.accept(f) == FrameVerdict::kSample)
+      bus_y[decoded<SensorSample>(dec).header.k] = decoded<SensorSample>(dec).y;
   }
   EXPECT_GE(bus_y.size(), 1000u) << "10 s at 100 Hz";
   // timeseries.csv: t,k,x1..x4,... with the plant's true state; y = (x, theta) for the cart-pole.

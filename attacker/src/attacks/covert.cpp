@@ -57,7 +57,7 @@ class Covert final : public Attack {
   k.input_bias = true;
   k.check = [](TableReader& r, const AttackConfig& a, const Scenario&) {
     r.require(a.knows.model, "knows", "covert needs knows.model");
-    r.require(a.position == "mitm", "position",
+    r.require(a.position == AttackPosition::kMitm, "position",
               "covert needs the mitm position on both sensor and actuation links");
   };
   // The question a covert sweep asks is how good the model must be, and the exact-model

@@ -29,7 +29,7 @@ ShapingAttack::ShapingAttack(const AttackContext& c, double surge_s)
       knows_chi2_(c.config.knows.detector == "chi2") {
   const Scenario& s = c.scenario;
   const SystemDesign& d = c.design;
-  time_varying_ = s.estimator.gain == "time_varying";
+  time_varying_ = s.estimator.gain == KalmanGain::kTimeVarying;
   shadow_.emplace(plant_, s.estimator.W, s.estimator.V,
                   time_varying_ ? LinearObserver::Gain::kTimeVarying : LinearObserver::Gain::kFixed,
                   d.observer, s.estimator.x0 - op_.x, d.P0);

@@ -68,7 +68,8 @@ class ZeroDynamics final : public Attack {
   k.may_sit_on_actuator = true;
   k.check = [](TableReader& r, const AttackConfig& a, const Scenario&) {
     r.require(a.knows.model, "knows", "zero_dynamics needs knows.model");
-    r.require(a.position == "actuator" || a.position == "inject", "position",
+    r.require(a.position == AttackPosition::kActuator || a.position == AttackPosition::kInject,
+              "position",
               "zero_dynamics acts on the actuation link: position \"actuator\" or \"inject\"");
     r.require(a.magnitude > 0.0, "magnitude", "zero_dynamics needs magnitude > 0");
   };

@@ -8,7 +8,6 @@
 namespace ncs::can {
 
 using transport::SampleKind;
-using transport::WireSample;
 
 namespace {
 
@@ -65,10 +64,10 @@ CanSampleChannel::CanSampleChannel(const LinkConfig& link, SampleKind kind,
 
 CanSampleChannel::~CanSampleChannel() { loop_.remove_reader(socket_.fd()); }
 
-bool CanSampleChannel::send(const WireSample& sample) {
+bool CanSampleChannel::send(const transport::LinkMessage& message) {
   const std::int64_t now = transport::monotonic_ns();
   bool all_sent = true;
-  for (const Frame& frame : encoder_.encode(sample))
+  for (const Frame& frame : encoder_.encode(message.sample))
     all_sent = socket_.send(frame, now) && all_sent;
   if (!all_sent) ++send_failures_;
   return all_sent;
@@ -84,7 +83,7 @@ void CanSampleChannel::subscribe(Handler handler) {
   socket_.set_filter(ids);
 }
 
-std::size_t CanSampleChannel::wire_bytes(const WireSample& /*sample*/) const {
+std::size_t CanSampleChannel::wire_bytes(const transport::LinkSample& /*sample*/) const {
   return static_cast<std::size_t>((encoder_.sample_bits() + 7) / 8);
 }
 

@@ -12,7 +12,6 @@
 namespace ncs::can {
 
 using transport::SampleKind;
-using transport::WireSample;
 
 namespace {
 
@@ -171,14 +170,21 @@ std::uint64_t Encoder::sample_bits() const {
   return bits;
 }
 
-std::vector<Frame> Encoder::encode(const WireSample& sample) {
-  if (sample.a.size() != layout_.elements_a() || sample.b.size() != layout_.elements_b()) {
+std::vector<Frame> Encoder::encode(const transport::LinkSample& sample) {
+  if (transport::kind_of(sample) != layout_.kind())
+    throw std::invalid_argument("CAN encode: sample of another link kind");
+  const auto vectors = transport::vectors_of(sample);
+  const Vector& first_vector = *vectors.first;
+  const Vector no_second;
+  const Vector& second_vector = vectors.second ? *vectors.second : no_second;
+  if (first_vector.size() != layout_.elements_a() || second_vector.size() != layout_.elements_b()) {
     throw std::invalid_argument(
-        fmt::format("CAN encode: sample has {}+{} values, link expects {}+{}", sample.a.size(),
-                    sample.b.size(), layout_.elements_a(), layout_.elements_b()));
+        fmt::format("CAN encode: sample has {}+{} values, link expects {}+{}", first_vector.size(),
+                    second_vector.size(), layout_.elements_a(), layout_.elements_b()));
   }
+  const SampleHeader& header = transport::header_of(sample);
   const auto element = [&](int i) {
-    return i < layout_.elements_a() ? sample.a(i) : sample.b(i - layout_.elements_a());
+    return i < layout_.elements_a() ? first_vector(i) : second_vector(i - layout_.elements_a());
   };
   const auto& cfg = layout_.config();
   std::vector<Frame> frames(static_cast<std::size_t>(layout_.frames()));
@@ -187,17 +193,17 @@ std::vector<Frame> Encoder::encode(const WireSample& sample) {
     fr.id = layout_.id(f);
     fr.fd = cfg.fd;
     fr.len = layout_.length(f);
-    fr.data[0] = static_cast<std::uint8_t>(sample.header.k & 0xFF);
+    fr.data[0] = static_cast<std::uint8_t>(header.k & 0xFF);
     const int first = layout_.first_element(f), count = layout_.element_count(f);
     if (cfg.fd) {
-      put_u16(fr, 4, static_cast<std::uint16_t>(sample.header.flags));
+      put_u16(fr, 4, static_cast<std::uint16_t>(header.flags));
       for (int i = 0; i < count; ++i)
         put_f32(fr, 8 + 4 * static_cast<std::size_t>(i), static_cast<float>(element(first + i)));
     } else {
       std::size_t at = 4;
       int slots = 2;
       if (f == 0) {
-        put_u16(fr, 4, static_cast<std::uint16_t>(sample.header.flags));
+        put_u16(fr, 4, static_cast<std::uint16_t>(header.flags));
         at = 6;
         slots = 1;
       }
@@ -212,8 +218,7 @@ std::vector<Frame> Encoder::encode(const WireSample& sample) {
     if (cfg.protection == CanProtection::kE2e) {
       fr.data[1] = e2e_crc(layout_.data_id(f), fr);
     } else if (cfg.protection == CanProtection::kSecoc) {
-      const auto tag =
-          cmac_->tag(secoc_authenticated_data(layout_.data_id(f), fr, sample.header.k));
+      const auto tag = cmac_->tag(secoc_authenticated_data(layout_.data_id(f), fr, header.k));
       std::memcpy(&fr.data[1], tag.data(), kMacBytes);  // SecOC truncation keeps the MSBs
     }
   }
@@ -226,8 +231,10 @@ Decoder::Decoder(LinkLayout layout, std::int64_t period_ns, std::optional<AesKey
       cmac_(make_cmac(layout_, key)),
       last_k_per_id_(static_cast<std::size_t>(layout_.frames()), -1),
       values_(static_cast<std::size_t>(layout_.elements())) {
-  sample_.a.resize(layout_.elements_a());
-  sample_.b.resize(layout_.elements_b());
+  sample_.sample = transport::empty_sample(layout_.kind());
+  const auto vectors = transport::vectors_of(sample_.sample);
+  vectors.first->resize(layout_.elements_a());
+  if (vectors.second) vectors.second->resize(layout_.elements_b());
 }
 
 bool Decoder::authentic(const Frame& frame, int index, std::int64_t freshness) {
@@ -315,14 +322,16 @@ FrameVerdict Decoder::accept(const Frame& frame) {
   assembling_k_ = -1;
   for (const double v : values_)
     if (!std::isfinite(v)) return FrameVerdict::kMalformed;
-  sample_.header.k = static_cast<std::uint64_t>(k);
-  sample_.header.t_ns = k * period_ns_;
-  sample_.header.flags = flags_;
+  SampleHeader& header = transport::header_of(sample_.sample);
+  header.k = static_cast<std::uint64_t>(k);
+  header.t_ns = k * period_ns_;
+  header.flags = flags_;
   sample_.sent_ns = 0;
+  const auto vectors = transport::vectors_of(sample_.sample);
   for (int i = 0; i < layout_.elements_a(); ++i)
-    sample_.a(i) = values_[static_cast<std::size_t>(i)];
+    (*vectors.first)(i) = values_[static_cast<std::size_t>(i)];
   for (int i = 0; i < layout_.elements_b(); ++i)
-    sample_.b(i) = values_[static_cast<std::size_t>(layout_.elements_a() + i)];
+    (*vectors.second)(i) = values_[static_cast<std::size_t>(layout_.elements_a() + i)];
   return FrameVerdict::kSample;
 }
 

@@ -22,18 +22,12 @@ std::vector<std::unique_ptr<DdsSampleChannel>> mirror_dds_links_to_lcm(const Sce
     observer.dds.history_depth = DdsSampleChannel::kReaderBacklog;
     auto channel = open_dds_sample_channel(observer, l.kind, shape, loop);
     const std::string lcm_channel = l.link->channel;
-    channel->subscribe([&bus, lcm_channel, kind = l.kind](const WireSample& w) {
-      switch (kind) {
-        case SampleKind::kSensor:
-          bus.publish(lcm_channel, transport::to_sensor(w.header, w.a, w.b, w.sent_ns));
-          break;
-        case SampleKind::kEstimate:
-          bus.publish(lcm_channel, transport::to_estimate(w.header, w.a, w.sent_ns));
-          break;
-        case SampleKind::kActuation:
-          bus.publish(lcm_channel, transport::to_actuation(w.header, w.a, w.sent_ns));
-          break;
-      }
+    channel->subscribe([&bus, lcm_channel](const transport::LinkMessage& w) {
+      std::visit(
+          [&](const auto& sample) {
+            bus.publish(lcm_channel, transport::to_wire(sample, w.sent_ns));
+          },
+          w.sample);
     });
     mirrors.push_back(std::move(channel));
   }

@@ -62,14 +62,21 @@ bool copy_checked(const dds_sequence_double& in, int expected, Vector& out) {
   return true;
 }
 
-bool header_checked(std::int64_t k, std::int64_t t_ns, std::uint32_t flags, std::int64_t sent_ns,
-                    WireSample& out) {
+bool header_checked(std::int64_t k, std::int64_t t_ns, std::uint32_t flags, SampleHeader& out) {
   if (k < 0 || t_ns < 0) return false;
-  out.header.k = static_cast<std::uint64_t>(k);
-  out.header.t_ns = t_ns;
-  out.header.flags = flags;
-  out.sent_ns = sent_ns;
+  out.k = static_cast<std::uint64_t>(k);
+  out.t_ns = t_ns;
+  out.flags = flags;
   return true;
+}
+
+// The IDL struct's header fields from a sample's header and its link stamp.
+template <class Idl>
+void fill_header(Idl& m, const SampleHeader& h, std::int64_t sent_ns) {
+  m.k = static_cast<std::int64_t>(h.k);
+  m.t_ns = h.t_ns;
+  m.flags = h.flags;
+  m.sent_ns = sent_ns;
 }
 
 // XCDR1 size of a sequence<double> starting at `offset` (4-byte length, 8-byte-aligned data).
@@ -123,41 +130,27 @@ void DdsSampleChannel::make_writer() {
                    fmt::format("dds_create_writer({})", what_));
 }
 
-bool DdsSampleChannel::send(const WireSample& s) {
+bool DdsSampleChannel::send(const transport::LinkMessage& message) {
+  require_kind(transport::kind_of(message.sample));
   if (!writer_.valid()) make_writer();
   dds_return_t rc = DDS_RETCODE_OK;
-  switch (kind_) {
-    case SampleKind::kSensor: {
-      ncs_dds_SensorSample m{};
-      m.k = static_cast<std::int64_t>(s.header.k);
-      m.t_ns = s.header.t_ns;
-      m.flags = s.header.flags;
-      m.sent_ns = s.sent_ns;
-      m.y = borrow(s.a);
-      m.u_applied = borrow(s.b);
-      rc = dds_write(writer_.get(), &m);
-      break;
-    }
-    case SampleKind::kEstimate: {
-      ncs_dds_EstimateSample m{};
-      m.k = static_cast<std::int64_t>(s.header.k);
-      m.t_ns = s.header.t_ns;
-      m.flags = s.header.flags;
-      m.sent_ns = s.sent_ns;
-      m.x_hat = borrow(s.a);
-      rc = dds_write(writer_.get(), &m);
-      break;
-    }
-    case SampleKind::kActuation: {
-      ncs_dds_ActuationSample m{};
-      m.k = static_cast<std::int64_t>(s.header.k);
-      m.t_ns = s.header.t_ns;
-      m.flags = s.header.flags;
-      m.sent_ns = s.sent_ns;
-      m.u = borrow(s.a);
-      rc = dds_write(writer_.get(), &m);
-      break;
-    }
+  if (const auto* s = std::get_if<SensorSample>(&message.sample)) {
+    ncs_dds_SensorSample m{};
+    fill_header(m, s->header, message.sent_ns);
+    m.y = borrow(s->y);
+    m.u_applied = borrow(s->u_applied);
+    rc = dds_write(writer_.get(), &m);
+  } else if (const auto* e = std::get_if<EstimateSample>(&message.sample)) {
+    ncs_dds_EstimateSample m{};
+    fill_header(m, e->header, message.sent_ns);
+    m.x_hat = borrow(e->x_hat);
+    rc = dds_write(writer_.get(), &m);
+  } else {
+    const auto& u = std::get<ActuationSample>(message.sample);
+    ncs_dds_ActuationSample m{};
+    fill_header(m, u.header, message.sent_ns);
+    m.u = borrow(u.u);
+    rc = dds_write(writer_.get(), &m);
   }
   if (rc < 0) {
     ++counters_.publish_failures;
@@ -263,32 +256,37 @@ void DdsSampleChannel::take_all() {
   }
 }
 
-bool DdsSampleChannel::decode(const void* sample, WireSample& out) const {
+bool DdsSampleChannel::decode(const void* sample, transport::LinkMessage& out) const {
+  if (transport::kind_of(out.sample) != kind_) out.sample = transport::empty_sample(kind_);
   switch (kind_) {
     case SampleKind::kSensor: {
       const auto& m = *static_cast<const ncs_dds_SensorSample*>(sample);
-      return header_checked(m.k, m.t_ns, m.flags, m.sent_ns, out) &&
-             copy_checked(m.y, shape_.p, out.a) && copy_checked(m.u_applied, shape_.m, out.b);
+      auto& s = std::get<SensorSample>(out.sample);
+      out.sent_ns = m.sent_ns;
+      return header_checked(m.k, m.t_ns, m.flags, s.header) && copy_checked(m.y, shape_.p, s.y) &&
+             copy_checked(m.u_applied, shape_.m, s.u_applied);
     }
     case SampleKind::kEstimate: {
       const auto& m = *static_cast<const ncs_dds_EstimateSample*>(sample);
-      out.b.resize(0);
-      return header_checked(m.k, m.t_ns, m.flags, m.sent_ns, out) &&
-             copy_checked(m.x_hat, shape_.n, out.a);
+      auto& s = std::get<EstimateSample>(out.sample);
+      out.sent_ns = m.sent_ns;
+      return header_checked(m.k, m.t_ns, m.flags, s.header) &&
+             copy_checked(m.x_hat, shape_.n, s.x_hat);
     }
     case SampleKind::kActuation: {
       const auto& m = *static_cast<const ncs_dds_ActuationSample*>(sample);
-      out.b.resize(0);
-      return header_checked(m.k, m.t_ns, m.flags, m.sent_ns, out) &&
-             copy_checked(m.u, shape_.m, out.a);
+      auto& s = std::get<ActuationSample>(out.sample);
+      out.sent_ns = m.sent_ns;
+      return header_checked(m.k, m.t_ns, m.flags, s.header) && copy_checked(m.u, shape_.m, s.u);
     }
   }
   return false;
 }
 
-std::size_t DdsSampleChannel::wire_bytes(const WireSample& s) const {
-  return dds_wire_bytes(kind_, static_cast<std::size_t>(s.a.size()),
-                        static_cast<std::size_t>(s.b.size()));
+std::size_t DdsSampleChannel::wire_bytes(const transport::LinkSample& sample) const {
+  const auto v = transport::vectors_of(sample);
+  return dds_wire_bytes(kind_, static_cast<std::size_t>(v.first->size()),
+                        v.second ? static_cast<std::size_t>(v.second->size()) : 0);
 }
 
 std::size_t dds_wire_bytes(SampleKind kind, std::size_t a, std::size_t b) {

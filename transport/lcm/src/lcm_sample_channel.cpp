@@ -17,41 +17,45 @@ class LcmSampleChannel final : public SampleChannel {
   LcmSampleChannel(LcmBus& bus, std::string channel, SampleKind kind, SampleShape shape)
       : bus_(bus), channel_(std::move(channel)), kind_(kind), shape_(shape) {}
 
-  bool send(const WireSample& s) override {
-    switch (kind_) {
-      case SampleKind::kSensor:
-        return bus_.publish(channel_, to_sensor(s.header, s.a, s.b, s.sent_ns));
-      case SampleKind::kEstimate:
-        return bus_.publish(channel_, to_estimate(s.header, s.a, s.sent_ns));
-      case SampleKind::kActuation:
-        return bus_.publish(channel_, to_actuation(s.header, s.a, s.sent_ns));
-    }
-    return false;
+  SampleKind kind() const override { return kind_; }
+
+  bool send(const LinkMessage& message) override {
+    require_kind(transport::kind_of(message.sample));
+    return std::visit(
+        [&](const auto& sample) {
+          return bus_.publish(channel_, to_wire(sample, message.sent_ns));
+        },
+        message.sample);
   }
 
   void subscribe(Handler handler) override {
     handlers_.push_back(std::move(handler));
     if (handlers_.size() > 1) return;  // one LCM subscription serves every handler
+    in_.sample = empty_sample(kind_);
     switch (kind_) {
       case SampleKind::kSensor:
         bus_.subscribe<ncs::sensor_t>(channel_, [this](const auto& m, const auto&) {
-          deliver(from_wire(m, shape_.p, shape_.m, in_));
+          deliver(
+              from_wire(m, shape_.p, shape_.m, std::get<SensorSample>(in_.sample), in_.sent_ns));
         });
         break;
       case SampleKind::kEstimate:
-        bus_.subscribe<ncs::estimate_t>(
-            channel_, [this](const auto& m, const auto&) { deliver(from_wire(m, shape_.n, in_)); });
+        bus_.subscribe<ncs::estimate_t>(channel_, [this](const auto& m, const auto&) {
+          deliver(from_wire(m, shape_.n, std::get<EstimateSample>(in_.sample), in_.sent_ns));
+        });
         break;
       case SampleKind::kActuation:
-        bus_.subscribe<ncs::actuation_t>(
-            channel_, [this](const auto& m, const auto&) { deliver(from_wire(m, shape_.m, in_)); });
+        bus_.subscribe<ncs::actuation_t>(channel_, [this](const auto& m, const auto&) {
+          deliver(from_wire(m, shape_.m, std::get<ActuationSample>(in_.sample), in_.sent_ns));
+        });
         break;
     }
   }
 
-  std::size_t wire_bytes(const WireSample& s) const override {
-    return lcm_wire_bytes(kind_, static_cast<std::size_t>(s.a.size()),
-                          static_cast<std::size_t>(s.b.size()));
+  std::size_t wire_bytes(const LinkSample& sample) const override {
+    const auto v = vectors_of(sample);
+    return lcm_wire_bytes(kind_, static_cast<std::size_t>(v.first->size()),
+                          v.second ? static_cast<std::size_t>(v.second->size()) : 0);
   }
 
   std::uint64_t rejected() const override { return malformed_; }
@@ -78,7 +82,7 @@ class LcmSampleChannel final : public SampleChannel {
   SampleShape shape_;
   std::vector<Handler> handlers_;
   std::uint64_t malformed_ = 0;
-  WireSample in_;
+  LinkMessage in_;  // the last received sample, reused
 };
 
 }  // namespace

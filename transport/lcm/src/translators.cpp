@@ -32,8 +32,10 @@ bool header_ok(std::int64_t k, std::int64_t t_ns) { return k >= 0 && t_ns >= 0; 
 
 }  // namespace
 
-ncs::sensor_t to_sensor(const SampleHeader& h, const Vector& y, const Vector& u,
-                        std::int64_t sent) {
+ncs::sensor_t to_wire(const SensorSample& s, std::int64_t sent) {
+  const auto& h = s.header;
+  const auto& y = s.y;
+  const auto& u = s.u_applied;
   ncs::sensor_t m;
   m.k = static_cast<std::int64_t>(h.k);
   m.t_ns = h.t_ns;
@@ -46,7 +48,9 @@ ncs::sensor_t to_sensor(const SampleHeader& h, const Vector& y, const Vector& u,
   return m;
 }
 
-ncs::estimate_t to_estimate(const SampleHeader& h, const Vector& x, std::int64_t sent) {
+ncs::estimate_t to_wire(const EstimateSample& s, std::int64_t sent) {
+  const auto& h = s.header;
+  const auto& x = s.x_hat;
   ncs::estimate_t m;
   m.k = static_cast<std::int64_t>(h.k);
   m.t_ns = h.t_ns;
@@ -57,7 +61,9 @@ ncs::estimate_t to_estimate(const SampleHeader& h, const Vector& x, std::int64_t
   return m;
 }
 
-ncs::actuation_t to_actuation(const SampleHeader& h, const Vector& u, std::int64_t sent) {
+ncs::actuation_t to_wire(const ActuationSample& s, std::int64_t sent) {
+  const auto& h = s.header;
+  const auto& u = s.u;
   ncs::actuation_t m;
   m.k = static_cast<std::int64_t>(h.k);
   m.t_ns = h.t_ns;
@@ -68,7 +74,7 @@ ncs::actuation_t to_actuation(const SampleHeader& h, const Vector& u, std::int64
   return m;
 }
 
-ncs::truth_t to_truth(const TruthSample& t, std::int64_t sent) {
+ncs::truth_t to_wire(const TruthSample& t, std::int64_t sent) {
   ncs::truth_t m;
   m.k = static_cast<std::int64_t>(t.header.k);
   m.t_ns = t.header.t_ns;
@@ -83,27 +89,26 @@ ncs::truth_t to_truth(const TruthSample& t, std::int64_t sent) {
   return m;
 }
 
-bool from_wire(const ncs::sensor_t& msg, int p, int m, WireSample& out) {
+bool from_wire(const ncs::sensor_t& msg, int p, int m, SensorSample& out, std::int64_t& sent) {
   if (!header_ok(msg.k, msg.t_ns)) return false;
   out.header = header_of(msg.k, msg.t_ns, msg.flags);
-  out.sent_ns = msg.sent_ns;
-  return copy_checked(msg.y, msg.ny, p, out.a) && copy_checked(msg.u_applied, msg.nu, m, out.b);
+  sent = msg.sent_ns;
+  return copy_checked(msg.y, msg.ny, p, out.y) &&
+         copy_checked(msg.u_applied, msg.nu, m, out.u_applied);
 }
 
-bool from_wire(const ncs::estimate_t& msg, int n, WireSample& out) {
+bool from_wire(const ncs::estimate_t& msg, int n, EstimateSample& out, std::int64_t& sent) {
   if (!header_ok(msg.k, msg.t_ns)) return false;
   out.header = header_of(msg.k, msg.t_ns, msg.flags);
-  out.sent_ns = msg.sent_ns;
-  out.b.resize(0);
-  return copy_checked(msg.x_hat, msg.nx, n, out.a);
+  sent = msg.sent_ns;
+  return copy_checked(msg.x_hat, msg.nx, n, out.x_hat);
 }
 
-bool from_wire(const ncs::actuation_t& msg, int m, WireSample& out) {
+bool from_wire(const ncs::actuation_t& msg, int m, ActuationSample& out, std::int64_t& sent) {
   if (!header_ok(msg.k, msg.t_ns)) return false;
   out.header = header_of(msg.k, msg.t_ns, msg.flags);
-  out.sent_ns = msg.sent_ns;
-  out.b.resize(0);
-  return copy_checked(msg.u, msg.nu, m, out.a);
+  sent = msg.sent_ns;
+  return copy_checked(msg.u, msg.nu, m, out.u);
 }
 
 bool from_wire(const ncs::truth_t& msg, int n, int m, int p, TruthSample& out) {

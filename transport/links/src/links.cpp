@@ -101,7 +101,7 @@ std::vector<std::unique_ptr<SampleChannel>> mirror_links_to_lcm(const ChannelCon
     auto rx = open_sample_channel(*link, kind, ctx);
     std::shared_ptr<SampleChannel> lcm =
         open_lcm_sample_channel(ctx.bus, link->channel, kind, shape);
-    rx->subscribe([lcm](const WireSample& sample) { lcm->send(sample); });
+    rx->subscribe([lcm](const LinkMessage& message) { lcm->send(message); });
     out.push_back(std::move(rx));
   }
   return out;

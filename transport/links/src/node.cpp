@@ -64,11 +64,10 @@ ImpairedPublisher::ImpairedPublisher(SampleChannel& channel, EventLoop& loop,
                                      const LinkConfig& link, std::uint64_t seed)
     : channel_(channel), loop_(loop), name_(link.name), link_(link.impair, seed, link.name) {}
 
-void ImpairedPublisher::send(WireSample sample, std::int64_t now_ns) {
-  sample.sent_ns = now_ns;
+void ImpairedPublisher::send(LinkSample sample, std::int64_t now_ns) {
   const auto d = link_.offer(now_ns, channel_.wire_bytes(sample));
   if (d.copies == 0) return;
-  auto shared = std::make_shared<WireSample>(std::move(sample));
+  auto shared = std::make_shared<LinkMessage>(LinkMessage{std::move(sample), now_ns});
   for (int c = 0; c < d.copies; ++c) {
     const std::int64_t at = d.delivery_ns[static_cast<std::size_t>(c)];
     if (at <= now_ns) {

@@ -26,8 +26,8 @@ struct AttackVerdict {
   bool tampered = false;  ///< the values forwarded (or spoofed) differ from the genuine ones
 };
 
-/// Where the attacker sits in the loop.
-struct AttackPosition {
+/// The loop links the attacker sits on, as its scenario position and kind decide.
+struct TappedLinks {
   bool sensor = false;     ///< intercepts (or spoofs) sensor samples
   bool actuation = false;  ///< intercepts (or spoofs) actuation samples
   bool spoofs = false;     ///< inject: cannot stop genuine samples, only add its own
@@ -44,7 +44,7 @@ class Attacker {
   Attacker(Attacker&&) noexcept;
   Attacker& operator=(Attacker&&) noexcept;
 
-  const AttackPosition& position() const { return position_; }
+  const TappedLinks& tapped_links() const { return tapped_; }
   /// Inside [start_s, start_s + duration_s).
   bool active(std::uint64_t k) const { return k >= first_ && k < last_; }
   /// Whether a tampered sample on `link` passes the receiver's authentication: false on a
@@ -69,7 +69,7 @@ class Attacker {
 
  private:
   AttackConfig config_;  // the scenario's [attack] table
-  AttackPosition position_;
+  TappedLinks tapped_;
   std::uint64_t first_ = 0, last_ = 0;
   double Ts_ = 0.0;
   std::unique_ptr<Attack> attack_;  // the kind's behaviour, from attack_registry()

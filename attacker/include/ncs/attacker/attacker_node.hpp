@@ -25,7 +25,7 @@ class AttackerNode final : public transport::Node, private AttackerNodeCore::Out
   void forward_sensor(const SensorSample& sample, std::int64_t at_ns, bool tampered) override;
   void forward_actuation(const ActuationSample& sample, std::int64_t at_ns, bool tampered) override;
   void report_attack(const AttackEvent& event, std::int64_t now_ns) override;
-  void forward(const Tap& tap, transport::WireSample sample, std::int64_t at_ns);
+  void forward(const Tap& tap, transport::LinkMessage message, std::int64_t at_ns);
   std::int64_t plant_time() const { return transport::monotonic_ns() - t0_ns_; }
 
   const Scenario& scenario_;

@@ -17,8 +17,6 @@ struct Command {
 
 class StateFeedbackController {
  public:
-  enum class AlarmReaction { kIgnore, kHold, kSafe };
-
   StateFeedbackController(const Scenario& scenario, const SystemDesign& design);
 
   /// The command for an estimate x̂_{k|k} (absolute): feedback, or the alarm reaction when

@@ -10,9 +10,22 @@
 
 #include "ncs/core/impaired_link.hpp"
 #include "ncs/core/models.hpp"
+#include "ncs/core/option_names.hpp"
 #include "ncs/core/registry.hpp"
 
 namespace ncs {
+
+/// How the plant simulator steps its model.
+enum class Integrator {
+  kRk4,    ///< integrates f(x, u) with RK4 substeps
+  kExact,  ///< steps the linearisation about the operating point exactly (ZOH), which
+           ///< makes a nonlinear plant its linear model
+};
+template <>
+struct OptionNames<Integrator> {
+  static constexpr std::array values{std::pair{"rk4", Integrator::kRk4},
+                                     std::pair{"exact", Integrator::kExact}};
+};
 
 struct PlantConfig {
   std::string model;
@@ -23,10 +36,8 @@ struct PlantConfig {
   Matrix W;                    ///< discrete process-noise covariance at Ts (n×n)
   Matrix V;                    ///< measurement-noise covariance (p×p)
   Vector u_min, u_max;         ///< absolute input limits (±inf where not given)
-  /// "rk4" integrates f(x, u); "exact" steps the linearisation about the operating point
-  /// exactly (ZOH), which makes a nonlinear plant its linear model. Default: exact for
-  /// linear models, rk4 otherwise.
-  std::string integrator;
+  /// Default: exact for linear and discrete models, rk4 otherwise.
+  Integrator integrator = Integrator::kExact;
   int substeps = 4;  ///< RK4 steps per sample period (see test_plant)
   /// Apply safe_u when no actuation has arrived for this long [s] (0: never).
   double actuation_timeout_s = 0.0;
@@ -35,8 +46,28 @@ struct PlantConfig {
 
 enum class PoleDomain { kS, kZ };
 
+enum class ControllerKind { kLqr, kPlace };
+template <>
+struct OptionNames<ControllerKind> {
+  static constexpr std::array values{std::pair{"lqr", ControllerKind::kLqr},
+                                     std::pair{"place", ControllerKind::kPlace}};
+};
+
+/// The controller's reaction to a monitor alarm.
+enum class AlarmReaction {
+  kIgnore,  ///< go on as if nothing happened
+  kHold,    ///< keep the last command issued before the alarm
+  kSafe,    ///< the plant's safe_u
+};
+template <>
+struct OptionNames<AlarmReaction> {
+  static constexpr std::array values{std::pair{"ignore", AlarmReaction::kIgnore},
+                                     std::pair{"hold", AlarmReaction::kHold},
+                                     std::pair{"safe", AlarmReaction::kSafe}};
+};
+
 struct ControllerConfig {
-  std::string kind = "lqr";  ///< "lqr" | "place"
+  ControllerKind kind = ControllerKind::kLqr;
   Matrix Q, R;               ///< discrete-loop weights (lqr)
   ComplexVector poles;       ///< requested eig(A − BK) (place)
   PoleDomain poles_domain = PoleDomain::kZ;
@@ -45,19 +76,41 @@ struct ControllerConfig {
   /// command, absolute input units (0: off); e_k is a function of (watermark_seed, k).
   double watermark_sigma = 0.0;
   std::uint64_t watermark_seed = 0;  ///< private; default derived from the scenario seed
-  /// Reaction to a monitor alarm: "ignore", "hold" (keep the last command issued before
-  /// the alarm) or "safe" (the plant's safe_u).
-  std::string on_alarm = "ignore";
+  AlarmReaction on_alarm = AlarmReaction::kIgnore;
   double alarm_hold_s = 0.0;  ///< stay in the reaction this long after the last alarm [s]
 };
 
+enum class EstimatorKind { kKalman, kLuenberger };
+template <>
+struct OptionNames<EstimatorKind> {
+  static constexpr std::array values{std::pair{"kalman", EstimatorKind::kKalman},
+                                     std::pair{"luenberger", EstimatorKind::kLuenberger}};
+};
+
+/// The Kalman filter's gain: P_{k|k−1} propagated per sample, or the steady-state gain.
+enum class KalmanGain { kTimeVarying, kSteady };
+template <>
+struct OptionNames<KalmanGain> {
+  static constexpr std::array values{std::pair{"time_varying", KalmanGain::kTimeVarying},
+                                     std::pair{"steady", KalmanGain::kSteady}};
+};
+
+/// Which input the estimator predicts with: the one the plant reports having applied
+/// (TCP-like) or the one the controller commanded (UDP-like).
+enum class EstimatorInput { kApplied, kCommanded };
+template <>
+struct OptionNames<EstimatorInput> {
+  static constexpr std::array values{std::pair{"applied", EstimatorInput::kApplied},
+                                     std::pair{"commanded", EstimatorInput::kCommanded}};
+};
+
 struct EstimatorConfig {
-  std::string kind = "kalman";        ///< "kalman" | "luenberger"
-  std::string gain = "time_varying";  ///< kalman: "time_varying" | "steady"
-  ComplexVector poles;                ///< luenberger: requested eig(A − LC)
+  EstimatorKind kind = EstimatorKind::kKalman;
+  KalmanGain gain = KalmanGain::kTimeVarying;  ///< kalman only; luenberger is steady
+  ComplexVector poles;                         ///< luenberger: requested eig(A − LC)
   PoleDomain poles_domain = PoleDomain::kZ;
-  Matrix W, V;                    ///< the filter's own noise model (default: the plant's)
-  std::string input = "applied";  ///< "applied" (TCP-like) | "commanded" (UDP-like)
+  Matrix W, V;  ///< the filter's own noise model (default: the plant's)
+  EstimatorInput input = EstimatorInput::kApplied;
   Vector x0;                      ///< initial estimate, absolute (default: operating point)
   Matrix P0;                      ///< covariance of the initial error (default: steady P)
 };
@@ -154,16 +207,36 @@ struct LinksConfig {
   LinkConfig actuation = default_link("actuation", "NCS_ACTUATION");
 };
 
+/// Where the attacker sits.
+enum class AttackPosition {
+  kMitm,               ///< gateway on the sensor link (covert: sensor and actuation links)
+  kInject,             ///< spoofed samples beside the genuine ones
+  kCompromisedSensor,  ///< a gateway that holds the link keys
+  kActuator,           ///< on the actuation link
+};
+template <>
+struct OptionNames<AttackPosition> {
+  static constexpr std::array values{
+      std::pair{"mitm", AttackPosition::kMitm}, std::pair{"inject", AttackPosition::kInject},
+      std::pair{"compromised_sensor", AttackPosition::kCompromisedSensor},
+      std::pair{"actuator", AttackPosition::kActuator}};
+};
+
+/// The loop link an attack of chosen link (dos, delay) acts on.
+enum class AttackedLink { kSensor, kActuation };
+template <>
+struct OptionNames<AttackedLink> {
+  static constexpr std::array values{std::pair{"sensor", AttackedLink::kSensor},
+                                     std::pair{"actuation", AttackedLink::kActuation}};
+};
+
 /// An attack by the ncs-attacker process (or its copy in `ncs sim`), from start_s for
 /// duration_s. Signals are in the units of the signal they alter.
 struct AttackConfig {
   /// "bias" | "ramp" | "surge" | "replay" | "stealthy" | "zero_dynamics" | "covert" |
   /// "dos" | "delay"
   std::string kind;
-  /// "mitm" (gateway on the sensor link; covert: on sensor and actuation links), "inject"
-  /// (spoofed samples beside the genuine ones), "compromised_sensor" (holds the keys),
-  /// "actuator" (on the actuation link).
-  std::string position = "mitm";
+  AttackPosition position = AttackPosition::kMitm;
   double start_s = 0.0;     ///< [s]
   double duration_s = 0.0;  ///< [s]; 0: until the end of the run
   struct Knowledge {
@@ -182,7 +255,7 @@ struct AttackConfig {
   double margin = 0.95;         ///< stealthy, surge: fraction of the known threshold used
   double magnitude = 0.0;       ///< zero_dynamics: |actuator injection| at start_s
   double model_error = 0.0;     ///< covert: relative error of the attacker's B matrix
-  std::string link = "sensor";  ///< dos, delay: "sensor" or "actuation"
+  AttackedLink link = AttackedLink::kSensor;  ///< dos, delay
   double delay_s = 0.0;         ///< delay: added hold time [s]
   /// `ncs experiments`: rerun with the attack's size scaled by each factor — bias (bias,
   /// surge), slope (ramp), magnitude (zero_dynamics), delay (delay), margin (stealthy);
@@ -197,7 +270,7 @@ struct AttackConfig {
   bool on_sensor_link() const;
   bool on_actuation_link() const;
   /// inject: genuine samples still flow; otherwise the attacker is the only way through.
-  bool spoofs() const { return position == "inject"; }
+  bool spoofs() const { return position == AttackPosition::kInject; }
 };
 
 /// `[dds]`: settings for every DDS link of a scenario (docs/dds.md).

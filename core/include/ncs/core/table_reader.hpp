@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "ncs/core/option_names.hpp"
 #include "ncs/core/registry.hpp"
 #include "ncs/core/state_space.hpp"
 
@@ -95,6 +96,21 @@ class TableReader {
       fail(n, key, unknown_name_message(s->get(), choices));
     }
     return s->get();
+  }
+  /// An option named by one of OptionNames<E>'s names; anything else is refused with the
+  /// known names listed and the nearest suggested.
+  template <class E>
+  std::optional<E> opt_option(const std::string& key) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    const auto* s = n->as_string();
+    if (!s) fail(n, key, fmt::format("expected a string, got {}", type_name(*n)));
+    std::vector<std::string> names;
+    for (const auto& [name, value] : OptionNames<E>::values) {
+      if (s->get() == name) return value;
+      names.emplace_back(name);
+    }
+    fail(n, key, unknown_name_message(s->get(), names));
   }
   std::optional<std::vector<std::string>> opt_strings(const std::string& key,
                                                       const std::vector<std::string>& choices) {

@@ -18,7 +18,7 @@ class PlantNode final : public transport::Node, private PlantNodeCore::Outputs {
   void publish_truth(const TruthSample& truth, std::int64_t now_ns) override;
   void start(std::int64_t t0_ns);
   void tick(std::uint64_t missed);
-  void on_actuation(const transport::WireSample& msg);
+  void on_actuation(const ActuationSample& command);
 
   const Scenario& scenario_;
   transport::EventLoop& loop_;

@@ -22,10 +22,12 @@ class CanSampleChannel final : public transport::SampleChannel {
   CanSampleChannel(const CanSampleChannel&) = delete;
   CanSampleChannel& operator=(const CanSampleChannel&) = delete;
 
-  bool send(const transport::WireSample& sample) override;
+  [[nodiscard]] transport::SampleKind kind() const override { return encoder_.layout().kind(); }
+  /// Throws std::invalid_argument for a sample of another kind or size.
+  bool send(const transport::LinkMessage& message) override;
   void subscribe(Handler handler) override;
   /// Worst-case stuffed bits of the sample's frames / 8, rounded up [bytes].
-  [[nodiscard]] std::size_t wire_bytes(const transport::WireSample& sample) const override;
+  [[nodiscard]] std::size_t wire_bytes(const transport::LinkSample& sample) const override;
   [[nodiscard]] std::uint64_t rejected() const override;
   void append_counters(const std::string& prefix, transport::Counters& out) const override;
 

@@ -1,10 +1,11 @@
 // The CAN wire format of the loop links, in one place (docs/can.md, msgs/ncs.dbc):
-// WireSample <-> frames, with the link's protection (none, E2E, SecOC) and the receiver's
+// typed samples <-> frames, with the link's protection (none, E2E, SecOC) and the receiver's
 // checks (length, id, CRC, MAC, freshness) and reassembly of multi-frame samples.
 //
 // Every frame: byte 0 SEQ = k mod 256 (sample index low bits, E2E alive counter, SecOC
 // truncated freshness), bytes 1..3 AUTH (e2e: CRC-8 in byte 1; secoc: 24-bit MAC; else 0),
-// then the signals, little-endian. Element list of a sample: a (y, x̂ or u) then b (u_applied).
+// then the signals, little-endian. Element list of a sample: y then u_applied (sensor), x̂
+// (estimate), u (actuation).
 //  classic (8 bytes): frame 0 = flags (uint16) + e0 (int16); frame i >= 1 = e(2i-1), e(2i).
 //  FD: frame j = flags (uint16), 2 reserved bytes, up to 14 float32 e(14j)..; length rounded up
 //      to a valid FD length. int16 signals are value / scale, saturated to ±32767; -32768 is NaN.
@@ -88,7 +89,7 @@ class Encoder {
   Encoder(LinkLayout layout, std::optional<AesKey> key);
   /// The frames of `sample` (sizes must match the layout: std::invalid_argument otherwise).
   /// Adds to saturated() for every int16 signal that did not fit.
-  std::vector<Frame> encode(const transport::WireSample& sample);
+  std::vector<Frame> encode(const transport::LinkSample& sample);
   /// Bits all frames of a sample occupy on the wire, worst-case stuffing [bit times].
   [[nodiscard]] std::uint64_t sample_bits() const;
   [[nodiscard]] std::uint64_t saturated() const { return saturated_; }
@@ -107,7 +108,7 @@ class Decoder {
   Decoder(LinkLayout layout, std::int64_t period_ns, std::optional<AesKey> key);
   FrameVerdict accept(const Frame& frame);
   /// The sample completed by the last kSample verdict (sent_ns is 0: CAN does not carry it).
-  [[nodiscard]] const transport::WireSample& sample() const { return sample_; }
+  [[nodiscard]] const transport::LinkMessage& sample() const { return sample_; }
   /// Samples abandoned because a frame of a newer sample arrived first.
   [[nodiscard]] std::uint64_t incomplete() const { return incomplete_; }
   [[nodiscard]] const LinkLayout& layout() const { return layout_; }
@@ -126,7 +127,7 @@ class Decoder {
   std::uint32_t flags_ = 0;
   std::vector<double> values_;
   std::uint64_t incomplete_ = 0;
-  transport::WireSample sample_;
+  transport::LinkMessage sample_;
 };
 
 /// The secured-PDU input of the MAC: data id (big-endian), the frame without SEQ and AUTH,

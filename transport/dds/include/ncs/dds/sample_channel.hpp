@@ -22,7 +22,6 @@ namespace ncs::dds {
 
 using transport::SampleKind;
 using transport::SampleShape;
-using transport::WireSample;
 
 /// What a DDS channel counted since it was opened.
 struct DdsChannelCounters {
@@ -60,9 +59,10 @@ class DdsSampleChannel final : public transport::SampleChannel {
   DdsSampleChannel(const DdsSampleChannel&) = delete;
   DdsSampleChannel& operator=(const DdsSampleChannel&) = delete;
 
-  bool send(const WireSample& sample) override;
+  [[nodiscard]] SampleKind kind() const override { return kind_; }
+  bool send(const transport::LinkMessage& message) override;
   void subscribe(Handler handler) override;
-  [[nodiscard]] std::size_t wire_bytes(const WireSample& sample) const override;
+  [[nodiscard]] std::size_t wire_bytes(const transport::LinkSample& sample) const override;
   [[nodiscard]] std::uint64_t rejected() const override { return counters_.malformed; }
   /// malformed, publish_failures, deadline_missed, offered_deadline_missed, sample_lost,
   /// sample_rejected, superseded, not_alive_notices, signal_failures.
@@ -95,7 +95,7 @@ class DdsSampleChannel final : public transport::SampleChannel {
   void make_writer();
   void drain();
   void take_all();
-  bool decode(const void* sample, WireSample& out) const;
+  bool decode(const void* sample, transport::LinkMessage& out) const;
 
   std::shared_ptr<Participant> participant_;
   transport::EventLoop& loop_;
@@ -115,7 +115,7 @@ class DdsSampleChannel final : public transport::SampleChannel {
   std::atomic<std::uint64_t> signal_failures_{0};
   std::uint64_t deadline_reported_ = 0;
   mutable DdsChannelCounters counters_;
-  std::vector<WireSample> pending_;  // one take's well-formed samples, reused
+  std::vector<transport::LinkMessage> pending_;  // one take's well-formed samples, reused
 };
 
 /// The DDS topic for open_sample_channel()'s `channel_override`, an LCM channel name: none

@@ -13,20 +13,18 @@
 
 #include "ncs/core/samples.hpp"
 #include "ncs/core/types.hpp"
-#include "ncs/transport/wire_sample.hpp"
 
 namespace ncs::transport {
 
-ncs::sensor_t to_sensor(const SampleHeader& h, const Vector& y, const Vector& u_applied,
-                        std::int64_t sent_ns);
-ncs::estimate_t to_estimate(const SampleHeader& h, const Vector& x_hat, std::int64_t sent_ns);
-ncs::actuation_t to_actuation(const SampleHeader& h, const Vector& u, std::int64_t sent_ns);
-ncs::truth_t to_truth(const TruthSample& truth, std::int64_t sent_ns);
+ncs::sensor_t to_wire(const SensorSample& sample, std::int64_t sent_ns);
+ncs::estimate_t to_wire(const EstimateSample& sample, std::int64_t sent_ns);
+ncs::actuation_t to_wire(const ActuationSample& sample, std::int64_t sent_ns);
+ncs::truth_t to_wire(const TruthSample& truth, std::int64_t sent_ns);
 
-/// Expected sizes: p outputs, m inputs, n states.
-bool from_wire(const ncs::sensor_t& msg, int p, int m, WireSample& out);
-bool from_wire(const ncs::estimate_t& msg, int n, WireSample& out);
-bool from_wire(const ncs::actuation_t& msg, int m, WireSample& out);
+/// Expected sizes: p outputs, m inputs, n states. `sent_ns` receives the sender's stamp.
+bool from_wire(const ncs::sensor_t& msg, int p, int m, SensorSample& out, std::int64_t& sent_ns);
+bool from_wire(const ncs::estimate_t& msg, int n, EstimateSample& out, std::int64_t& sent_ns);
+bool from_wire(const ncs::actuation_t& msg, int m, ActuationSample& out, std::int64_t& sent_ns);
 bool from_wire(const ncs::truth_t& msg, int n, int m, int p, TruthSample& out);
 
 ncs::residual_t to_residual(const ResidualReport& report, std::int64_t sent_ns);

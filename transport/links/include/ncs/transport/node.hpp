@@ -51,7 +51,8 @@ class ImpairedPublisher {
   ImpairedPublisher(SampleChannel& channel, EventLoop& loop, const LinkConfig& link,
                     std::uint64_t seed);
 
-  void send(WireSample sample, std::int64_t now_ns);
+  /// Offers `sample` to the link at CLOCK_MONOTONIC `now_ns` [ns], its sent_ns stamp.
+  void send(LinkSample sample, std::int64_t now_ns);
   const LinkCounters& link_counters() const { return link_.counters(); }
   /// "link.NAME.sent" ... and the channel's own counters, for heartbeats.
   void append_counters(Counters& out) const;
