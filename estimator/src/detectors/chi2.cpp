@@ -5,15 +5,15 @@
 namespace ncs {
 
 ChiSquareDetector::ChiSquareDetector(int dof, double alpha)
-    : tau_(chi_square_threshold(dof, alpha)) {}
+    : threshold_(chi_square_threshold(dof, alpha)) {}
 
 bool ChiSquareDetector::update(double z) {
   if (!std::isfinite(z)) {
     ++unusable_;
     return false;
   }
-  z_ = z;
-  return z_ > tau_;
+  statistic_ = z;
+  return statistic_ > threshold_;
 }
 
 namespace {

@@ -10,12 +10,13 @@
 namespace ncs {
 
 CusumDetector::CusumDetector(int dof, double alpha, std::optional<double> bias)
-    : b_(bias.value_or(dof + std::sqrt(2.0 * dof))) {
-  if (!(b_ > dof)) {
-    throw std::invalid_argument(fmt::format(
-        "cusum: bias {} must exceed the residual's mean {} or the statistic drifts up", b_, dof));
+    : bias_(bias.value_or(dof + std::sqrt(2.0 * dof))) {
+  if (!(bias_ > dof)) {
+    throw std::invalid_argument(
+        fmt::format("cusum: bias {} must exceed the residual's mean {} or the statistic drifts up",
+                    bias_, dof));
   }
-  h_ = cusum_threshold_for_arl(dof, b_, 1.0 / alpha);
+  threshold_ = cusum_threshold_for_arl(dof, bias_, 1.0 / alpha);
 }
 
 bool CusumDetector::update(double z) {
@@ -23,10 +24,10 @@ bool CusumDetector::update(double z) {
     ++unusable_;
     return false;
   }
-  g_ = std::max(0.0, g_ + z - b_);
-  stat_ = g_;
-  if (g_ > h_) {
-    g_ = 0.0;  // restart, so alarms form a renewal process at rate ≈ α
+  sum_ = std::max(0.0, sum_ + z - bias_);
+  statistic_ = sum_;
+  if (sum_ > threshold_) {
+    sum_ = 0.0;  // restart, so alarms form a renewal process at rate ≈ α
     return true;
   }
   return false;

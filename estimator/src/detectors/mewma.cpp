@@ -6,7 +6,7 @@
 namespace ncs {
 
 MewmaDetector::MewmaDetector(int dof, double alpha, double lambda)
-    : cal_(mewma_calibration(dof, lambda, alpha)), lambda_(lambda), m_(Vector::Zero(dof)) {}
+    : cal_(mewma_calibration(dof, lambda, alpha)), lambda_(lambda), ewma_(Vector::Zero(dof)) {}
 
 bool MewmaDetector::update(const MonitorSample& s) {
   const Innovation& in = *s.innovation;
@@ -16,21 +16,21 @@ bool MewmaDetector::update(const MonitorSample& s) {
     ++unusable_;
     return false;
   }
-  w_ = llt.matrixL().solve(in.r);
-  if (!w_.allFinite()) {
+  whitened_ = llt.matrixL().solve(in.r);
+  if (!whitened_.allFinite()) {
     ++unusable_;
     return false;
   }
-  return update_whitened(w_);
+  return update_whitened(whitened_);
 }
 
 bool MewmaDetector::update_whitened(const Vector& w) {
   const double a = 1.0 - lambda_;
-  m_ = lambda_ * w + a * m_;
+  ewma_ = lambda_ * w + a * ewma_;
   decay2_ *= a * a;
-  t2_ = m_.squaredNorm() / (lambda_ / (2.0 - lambda_) * (1.0 - decay2_));
-  if (t2_ > cal_.threshold) {
-    m_.setZero();  // restart, so alarms form a renewal process at rate ≈ α
+  statistic_ = ewma_.squaredNorm() / (lambda_ / (2.0 - lambda_) * (1.0 - decay2_));
+  if (statistic_ > cal_.threshold) {
+    ewma_.setZero();  // restart, so alarms form a renewal process at rate ≈ α
     decay2_ = 1.0;
     return true;
   }
@@ -38,9 +38,9 @@ bool MewmaDetector::update_whitened(const Vector& w) {
 }
 
 void MewmaDetector::reset() {
-  m_.setZero();
+  ewma_.setZero();
   decay2_ = 1.0;
-  t2_ = 0.0;
+  statistic_ = 0.0;
 }
 
 namespace {

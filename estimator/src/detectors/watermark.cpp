@@ -12,8 +12,8 @@ WatermarkDetector::WatermarkDetector(double alpha, int window)
     : z_alpha_(boost::math::quantile(boost::math::complement(boost::math::normal(), alpha))),
       dispersion_(watermark_dispersion(alpha, window)) {
   if (window < 1) throw std::invalid_argument("watermark: window must be >= 1");
-  q_.assign(static_cast<std::size_t>(window), 0.0);
-  v_.assign(static_cast<std::size_t>(window), 0.0);
+  correlations_.assign(static_cast<std::size_t>(window), 0.0);
+  variances_.assign(static_cast<std::size_t>(window), 0.0);
 }
 
 bool WatermarkDetector::update(const MonitorSample& s) {
@@ -31,24 +31,25 @@ bool WatermarkDetector::update(const MonitorSample& s) {
 }
 
 bool WatermarkDetector::update(double q, double v) {
-  sum_q_ += q - q_[next_];
-  sum_v_ += v - v_[next_];
-  q_[next_] = q;
-  v_[next_] = v;
-  next_ = (next_ + 1) % q_.size();
+  correlation_sum_ += q - correlations_[next_];
+  variance_sum_ += v - variances_[next_];
+  correlations_[next_] = q;
+  variances_[next_] = v;
+  next_ = (next_ + 1) % correlations_.size();
   if (next_ == 0) {  // re-add once per lap: running sums drift by rounding
-    sum_q_ = sum_v_ = 0.0;
-    for (std::size_t i = 0; i < q_.size(); ++i) sum_q_ += q_[i], sum_v_ += v_[i];
+    correlation_sum_ = variance_sum_ = 0.0;
+    for (std::size_t i = 0; i < correlations_.size(); ++i)
+      correlation_sum_ += correlations_[i], variance_sum_ += variances_[i];
   }
-  t_ = sum_v_ > 0.0 ? sum_q_ / std::sqrt(sum_v_) : 0.0;
-  return t_ < -z_alpha_;
+  statistic_ = variance_sum_ > 0.0 ? correlation_sum_ / std::sqrt(variance_sum_) : 0.0;
+  return statistic_ < -z_alpha_;
 }
 
 void WatermarkDetector::reset() {
-  std::fill(q_.begin(), q_.end(), 0.0);
-  std::fill(v_.begin(), v_.end(), 0.0);
+  std::fill(correlations_.begin(), correlations_.end(), 0.0);
+  std::fill(variances_.begin(), variances_.end(), 0.0);
   next_ = 0;
-  sum_q_ = sum_v_ = t_ = 0.0;
+  correlation_sum_ = variance_sum_ = statistic_ = 0.0;
 }
 
 namespace {

@@ -10,13 +10,13 @@ namespace ncs {
 WindowChiSquareDetector::WindowChiSquareDetector(int dof, double alpha, int window)
     : dispersion_(window_chi2_dispersion(dof, alpha, window)) {
   if (window < 1) throw std::invalid_argument("window_chi2: window must be >= 1");
-  tau_.reserve(static_cast<std::size_t>(window));
-  for (int n = 1; n <= window; ++n) tau_.push_back(chi_square_threshold(dof * n, alpha));
-  z_.assign(static_cast<std::size_t>(window), 0.0);
+  thresholds_.reserve(static_cast<std::size_t>(window));
+  for (int n = 1; n <= window; ++n) thresholds_.push_back(chi_square_threshold(dof * n, alpha));
+  recent_z_.assign(static_cast<std::size_t>(window), 0.0);
 }
 
 double WindowChiSquareDetector::threshold() const {
-  return tau_[fill_ == 0 ? tau_.size() - 1 : fill_ - 1];
+  return thresholds_[fill_ == 0 ? thresholds_.size() - 1 : fill_ - 1];
 }
 
 bool WindowChiSquareDetector::update(double z) {
@@ -24,23 +24,23 @@ bool WindowChiSquareDetector::update(double z) {
     ++unusable_;
     return false;
   }
-  if (fill_ == z_.size())
-    sum_ -= z_[next_];
+  if (fill_ == recent_z_.size())
+    sum_ -= recent_z_[next_];
   else
     ++fill_;
-  z_[next_] = z;
+  recent_z_[next_] = z;
   sum_ += z;
-  next_ = (next_ + 1) % z_.size();
+  next_ = (next_ + 1) % recent_z_.size();
   // Running sums drift by rounding; re-add the window once per lap to stay exact.
   if (next_ == 0) {
     sum_ = 0.0;
-    for (double v : z_) sum_ += v;
+    for (double v : recent_z_) sum_ += v;
   }
   return sum_ > threshold();
 }
 
 void WindowChiSquareDetector::reset() {
-  std::fill(z_.begin(), z_.end(), 0.0);
+  std::fill(recent_z_.begin(), recent_z_.end(), 0.0);
   next_ = fill_ = 0;
   sum_ = 0.0;
 }

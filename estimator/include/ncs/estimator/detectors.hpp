@@ -37,12 +37,12 @@ class ChiSquareDetector final : public Detector {
   std::string name() const override { return "chi2"; }
   bool update(const MonitorSample& s) override { return update(s.innovation->z); }
   bool update(double z);
-  double statistic() const override { return z_; }
-  double threshold() const override { return tau_; }
-  void reset() override { z_ = 0.0; }
+  double statistic() const override { return statistic_; }
+  double threshold() const override { return threshold_; }
+  void reset() override { statistic_ = 0.0; }
 
  private:
-  double tau_, z_ = 0.0;
+  double threshold_, statistic_ = 0.0;
 };
 
 /// CUSUM on z_k: g_k = max(0, g_{k−1} + z_k − b), alarm when g_k > h, then g restarts at 0.
@@ -58,13 +58,13 @@ class CusumDetector final : public Detector {
   std::string name() const override { return "cusum"; }
   bool update(const MonitorSample& s) override { return update(s.innovation->z); }
   bool update(double z);
-  double statistic() const override { return stat_; }  ///< g_k before any restart
-  double threshold() const override { return h_; }
-  double bias() const { return b_; }
-  void reset() override { g_ = stat_ = 0.0; }
+  double statistic() const override { return statistic_; }  ///< g_k before any restart
+  double threshold() const override { return threshold_; }
+  double bias() const { return bias_; }
+  void reset() override { sum_ = statistic_ = 0.0; }
 
  private:
-  double b_, h_, g_ = 0.0, stat_ = 0.0;
+  double bias_, threshold_, sum_ = 0.0, statistic_ = 0.0;
 };
 
 /// Windowed χ²: Z_k = Σ z_j over the last W accepted samples, alarm when Z_k > τ_n with
@@ -84,15 +84,15 @@ class WindowChiSquareDetector final : public Detector {
   bool update(double z);
   double statistic() const override { return sum_; }
   double threshold() const override;  ///< τ_n for the current fill n (τ_W when full)
-  int window() const { return static_cast<int>(z_.size()); }
+  int window() const { return static_cast<int>(recent_z_.size()); }
   int alarm_memory() const override { return window(); }
   double alarm_dispersion() const override { return dispersion_; }
   void reset() override;
 
  private:
   double dispersion_;
-  std::vector<double> tau_;  // τ_n, n = 1..W
-  std::vector<double> z_;    // ring buffer
+  std::vector<double> thresholds_;  // τ_n, n = 1..W
+  std::vector<double> recent_z_;    // ring buffer
   std::size_t next_ = 0, fill_ = 0;
   double sum_ = 0.0;
 };
@@ -111,7 +111,7 @@ class MewmaDetector final : public Detector {
   bool update(const MonitorSample& s) override;
   /// One whitened residual (N(0, I) under H0).
   bool update_whitened(const Vector& w);
-  double statistic() const override { return t2_; }
+  double statistic() const override { return statistic_; }
   double threshold() const override { return cal_.threshold; }
   const MewmaCalibration& calibration() const { return cal_; }
   void reset() override;
@@ -119,9 +119,9 @@ class MewmaDetector final : public Detector {
  private:
   MewmaCalibration cal_;
   double lambda_;
-  Vector m_, w_;
+  Vector ewma_, whitened_;
   double decay2_ = 1.0;  // (1 − λ)^{2k}
-  double t2_ = 0.0;
+  double statistic_ = 0.0;
 };
 
 /// Physical watermarking (Mo & Sinopoli): the controller adds e_k ~ N(0, σ² I) to its
@@ -145,18 +145,18 @@ class WatermarkDetector final : public Detector {
   bool update(const MonitorSample& s) override;
   /// One sample's correlation q = hᵀ S⁻¹ r and its H0 variance v = hᵀ S⁻¹ h.
   bool update(double q, double v);
-  double statistic() const override { return t_; }
+  double statistic() const override { return statistic_; }
   double threshold() const override { return -z_alpha_; }
   bool alarms_below() const override { return true; }
-  int alarm_memory() const override { return static_cast<int>(q_.size()); }
+  int alarm_memory() const override { return static_cast<int>(correlations_.size()); }
   double alarm_dispersion() const override { return dispersion_; }
   void reset() override;
 
  private:
   double z_alpha_, dispersion_;
-  std::vector<double> q_, v_;  // ring buffers
+  std::vector<double> correlations_, variances_;  // ring buffers
   std::size_t next_ = 0;
-  double sum_q_ = 0.0, sum_v_ = 0.0, t_ = 0.0;
+  double correlation_sum_ = 0.0, variance_sum_ = 0.0, statistic_ = 0.0;
 };
 
 /// A run of more than `max_missing` consecutive samples that were lost (gaps in k) or
