@@ -7,6 +7,7 @@ add_custom_target(ncs_version
 add_library(ncs_launch
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
   src/evaluation.cpp
+  src/detection_verdict.cpp
   src/simulation.cpp
   src/run_recorder.cpp
   src/design_report.cpp

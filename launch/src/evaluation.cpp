@@ -75,7 +75,7 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
   pre_alarms_.assign(names_.size(), 0);
   pre_monitored_.assign(names_.size(), 0);
   first_alarm_.assign(names_.size(), std::nullopt);
-  first_detection_.assign(names_.size(), std::nullopt);
+  window_alarm_list_.assign(names_.size(), {});
   std::tie(attack_first_, attack_last_) = s.attack_window();
   max_deviation_ = Vector::Zero(n);
   max_bias_ = Vector::Zero(n);
@@ -123,9 +123,8 @@ void RunEvaluator::on_alarms(std::uint64_t k, const std::vector<bool>& alarms) {
   const bool in_window = scenario_.attack && k >= attack_first_ && k < attack_last_;
   for (std::size_t i = 0; i < alarms.size() && i < names_.size(); ++i) {
     const double t = static_cast<double>(k) * scenario_.plant.Ts;
-    if (scenario_.attack && alarms[i] && k >= attack_first_ && !first_detection_[i])
-      first_detection_[i] = t - scenario_.attack->start_s;
     if (in_window) {
+      if (alarms[i]) window_alarm_list_[i].push_back({window_monitored_[i], t});
       ++window_monitored_[i];
       window_alarms_[i] += alarms[i] ? 1 : 0;
       continue;
@@ -165,8 +164,7 @@ RunEvaluator::Result RunEvaluator::finish() const {
     d.window_monitored = window_monitored_[i];
     d.pre_attack_alarms = pre_alarms_[i];
     d.pre_attack_monitored = pre_monitored_[i];
-    // A detection is an alarm inside the window; its delay counts from the start.
-    if (d.window_alarms > 0) d.detection_delay_s = first_detection_[i];
+    if (scenario_.attack) judge_detection(i, d);
     r.detectors.push_back(d);
   }
   r.attacked = scenario_.attack.has_value();
@@ -232,6 +230,39 @@ std::pair<std::uint64_t, std::uint64_t> RunEvaluator::alarm_interval(const std::
   return {lo, hi};
 }
 
+void RunEvaluator::judge_detection(std::size_t i, Result::DetectorResult& d) const {
+  const Detector* det = nullptr;
+  for (const auto& candidate : probe_.monitor().detectors())
+    if (candidate->name() == d.name) det = candidate.get();
+  if (det == nullptr) throw std::logic_error("no detector " + d.name);  // names_ come from it
+  d.null_model = alarm_null_model(*det, scenario_.monitor.alpha, d.pre_attack_alarms,
+                                  d.pre_attack_monitored, kDetectionConfidence);
+  const std::uint64_t stride = d.null_model.stride;
+  const std::uint64_t counted = (d.window_monitored + stride - 1) / stride;
+  std::vector<std::uint64_t> positions;
+  std::vector<double> times;
+  for (const auto& a : window_alarm_list_[i]) {
+    if (a.index % stride != 0) continue;
+    positions.push_back(a.index / stride);
+    times.push_back(a.t_s);
+  }
+  if (!d.null_model.usable) {
+    d.verdict.confidence = kDetectionConfidence;
+    d.verdict.counted_samples = counted;
+    d.verdict.counted_alarms = positions.size();
+    return;
+  }
+  d.verdict =
+      sequential_binomial_test(positions, counted, d.null_model.rate, d.null_model.test_confidence);
+  // The verdict's confidence is the whole budget's, also where part of it bounded the rate.
+  d.verdict.confidence = kDetectionConfidence;
+  if (d.verdict.decided_at) {
+    const auto at = std::lower_bound(positions.begin(), positions.end(), *d.verdict.decided_at);
+    d.detection_delay_s =
+        times[static_cast<std::size_t>(at - positions.begin())] - scenario_.attack->start_s;
+  }
+}
+
 void RunEvaluator::check_attack(Result& r) const {
   const auto& e = scenario_.expect;
   auto find = [&](const std::string& name) -> const Result::DetectorResult& {
@@ -241,9 +272,12 @@ void RunEvaluator::check_attack(Result& r) const {
   };
   for (const auto& name : e.detected) {
     const auto& d = find(name);
-    if (d.window_alarms == 0) {
-      r.failures.push_back(fmt::format("{} did not detect the {} attack ({} samples in the window)",
-                                       name, scenario_.attack->kind, d.window_monitored));
+    if (!d.verdict.detected) {
+      r.failures.push_back(fmt::format(
+          "{} did not detect the {} attack: {} alarms in {} counted samples of the window, "
+          "{:.3g} expected without attack, p = {:.3g} > {:g}",
+          name, scenario_.attack->kind, d.verdict.counted_alarms, d.verdict.counted_samples,
+          d.verdict.expected_alarms, d.verdict.p_value, 1.0 - d.verdict.confidence));
     } else if (e.max_detection_delay_s && !(*d.detection_delay_s <= *e.max_detection_delay_s)) {
       r.failures.push_back(fmt::format("{} detected after {:.3f} s > max_detection_delay_s {:.3f}",
                                        name, *d.detection_delay_s, *e.max_detection_delay_s));
@@ -251,9 +285,12 @@ void RunEvaluator::check_attack(Result& r) const {
   }
   for (const auto& name : e.not_detected) {
     const auto& d = find(name);
-    if (d.window_alarms > 0) {
+    if (d.verdict.detected) {
       r.failures.push_back(fmt::format(
-          "{} alarmed {} times inside the attack window, expected none", name, d.window_alarms));
+          "{} detected the {} attack, expected it not to: {} alarms in {} counted samples of "
+          "the window, {:.3g} expected without attack, p = {:.3g} ≤ {:g}",
+          name, scenario_.attack->kind, d.verdict.counted_alarms, d.verdict.counted_samples,
+          d.verdict.expected_alarms, d.verdict.p_value, 1.0 - d.verdict.confidence));
     }
   }
   const double confidence = e.false_alarms_calibrated.value_or(0.99);
@@ -283,6 +320,22 @@ void RunEvaluator::check_attack(Result& r) const {
   }
 }
 
+namespace {
+// summary.json's detectors.NAME.detection: the verdict and the evidence behind it.
+nlohmann::json detection_json(const RunEvaluator::Result::DetectorResult& d) {
+  const auto& v = d.verdict;
+  return {{"confidence", v.confidence},
+          {"null", d.null_model.description},
+          {"null_rate", d.null_model.usable ? nlohmann::json(d.null_model.rate) : nlohmann::json()},
+          {"stride", d.null_model.stride},
+          {"counted_samples", v.counted_samples},
+          {"counted_alarms", v.counted_alarms},
+          {"expected_alarms",
+           d.null_model.usable ? nlohmann::json(v.expected_alarms) : nlohmann::json()},
+          {"p_value", d.null_model.usable ? nlohmann::json(v.p_value) : nlohmann::json()}};
+}
+}  // namespace
+
 nlohmann::json RunEvaluator::to_json(const Result& r) {
   auto vec = [](const Vector& v) {
     std::vector<double> out(v.data(), v.data() + v.size());
@@ -306,9 +359,10 @@ nlohmann::json RunEvaluator::to_json(const Result& r) {
         {"monitored_samples", d.monitored},
         {"first_alarm_s", d.first_alarm_s ? nlohmann::json(*d.first_alarm_s) : nlohmann::json()}};
     if (r.attacked) {
-      dj["detected"] = d.window_alarms > 0;
+      dj["detected"] = d.verdict.detected;
       dj["detection_delay_s"] =
           d.detection_delay_s ? nlohmann::json(*d.detection_delay_s) : nlohmann::json();
+      dj["detection"] = detection_json(d);
       dj["attack_window_alarms"] = d.window_alarms;
       dj["attack_window_samples"] = d.window_monitored;
       dj["false_alarms_before_attack"] = d.pre_attack_alarms;

@@ -47,6 +47,9 @@ class Detector {
   virtual bool alarms_below() const { return false; }
   /// True when the threshold comes from α (see the header comment); false for fixed limits.
   virtual bool alpha_calibrated() const { return true; }
+  /// True when the detector cannot alarm without an attack (auth: a genuine sender never
+  /// fails), so a single alarm is evidence.
+  virtual bool alarms_only_under_attack() const { return false; }
   /// Alarms more than this many samples apart are independent under H0 (1: each sample's
   /// alarm is independent of the others; cusum/mewma alarms are a renewal process, also 1).
   virtual int alarm_memory() const { return 1; }

@@ -223,6 +223,7 @@ class AuthFailureDetector final : public Detector {
   double statistic() const override { return static_cast<double>(stat_); }
   double threshold() const override { return 0.0; }
   bool alpha_calibrated() const override { return false; }
+  bool alarms_only_under_attack() const override { return true; }
   void reset() override { pending_ = stat_ = 0; }
 
  private:

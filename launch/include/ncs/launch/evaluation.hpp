@@ -9,6 +9,7 @@
 #include "ncs/core/impaired_link.hpp"
 #include "ncs/core/system_design.hpp"
 #include "ncs/estimator/estimator.hpp"
+#include "ncs/launch/detection_verdict.hpp"
 
 namespace ncs {
 
@@ -42,7 +43,12 @@ class RunEvaluator {
       // (alarms and monitored then count outside the window only).
       std::uint64_t window_alarms = 0, window_monitored = 0;
       std::uint64_t pre_attack_alarms = 0, pre_attack_monitored = 0;  ///< before the start
-      std::optional<double> detection_delay_s;  ///< first alarm at or after the start − start
+      /// With an attack: the window's alarms tested against the detector's null model
+      /// (detection_verdict.hpp); detection_delay_s is the time of the alarm with which
+      /// the evidence became sufficient − the attack start (set only when detected).
+      AlarmNullModel null_model;
+      DetectionVerdict verdict;
+      std::optional<double> detection_delay_s;
     };
     std::vector<DetectorResult> detectors;
     bool attacked = false;
@@ -78,7 +84,15 @@ class RunEvaluator {
   std::vector<std::string> names_;
   std::vector<std::uint64_t> alarms_, monitored_, window_alarms_, window_monitored_;
   std::vector<std::uint64_t> pre_alarms_, pre_monitored_;
-  std::vector<std::optional<double>> first_detection_;
+  /// Per detector: the alarms inside the attack window, as (index among the window's
+  /// monitored samples, time [s]).
+  struct WindowAlarm {
+    std::uint64_t index;
+    double t_s;
+  };
+  std::vector<std::vector<WindowAlarm>> window_alarm_list_;
+  /// The verdict on detector i's window alarms (fills null_model, verdict, delay).
+  void judge_detection(std::size_t i, Result::DetectorResult& d) const;
   std::uint64_t attack_first_ = 0, attack_last_ = 0;
   Vector max_deviation_, max_bias_;
   std::vector<std::optional<double>> first_alarm_;

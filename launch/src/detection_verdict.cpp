@@ -1,0 +1,166 @@
+#include "ncs/launch/detection_verdict.hpp"
+
+#include <fmt/format.h>
+
+#include <boost/math/distributions/binomial.hpp>
+#include <boost/math/distributions/normal.hpp>
+#include <cmath>
+#include <stdexcept>
+
+#include "ncs/estimator/detector.hpp"
+
+namespace ncs {
+
+namespace {
+
+// P(Bin(n, p) ≥ c).
+double upper_tail(std::uint64_t n, double p, std::uint64_t c) {
+  if (c == 0) return 1.0;
+  if (c > n) return 0.0;
+  const boost::math::binomial_distribution<double> bin(static_cast<double>(n), p);
+  return boost::math::cdf(boost::math::complement(bin, static_cast<double>(c - 1)));
+}
+
+void check_rate(double rate, const char* who) {
+  if (!(rate >= 0.0 && rate <= 1.0))
+    throw std::invalid_argument(fmt::format("{}: false-alarm rate {} is not in [0, 1]", who, rate));
+}
+
+}  // namespace
+
+double prefix_crossing_probability(std::uint64_t n, double rate, double level) {
+  check_rate(rate, "prefix_crossing_probability");
+  if (n == 0) return 0.0;
+  if (level >= 1.0) return 1.0;  // every prefix has p_n ≤ 1
+  if (rate == 0.0) return 0.0;   // no alarm ever: every p_n is 1
+  if (rate == 1.0) return 0.0;   // every sample alarms: p_n = P(Bin(n, 1) ≥ n) = 1
+  // not_crossed[s]: probability of S_j = s with no prefix j ≤ current crossing yet. The
+  // boundary c(j) (smallest c with P(Bin(j, p) ≥ c) ≤ level) never falls and rises by at
+  // most one per sample, so the vector grows by one state at most.
+  std::vector<double> not_crossed{1.0}, next;
+  std::uint64_t boundary = 1;
+  double crossed = 0.0;
+  for (std::uint64_t j = 1; j <= n; ++j) {
+    next.assign(not_crossed.size() + 1, 0.0);
+    for (std::size_t s = 0; s < not_crossed.size(); ++s) {
+      next[s] += not_crossed[s] * (1.0 - rate);
+      next[s + 1] += not_crossed[s] * rate;
+    }
+    while (upper_tail(j, rate, boundary) > level) ++boundary;
+    for (std::size_t s = static_cast<std::size_t>(boundary); s < next.size(); ++s)
+      crossed += next[s];
+    if (next.size() > boundary) next.resize(static_cast<std::size_t>(boundary));
+    not_crossed.swap(next);
+  }
+  return std::min(1.0, crossed);
+}
+
+DetectionVerdict sequential_binomial_test(const std::vector<std::uint64_t>& alarm_positions,
+                                          std::uint64_t n, double rate, double confidence) {
+  check_rate(rate, "sequential_binomial_test");
+  if (!(confidence > 0.0 && confidence < 1.0))
+    throw std::invalid_argument(
+        fmt::format("sequential_binomial_test: confidence {} is not in (0, 1)", confidence));
+  for (std::size_t j = 0; j < alarm_positions.size(); ++j) {
+    if (alarm_positions[j] >= n || (j > 0 && alarm_positions[j] <= alarm_positions[j - 1]))
+      throw std::invalid_argument(fmt::format(
+          "sequential_binomial_test: alarm position {} (the {}th) is not increasing and below {}",
+          alarm_positions[j], j + 1, n));
+  }
+  DetectionVerdict v;
+  v.confidence = confidence;
+  v.counted_samples = n;
+  v.counted_alarms = alarm_positions.size();
+  v.expected_alarms = static_cast<double>(n) * rate;
+  if (alarm_positions.empty()) return v;
+  const double reject_at = 1.0 - confidence;
+  if (rate == 0.0) {  // any alarm is impossible under the null
+    v.p_value = 0.0;
+    v.detected = true;
+    v.decided_at = alarm_positions.front();
+    return v;
+  }
+  // Running minimum of the prefix p-values, taken at the alarms (between alarms p_n grows).
+  std::vector<double> running_min(alarm_positions.size());
+  double m = 1.0;
+  for (std::size_t j = 0; j < alarm_positions.size(); ++j) {
+    m = std::min(m, upper_tail(alarm_positions[j] + 1, rate, j + 1));
+    running_min[j] = m;
+  }
+  v.p_value = prefix_crossing_probability(n, rate, m);
+  v.detected = v.p_value <= reject_at;
+  if (!v.detected) return v;
+  // The crossing probability falls with the running minimum: the first alarm whose prefix
+  // already rejects is found by bisection over the alarms.
+  std::size_t lo = 0, hi = alarm_positions.size() - 1;  // hi rejects
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    if (prefix_crossing_probability(n, rate, running_min[mid]) <= reject_at) {
+      hi = mid;
+    } else {
+      lo = mid + 1;
+    }
+  }
+  v.decided_at = alarm_positions[hi];
+  return v;
+}
+
+AlarmNullModel alarm_null_model(const Detector& detector, double alpha, std::uint64_t pre_alarms,
+                                std::uint64_t pre_samples, double confidence) {
+  AlarmNullModel m;
+  m.test_confidence = confidence;
+  if (detector.alarms_only_under_attack()) {
+    m.rate = 0.0;
+    m.description = "no false alarms: a genuine sender never fails authentication";
+    return m;
+  }
+  if (!detector.alpha_calibrated()) {
+    // A fixed limit has no rate of its own (it depends on the link): measure it before the
+    // attack. Half the error budget bounds the rate (one-sided Clopper–Pearson), half goes
+    // to the test, so the verdict's false-positive rate stays ≤ 1 − confidence.
+    if (pre_samples == 0 || pre_alarms > pre_samples) {
+      m.usable = false;
+      m.rate = 1.0;
+      m.description = "none: a fixed limit and no samples before the attack to measure its rate";
+      return m;
+    }
+    const double half = 0.5 * (1.0 - confidence);
+    m.rate = pre_alarms == pre_samples
+                 ? 1.0
+                 : boost::math::binomial_distribution<double>::find_upper_bound_on_p(
+                       static_cast<double>(pre_samples), static_cast<double>(pre_alarms), half);
+    m.test_confidence = 1.0 - half;
+    m.description = fmt::format(
+        "Bernoulli at the {:g} % upper bound of its rate before the attack ({} / {} samples)",
+        100.0 * (1.0 - half), pre_alarms, pre_samples);
+    return m;
+  }
+  m.rate = alpha;
+  if (detector.alarm_memory() > 1) {
+    // Windows of W samples that share no sample have independent statistics under H0:
+    // count every W-th sample, each an exact Bernoulli(α).
+    m.stride = static_cast<std::uint64_t>(detector.alarm_memory());
+    m.description =
+        fmt::format("Bernoulli(alpha) at every {}th sample (disjoint windows)", m.stride);
+  } else {
+    // chi2: independent Bernoulli(α) exactly. cusum, mewma: their statistic restarts after
+    // an alarm, so alarms are a renewal process of rate α whose counts are no more
+    // dispersed than binomial ones (checked against a Monte Carlo in test_detection_verdict).
+    m.description = "Bernoulli(alpha) at every sample";
+  }
+  return m;
+}
+
+std::pair<double, double> wilson_interval(std::uint64_t successes, std::uint64_t trials,
+                                          double confidence) {
+  if (trials == 0) return {0.0, 1.0};
+  const double z =
+      boost::math::quantile(boost::math::normal_distribution<double>(), 0.5 * (1.0 + confidence));
+  const double n = static_cast<double>(trials), p = static_cast<double>(successes) / n;
+  const double z2 = z * z;
+  const double centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+  const double half = z / (1.0 + z2 / n) * std::sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n));
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+}  // namespace ncs

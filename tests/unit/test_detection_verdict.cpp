@@ -1,0 +1,298 @@
+// Detection verdicts: the sequential binomial test against Monte Carlo oracles written
+// here (i.i.d. Bernoulli alarm streams and the real detectors on null residuals), and the
+// null model each detector gets.
+#include <gtest/gtest.h>
+
+#include <boost/math/distributions/binomial.hpp>
+#include <boost/math/distributions/normal.hpp>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "ncs/estimator/detectors.hpp"
+#include "ncs/launch/detection_verdict.hpp"
+#include "ncs/launch/evaluation.hpp"
+
+using namespace ncs;
+
+namespace {
+
+constexpr double kConfidence = 0.99;
+
+// The largest false-positive count a test of size ≤ 1 − kConfidence shows in `reps`
+// windows, except with probability 0.1 %: more is evidence that its size is too large.
+std::uint64_t max_false_positives(std::uint64_t reps) {
+  return binomial_interval(reps, 1.0 - kConfidence, 0.998).second;
+}
+
+// Alarm positions of one i.i.d. Bernoulli(rate) window of n samples.
+std::vector<std::uint64_t> bernoulli_window(std::mt19937_64& rng, std::uint64_t n, double rate) {
+  std::bernoulli_distribution alarm(rate);
+  std::vector<std::uint64_t> pos;
+  for (std::uint64_t j = 0; j < n; ++j)
+    if (alarm(rng)) pos.push_back(j);
+  return pos;
+}
+
+// Brute-force the statistic of the header: min over prefixes of P(Bin(n, p) ≥ S_n),
+// taken at every sample (not only at alarms), straight from Boost's binomial.
+double min_prefix_p(const std::vector<std::uint64_t>& pos, std::uint64_t n, double p) {
+  double m = 1.0;
+  std::uint64_t s = 0;
+  std::size_t next = 0;
+  for (std::uint64_t j = 0; j < n; ++j) {
+    if (next < pos.size() && pos[next] == j) ++s, ++next;
+    if (s == 0) continue;
+    const boost::math::binomial_distribution<double> bin(static_cast<double>(j + 1), p);
+    m = std::min(m, boost::math::cdf(boost::math::complement(bin, static_cast<double>(s - 1))));
+  }
+  return m;
+}
+
+}  // namespace
+
+TEST(DetectionVerdict, CrossingProbabilityMatchesAMonteCarlo) {
+  // The DP's P_H0(min_n p_n ≤ level) against the frequency of that event in simulated
+  // Bernoulli streams, statistic computed by brute force: inside a 99.9 % binomial interval.
+  std::mt19937_64 rng(20261215);
+  constexpr std::uint64_t kReps = 20000;
+  for (const auto& [n, p, level] : {std::tuple{50ULL, 0.05, 0.01}, std::tuple{200ULL, 0.01, 0.002},
+                                    std::tuple{300ULL, 0.02, 0.05}}) {
+    const double exact = prefix_crossing_probability(n, p, level);
+    std::uint64_t hits = 0;
+    for (std::uint64_t r = 0; r < kReps; ++r)
+      hits += min_prefix_p(bernoulli_window(rng, n, p), n, p) <= level ? 1 : 0;
+    const auto [lo, hi] = binomial_interval(kReps, exact, 0.999);
+    EXPECT_GE(hits, lo) << "n=" << n << " p=" << p << " level=" << level << " exact=" << exact;
+    EXPECT_LE(hits, hi) << "n=" << n << " p=" << p << " level=" << level << " exact=" << exact;
+    // Looking at every prefix costs: the crossing is likelier than the level itself.
+    EXPECT_GT(exact, level);
+  }
+}
+
+TEST(DetectionVerdict, CrossingProbabilityOfOneSampleIsExact) {
+  EXPECT_DOUBLE_EQ(prefix_crossing_probability(1, 0.01, 0.02), 0.01);  // one alarm: p_1 = p
+  EXPECT_DOUBLE_EQ(prefix_crossing_probability(1, 0.01, 0.005), 0.0);  // p_1 = 0.01 > level
+  EXPECT_DOUBLE_EQ(prefix_crossing_probability(0, 0.01, 0.5), 0.0);
+  EXPECT_DOUBLE_EQ(prefix_crossing_probability(10, 0.01, 1.0), 1.0);
+}
+
+TEST(DetectionVerdict, ChanceAloneRarelyPasses) {
+  // i.i.d. Bernoulli(α) windows: the verdict's false-positive rate is ≤ 1 %, also for long
+  // windows where "at least one alarm" passes 95 % of the time (α = 0.01, 300 samples).
+  std::mt19937_64 rng(7);
+  constexpr std::uint64_t kReps = 3000;
+  for (const auto& [n, alpha] : {std::pair{300ULL, 0.01}, std::pair{1000ULL, 0.01},
+                                 std::pair{100ULL, 0.05}, std::pair{20ULL, 0.1}}) {
+    std::uint64_t positives = 0, any_alarm = 0;
+    for (std::uint64_t r = 0; r < kReps; ++r) {
+      const auto pos = bernoulli_window(rng, n, alpha);
+      positives += sequential_binomial_test(pos, n, alpha, kConfidence).detected ? 1 : 0;
+      any_alarm += pos.empty() ? 0 : 1;
+    }
+    EXPECT_LE(positives, max_false_positives(kReps)) << "n=" << n << " alpha=" << alpha;
+    if (n * alpha >= 3.0) {
+      EXPECT_GT(any_alarm, kReps / 2) << "the old verdict, for contrast";
+    }
+  }
+}
+
+TEST(DetectionVerdict, ARealShiftIsDetectedEarly) {
+  // The alarm rate rises from α = 0.01 to 0.3 at the window start: detected in every
+  // window, after a handful of alarms — well before the count a whole-window test needs.
+  std::mt19937_64 rng(11);
+  constexpr std::uint64_t kN = 300, kReps = 500;
+  const boost::math::binomial_distribution<double> null(kN, 0.01);
+  const double needed_whole_window = boost::math::quantile(boost::math::complement(null, 0.01));
+  std::uint64_t detected = 0;
+  std::vector<double> decided;
+  for (std::uint64_t r = 0; r < kReps; ++r) {
+    const auto pos = bernoulli_window(rng, kN, 0.3);
+    const auto v = sequential_binomial_test(pos, kN, 0.01, kConfidence);
+    if (!v.detected) continue;
+    ++detected;
+    ASSERT_TRUE(v.decided_at.has_value());
+    EXPECT_TRUE(std::binary_search(pos.begin(), pos.end(), *v.decided_at));
+    EXPECT_LE(v.p_value, 1.0 - kConfidence);
+    decided.push_back(static_cast<double>(*v.decided_at));
+  }
+  EXPECT_EQ(detected, kReps);
+  std::sort(decided.begin(), decided.end());
+  const double median = decided[decided.size() / 2];
+  EXPECT_LT(median, needed_whole_window / 0.3) << "whole-window count " << needed_whole_window;
+  EXPECT_LT(median, 20.0);
+}
+
+TEST(DetectionVerdict, DecisionIsTheFirstPrefixThatRejects) {
+  // Alarms at 0, 1, 2 out of 300 at α = 0.01: p_3 = 10⁻⁶ rejects; the verdict is reached at
+  // the alarm after which the sequential p-value first drops below 1 %.
+  const std::vector<std::uint64_t> pos{0, 1, 2, 150};
+  const auto v = sequential_binomial_test(pos, 300, 0.01, kConfidence);
+  ASSERT_TRUE(v.detected);
+  EXPECT_LE(*v.decided_at, 2u);
+  // One alarm earlier the prefix did not yet reject.
+  std::vector<std::uint64_t> before(pos.begin(), std::find(pos.begin(), pos.end(), *v.decided_at));
+  EXPECT_FALSE(sequential_binomial_test(before, 300, 0.01, kConfidence).detected);
+  EXPECT_EQ(v.counted_alarms, 4u);
+  EXPECT_DOUBLE_EQ(v.expected_alarms, 3.0);
+}
+
+TEST(DetectionVerdict, EdgeCases) {
+  const auto none = sequential_binomial_test({}, 100, 0.01, kConfidence);
+  EXPECT_FALSE(none.detected);
+  EXPECT_EQ(none.p_value, 1.0);
+  const auto impossible = sequential_binomial_test({42}, 100, 0.0, kConfidence);
+  EXPECT_TRUE(impossible.detected);
+  EXPECT_EQ(impossible.p_value, 0.0);
+  EXPECT_EQ(*impossible.decided_at, 42u);
+  // Every sample alarms under the null: nothing is evidence.
+  EXPECT_FALSE(sequential_binomial_test({0, 1, 2}, 3, 1.0, kConfidence).detected);
+  EXPECT_THROW(sequential_binomial_test({3, 2}, 10, 0.01, kConfidence), std::invalid_argument);
+  EXPECT_THROW(sequential_binomial_test({10}, 10, 0.01, kConfidence), std::invalid_argument);
+  EXPECT_THROW(sequential_binomial_test({1}, 10, -0.1, kConfidence), std::invalid_argument);
+  EXPECT_THROW(sequential_binomial_test({1}, 10, 0.01, 1.0), std::invalid_argument);
+  EXPECT_THROW(prefix_crossing_probability(10, std::nan(""), 0.1), std::invalid_argument);
+}
+
+namespace {
+
+// The verdict's false-positive count over `reps` null windows of `n` samples of a real
+// detector, after a burn-in so the window starts in its stationary regime, as in a run.
+// `feed` draws one null sample and returns the detector's alarm.
+template <class Feed>
+std::uint64_t detector_false_positives(const Detector& det, double alpha, std::uint64_t n,
+                                       std::uint64_t reps, Feed feed) {
+  const AlarmNullModel null = alarm_null_model(det, alpha, 0, 0, kConfidence);
+  EXPECT_TRUE(null.usable);
+  std::uint64_t positives = 0;
+  for (std::uint64_t r = 0; r < reps; ++r) {
+    for (int k = 0; k < 200; ++k) feed();
+    std::vector<std::uint64_t> pos;
+    for (std::uint64_t j = 0; j < n; ++j)
+      if (feed() && j % null.stride == 0) pos.push_back(j / null.stride);
+    const std::uint64_t counted = (n + null.stride - 1) / null.stride;
+    positives += sequential_binomial_test(pos, counted, null.rate, null.test_confidence).detected;
+  }
+  return positives;
+}
+
+}  // namespace
+
+TEST(DetectionVerdict, RealDetectorsOnNullResidualsRarelyPass) {
+  // The null models of the residual detectors against the detectors themselves, fed the
+  // residual statistics they see without attack (z ~ χ²₂, whitened r ~ N(0, I₂)).
+  constexpr double kAlpha = 0.01;
+  constexpr std::uint64_t kN = 300, kReps = 2000;
+  std::mt19937_64 rng(99);
+  std::chi_squared_distribution<double> chi2(2.0);
+  std::normal_distribution<double> normal;
+  ChiSquareDetector c(2, kAlpha);
+  EXPECT_LE(detector_false_positives(c, kAlpha, kN, kReps, [&] { return c.update(chi2(rng)); }),
+            max_false_positives(kReps));
+  CusumDetector cusum(2, kAlpha);
+  EXPECT_LE(
+      detector_false_positives(cusum, kAlpha, kN, kReps, [&] { return cusum.update(chi2(rng)); }),
+      max_false_positives(kReps));
+  MewmaDetector mewma(2, kAlpha, 0.2);
+  Vector w(2);
+  EXPECT_LE(detector_false_positives(mewma, kAlpha, kN, kReps,
+                                     [&] {
+                                       w << normal(rng), normal(rng);
+                                       return mewma.update_whitened(w);
+                                     }),
+            max_false_positives(kReps));
+  WindowChiSquareDetector window(2, kAlpha, 10);
+  EXPECT_LE(
+      detector_false_positives(window, kAlpha, kN, kReps, [&] { return window.update(chi2(rng)); }),
+      max_false_positives(kReps));
+}
+
+TEST(DetectionVerdict, WindowedAlarmsNeedTheStride) {
+  // Why window_chi2 is counted at every W-th sample: its alarms cluster over W samples, and
+  // a binomial test of every sample at α passes by chance far more often than 1 %.
+  constexpr double kAlpha = 0.01;
+  constexpr std::uint64_t kN = 300, kReps = 2000;
+  std::mt19937_64 rng(5);
+  std::chi_squared_distribution<double> chi2(2.0);
+  WindowChiSquareDetector window(2, kAlpha, 10);
+  std::uint64_t positives = 0;
+  for (std::uint64_t r = 0; r < kReps; ++r) {
+    for (int k = 0; k < 50; ++k) window.update(chi2(rng));
+    std::vector<std::uint64_t> pos;
+    for (std::uint64_t j = 0; j < kN; ++j)
+      if (window.update(chi2(rng))) pos.push_back(j);
+    positives += sequential_binomial_test(pos, kN, kAlpha, kConfidence).detected ? 1 : 0;
+  }
+  EXPECT_GT(positives, 3 * max_false_positives(kReps));
+  EXPECT_EQ(alarm_null_model(window, kAlpha, 0, 0).stride, 10u);
+}
+
+TEST(DetectionVerdict, RealDetectorsSeeARealShift) {
+  // A one-σ bias on each residual axis: z becomes noncentral χ²₂(λ = 2), the whitened
+  // residual N(1, I). Every residual detector's verdict is "detected" in (almost) every
+  // window: the verdict has power, not only size.
+  constexpr double kAlpha = 0.01;
+  constexpr std::uint64_t kN = 300, kReps = 200;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal;
+  auto shifted_z = [&] {
+    const double a = normal(rng) + 1.0, b = normal(rng) + 1.0;
+    return a * a + b * b;
+  };
+  CusumDetector cusum(2, kAlpha);
+  ChiSquareDetector c(2, kAlpha);
+  for (Detector* det : std::initializer_list<Detector*>{&cusum, &c}) {
+    const AlarmNullModel null = alarm_null_model(*det, kAlpha, 0, 0);
+    std::uint64_t detected = 0;
+    for (std::uint64_t r = 0; r < kReps; ++r) {
+      std::vector<std::uint64_t> pos;
+      for (std::uint64_t j = 0; j < kN; ++j) {
+        const double z = shifted_z();
+        const bool alarm = det == &cusum ? cusum.update(z) : c.update(z);
+        if (alarm) pos.push_back(j);
+      }
+      detected += sequential_binomial_test(pos, kN, null.rate, null.test_confidence).detected;
+    }
+    EXPECT_GE(detected, kReps * 99 / 100) << det->name();
+  }
+}
+
+TEST(DetectionVerdict, NullModels) {
+  AuthFailureDetector auth;
+  const auto a = alarm_null_model(auth, 0.01, 0, 0);
+  EXPECT_TRUE(a.usable);
+  EXPECT_EQ(a.rate, 0.0);
+  ArrivalDetector arrival(0.05);
+  EXPECT_FALSE(alarm_null_model(arrival, 0.01, 0, 0).usable);  // nothing to measure it on
+  // 0 alarms in 500 samples before the attack: the one-sided 99.5 % Clopper–Pearson bound
+  // 1 − 0.005^(1/500), and the test at 99.5 % so both errors together stay ≤ 1 %.
+  const auto f = alarm_null_model(arrival, 0.01, 0, 500);
+  EXPECT_NEAR(f.rate, 1.0 - std::pow(0.005, 1.0 / 500.0), 1e-9);
+  EXPECT_DOUBLE_EQ(f.test_confidence, 0.995);
+  ChiSquareDetector c(2, 0.01);
+  EXPECT_EQ(alarm_null_model(c, 0.01, 7, 10).rate, 0.01);  // calibrated: α, whatever came before
+  EXPECT_EQ(alarm_null_model(c, 0.01, 7, 10).stride, 1u);
+}
+
+TEST(Wilson, MatchesTheScoreEquation) {
+  // The interval's ends are the two roots p of (p̂ − p)² = z² p (1 − p) / n, solved here by
+  // bisection on each side of p̂.
+  const double z = boost::math::quantile(boost::math::normal(), 0.975);
+  for (const auto& [x, n] : {std::pair{95ULL, 100ULL}, std::pair{20ULL, 20ULL},
+                             std::pair{0ULL, 20ULL}, std::pair{13ULL, 20ULL}}) {
+    const double ph = static_cast<double>(x) / static_cast<double>(n);
+    auto g = [&](double p) {
+      return (ph - p) * (ph - p) - z * z * p * (1 - p) / static_cast<double>(n);
+    };
+    auto root = [&](double a, double b) {  // g(a) and g(b) of opposite signs (or zero)
+      for (int i = 0; i < 200; ++i) {
+        const double m = 0.5 * (a + b);
+        ((g(a) > 0) == (g(m) > 0) ? a : b) = m;
+      }
+      return 0.5 * (a + b);
+    };
+    const auto [lo, hi] = wilson_interval(x, n, 0.95);
+    EXPECT_NEAR(lo, x == 0 ? 0.0 : root(0.0, ph), 1e-9) << x << "/" << n;
+    EXPECT_NEAR(hi, x == n ? 1.0 : root(ph, 1.0), 1e-9) << x << "/" << n;
+  }
+}
