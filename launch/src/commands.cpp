@@ -4,6 +4,7 @@
 #include <fmt/ostream.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -13,6 +14,7 @@
 #include "ncs/core/slicot.hpp"
 #include "ncs/launch/design_report.hpp"
 #include "ncs/launch/run.hpp"
+#include "ncs/launch/seed_sweep.hpp"
 #include "ncs/launch/simulation.hpp"
 #include "ncs/launch/vcan.hpp"
 #include "ncs/launch/version.hpp"
@@ -97,11 +99,15 @@ void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Resul
     fmt::print(out, "  {:11} false alarms {} / {} (rate {:.4g}, alpha {:g})", d.name, d.alarms,
                d.monitored, d.false_alarm_rate, s.monitor.alpha);
     if (r.attacked) {
-      if (d.detection_delay_s) {
-        fmt::print(out, "; detected after {:.3f} s ({} alarms in {} attacked samples)",
-                   *d.detection_delay_s, d.window_alarms, d.window_monitored);
+      const auto& v = d.verdict;
+      fmt::print(out, "; {} ({} alarms in {} counted samples of the window, {:.3g} expected, ",
+                 v.detected ? fmt::format("detected after {:.3f} s", *d.detection_delay_s)
+                            : std::string("attack not detected"),
+                 v.counted_alarms, v.counted_samples, v.expected_alarms);
+      if (d.null_model.usable) {
+        fmt::print(out, "p = {:.3g} at {:g} %)", v.p_value, 100.0 * v.confidence);
       } else {
-        fmt::print(out, "; attack not detected");
+        fmt::print(out, "{})", d.null_model.description);
       }
     }
     fmt::print(out, "\n");
@@ -133,6 +139,21 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
   if (!p) return kExitBadInput;
   const Scenario& s = p->scenario;
   const SystemDesign& d = p->design;
+  if (cmd.seeds) {
+    if (*cmd.seeds == 0) {
+      fmt::print(err, "ncs sim: --seeds must be at least 1\n");
+      return kExitBadInput;
+    }
+    try {
+      const SeedSweep sweep =
+          sweep_seeds(s, cmd.seed.value_or(1), *cmd.seeds, std::max(1u, cmd.jobs));
+      if (!cmd.quiet || !sweep.holds()) fmt::print(out, "{}\n", describe(sweep));
+      return sweep.holds() ? kExitOk : kExitExpectationFailed;
+    } catch (const std::exception& e) {
+      fmt::print(err, "ncs sim: {}\n", e.what());
+      return kExitRuntimeError;
+    }
+  }
   const std::uint64_t seed = cmd.seed.value_or(s.seed);
   const std::string dir = cmd.out_dir.empty() ? "runs/" + s.name : cmd.out_dir;
   try {

@@ -27,6 +27,12 @@ int main(int argc, char** argv) {
   auto* seed_opt = s->add_option("--seed", seed, "Random seed (default: the scenario's)");
   s->add_option("--out", sim.out_dir, "Run directory (default: runs/<scenario name>)");
   s->add_flag("--quiet,-q", sim.quiet, "Print nothing on success");
+  std::uint64_t seeds = 0;
+  auto* seeds_opt = s->add_option(
+      "--seeds", seeds,
+      "Run this many seeds (from --seed, default 1) without output files; succeed when the "
+      "[expect] claims hold on at least 95 % of them");
+  s->add_option("--jobs,-j", sim.jobs, "Threads for --seeds")->capture_default_str();
 
   ncs::RunCommand run;
   auto* r =
@@ -56,12 +62,18 @@ int main(int argc, char** argv) {
   x->add_option("dir", experiments.dir, "Folder of scenarios")->capture_default_str();
   x->add_option("--markdown", experiments.markdown, "Write the tables here (default: stdout)");
   x->add_flag("--quiet,-q", experiments.quiet, "No progress lines");
+  x->add_option("--seeds", experiments.seeds,
+                "Also run every scenario for seeds 1..N and tabulate how often its claims hold");
+  x->add_option("--seed-dir", experiments.seed_dirs,
+                "Further folders whose scenarios join the --seeds table (not the others)");
+  x->add_option("--jobs,-j", experiments.jobs, "Threads for --seeds")->capture_default_str();
 
   ncs::DbcCommand dbc;
   ncs::add_dbc_command(app, dbc);
 
   CLI11_PARSE(app, argc, argv);
   if (*seed_opt) sim.seed = seed;
+  if (*seeds_opt) sim.seeds = seeds;
   try {
     if (*d) return ncs::run_design(design, std::cout, std::cerr);
     if (*r) return ncs::run_run(run, std::cout, std::cerr);

@@ -12,6 +12,16 @@ foreach(file ${NCS_ATTACK_SCENARIOS})
                        PROPERTIES LABELS experiment)
 endforeach()
 
+# Every shipped scenario's claims over 20 seeds (ncs sim --seeds): a claim that holds only
+# for the shipped seed fails here. docs/results.md has the 100-seed figures.
+file(GLOB NCS_SHIPPED_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios/*.toml
+     ${PROJECT_SOURCE_DIR}/scenarios/attacks/*.toml)
+foreach(file ${NCS_SHIPPED_SCENARIOS})
+  get_filename_component(stem ${file} NAME_WE)
+  add_test(NAME experiment.seeds.${stem} COMMAND ncs sim ${file} --seeds 20 --jobs 2 -q)
+  set_tests_properties(experiment.seeds.${stem} PROPERTIES LABELS experiment)
+endforeach()
+
 # docs/results.md is what `ncs experiments` writes, byte for byte: regenerate, compare.
 add_test(NAME experiment.results_table_is_current
          COMMAND ${CMAKE_COMMAND} -DNCS=$<TARGET_FILE:ncs>

@@ -1,14 +1,31 @@
 # Regenerates the results table and fails, with the command to fix it, when the
-# committed docs/results.md differs from what the scenarios produce.
+# committed docs/results.md differs from what the scenarios produce. The last section,
+# "Claims over seeds", takes 100 seeds of every scenario (minutes): it is compared only
+# for being there, from a 100-seed run, with every scenario's claims holding; the
+# experiment.seeds.* tests check 20 seeds of each scenario.
 execute_process(COMMAND ${NCS} experiments scenarios/attacks --markdown ${GENERATED} -q
                 RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "ncs experiments failed (exit ${rc}): an experiment missed its [expect]")
 endif()
-execute_process(COMMAND ${CMAKE_COMMAND} -E compare_files ${GENERATED} ${COMMITTED}
-                RESULT_VARIABLE differ)
-if(NOT differ EQUAL 0)
-  message(FATAL_ERROR "docs/results.md is not what the scenarios produce; regenerate it with\n"
-                      "  build/bin/ncs experiments scenarios/attacks --markdown docs/results.md\n"
+set(fix "regenerate it with\n"
+        "  build/bin/ncs experiments scenarios/attacks --seeds 100 --seed-dir scenarios -j 2 "
+        "--markdown docs/results.md")
+file(READ ${COMMITTED} committed)
+file(READ ${GENERATED} generated)
+string(FIND "${committed}" "\n## Claims over seeds" at)
+if(at EQUAL -1)
+  message(FATAL_ERROR "docs/results.md has no \"Claims over seeds\" section; ${fix}")
+endif()
+string(SUBSTRING "${committed}" 0 ${at} committed_runs)
+if(NOT committed_runs STREQUAL generated)
+  message(FATAL_ERROR "docs/results.md is not what the scenarios produce; ${fix}\n"
                       "(generated copy: ${GENERATED})")
+endif()
+string(SUBSTRING "${committed}" ${at} -1 seeds)
+if(NOT seeds MATCHES "--seeds 100 ")
+  message(FATAL_ERROR "docs/results.md: the seed section is not from 100 seeds; ${fix}")
+endif()
+if(seeds MATCHES "\\| NO \\|")
+  message(FATAL_ERROR "docs/results.md: a scenario's claims do not hold over the seeds")
 endif()

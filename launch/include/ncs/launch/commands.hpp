@@ -28,6 +28,10 @@ struct SimCommand {
   std::optional<std::uint64_t> seed;
   std::string out_dir;  ///< empty: runs/<scenario name>
   bool quiet = false;
+  /// Set: no run directory; run seeds `seed` (default 1) .. + seeds − 1 and report the
+  /// share whose [expect] claims held (kExitOk when ≥ kRequiredPassShare).
+  std::optional<std::uint64_t> seeds;
+  unsigned jobs = 1;  ///< threads for --seeds
 };
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err);
 
