@@ -2,12 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <boost/math/distributions/binomial.hpp>
+#include <boost/math/distributions/chi_squared.hpp>
 #include <boost/math/distributions/normal.hpp>
 #include <cmath>
 #include <stdexcept>
 
-#include "ncs/estimator/detector.hpp"
+#include "ncs/estimator/detectors.hpp"
 
 namespace ncs {
 
@@ -24,6 +26,17 @@ double upper_tail(std::uint64_t n, double p, std::uint64_t c) {
 void check_rate(double rate, const char* who) {
   if (!(rate >= 0.0 && rate <= 1.0))
     throw std::invalid_argument(fmt::format("{}: false-alarm rate {} is not in [0, 1]", who, rate));
+}
+
+// How much likelier than α an alarm is right after a restart under H0 (1: no more than
+// α). mewma: one sample after a restart m = λ w and c = λ², so T² = |w|² ~ χ²_p exactly,
+// against a threshold h below the χ²_p quantile of α (h makes the run length 1/α).
+double restart_alarm_excess(const Detector& detector) {
+  const auto* mewma = dynamic_cast<const MewmaDetector*>(&detector);
+  if (mewma == nullptr) return 1.0;
+  const auto& cal = mewma->calibration();
+  const boost::math::chi_squared_distribution<double> chi(cal.dof);
+  return std::max(1.0, boost::math::cdf(boost::math::complement(chi, cal.threshold)) / cal.alpha);
 }
 
 }  // namespace
@@ -147,6 +160,15 @@ AlarmNullModel alarm_null_model(const Detector& detector, double alpha, std::uin
     // an alarm, so alarms are a renewal process of rate α whose counts are no more
     // dispersed than binomial ones (checked against a Monte Carlo in test_detection_verdict).
     m.description = "Bernoulli(alpha) at every sample";
+  }
+  if (const double excess = restart_alarm_excess(detector); excess > 1.0) {
+    // mewma: alarms right after a restart are likelier than α, so they cluster a little
+    // (the binomial test at 99 % has a size of 1.2 % in Monte Carlo); spend the budget as
+    // if every alarm had that excess.
+    m.test_confidence = 1.0 - (1.0 - confidence) / excess;
+    m.description +=
+        fmt::format(", tested at {:.3g} %: an alarm right after a restart is {:.3g} times likelier",
+                    100.0 * m.test_confidence, excess);
   }
   return m;
 }

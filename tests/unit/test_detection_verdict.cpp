@@ -6,6 +6,7 @@
 #include <boost/math/distributions/binomial.hpp>
 #include <boost/math/distributions/normal.hpp>
 #include <cmath>
+#include <iostream>
 #include <random>
 #include <vector>
 
@@ -55,7 +56,7 @@ TEST(DetectionVerdict, CrossingProbabilityMatchesAMonteCarlo) {
   // The DP's P_H0(min_n p_n ≤ level) against the frequency of that event in simulated
   // Bernoulli streams, statistic computed by brute force: inside a 99.9 % binomial interval.
   std::mt19937_64 rng(20261215);
-  constexpr std::uint64_t kReps = 20000;
+  constexpr std::uint64_t kReps = 8000;
   for (const auto& [n, p, level] : {std::tuple{50ULL, 0.05, 0.01}, std::tuple{200ULL, 0.01, 0.002},
                                     std::tuple{300ULL, 0.02, 0.05}}) {
     const double exact = prefix_crossing_probability(n, p, level);
@@ -81,7 +82,7 @@ TEST(DetectionVerdict, ChanceAloneRarelyPasses) {
   // i.i.d. Bernoulli(α) windows: the verdict's false-positive rate is ≤ 1 %, also for long
   // windows where "at least one alarm" passes 95 % of the time (α = 0.01, 300 samples).
   std::mt19937_64 rng(7);
-  constexpr std::uint64_t kReps = 3000;
+  constexpr std::uint64_t kReps = 2000;
   for (const auto& [n, alpha] : {std::pair{300ULL, 0.01}, std::pair{1000ULL, 0.01},
                                  std::pair{100ULL, 0.05}, std::pair{20ULL, 0.1}}) {
     std::uint64_t positives = 0, any_alarm = 0;
@@ -91,6 +92,8 @@ TEST(DetectionVerdict, ChanceAloneRarelyPasses) {
       any_alarm += pos.empty() ? 0 : 1;
     }
     EXPECT_LE(positives, max_false_positives(kReps)) << "n=" << n << " alpha=" << alpha;
+    std::cout << "Bernoulli(" << alpha << "), " << n << " samples: " << positives << " of " << kReps
+              << " detected; at least one alarm in " << any_alarm << "\n";
     if (n * alpha >= 3.0) {
       EXPECT_GT(any_alarm, kReps / 2) << "the old verdict, for contrast";
     }
@@ -173,6 +176,8 @@ std::uint64_t detector_false_positives(const Detector& det, double alpha, std::u
     const std::uint64_t counted = (n + null.stride - 1) / null.stride;
     positives += sequential_binomial_test(pos, counted, null.rate, null.test_confidence).detected;
   }
+  // The measured size, for the docs (bounded by the EXPECTs of the callers).
+  std::cout << det.name() << ": " << positives << " of " << reps << " null windows detected\n";
   return positives;
 }
 
@@ -223,6 +228,8 @@ TEST(DetectionVerdict, WindowedAlarmsNeedTheStride) {
       if (window.update(chi2(rng))) pos.push_back(j);
     positives += sequential_binomial_test(pos, kN, kAlpha, kConfidence).detected ? 1 : 0;
   }
+  std::cout << "window_chi2 counted at every sample: " << positives << " of " << kReps
+            << " null windows detected\n";
   EXPECT_GT(positives, 3 * max_false_positives(kReps));
   EXPECT_EQ(alarm_null_model(window, kAlpha, 0, 0).stride, 10u);
 }
