@@ -139,21 +139,6 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
   if (!p) return kExitBadInput;
   const Scenario& s = p->scenario;
   const SystemDesign& d = p->design;
-  if (cmd.seeds) {
-    if (*cmd.seeds == 0) {
-      fmt::print(err, "ncs sim: --seeds must be at least 1\n");
-      return kExitBadInput;
-    }
-    try {
-      const SeedSweep sweep =
-          sweep_seeds(s, cmd.seed.value_or(1), *cmd.seeds, std::max(1u, cmd.jobs));
-      if (!cmd.quiet || !sweep.holds()) fmt::print(out, "{}\n", describe(sweep));
-      return sweep.holds() ? kExitOk : kExitExpectationFailed;
-    } catch (const std::exception& e) {
-      fmt::print(err, "ncs sim: {}\n", e.what());
-      return kExitRuntimeError;
-    }
-  }
   const std::uint64_t seed = cmd.seed.value_or(s.seed);
   const std::string dir = cmd.out_dir.empty() ? "runs/" + s.name : cmd.out_dir;
   try {
@@ -173,6 +158,24 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
     write_summary(dir, summary);
     if (!cmd.quiet) print_score(out, s, r.score, dir);
     return r.score.passed() ? kExitOk : kExitExpectationFailed;
+  } catch (const std::exception& e) {
+    fmt::print(err, "ncs sim: {}\n", e.what());
+    return kExitRuntimeError;
+  }
+}
+
+int run_sim_seeds(const SimSeedsCommand& cmd, std::ostream& out, std::ostream& err) {
+  if (cmd.seeds == 0) {
+    fmt::print(err, "ncs sim: --seeds must be at least 1\n");
+    return kExitBadInput;
+  }
+  const auto p = prepare(cmd.scenario, "sim", err);
+  if (!p) return kExitBadInput;
+  try {
+    const SeedSweep sweep =
+        sweep_seeds(p->scenario, cmd.first_seed, cmd.seeds, std::max(1u, cmd.jobs));
+    if (!cmd.quiet || !sweep.holds()) fmt::print(out, "{}\n", describe(sweep));
+    return sweep.holds() ? kExitOk : kExitExpectationFailed;
   } catch (const std::exception& e) {
     fmt::print(err, "ncs sim: {}\n", e.what());
     return kExitRuntimeError;

@@ -27,12 +27,12 @@ int main(int argc, char** argv) {
   auto* seed_opt = s->add_option("--seed", seed, "Random seed (default: the scenario's)");
   s->add_option("--out", sim.out_dir, "Run directory (default: runs/<scenario name>)");
   s->add_flag("--quiet,-q", sim.quiet, "Print nothing on success");
-  std::uint64_t seeds = 0;
+  ncs::SimSeedsCommand sim_seeds;
   auto* seeds_opt = s->add_option(
-      "--seeds", seeds,
+      "--seeds", sim_seeds.seeds,
       "Run this many seeds (from --seed, default 1) without output files; succeed when the "
       "[expect] claims hold on at least 95 % of them");
-  s->add_option("--jobs,-j", sim.jobs, "Threads for --seeds")->capture_default_str();
+  s->add_option("--jobs,-j", sim_seeds.jobs, "Threads for --seeds")->capture_default_str();
 
   ncs::RunCommand run;
   auto* r =
@@ -73,7 +73,6 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   if (*seed_opt) sim.seed = seed;
-  if (*seeds_opt) sim.seeds = seeds;
   try {
     if (*d) return ncs::run_design(design, std::cout, std::cerr);
     if (*r) return ncs::run_run(run, std::cout, std::cerr);
@@ -82,6 +81,12 @@ int main(int argc, char** argv) {
     if (*v) {
       vcan.up = vcan_action == "up";
       return ncs::run_vcan(vcan, std::cout, std::cerr);
+    }
+    if (*seeds_opt) {
+      sim_seeds.scenario = sim.scenario;
+      sim_seeds.first_seed = sim.seed.value_or(1);
+      sim_seeds.quiet = sim.quiet;
+      return ncs::run_sim_seeds(sim_seeds, std::cout, std::cerr);
     }
     return ncs::run_sim(sim, std::cout, std::cerr);
   } catch (const std::exception& e) {

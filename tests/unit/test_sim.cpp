@@ -2,12 +2,15 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "ncs/core/system_design.hpp"
 #include "ncs/launch/commands.hpp"
+#include "ncs/launch/seed_sweep.hpp"
 #include "ncs/launch/simulation.hpp"
 #include "ncs/transport/lcm_sample_channel.hpp"
 #include "ncs/transport/links.hpp"
@@ -229,4 +232,46 @@ TEST(SimLinks, RateCapCountsTheLinksOwnTransportsWireSize) {
   EXPECT_NEAR(r.links["sensor"]["latency_us"]["p50"].get<double>(),
               static_cast<double>(can_bytes) * 8.0 / rate * 1e6, 1.0);
   EXPECT_TRUE(r.score.stable);
+}
+
+TEST(SimSeeds, CountsTheSeedsWhoseClaimsHoldTheSameOnAnyNumberOfThreads) {
+  // A cost bound at the median of 20 seeds' costs holds on about half of them: the sweep
+  // must say the claim does not hold, and count the same seeds on one thread and on three.
+  Scenario s = load_scenario_file(scenario("cart_pole.toml"));
+  s.duration_s = 2.0;
+  s.expect = ExpectConfig{};
+  const SystemDesign d = design_system(s);
+  std::vector<double> costs;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    SimulationOptions opt;
+    opt.seed = seed;
+    costs.push_back(simulate(s, d, opt).score.cost);
+  }
+  std::vector<double> sorted = costs;
+  std::sort(sorted.begin(), sorted.end());
+  s.expect.max_cost = 0.5 * (sorted[9] + sorted[10]);
+  const std::uint64_t below = static_cast<std::uint64_t>(
+      std::count_if(costs.begin(), costs.end(), [&](double c) { return c <= *s.expect.max_cost; }));
+  const SeedSweep one = sweep_seeds(s, 1, 20, 1), three = sweep_seeds(s, 1, 20, 3);
+  EXPECT_EQ(one.passed, below);
+  EXPECT_EQ(three.passed, below);
+  EXPECT_EQ(one.failures.size(), 20 - below);
+  ASSERT_EQ(one.failures.size(), three.failures.size());
+  for (std::size_t i = 0; i < one.failures.size(); ++i)
+    EXPECT_EQ(one.failures[i].first, three.failures[i].first);
+  EXPECT_FALSE(one.holds());
+  EXPECT_EQ(one.required(), 19u);  // 95 % of 20
+  EXPECT_LT(one.wilson.first, 0.5 + 1e-9);
+  EXPECT_GT(one.wilson.second, 0.5 - 1e-9);
+  // Without the bound every seed passes, and 20 of 20 holds.
+  s.expect.max_cost.reset();
+  const SeedSweep all = sweep_seeds(s, 1, 20, 2);
+  EXPECT_EQ(all.passed, 20u);
+  EXPECT_TRUE(all.holds());
+}
+
+TEST(SimSeeds, RefusesZeroSeeds) {
+  std::ostringstream out, err;
+  EXPECT_EQ(run_sim_seeds({scenario("cart_pole.toml"), 1, 0, 1, true}, out, err), kExitBadInput);
+  EXPECT_NE(err.str().find("--seeds"), std::string::npos);
 }

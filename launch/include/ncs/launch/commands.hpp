@@ -28,12 +28,20 @@ struct SimCommand {
   std::optional<std::uint64_t> seed;
   std::string out_dir;  ///< empty: runs/<scenario name>
   bool quiet = false;
-  /// Set: no run directory; run seeds `seed` (default 1) .. + seeds − 1 and report the
-  /// share whose [expect] claims held (kExitOk when ≥ kRequiredPassShare).
-  std::optional<std::uint64_t> seeds;
-  unsigned jobs = 1;  ///< threads for --seeds
 };
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err);
+
+/// `ncs sim SCENARIO --seeds N`: seeds first_seed .. first_seed + seeds − 1 in virtual
+/// time, no run directory; prints the share whose [expect] claims held and returns
+/// kExitOk when it is at least kRequiredPassShare (seed_sweep.hpp).
+struct SimSeedsCommand {
+  std::string scenario;  ///< empty: the built-in default
+  std::uint64_t first_seed = 1;
+  std::uint64_t seeds = 0;
+  unsigned jobs = 1;   ///< threads
+  bool quiet = false;  ///< print only when the claims do not hold
+};
+int run_sim_seeds(const SimSeedsCommand& cmd, std::ostream& out, std::ostream& err);
 
 struct RunCommand {
   std::string scenario;  ///< empty: the built-in default
