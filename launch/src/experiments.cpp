@@ -145,7 +145,9 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
         "detectors (window_chi2, watermark), whose alarms cluster, are counted at every W-th "
         "sample, where their windows share no sample and their alarms are independent; chi2 "
         "alarms are independent at every sample and cusum and mewma restart after each alarm "
-        "(a renewal process at rate α). Fixed-limit detectors (arrival, sequence) are tested "
+        "(a renewal process at rate α; mewma is tested at a stricter level because its alarms "
+        "right after a restart are likelier than α). Fixed-limit detectors (arrival, sequence) are "
+        "tested "
         "against the 99.5 % upper bound of their own rate before the attack, auth against "
         "zero. The delay is from the attack start to the alarm with which the window's prefix "
         "first rejected the null. False alarms are counted outside the window. "
@@ -237,8 +239,7 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
                                     ? "—"
                                     : fmt::format("seed {}: {}", sweep.failures.front().first,
                                                   sweep.failures.front().second.front());
-      md << fmt::format("| {} | {} | {} / {} | [{:.3f}, {:.3f}] | {} | {} |\n", s.name,
-                        f.parent_path().filename().string() + "/" + f.filename().string(),
+      md << fmt::format("| {} | {} | {} / {} | [{:.3f}, {:.3f}] | {} | {} |\n", s.name, f.string(),
                         sweep.passed, sweep.seeds, sweep.wilson.first, sweep.wilson.second,
                         sweep.holds() ? "yes" : "NO", first);
     }
