@@ -6,10 +6,12 @@
 #include <boost/math/distributions/binomial.hpp>
 #include <boost/math/distributions/normal.hpp>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <random>
 #include <vector>
 
+#include "ncs/core/system_design.hpp"
 #include "ncs/estimator/detectors.hpp"
 #include "ncs/launch/detection_verdict.hpp"
 #include "ncs/launch/evaluation.hpp"
@@ -301,5 +303,84 @@ TEST(Wilson, MatchesTheScoreEquation) {
     const auto [lo, hi] = wilson_interval(x, n, 0.95);
     EXPECT_NEAR(lo, x == 0 ? 0.0 : root(0.0, ph), 1e-9) << x << "/" << n;
     EXPECT_NEAR(hi, x == n ? 1.0 : root(ph, 1.0), 1e-9) << x << "/" << n;
+  }
+}
+
+namespace {
+
+// The cart-pole bias scenario (Ts = 0.01 s, attack window [5 s, 10 s) = samples
+// [500, 1000), detectors chi2, cusum, window_chi2 with W = 10), scored from alarm
+// patterns written here instead of a run.
+struct ScoredPattern {
+  Scenario scenario =
+      load_scenario_file(std::string(NCS_SOURCE_DIR) + "/scenarios/attacks/cart_pole_bias.toml");
+  SystemDesign design = design_system(scenario);
+  RunEvaluator::Result score(const std::function<std::vector<bool>(std::uint64_t)>& alarms) {
+    RunEvaluator eval(scenario, design, {"chi2", "cusum", "window_chi2"});
+    for (std::uint64_t k = 0; k < 1500; ++k) eval.on_alarms(k, alarms(k));
+    return eval.finish();
+  }
+};
+
+const RunEvaluator::Result::DetectorResult& find(const RunEvaluator::Result& r,
+                                                 const std::string& name) {
+  for (const auto& d : r.detectors)
+    if (d.name == name) return d;
+  throw std::runtime_error("no detector " + name);
+}
+
+}  // namespace
+
+TEST(DetectionVerdict, TheEvaluatorCountsTheWindowAndTimesTheDecisiveAlarm) {
+  ScoredPattern p;
+  ASSERT_EQ(p.scenario.attack_window(), (std::pair<std::uint64_t, std::uint64_t>{500, 1000}));
+  const auto r = p.score([](std::uint64_t k) {
+    const bool burst = k >= 500 && k < 505;                  // chi2: five alarms at the start
+    const bool sustained = k >= 600 && k < 700;              // window_chi2: a second of alarms
+    const bool outside = k == 100 || k == 200 || k == 1200;  // cusum: only outside the window
+    return std::vector<bool>{burst, outside, sustained};
+  });
+  const auto& chi2 = find(r, "chi2");
+  ASSERT_TRUE(chi2.verdict.detected);
+  EXPECT_EQ(chi2.verdict.counted_samples, 500u);
+  EXPECT_EQ(chi2.verdict.counted_alarms, 5u);
+  EXPECT_DOUBLE_EQ(chi2.verdict.expected_alarms, 5.0);
+  // The delay is that of the alarm at which the same test on the same positions decided.
+  const auto direct = sequential_binomial_test({0, 1, 2, 3, 4}, 500, 0.01, kConfidence);
+  EXPECT_NEAR(*chi2.detection_delay_s, 0.01 * static_cast<double>(*direct.decided_at), 1e-9);
+  const auto& window = find(r, "window_chi2");
+  ASSERT_TRUE(window.verdict.detected);
+  EXPECT_EQ(window.null_model.stride, 10u);
+  EXPECT_EQ(window.verdict.counted_samples, 50u);  // every 10th of 500
+  EXPECT_EQ(window.verdict.counted_alarms, 10u);   // samples 600, 610, …, 690
+  // Decided at a counted sample, i.e. a whole number of windows after 6 s.
+  const double after = *window.detection_delay_s - 1.0;
+  EXPECT_GE(after, -1e-9);
+  EXPECT_NEAR(after / 0.1, std::round(after / 0.1), 1e-6);
+  const auto& cusum = find(r, "cusum");
+  EXPECT_FALSE(cusum.verdict.detected);
+  EXPECT_FALSE(cusum.detection_delay_s.has_value());
+  EXPECT_EQ(cusum.alarms, 3u);  // the false alarms, outside the window
+  // The scenario claims chi2 and cusum: the failure names cusum and its evidence.
+  ASSERT_EQ(r.failures.size(), 1u);
+  EXPECT_NE(r.failures.front().find("cusum did not detect"), std::string::npos);
+  EXPECT_NE(r.failures.front().find("p = 1"), std::string::npos);
+  // summary.json carries the evidence.
+  const auto j = RunEvaluator::to_json(r);
+  EXPECT_EQ(j["detectors"]["window_chi2"]["detection"]["stride"], 10);
+  EXPECT_EQ(j["detectors"]["chi2"]["detection"]["confidence"], kConfidence);
+  EXPECT_LE(j["detectors"]["chi2"]["detection"]["p_value"].get<double>(), 0.01);
+}
+
+TEST(DetectionVerdict, OneAlarmInTheWindowIsNotADetection) {
+  // The old verdict's case: a single alarm in 500 samples, which α = 0.01 explains.
+  ScoredPattern p;
+  const auto r = p.score([](std::uint64_t k) {
+    const bool one = k == 700;
+    return std::vector<bool>{one, one, one};
+  });
+  for (const auto& d : r.detectors) {
+    EXPECT_FALSE(d.verdict.detected) << d.name;
+    EXPECT_GT(d.verdict.p_value, 0.01) << d.name;
   }
 }
