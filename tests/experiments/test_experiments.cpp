@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -78,6 +79,30 @@ TEST(Experiments, CovertDetectionGrowsWithTheAttackersModelError) {
   const auto& w = detector(wrong, "cusum");
   EXPECT_LT(static_cast<double>(e.window_alarms), 0.03 * static_cast<double>(e.window_monitored));
   EXPECT_GT(w.window_alarms, 4 * std::max<std::uint64_t>(e.window_alarms, 1));
+}
+
+TEST(Experiments, AnAttackOfSizeZeroIsDetectedNoMoreOftenThanChance) {
+  // The old verdict ("an alarm in the window") passed qt_pminus_ramp's claim on 13 of 20
+  // seeds with the slope set to zero. With every attack of a sweep scaled to zero, each
+  // residual detector's verdict over 100 seeds must say "detected" no more often than a
+  // test of size 1 % allows: at most the 99.9 % upper bound of Bin(100, 0.01), 5.
+  const auto bound = ncs::binomial_interval(100, 0.01, 0.998).second;
+  for (const char* file :
+       {"scenarios/attacks/qt_pminus_ramp.toml", "scenarios/attacks/qt_pminus_bias.toml",
+        "scenarios/attacks/cart_pole_bias.toml"}) {
+    auto s = ncs::load_scenario_file(source(file));
+    s.attack = s.attack->scaled(0.0);
+    s.expect = ncs::ExpectConfig{};
+    const ncs::SystemDesign d = ncs::design_system(s);
+    std::map<std::string, std::uint64_t> detected;
+    for (std::uint64_t seed = 1; seed <= 100; ++seed) {
+      ncs::SimulationOptions opt;
+      opt.seed = seed;
+      for (const auto& det : ncs::simulate(s, d, opt).score.detectors)
+        detected[det.name] += det.verdict.detected ? 1 : 0;
+    }
+    for (const auto& [name, count] : detected) EXPECT_LE(count, bound) << file << " " << name;
+  }
 }
 
 // --- the same experiments between processes ------------------------------------------
