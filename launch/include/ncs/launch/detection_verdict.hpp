@@ -9,10 +9,11 @@
 //   m   = min_n p_n                (the strongest evidence anywhere in the window),
 //   p-value = P_H0(min_n p'_n ≤ m) (exact, by dynamic programming over the N looks).
 // Rejecting when the p-value ≤ 1 − confidence keeps the false-positive rate of the whole
-// window at 1 − confidence although every prefix is looked at; the detection time is the
-// first sample at which the prefix [1, n] already rejects, i.e. the alarm with which the
-// evidence became sufficient — so a strong attack is detected after a few alarms, not
-// after the count a test of the whole window would need.
+// window at 1 − confidence although every prefix is looked at. The detection time is the
+// first n at which the prefix already rejects: P_H0(min_{n' ≤ N} p'_{n'} ≤ min_{j ≤ n} p_j)
+// ≤ 1 − confidence (the same N looks, the evidence seen up to n). It is always an alarm —
+// the one with which the evidence became sufficient — so a strong attack is detected
+// after a few alarms, not after the count a test of the whole window would need.
 #pragma once
 
 #include <cstdint>
