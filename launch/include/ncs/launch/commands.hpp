@@ -31,6 +31,18 @@ struct SimCommand {
 };
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err);
 
+/// `ncs sim SCENARIO --seeds N`: seeds first_seed .. first_seed + seeds − 1 in virtual
+/// time, no run directory; prints the share whose [expect] claims held and returns
+/// kExitOk when it is at least kRequiredPassShare (seed_sweep.hpp).
+struct SimSeedsCommand {
+  std::string scenario;  ///< empty: the built-in default
+  std::uint64_t first_seed = 1;
+  std::uint64_t seeds = 0;
+  unsigned jobs = 1;   ///< threads
+  bool quiet = false;  ///< print only when the claims do not hold
+};
+int run_sim_seeds(const SimSeedsCommand& cmd, std::ostream& out, std::ostream& err);
+
 struct RunCommand {
   std::string scenario;  ///< empty: the built-in default
   std::string out_dir;   ///< empty: runs/<scenario name>
