@@ -26,6 +26,8 @@ ncs_unit_test(test_scenario unit/test_scenario.cpp)
 target_link_libraries(test_scenario PRIVATE ncs::core)
 ncs_unit_test(test_sim unit/test_sim.cpp)
 target_link_libraries(test_sim PRIVATE ncs::launch ncs::links)
+ncs_unit_test(test_stability unit/test_stability.cpp)
+target_link_libraries(test_stability PRIVATE ncs::launch)
 
 # Every shipped scenario meets its own [expect] block in virtual time.
 file(GLOB NCS_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios/*.toml)
@@ -102,3 +104,29 @@ foreach(stem cart_pole attacks/cart_pole_bias attacks/qt_pminus_dos)
                    ${PROJECT_SOURCE_DIR}/docs/summary.schema.json)
   set_tests_properties(schema.sim.${id} PROPERTIES LABELS unit)
 endforeach()
+
+# The stability basis and intermittent-observation estimation against numpy/scipy
+# (python3-scipy): the oracle computes the papers' numbers itself and only runs ncs.
+set(NCS_PYTHON3_SCIPY "")
+foreach(candidate ${NCS_PYTHON3} /usr/bin/python3)
+  if(NOT NCS_PYTHON3_SCIPY AND EXISTS "${candidate}")
+    execute_process(COMMAND "${candidate}" -c "import numpy, scipy.linalg"
+                    RESULT_VARIABLE ncs_scipy_rc OUTPUT_QUIET ERROR_QUIET)
+    if(ncs_scipy_rc EQUAL 0)
+      set(NCS_PYTHON3_SCIPY "${candidate}")
+    endif()
+  endif()
+endforeach()
+if(NCS_PYTHON3_SCIPY)
+  add_test(NAME oracle.stationary_covariance
+           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
+                   lyapunov $<TARGET_FILE:ncs>)
+  set_tests_properties(oracle.stationary_covariance PROPERTIES LABELS unit)
+  add_test(NAME experiment.sinopoli_critical_arrival
+           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
+                   sinopoli $<TARGET_FILE:ncs>)
+  set_tests_properties(experiment.sinopoli_critical_arrival PROPERTIES LABELS experiment TIMEOUT 600)
+else()
+  message(WARNING "no python3 with numpy and scipy (Debian: python3-scipy): the oracle tests "
+                  "of the stability basis and of Sinopoli's critical rate are not registered")
+endif()

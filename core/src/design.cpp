@@ -154,6 +154,59 @@ Matrix joint_closed_loop(const StateSpace& d, const Matrix& K, const Matrix& M) 
   return T * Phi * T;
 }
 
+Matrix discrete_lyapunov(const Matrix& F, const Matrix& G) {
+  const auto n = F.rows();
+  const Matrix K = Matrix::Identity(n * n, n * n) - Eigen::kroneckerProduct(F, F).eval();
+  Eigen::Map<const Vector> g(G.data(), n * n);
+  const Vector x = K.partialPivLu().solve(g);
+  const Matrix X = Eigen::Map<const Matrix>(x.data(), n, n);
+  return 0.5 * (X + X.transpose());
+}
+
+StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, const Matrix& K,
+                                                       const Matrix& M, const Matrix& W,
+                                                       const Matrix& V, double arrival) {
+  if (!(arrival >= 0.0 && arrival <= 1.0))
+    throw std::invalid_argument(fmt::format("arrival probability {} is not in [0, 1]", arrival));
+  const auto n = d.A.rows(), p = d.C.rows();
+  require_square(W, n, "plant.W");
+  require_square(V, p, "plant.V");
+  const Matrix I = Matrix::Identity(n, n);
+  StationaryCovariance out;
+  out.arrival = arrival;
+  // x̂_{k|k} = x − (I − γMC) e + γ M v, so
+  //   x⁺ = (A − BK) x + BK (I − γMC) e − γ BKM v + w,   e⁺ = A (I − γMC) e − γ AM v + w.
+  const auto jump = [&](double gamma, Matrix& F, Matrix& G) {
+    const Matrix IMC = I - gamma * M * d.C;
+    F.resize(2 * n, 2 * n);
+    F << d.A - d.B * K, d.B * K * IMC, Matrix::Zero(n, n), d.A * IMC;
+    G.resize(2 * n, n + p);
+    G << I, -gamma * d.B * K * M, I, -gamma * d.A * M;
+  };
+  jump(1.0, out.F_arrived, out.G_arrived);
+  jump(0.0, out.F_lost, out.G_lost);
+  Matrix noise = Matrix::Zero(n + p, n + p);
+  noise.topLeftCorner(n, n) = W;
+  noise.bottomRightCorner(p, p) = V;
+  // Second moment of a Bernoulli jump linear system: Σ = E[F Σ Fᵀ] + E[G N Gᵀ], i.e.
+  // (I − E[F ⊗ F]) vec Σ = vec E[G N Gᵀ]; it exists iff ρ(E[F ⊗ F]) < 1.
+  const Matrix FF = arrival * Eigen::kroneckerProduct(out.F_arrived, out.F_arrived).eval() +
+                    (1.0 - arrival) * Eigen::kroneckerProduct(out.F_lost, out.F_lost).eval();
+  const Eigen::EigenSolver<Matrix> eig(FF, false);
+  out.mean_square_radius = eig.eigenvalues().cwiseAbs().maxCoeff();
+  out.exists = out.mean_square_radius < 1.0;
+  if (!out.exists) return out;
+  const Matrix GNG = arrival * out.G_arrived * noise * out.G_arrived.transpose() +
+                     (1.0 - arrival) * out.G_lost * noise * out.G_lost.transpose();
+  const auto m = 2 * n;
+  const Matrix L = Matrix::Identity(m * m, m * m) - FF;
+  Eigen::Map<const Vector> g(GNG.data(), m * m);
+  const Vector x = L.partialPivLu().solve(g);
+  const Matrix X = Eigen::Map<const Matrix>(x.data(), m, m);
+  out.joint = 0.5 * (X + X.transpose());
+  return out;
+}
+
 SeparationCheck check_separation(const StateSpace& d, const Matrix& K,
                                  const ObserverDesign& observer) {
   SeparationCheck c;

@@ -257,6 +257,13 @@ void read_expect(TableReader& r, Scenario& s) {
         node->is_number() ? Vector::Constant(n, r.number(node, "max_rms_estimation_error"))
                           : r.vector_of(node, "max_rms_estimation_error", n);
   }
+  if (const auto k = r.opt_double("divergence_sigmas")) {
+    r.require(*k > 0.0, "divergence_sigmas", "must be > 0 (standard deviations)");
+    x.divergence_sigmas = *k;
+  }
+  x.divergence_bound = r.opt_vector("divergence_bound", n).value_or(Vector());
+  r.require(x.divergence_bound.size() == 0 || x.divergence_bound.minCoeff() > 0.0,
+            "divergence_bound", "every entry must be > 0 (model units)");
   x.max_false_alarm_rate = r.opt_double("max_false_alarm_rate");
   x.false_alarms_calibrated = r.opt_double("false_alarms_calibrated");
   const auto& detectors = s.monitor.detectors;

@@ -63,7 +63,32 @@ SystemDesign design_system(const Scenario& s) {
   }
   d.P0 = e.P0.size() > 0 ? e.P0 : d.observer.P_prior;
   d.separation = check_separation(d.discrete, d.K, d.observer);
+  d.stationary_nominal =
+      stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, 1.0);
+  d.stationary_lossy = stationary_closed_loop_covariance(
+      d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, long_run_arrival(s.links.sensor.impair));
   return d;
+}
+
+const StationaryCovariance* SystemDesign::stability_basis() const {
+  if (stationary_lossy.exists) return &stationary_lossy;
+  if (stationary_nominal.exists) return &stationary_nominal;
+  return nullptr;
+}
+
+double long_run_arrival(const ImpairmentConfig& impair) {
+  if (!impair.burst) return 1.0 - impair.loss;
+  const auto& b = *impair.burst;
+  const double moves = b.p_good_bad + b.p_bad_good;
+  const double pi_bad = moves > 0.0 ? b.p_good_bad / moves : 0.0;  // never moves: stays good
+  return 1.0 - ((1.0 - pi_bad) * b.loss_good + pi_bad * b.loss_bad);
+}
+
+ComplexVector unstable_closed_loop_eigenvalues(const SystemDesign& d) {
+  ComplexVector out;
+  for (const auto z : d.separation.eig_joint)
+    if (std::abs(z) >= 1.0 - 1e-9) out.push_back(z);
+  return out;
 }
 
 }  // namespace ncs

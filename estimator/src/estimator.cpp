@@ -36,6 +36,17 @@ const Vector& Estimator::command_for(std::uint64_t k) const {
   return best ? *best : op_.u;  // nothing known: assume the nominal input
 }
 
+void Estimator::record_step(std::uint64_t k, bool measured) {
+  if (steps_used_ == steps_.size()) steps_.emplace_back();
+  FilterStep& step = steps_[steps_used_++];
+  step.header = SampleHeader{};
+  step.header.k = k;
+  step.measured = measured;
+  step.x_prior = observer_.x_prior() + op_.x;
+  step.x_post = observer_.x_post() + op_.x;
+  step.trace_P_prior = observer_.P_prior().trace();
+}
+
 bool Estimator::on_tick(std::int64_t now_ns) { return monitor_.on_tick(now_ns); }
 
 void Estimator::on_auth_failure() { monitor_.on_auth_failure(); }
@@ -61,6 +72,7 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
     return std::nullopt;
   }
   EstimateUpdate out;
+  steps_used_ = 0;
   // Bridge lost samples: predict with the commands sent for them, skip their update.
   for (std::uint64_t j = last_k_ ? *last_k_ + 1 : 0; j < h.k; ++j) {
     if (j > 0) {
@@ -68,6 +80,7 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
       observer_.predict(u_dev_);
     }
     observer_.skip();
+    record_step(j, false);
     ++counters_.missing;
     ++out.missed_before;
   }
@@ -78,6 +91,7 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   }
   y_dev_ = y - op_.y;
   const Innovation& innov = observer_.correct(y_dev_);
+  record_step(h.k, true);
   MonitorSample sample;
   sample.innovation = &innov;
   sample.k = h.k;
@@ -96,6 +110,8 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   if (out.alarm) out.header.flags |= kFlagAlarm;
   x_hat_ = observer_.x_post() + op_.x;
   out.x_hat = &x_hat_;
+  out.steps = steps_.data();
+  out.step_count = steps_used_;
   last_k_ = h.k;
   ++counters_.accepted;
   return out;

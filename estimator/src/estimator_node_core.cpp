@@ -20,6 +20,11 @@ void EstimatorNodeCore::on_sensor(const SensorSample& sample, std::int64_t now_n
   last_accepted_ = est->header.k;
   outputs_.send_estimate({est->header, *est->x_hat}, now_ns);
   report(est->header, est->innovation, now_ns);
+  for (std::size_t i = 0; i < est->step_count; ++i) {
+    step_ = est->steps[i];  // copies into storage that is already sized: no allocation
+    step_.header.t_ns = static_cast<std::int64_t>(step_.header.k) * period_ns_;
+    outputs_.publish_filter_step(step_, now_ns);
+  }
 }
 
 void EstimatorNodeCore::on_command(const ActuationSample& command) {

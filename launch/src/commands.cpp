@@ -26,6 +26,19 @@ struct Prepared {
   SystemDesign design;
 };
 
+// An unstable nominal loop is worth running (to watch it diverge) but never by accident.
+void warn_if_unstable(const SystemDesign& d, const char* command, std::ostream& err) {
+  const auto unstable = unstable_closed_loop_eigenvalues(d);
+  if (unstable.empty()) return;
+  std::vector<std::string> text;
+  for (const auto z : unstable)
+    text.push_back(fmt::format("{:.6g}{:+.6g}i (|z| = {:.6g})", z.real(), z.imag(), std::abs(z)));
+  fmt::print(err,
+             "ncs {}: warning: the closed loop is unstable: eigenvalue{} on or outside the unit "
+             "circle: {}\n",
+             command, unstable.size() > 1 ? "s" : "", fmt::join(text, ", "));
+}
+
 // Loads and designs; a refusal is printed as "ncs <command>: ..." and gives nothing, so no
 // command starts on input it would reject.
 std::optional<Prepared> prepare(const std::string& path, const char* command, std::ostream& err) {
@@ -33,6 +46,7 @@ std::optional<Prepared> prepare(const std::string& path, const char* command, st
     Prepared p;
     p.scenario = path.empty() ? default_scenario() : load_scenario_file(path);
     p.design = design_system(p.scenario);
+    warn_if_unstable(p.design, command, err);
     return p;
   } catch (const ScenarioError& e) {
     fmt::print(err, "ncs {}: {}\n", command, e.what());
@@ -125,7 +139,7 @@ int run_design(const DesignCommand& cmd, std::ostream& out, std::ostream& err) {
   } else {
     out << design_to_text(p->scenario, p->design);
   }
-  return kExitOk;
+  return unstable_closed_loop_eigenvalues(p->design).empty() ? kExitOk : kExitUnstableDesign;
 }
 
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {

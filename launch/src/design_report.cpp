@@ -131,6 +131,14 @@ nlohmann::json attack_design_json(const Scenario& s, const SystemDesign& d) {
   return j;
 }
 
+static nlohmann::json stationary_json(const StationaryCovariance& c) {
+  nlohmann::json j = {{"arrival", c.arrival},
+                      {"mean_square_radius", c.mean_square_radius},
+                      {"mean_square_stable", c.exists}};
+  j["joint"] = c.exists ? matrix_json(c.joint) : nlohmann::json();
+  return j;
+}
+
 nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
   nlohmann::json j;
   j["scenario"] = s.name;
@@ -169,6 +177,10 @@ nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
   j["eig_observer"] = complex_json(d.observer.eig);
   j["eig_closed_loop"] = complex_json(d.separation.eig_joint);
   j["separation_error"] = d.separation.error;
+  j["closed_loop_stable"] = unstable_closed_loop_eigenvalues(d).empty();
+  j["unstable_closed_loop_eigenvalues"] = complex_json(unstable_closed_loop_eigenvalues(d));
+  j["stationary_covariance"] = {{"nominal", stationary_json(d.stationary_nominal)},
+                                {"sensor_loss", stationary_json(d.stationary_lossy)}};
   j["thresholds"] = detector_thresholds(s);
   j["attack"] = attack_design_json(s, d);
   return j;
@@ -223,6 +235,22 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
   o << "\njoint closed loop in (x, e): eig = " << complex_text(d.separation.eig_joint) << "\n";
   o << fmt::format("separation check: max |eig(joint) - eig(A-BK) u eig(A-LC)| = {:.3g}\n",
                    d.separation.error);
+  const auto unstable = unstable_closed_loop_eigenvalues(d);
+  if (!unstable.empty())
+    o << "  UNSTABLE: eigenvalues on or outside the unit circle: " << complex_text(unstable)
+      << "\n";
+  const auto stationary = [&](const StationaryCovariance& c, const char* what) {
+    o << fmt::format("stationary covariance, {} (arrival {:.4g}): mean-square radius {:.6g}", what,
+                     c.arrival, c.mean_square_radius);
+    if (c.exists) {
+      const Vector sd = c.joint.diagonal().head(d.discrete.n()).cwiseSqrt();
+      o << fmt::format(", state sd [{:.4g}]\n", fmt::join(sd, ", "));
+    } else {
+      o << " >= 1: not mean-square stable, no stationary covariance\n";
+    }
+  };
+  stationary(d.stationary_nominal, "every sample");
+  if (d.stationary_lossy.arrival < 1.0) stationary(d.stationary_lossy, "sensor link's loss");
   o << fmt::format("\nmonitor (alpha = {}):\n", s.monitor.alpha);
   const auto thresholds = detector_thresholds(s);
   for (const auto& [name, t] : thresholds.items()) {

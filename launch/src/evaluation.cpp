@@ -9,9 +9,25 @@
 namespace ncs {
 
 namespace {
-// A loop is called divergent when a state deviation grows past this multiple of where it
-// started (or of 1 when it starts at the set-point).
+// Without a stationary covariance (no noise, or a loop that is not stable even with every
+// sample), and inside an attack window, a loop is called divergent when a state deviation
+// grows past this multiple of where it started (or of 1 when it starts at the set-point).
 constexpr double kDivergenceFactor = 1e3;
+// The filter's covariance has run away once tr P_{k|k−1} exceeds its steady value this
+// many times over: a growth no run of the lost samples a stable filter recovers from
+// shows at rates above Sinopoli's critical one (docs/design.md, "Stability verdict").
+constexpr double kCovarianceGrowthLimit = 1e6;
+
+// The inverse of a covariance block, positive definite: eigenvalues below 1e-12 of the
+// largest are raised to it (a state no noise reaches would otherwise have σ = 0).
+Matrix floored_inverse(const Matrix& S) {
+  const Eigen::SelfAdjointEigenSolver<Matrix> es(0.5 * (S + S.transpose()));
+  const double top = es.eigenvalues().maxCoeff();
+  const Vector ev = es.eigenvalues().cwiseMax(1e-12 * top);
+  return es.eigenvectors() * ev.cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
+}
+
+double fraction(double num, double den) { return den > 0.0 ? num / den : std::nan(""); }
 }  // namespace
 
 nlohmann::json LatencyRecorder::summary_us() const {
@@ -68,6 +84,26 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
   sq_err_sum_ = Vector::Zero(n);
   max_abs_ = Vector::Zero(n);
   divergence_bound_ = kDivergenceFactor * (1.0 + (s.plant.x0 - x_target_).cwiseAbs().maxCoeff());
+  // The covariance rule. For the linear loop z⁺ = F z + G ν with Σ = E[F Σ Fᵀ] + E[G N Gᵀ],
+  // the noise-free part of z never grows in the Σ⁻¹ norm (F Σ Fᵀ ≤ Σ), a marginal's
+  // distance is at most the joint's, and the noise part is at most χ²(n) in it. So the
+  // state stays within d₀ + k of the set-point but for a k-σ event, d₀ the initial
+  // distance; 2·d₀ + k leaves d₀ for the linearisation error of a nonlinear plant.
+  if (const auto* basis = d.stability_basis(); basis && basis->joint.trace() > 0.0) {
+    const Matrix joint_inv = floored_inverse(basis->joint);
+    Vector z0(2 * n);
+    z0 << s.plant.x0 - x_target_, s.plant.x0 - s.estimator.x0;
+    d0_ = std::sqrt(std::max(0.0, z0.dot(joint_inv * z0)));
+    Sxx_inv_ = floored_inverse(basis->joint.topLeftCorner(n, n));
+    See_inv_ = floored_inverse(basis->joint.bottomRightCorner(n, n));
+    sigma_bound_ = 2.0 * d0_ + s.expect.divergence_sigmas;
+    covariance_rule_ = true;
+  }
+  trace_P_steady_ = d.observer.P_prior.trace();
+  for (auto& h : steps_) {
+    h.pred = Vector::Zero(n);
+    h.filt = Vector::Zero(n);
+  }
   alarms_.assign(names_.size(), 0);
   monitored_.assign(names_.size(), 0);
   window_alarms_.assign(names_.size(), 0);
@@ -91,24 +127,62 @@ void RunEvaluator::on_truth(std::uint64_t k, const Vector& x, const Vector& u) {
   max_abs_ = max_abs_.cwiseMax(dx_.cwiseAbs());
   if (scenario_.attack && k >= attack_first_)
     max_deviation_ = max_deviation_.cwiseMax(dx_.cwiseAbs());
-  if (!left_region_) {
-    if (!scenario_.model->in_valid_region(x)) {
-      std::string why;
-      scenario_.model->in_valid_region(x, &why);
-      left_region_ = true;
-      reason_ =
-          fmt::format("at t = {:.3f} s: {}", static_cast<double>(k) * scenario_.plant.Ts, why);
-    } else if (dx_.cwiseAbs().maxCoeff() > divergence_bound_) {
-      left_region_ = true;
-      reason_ = fmt::format("at t = {:.3f} s: a state deviation exceeded {:.3g}",
-                            static_cast<double>(k) * scenario_.plant.Ts, divergence_bound_);
-    }
+  if (!left_region_) check_stability(k, x);
+}
+
+double RunEvaluator::mahalanobis(const Matrix& inverse, const Vector& v) const {
+  return std::sqrt(std::max(0.0, v.dot(inverse * v)));
+}
+
+void RunEvaluator::check_stability(std::uint64_t k, const Vector& x) {
+  const double t = static_cast<double>(k) * scenario_.plant.Ts;
+  const auto fail = [&](std::string why) {
+    left_region_ = true;
+    diverged_at_s_ = t;
+    reason_ = fmt::format("at t = {:.3f} s: {}", t, why);
+  };
+  if (!x.allFinite()) {
+    if (overflow_.empty()) overflow_ = fmt::format("the state overflowed at t = {:.3f} s", t);
+    return fail("the state overflowed (not finite)");
   }
+  if (!scenario_.model->in_valid_region(x)) {
+    std::string why;
+    scenario_.model->in_valid_region(x, &why);
+    return fail(why);
+  }
+  const auto& bound = scenario_.expect.divergence_bound;
+  if (bound.size() > 0) {
+    for (Eigen::Index i = 0; i < bound.size(); ++i) {
+      if (std::abs(dx_(i)) > bound(i))
+        return fail(
+            fmt::format("|{} − target| = {:.4g} exceeded the scenario's divergence_bound {:.4g}",
+                        scenario_.model->state_names()[static_cast<std::size_t>(i)],
+                        std::abs(dx_(i)), bound(i)));
+    }
+    return;
+  }
+  // An attack moves the state by design and its impact is scored apart; from its start on
+  // only the coarse rule (and the scenario's bound) calls the loop divergent.
+  const bool attacked = scenario_.attack && k >= attack_first_;
+  if (covariance_rule_ && !attacked) {
+    const double dist = mahalanobis(Sxx_inv_, dx_);
+    if (dist > sigma_bound_)
+      return fail(fmt::format(
+          "the state is {:.3g} standard deviations from the set-point, past 2·{:.3g} + {:g} of "
+          "the stationary closed-loop covariance",
+          dist, d0_, scenario_.expect.divergence_sigmas));
+    return;
+  }
+  if (dx_.cwiseAbs().maxCoeff() > divergence_bound_)
+    fail(fmt::format("a state deviation exceeded {:.3g}", divergence_bound_));
 }
 
 void RunEvaluator::on_estimate(std::uint64_t k, const Vector& x, const Vector& x_hat) {
   ++estimate_samples_;
   const Vector e = x - x_hat;
+  if (!e.allFinite() && overflow_.empty())
+    overflow_ = fmt::format("the estimation error overflowed at t = {:.3f} s",
+                            static_cast<double>(k) * scenario_.plant.Ts);
   sq_err_sum_ += e.cwiseAbs2();
   if (scenario_.attack && k >= attack_first_) max_bias_ = max_bias_.cwiseMax(e.cwiseAbs());
   // Same yardstick as for the state: an error past it is an estimate that has run away.
@@ -117,6 +191,44 @@ void RunEvaluator::on_estimate(std::uint64_t k, const Vector& x, const Vector& x
     estimate_reason_ = fmt::format("at t = {:.3f} s: an estimation error exceeded {:.3g}",
                                    static_cast<double>(k) * scenario_.plant.Ts, divergence_bound_);
   }
+}
+
+void RunEvaluator::on_filter_step(std::uint64_t k, const Vector& x, const FilterStep& step) {
+  const double t = static_cast<double>(k) * scenario_.plant.Ts;
+  const bool finite =
+      step.x_prior.allFinite() && step.x_post.allFinite() && std::isfinite(step.trace_P_prior);
+  if (!finite) {
+    if (overflow_.empty()) overflow_ = fmt::format("the estimate overflowed at t = {:.3f} s", t);
+    if (!estimate_diverged_) {
+      estimate_diverged_ = true;
+      estimate_reason_ = fmt::format("at t = {:.3f} s: the estimate overflowed (not finite)", t);
+    }
+    return;
+  }
+  StepSums& h = steps_[k < scenario_.samples() / 2 ? 0 : 1];
+  ++h.n;
+  e_ = x - step.x_prior;
+  h.pred += e_.cwiseAbs2();
+  h.trace += step.trace_P_prior;
+  const bool attacked = scenario_.attack && k >= attack_first_;
+  if (!estimate_diverged_ && covariance_rule_ && !attacked && e_.allFinite()) {
+    const double dist = mahalanobis(See_inv_, e_);
+    if (dist > sigma_bound_) {
+      estimate_diverged_ = true;
+      estimate_reason_ = fmt::format(
+          "at t = {:.3f} s: the prediction error is {:.3g} standard deviations, past 2·{:.3g} + "
+          "{:g} of the stationary closed-loop covariance",
+          t, dist, d0_, scenario_.expect.divergence_sigmas);
+    }
+  }
+  if (!estimate_diverged_ && step.trace_P_prior > kCovarianceGrowthLimit * trace_P_steady_) {
+    estimate_diverged_ = true;
+    estimate_reason_ =
+        fmt::format("at t = {:.3f} s: tr P_{{k|k-1}} = {:.3g}, past {:g} times its steady {:.3g}",
+                    t, step.trace_P_prior, kCovarianceGrowthLimit, trace_P_steady_);
+  }
+  e_ = x - step.x_post;
+  h.filt += e_.cwiseAbs2();
 }
 
 void RunEvaluator::on_alarms(std::uint64_t k, const std::vector<bool>& alarms) {
@@ -151,8 +263,40 @@ RunEvaluator::Result RunEvaluator::finish() const {
       estimate_samples_ ? Vector((sq_err_sum_ / static_cast<double>(estimate_samples_)).cwiseSqrt())
                         : Vector::Constant(sq_err_sum_.size(), std::nan(""));
   r.max_abs_state = max_abs_;
+  r.diverged_at_s = diverged_at_s_;
   r.estimate_diverged = estimate_diverged_;
   r.estimate_diverged_reason = estimate_reason_;
+  {
+    auto& m = r.estimation;
+    const auto part = [](const StepSums& a, const StepSums* b) {
+      Result::EstimationMetrics::Part p;
+      const auto n = static_cast<double>(a.n + (b ? b->n : 0));
+      p.samples = a.n + (b ? b->n : 0);
+      const Vector pred = b ? Vector(a.pred + b->pred) : a.pred;
+      const Vector filt = b ? Vector(a.filt + b->filt) : a.filt;
+      const double trace = a.trace + (b ? b->trace : 0.0);
+      p.rms_prediction_error =
+          n > 0 ? Vector((pred / n).cwiseSqrt()) : Vector::Constant(pred.size(), std::nan(""));
+      p.rms_filtered_error =
+          n > 0 ? Vector((filt / n).cwiseSqrt()) : Vector::Constant(filt.size(), std::nan(""));
+      p.mean_trace_P_prior = n > 0 ? trace / n : std::nan("");
+      return p;
+    };
+    m.first_half = part(steps_[0], nullptr);
+    m.second_half = part(steps_[1], nullptr);
+    m.all = part(steps_[0], &steps_[1]);
+    m.samples = m.all.samples;
+    const auto ratio = [](const Vector& a, const Vector& b) {
+      Vector g(a.size());
+      for (Eigen::Index i = 0; i < a.size(); ++i) g(i) = fraction(b(i), a(i));
+      return g;
+    };
+    m.growth_prediction_error =
+        ratio(m.first_half.rms_prediction_error, m.second_half.rms_prediction_error);
+    m.growth_filtered_error =
+        ratio(m.first_half.rms_filtered_error, m.second_half.rms_filtered_error);
+    m.growth_trace_P = fraction(m.second_half.mean_trace_P_prior, m.first_half.mean_trace_P_prior);
+  }
   for (std::size_t i = 0; i < names_.size(); ++i) {
     Result::DetectorResult d;
     d.name = names_[i];
@@ -172,6 +316,27 @@ RunEvaluator::Result RunEvaluator::finish() const {
   r.attacked = scenario_.attack.has_value();
   r.max_state_deviation = max_deviation_;
   r.max_estimation_bias = max_bias_;
+  r.overflow_reason = overflow_;
+  if (r.overflow_reason.empty() && !std::isfinite(cost_sum_))
+    r.overflow_reason = "the control cost overflowed";
+  if (!r.overflow_reason.empty()) {
+    // No finite number describes a run that overflowed: withhold every statistic.
+    const double nan = std::nan("");
+    if (r.unstable_reason.empty()) r.unstable_reason = r.overflow_reason;
+    r.cost = nan;
+    for (Vector* v : {&r.rms_estimation_error, &r.max_abs_state, &r.max_state_deviation,
+                      &r.max_estimation_bias})
+      v->setConstant(nan);
+    auto& m = r.estimation;
+    for (auto* p : {&m.all, &m.first_half, &m.second_half}) {
+      p->rms_prediction_error.setConstant(nan);
+      p->rms_filtered_error.setConstant(nan);
+      p->mean_trace_P_prior = nan;
+    }
+    m.growth_prediction_error.setConstant(nan);
+    m.growth_filtered_error.setConstant(nan);
+    m.growth_trace_P = nan;
+  }
 
   const auto& e = scenario_.expect;
   if (e.stable && *e.stable != r.stable) {
@@ -284,8 +449,11 @@ void RunEvaluator::check_attack(Result& r) const {
 }
 
 nlohmann::json RunEvaluator::to_json(const Result& r) {
-  auto vec = [](const Vector& v) {
-    std::vector<double> out(v.data(), v.data() + v.size());
+  // NaN and ±inf are not JSON: a statistic without a finite value is null.
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  const auto vec = [&num](const Vector& v) {
+    nlohmann::json out = nlohmann::json::array();
+    for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(num(v(i)));
     return out;
   };
   nlohmann::json j;
@@ -293,11 +461,29 @@ nlohmann::json RunEvaluator::to_json(const Result& r) {
   j["unscored_samples"] = r.unscored;
   j["stable"] = r.stable;
   if (!r.stable) j["unstable_reason"] = r.unstable_reason;
+  j["diverged_at_s"] = r.diverged_at_s ? nlohmann::json(*r.diverged_at_s) : nlohmann::json();
   j["estimate_diverged"] = r.estimate_diverged;
   if (r.estimate_diverged) j["estimate_diverged_reason"] = r.estimate_diverged_reason;
-  j["cost"] = r.cost;
+  if (!r.overflow_reason.empty()) j["overflow_reason"] = r.overflow_reason;
+  j["cost"] = num(r.cost);
   j["rms_estimation_error"] = vec(r.rms_estimation_error);
   j["max_abs_state"] = vec(r.max_abs_state);
+  {
+    const auto& m = r.estimation;
+    const auto part = [&](const Result::EstimationMetrics::Part& p) {
+      return nlohmann::json{{"samples", p.samples},
+                            {"rms_prediction_error", vec(p.rms_prediction_error)},
+                            {"rms_filtered_error", vec(p.rms_filtered_error)},
+                            {"mean_trace_P_prior", num(p.mean_trace_P_prior)}};
+    };
+    auto e = part(m.all);
+    e["first_half"] = part(m.first_half);
+    e["second_half"] = part(m.second_half);
+    e["growth"] = {{"rms_prediction_error", vec(m.growth_prediction_error)},
+                   {"rms_filtered_error", vec(m.growth_filtered_error)},
+                   {"mean_trace_P_prior", num(m.growth_trace_P)}};
+    j["estimation"] = e;
+  }
   auto& dets = j["detectors"] = nlohmann::json::object();
   for (const auto& d : r.detectors) {
     auto& dj = dets[d.name] = {

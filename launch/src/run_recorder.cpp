@@ -37,6 +37,8 @@ std::string RunRecorder::csv_header(const Scenario& s, const std::vector<std::st
              inputs = s.model->input_names();
   columns("x", states);
   columns("xhat", states);
+  columns("xpred", states);
+  h += ",trace_P_pred";
   columns("y", outputs);
   columns("y_rx", outputs);
   columns("r", outputs);
@@ -126,6 +128,13 @@ void RunRecorder::on_residual(const ResidualReport& rep) {
   }
 }
 
+void RunRecorder::on_filter_step(const FilterStep& step) {
+  Row* r = row(step.header.k);
+  if (r == nullptr || r->stepped) return;
+  r->stepped = true;
+  r->step = step;
+}
+
 void RunRecorder::on_command(const ActuationSample& c) {
   Row* r = row(c.header.k);
   if (r == nullptr || r->commanded) return;
@@ -159,6 +168,7 @@ void RunRecorder::score_through(std::uint64_t last) {
 
 void RunRecorder::score(const Row& r, const Row* next) {
   if (r.residual) eval_.on_alarms(r.k, r.alarm);
+  if (r.truth && r.stepped) eval_.on_filter_step(r.k, r.x, r.step);
   // Sample k is scored with the input applied over [t_k, t_{k+1}), which truth k+1 reports.
   if (!r.truth || next == nullptr) {
     ++unscored_;
@@ -175,6 +185,12 @@ void RunRecorder::write(const Row& r, const Row* next) {
                  static_cast<double>(r.k) * scenario_.plant.Ts, r.k);
   append(line_, r.x, r.truth, m.n());
   append(line_, r.x_hat, r.estimated, m.n());
+  append(line_, r.step.x_prior, r.stepped, m.n());
+  if (r.stepped) {
+    fmt::format_to(std::back_inserter(line_), ",{:.10g}", r.step.trace_P_prior);
+  } else {
+    line_ += ',';
+  }
   append(line_, r.y, r.truth, m.p());
   append(line_, r.y_rx, r.received, m.p());
   append(line_, r.r, r.residual && r.r.size() == m.p(), m.p());

@@ -253,6 +253,9 @@ class VirtualLoop final : PlantNodeCore::Outputs,
     controller_.on_residual(r, now);
     recorder_.on_residual(r);
   }
+  void publish_filter_step(const FilterStep& step, std::int64_t) override {
+    recorder_.on_filter_step(step);  // evaluation only, like the truth
+  }
   void send_command(const ActuationSample& u, std::int64_t now) override {
     actuation_tx_.send(u, now);
   }

@@ -77,6 +77,8 @@ TEST(Sim, SummaryHasTheDocumentedKeys) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1001);
   EXPECT_EQ(csv.rfind("t [s],k,x.x [m],x.xdot [m/s],x.theta [rad],x.thetadot [rad/s],"
                       "xhat.x [m],xhat.xdot [m/s],xhat.theta [rad],xhat.thetadot [rad/s],"
+                      "xpred.x [m],xpred.xdot [m/s],xpred.theta [rad],xpred.thetadot [rad/s],"
+                      "trace_P_pred,"
                       "y.x [m],y.theta [rad],y_rx.x [m],y_rx.theta [rad],r.x [m],r.theta [rad],"
                       "u_cmd.F [N],u.F [N],chi2.stat,chi2.threshold,chi2.alarm,"
                       "cusum.stat,cusum.threshold,cusum.alarm,attack_active\n",

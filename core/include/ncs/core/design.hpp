@@ -51,6 +51,28 @@ Matrix steady_error_covariance(const Matrix& A, const Matrix& C, const Matrix& M
 /// the component equations in (x, x̂_{k|k−1}) and returned in (x, e = x − x̂_{k|k−1}).
 Matrix joint_closed_loop(const StateSpace& discrete_model, const Matrix& K, const Matrix& M);
 
+/// Solution X of the discrete Lyapunov equation X = F X Fᵀ + G (Kronecker form, exact for
+/// the small n here); F must be Schur stable. Symmetrised.
+Matrix discrete_lyapunov(const Matrix& F, const Matrix& G);
+
+/// The joint loop of plant, filter-form observer (fixed gain M) and u = −K x̂_{k|k}, with
+/// process noise W and measurement noise V, each measurement arriving with probability
+/// `arrival` (Bernoulli; a lost one is a time update only, the plant gets every command),
+/// in (x, e = x − x̂_{k|k−1}): z⁺ = F_γ z + G_γ [w; v], γ = 1 on arrival, 0 on loss.
+struct StationaryCovariance {
+  double arrival = 1.0;
+  /// Spectral radius of E[F_γ ⊗ F_γ]: below 1 the loop is mean-square stable (for
+  /// arrival = 1, the square of the joint closed loop's spectral radius).
+  double mean_square_radius = 0.0;
+  bool exists = false;  ///< mean-square stable: `joint` is the stationary second moment
+  Matrix joint;         ///< 2n×2n E[z zᵀ] in (x, e), model units²
+  Matrix F_arrived, F_lost, G_arrived, G_lost;  ///< the jump system's matrices
+};
+StationaryCovariance stationary_closed_loop_covariance(const StateSpace& discrete_model,
+                                                       const Matrix& K, const Matrix& M,
+                                                       const Matrix& W, const Matrix& V,
+                                                       double arrival);
+
 struct SeparationCheck {
   ComplexVector eig_joint;  ///< eigenvalues of the 2n×2n joint matrix
   ComplexVector eig_union;  ///< eig(A − BK) ∪ eig(A − LC)

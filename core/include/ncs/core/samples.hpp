@@ -23,6 +23,17 @@ struct EstimateSample {
   Vector x_hat;
 };
 
+/// The filter's step at sample k, for scoring only: every k the estimator steps through,
+/// measured or lost (a lost sample is bridged when the next one arrives), so estimation
+/// metrics exist at every sample and not only at arrivals. Absolute model units.
+struct FilterStep {
+  SampleHeader header;
+  bool measured = false;       ///< the measurement update ran (false: time update only)
+  Vector x_prior;              ///< x̂_{k|k−1}
+  Vector x_post;               ///< x̂_{k|k} (= x̂_{k|k−1} when not measured)
+  double trace_P_prior = 0.0;  ///< tr P_{k|k−1}, the filter's own error covariance [state units²]
+};
+
 /// The controller's command answering sample k.
 struct ActuationSample {
   SampleHeader header;

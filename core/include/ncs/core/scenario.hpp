@@ -79,6 +79,13 @@ struct ExpectConfig {
   std::optional<bool> estimate_diverges;  ///< the estimation error runs away (e.g. too much loss)
   std::optional<double> max_cost;
   Vector max_rms_estimation_error;  ///< per state (empty: unchecked)
+  /// `stable` is false once the state's distance from the set-point, in standard deviations
+  /// of the stationary closed-loop covariance, exceeds 2·d₀ + divergence_sigmas (d₀: the
+  /// initial condition's distance; docs/design.md, "Stability verdict").
+  double divergence_sigmas = 10.0;
+  /// Per state, |x − x_target| past this is divergence instead (model units; empty: the
+  /// covariance rule). Also applies inside an attack window, where the covariance rule does not.
+  Vector divergence_bound;
   std::optional<double> max_false_alarm_rate;
   /// Every detector's false-alarm rate inside the two-sided binomial interval of α at
   /// this confidence (e.g. 0.99); unset: unchecked.

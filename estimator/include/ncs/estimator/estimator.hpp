@@ -6,6 +6,7 @@
 #include <array>
 #include <optional>
 
+#include "ncs/core/samples.hpp"
 #include "ncs/core/system_design.hpp"
 #include "ncs/core/watermark.hpp"
 #include "ncs/estimator/detectors.hpp"
@@ -19,6 +20,10 @@ struct EstimateUpdate {
   const Innovation* innovation = nullptr;  ///< valid until the next call
   bool alarm = false;                      ///< any detector in alarm at this sample
   std::uint64_t missed_before = 0;         ///< samples lost between the previous one and this
+  /// The filter's steps this call made: one per bridged sample (missed_before of them,
+  /// oldest first), then this sample's; t_ns is left 0. Valid until the next call.
+  const FilterStep* steps = nullptr;
+  std::size_t step_count = 0;
 };
 
 struct EstimatorCounters {
@@ -61,6 +66,8 @@ class Estimator {
   /// The input the plant applied over [t_k, t_{k+1}) as far as the estimator knows: the
   /// command for k, else the newest earlier one (the plant holds its last command).
   const Vector& command_for(std::uint64_t k) const;
+  /// Records the observer's step at k into the next slot of steps_ (slots are reused).
+  void record_step(std::uint64_t k, bool measured);
 
   OperatingPoint op_;
   bool use_applied_;
@@ -75,6 +82,8 @@ class Estimator {
   std::array<Vector, kCommandHistory> commands_;
   std::array<std::uint64_t, kCommandHistory> command_k_{};
   Vector y_dev_, u_dev_, x_hat_;
+  std::vector<FilterStep> steps_;  // grows to the longest gap seen, then only reused
+  std::size_t steps_used_ = 0;
 };
 
 }  // namespace ncs

@@ -20,11 +20,14 @@ class EstimatorNodeCore {
     virtual ~Outputs() = default;
     virtual void send_estimate(const EstimateSample& estimate, std::int64_t now_ns) = 0;
     virtual void publish_residual(const ResidualReport& report, std::int64_t now_ns) = 0;
+    /// Every filter step, measured or bridged, for scoring only. Optional: a node whose
+    /// transport has no channel for it drops it (the run then reports no such metrics).
+    virtual void publish_filter_step(const FilterStep& /*step*/, std::int64_t /*now_ns*/) {}
   };
 
   EstimatorNodeCore(const Scenario& scenario, const SystemDesign& design, Outputs& outputs);
 
-  /// A sensor sample arrived: estimate, then report the residual.
+  /// A sensor sample arrived: estimate, then report the residual and the filter's steps.
   void on_sensor(const SensorSample& sample, std::int64_t now_ns);
   /// A command as the controller sent it (before any attacker on the actuation link).
   void on_command(const ActuationSample& command);
@@ -48,6 +51,7 @@ class EstimatorNodeCore {
   std::int64_t period_ns_;
   std::optional<std::uint64_t> last_accepted_;
   ResidualReport report_;
+  FilterStep step_;
 };
 
 }  // namespace ncs

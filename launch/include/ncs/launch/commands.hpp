@@ -15,6 +15,9 @@ enum ExitCode : int {
   kExitExpectationFailed = 1,  ///< the run worked, its [expect] block did not hold
   kExitBadInput = 2,           ///< scenario or design refused; nothing ran
   kExitRuntimeError = 3,
+  /// `ncs design`: the report is complete, but the nominal closed loop has an eigenvalue on
+  /// or outside the unit circle (`ncs sim` and `ncs run` warn and still run it).
+  kExitUnstableDesign = 4,
 };
 
 struct DesignCommand {

@@ -2,7 +2,9 @@
 // and the check of the scenario's [expect] block.
 #pragma once
 
+#include <cmath>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +23,8 @@ class RunEvaluator {
   void on_truth(std::uint64_t k, const Vector& x, const Vector& u_applied);
   /// The estimate x̂_{k|k} the estimator produced for sample k (absolute).
   void on_estimate(std::uint64_t k, const Vector& x, const Vector& x_hat);
+  /// The filter's step at sample k (measured or bridged) beside the true state x_k.
+  void on_filter_step(std::uint64_t k, const Vector& x, const FilterStep& step);
   /// Detector alarms at sample k (one flag per detector, in the constructor's order).
   void on_alarms(std::uint64_t k, const std::vector<bool>& alarms);
 
@@ -31,8 +35,26 @@ class RunEvaluator {
     std::string unstable_reason;
     double cost = 0.0;
     Vector rms_estimation_error, max_abs_state;
-    bool estimate_diverged = false;  ///< an estimation error ran past the divergence bound
+    std::optional<double> diverged_at_s;  ///< when the stability verdict turned
+    bool estimate_diverged = false;       ///< the filter's covariance or error ran away
     std::string estimate_diverged_reason;
+    /// Set when a state, estimate or cost overflowed (NaN or ±inf): every statistic is then
+    /// NaN (null in JSON), since no finite number describes such a run.
+    std::string overflow_reason;
+    /// Estimation at every sample k (measured or lost), from the filter's own steps.
+    struct EstimationMetrics {
+      std::uint64_t samples = 0;  ///< samples with a filter step and the truth
+      struct Part {
+        std::uint64_t samples = 0;
+        Vector rms_prediction_error;               ///< per state, x_k − x̂_{k|k−1}
+        Vector rms_filtered_error;                 ///< per state, x_k − x̂_{k|k}
+        double mean_trace_P_prior = std::nan("");  ///< mean of tr P_{k|k−1}
+      };
+      Part all, first_half, second_half;  ///< halves split at N / 2
+      /// second_half / first_half of each figure: about 1 while bounded, > 1 while growing.
+      Vector growth_prediction_error, growth_filtered_error;
+      double growth_trace_P = std::nan("");
+    } estimation;
     struct DetectorResult {
       std::string name;
       std::uint64_t alarms = 0, monitored = 0;
@@ -63,11 +85,28 @@ class RunEvaluator {
   /// alarms cluster (windows), and [0, binomial hi] for detectors with fixed limits.
   std::pair<std::uint64_t, std::uint64_t> alarm_interval(const std::string& name, std::uint64_t n,
                                                          double confidence) const;
+  /// The stability check of one true state: sets left_region_ and reason_ when it fails.
+  void check_stability(std::uint64_t k, const Vector& x);
+  double mahalanobis(const Matrix& inverse, const Vector& v) const;
   const Scenario& scenario_;
   Estimator probe_;  // the run's detectors as configured: their calibration facts
   Vector x_target_, u_target_;
   Matrix Q_, R_;
-  double divergence_bound_ = 0.0;
+  double divergence_bound_ = 0.0;  // the coarse 10³ rule: no covariance, or inside an attack
+  // The covariance rule: Σ_xx⁻¹, Σ_ee⁻¹ of the stationary loop, and 2·d₀ + k.
+  bool covariance_rule_ = false;
+  Matrix Sxx_inv_, See_inv_;
+  double sigma_bound_ = 0.0, d0_ = 0.0;
+  double trace_P_steady_ = 0.0;
+  std::optional<double> diverged_at_s_;
+  std::string overflow_;
+  struct StepSums {
+    std::uint64_t n = 0;
+    Vector pred, filt;
+    double trace = 0.0;
+  };
+  StepSums steps_[2];  // first and second half
+  Vector e_;
   std::uint64_t truth_samples_ = 0, estimate_samples_ = 0;
   double cost_sum_ = 0.0;
   Vector sq_err_sum_, max_abs_;

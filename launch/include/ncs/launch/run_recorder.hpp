@@ -28,6 +28,8 @@ class RunRecorder {
   void on_received(const SensorSample& sample);
   void on_estimate(const EstimateSample& estimate);
   void on_residual(const ResidualReport& report);
+  /// The estimator's filter step for sample k (measured or bridged); the first copy counts.
+  void on_filter_step(const FilterStep& step);
   /// A command as the controller sent it (before any attacker).
   void on_command(const ActuationSample& command);
 
@@ -40,7 +42,9 @@ class RunRecorder {
   /// Samples without the truth of k and k + 1 (not in the cost or the state metrics).
   std::uint64_t unscored() const { return unscored_; }
 
-  /// The CSV header: `t [s]`, `k`, then per state `x.NAME`, `xhat.NAME`, per output
+  /// The CSV header: `t [s]`, `k`, then per state `x.NAME`, `xhat.NAME` (x̂_{k|k} as the
+  /// estimate link delivered it), `xpred.NAME` (x̂_{k|k−1}, the filter's step), then
+  /// `trace_P_pred` (tr P_{k|k−1}), per output
   /// `y.NAME` (genuine), `y_rx.NAME` (received), `r.NAME`, per input `u_cmd.NAME` (sent),
   /// `u.NAME` (applied over [t_k, t_{k+1})), per detector `D.stat`, `D.threshold`,
   /// `D.alarm`, and `attack_active`. NAME carries the unit, e.g. `x.theta [rad]`.
@@ -51,7 +55,9 @@ class RunRecorder {
   struct Row {
     std::uint64_t k = ~0ull;
     bool truth = false, received = false, estimated = false, residual = false, commanded = false;
+    bool stepped = false;
     Vector x, u_before, y, y_rx, x_hat, r, u_cmd;
+    FilterStep step;
     std::vector<double> stat, threshold;
     std::vector<bool> alarm;
   };

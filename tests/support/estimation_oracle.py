@@ -1,0 +1,297 @@
+#!/usr/bin/env python3
+"""Independent checks of the stability basis and of intermittent-observation estimation.
+
+usage: estimation_oracle.py lyapunov NCS          stationary covariance of `ncs design` vs scipy
+       estimation_oracle.py sinopoli NCS          Sinopoli et al. 2004's critical arrival rate,
+                                                  through `ncs sim` runs over seeds (a test)
+       estimation_oracle.py markdown NCS          the same, as docs/estimation.md's tables
+
+Everything theoretical here is computed with numpy/scipy from the papers' equations, never
+from the testbed's own code: the testbed only runs (`ncs design --json`, `ncs sim`).
+Exit 0 when every claim holds.
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+import scipy.linalg
+
+TS = 0.01
+
+
+def toml_matrix(M):
+    return "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in row) + "]" for row in M) + "]"
+
+
+def scenario(A, B, C, W, V, arrival, samples, seed, detectors='["chi2"]', extra=""):
+    """A discrete linear plant with an LQR loop, a time-varying Kalman filter fed the applied
+    input (TCP-like) and Bernoulli loss 1 − arrival on the sensor link."""
+    n = A.shape[0]
+    return f"""name = "oracle"
+seed = {seed}
+duration_s = {samples * TS!r}
+[plant]
+model = "linear"
+discrete = true
+Ts = {TS}
+A = {toml_matrix(A)}
+B = {toml_matrix(B)}
+C = {toml_matrix(C)}
+W = {toml_matrix(W)}
+V = {toml_matrix(V)}
+[controller]
+kind = "lqr"
+Q = {toml_matrix(np.eye(n))}
+R = {toml_matrix(np.eye(B.shape[1]))}
+[estimator]
+kind = "kalman"
+gain = "time_varying"
+input = "applied"
+[monitor]
+detectors = {detectors}
+[links.sensor.impair]
+loss = {1.0 - arrival!r}
+{extra}"""
+
+
+def run(ncs, args, text, workdir, name):
+    path = os.path.join(workdir, name + ".toml")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+    out = os.path.join(workdir, name)
+    res = subprocess.run([ncs] + args + [path] + (["--out", out, "-q"] if args[0] == "sim" else []),
+                         capture_output=True, text=True, check=False)
+    if args[0] == "design":
+        if res.returncode not in (0, 4):
+            raise RuntimeError(f"ncs design failed ({res.returncode}): {res.stderr}")
+        return json.loads(res.stdout)
+    if res.returncode != 0:
+        raise RuntimeError(f"ncs sim failed ({res.returncode}): {res.stderr}")
+    with open(os.path.join(out, "summary.json"), encoding="utf-8") as f:
+        return json.load(f)
+
+
+def jump_matrices(A, B, C, K, M, gamma):
+    """The joint loop in (x, e = x − x̂_{k|k−1}), from the component equations:
+    x̂_{k|k} = x̂_{k|k−1} + γ M (y − C x̂_{k|k−1}), u = −K x̂_{k|k}, x⁺ = A x + B u + w."""
+    n = A.shape[0]
+    I = np.eye(n)
+    IMC = I - gamma * M @ C
+    F = np.block([[A - B @ K, B @ K @ IMC], [np.zeros((n, n)), A @ IMC]])
+    G = np.block([[I, -gamma * B @ K @ M], [I, -gamma * A @ M]])
+    return F, G
+
+
+# ---------------------------------------------------------------------------------------
+# lyapunov: the stationary covariance `ncs design` reports, against scipy and Monte Carlo
+
+
+def check_lyapunov(ncs, workdir):
+    rng = np.random.default_rng(20261215)
+    failures = []
+    for case in range(8):
+        n = int(rng.integers(1, 4))
+        p = int(rng.integers(1, n + 1))
+        A = rng.normal(size=(n, n))
+        A *= rng.uniform(0.6, 1.15) / max(abs(np.linalg.eigvals(A)))
+        B = rng.normal(size=(n, 1))
+        C = rng.normal(size=(p, n))
+        L = rng.normal(size=(n, n))
+        W = 1e-3 * (L @ L.T + 0.1 * np.eye(n))
+        W = 0.5 * (W + W.T)
+        V = 1e-3 * np.eye(p) * rng.uniform(0.5, 2)
+        arrival = float(rng.uniform(0.7, 1.0))
+        d = run(ncs, ["design", "--json"], scenario(A, B, C, W, V, arrival, 100, 1), workdir,
+                f"lyap{case}")
+        Ad, Bd, Cd = (np.array(d[k]) for k in ("Ad", "Bd", "C"))
+        K, M = np.array(d["K"]), np.array(d["M"])
+        N = scipy.linalg.block_diag(W, V)
+        # Every sample: scipy's discrete Lyapunov solver.
+        F1, G1 = jump_matrices(Ad, Bd, Cd, K, M, 1.0)
+        nominal = d["stationary_covariance"]["nominal"]
+        if max(abs(np.linalg.eigvals(F1))) < 1:
+            ref = scipy.linalg.solve_discrete_lyapunov(F1, G1 @ N @ G1.T)
+            got = np.array(nominal["joint"])
+            err = np.abs(got - ref).max() / np.abs(ref).max()
+            print(f"lyapunov case {case}: n={n} p={p} every sample: rel. error {err:.2e}")
+            if not err < 1e-8:
+                failures.append(f"case {case}: nominal covariance off by {err:.2e}")
+        elif nominal["mean_square_stable"]:
+            failures.append(f"case {case}: an unstable loop reported mean-square stable")
+        # With loss: a Monte Carlo of the jump system, written here, against the design.
+        lossy = d["stationary_covariance"]["sensor_loss"]
+        F0, G0 = jump_matrices(Ad, Bd, Cd, K, M, 0.0)
+        rho = max(abs(np.linalg.eigvals(arrival * np.kron(F1, F1) + (1 - arrival) * np.kron(F0, F0))))
+        if abs(rho - lossy["mean_square_radius"]) > 1e-9 * max(1, rho):
+            failures.append(f"case {case}: mean-square radius {lossy['mean_square_radius']} vs {rho}")
+        if not lossy["mean_square_stable"] or rho > 0.95:
+            continue
+        paths, steps = 4000, 400
+        z = np.zeros((paths, 2 * n))
+        Lw = np.linalg.cholesky(N)
+        for _ in range(steps):
+            g = rng.random(paths) < arrival
+            nu = rng.normal(size=(paths, n + p)) @ Lw.T
+            z = np.where(g[:, None], z @ F1.T + nu @ G1.T, z @ F0.T + nu @ G0.T)
+        mc = z.T @ z / paths
+        got = np.array(lossy["joint"])
+        # Each entry's Monte Carlo standard error from the paths' spread.
+        se = np.sqrt(np.var(z[:, :, None] * z[:, None, :], axis=0) / paths)
+        worst = np.max(np.abs(got - mc) / (se + 1e-300))
+        print(f"lyapunov case {case}: arrival {arrival:.3f}: worst |design - MC| = {worst:.2f} SE")
+        if not worst < 4.5:
+            failures.append(f"case {case}: lossy covariance {worst:.1f} standard errors from MC")
+    return failures
+
+
+# ---------------------------------------------------------------------------------------
+# sinopoli: the critical arrival rate of Kalman filtering with intermittent observations
+
+
+def sinopoli_bounds(A, C, W, V):
+    """λ_min = 1 − 1/ρ(A)² (Sinopoli et al. 2004, Thm 3: the lower bound S̄ exists iff λ > it)
+    and λ_max, the smallest λ for which the modified Riccati iteration
+    P⁺ = A P Aᵀ + W − λ A P Cᵀ (C P Cᵀ + V)⁻¹ C P Aᵀ converges (the upper bound V̄ exists)."""
+    rho = max(abs(np.linalg.eigvals(A)))
+    lam_min = 1 - 1 / rho**2
+
+    def converges(lam):
+        return mare(A, C, W, V, lam, iterations=5000) is not None
+
+    lo, hi = 0.0, 1.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if converges(mid) else (mid, hi)
+    return lam_min, hi
+
+
+def mare(A, C, W, V, lam, iterations=100000):
+    P = W.copy()
+    for _ in range(iterations):
+        S = C @ P @ C.T + V
+        Pn = A @ P @ A.T + W - lam * A @ P @ C.T @ np.linalg.solve(S, C @ P @ A.T)
+        if not np.trace(Pn) < 1e12:
+            return None
+        if np.abs(Pn - P).max() <= 1e-13 * np.abs(P).max():
+            return Pn
+        P = Pn
+    return None  # still moving: at best critical
+
+
+def lower_bound(A, W, lam):
+    """S̄ = (1 − λ) A S̄ Aᵀ + W: lim E[P] ≥ S̄ (Sinopoli 2004, Thm 4)."""
+    return scipy.linalg.solve_discrete_lyapunov(math.sqrt(1 - lam) * A, W)
+
+
+PLANTS = {
+    "scalar": (np.array([[1.2]]), np.array([[1.0]]), np.array([[1.0]])),
+    "two-state": (np.array([[1.2, 1.0], [0.0, 1.1]]), np.array([[0.0], [1.0]]),
+                  np.array([[1.0, 0.0]])),
+}
+SHORT, LONG, SEEDS = 250, 4000, 20
+
+
+def mean_trace(ncs, workdir, A, B, C, lam, samples, seed):
+    n, p = A.shape[0], C.shape[0]
+    s = run(ncs, ["sim"], scenario(A, B, C, np.eye(n), np.eye(p), lam, samples, seed), workdir,
+            "sinopoli")
+    e = s["estimation"]
+    if e["mean_trace_P_prior"] is None:
+        raise RuntimeError("a run reported no mean trace P: " + json.dumps(e))
+    return e["mean_trace_P_prior"]
+
+
+def sweep(ncs, workdir, A, B, C, lam):
+    short = [mean_trace(ncs, workdir, A, B, C, lam, SHORT, seed) for seed in range(1, SEEDS + 1)]
+    long = [mean_trace(ncs, workdir, A, B, C, lam, LONG, seed) for seed in range(101, 101 + SEEDS)]
+    return np.array(short), np.array(long)
+
+
+def check_sinopoli(ncs, workdir, rows=None):
+    """Generated cases: for each plant, arrival rates drawn below the lower bound λ_min and
+    above the upper bound λ_max (and above 1 − 1/ρ⁴, where P has a finite variance, so a
+    mean over seeds has a confidence interval). Below: the median over seeds of the run's
+    mean tr P grows with the run length (×16 samples: the tail index predicts ≥ ×4 at
+    λ_c − 0.1, ≥ ×60 at λ = 0.05). Above: it does not grow (< ×1.4), and the long runs' mean
+    lies within Sinopoli's bracket tr S̄ ≤ lim E[P] ≤ tr V̄, at 99 %."""
+    rng = np.random.default_rng(2004)
+    failures = []
+    for name, (A, B, C) in PLANTS.items():
+        n, p = A.shape[0], C.shape[0]
+        lam_min, lam_max = sinopoli_bounds(A, C, np.eye(n), np.eye(p))
+        rho = max(abs(np.linalg.eigvals(A)))
+        print(f"{name}: lambda_min = {lam_min:.4f}, lambda_max = {lam_max:.4f}")
+        below = [float(rng.uniform(0.05, lam_min - 0.1))]
+        above = [float(rng.uniform(max(lam_max, 1 - rho**-4) + 0.05, 0.95))]
+        for lam in below + above:
+            short, long = sweep(ncs, workdir, A, B, C, lam)
+            growth = np.median(long) / np.median(short)
+            line = (f"{name}: lambda = {lam:.3f}: median mean tr P {np.median(short):.4g} "
+                    f"({SHORT} samples) -> {np.median(long):.4g} ({LONG}), growth x{growth:.3g}")
+            if lam in below:
+                print(line)
+                if not growth > 2.0:
+                    failures.append(f"{line}: expected growth > 2 below lambda_min")
+                continue
+            S = np.trace(lower_bound(A, np.eye(n), lam))
+            Vb = np.trace(mare(A, C, np.eye(n), np.eye(p), lam))
+            mean, se = long.mean(), long.std(ddof=1) / math.sqrt(SEEDS)
+            z = 2.861  # t(19) at 99.5 %
+            print(f"{line}; mean {mean:.4g} +- {z * se:.3g} (99 %), bracket [{S:.4g}, {Vb:.4g}]")
+            if rows is not None:
+                rows.append((name, lam, mean, z * se, S, Vb))
+            if not growth < 1.4:
+                failures.append(f"{line}: expected no growth above lambda_max")
+            if not (mean + z * se >= S and mean - z * se <= Vb):
+                failures.append(f"{line}: mean outside Sinopoli's bracket [{S:.4g}, {Vb:.4g}]")
+    return failures
+
+
+def markdown(ncs, workdir):
+    """docs/estimation.md's measured tables: a sweep of λ for each plant."""
+    out = []
+    for name, (A, B, C) in PLANTS.items():
+        n, p = A.shape[0], C.shape[0]
+        lam_min, lam_max = sinopoli_bounds(A, C, np.eye(n), np.eye(p))
+        out.append(f"\n### {name}: A = {A.tolist()}, C = {C.tolist()}, W = I, V = I\n")
+        out.append(f"Paper (Sinopoli et al. 2004): λ_min = 1 − 1/ρ(A)² = {lam_min:.3f}; "
+                   f"upper bound λ_max (modified Riccati iteration converges) = {lam_max:.3f}.\n")
+        out.append(f"| λ (arrival) | median mean tr P, {SHORT} samples | median, {LONG} samples "
+                   f"| growth | mean ± 99 % CI ({LONG}) | Sinopoli bracket [tr S̄, tr V̄] |")
+        out.append("|---|---|---|---|---|---|")
+        for lam in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9):
+            short, long = sweep(ncs, workdir, A, B, C, lam)
+            growth = np.median(long) / np.median(short)
+            mean, ci = long.mean(), 2.861 * long.std(ddof=1) / math.sqrt(SEEDS)
+            if lam > lam_min:
+                S = np.trace(lower_bound(A, np.eye(n), lam))
+                Vm = mare(A, C, np.eye(n), np.eye(p), lam)
+                bracket = f"[{S:.4g}, {np.trace(Vm):.4g}]" if Vm is not None else f"[{S:.4g}, ∞)"
+            else:
+                bracket = "unbounded (λ ≤ λ_min)"
+            out.append(f"| {lam:.1f} | {np.median(short):.4g} | {np.median(long):.4g} | "
+                       f"×{growth:.3g} | {mean:.4g} ± {ci:.3g} | {bracket} |")
+    print("\n".join(out))
+    return []
+
+
+def main(argv):
+    if len(argv) != 3 or argv[1] not in ("lyapunov", "sinopoli", "markdown"):
+        print(__doc__, file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory(prefix="ncs-oracle-") as workdir:
+        failures = {"lyapunov": check_lyapunov, "sinopoli": check_sinopoli,
+                    "markdown": markdown}[argv[1]](argv[2], workdir)
+    for f in failures:
+        print("FAILED: " + f, file=sys.stderr)
+    if argv[1] != "markdown":
+        print(f"{argv[1]}: {'FAILED' if failures else 'passed'}")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
