@@ -27,10 +27,20 @@ def toml_matrix(M):
     return "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in row) + "]" for row in M) + "]"
 
 
-def scenario(A, B, C, W, V, arrival, samples, seed, detectors='["chi2"]', extra=""):
+def scenario(A, B, C, W, V, arrival, samples, seed, detectors='["chi2"]', hold=False,
+             deadbeat=False):
     """A discrete linear plant with an LQR loop, a time-varying Kalman filter fed the applied
-    input (TCP-like) and Bernoulli loss 1 − arrival on the sensor link."""
+    input (TCP-like) and Bernoulli loss 1 − arrival on the sensor link. A lost sample brings
+    no command: with hold the plant keeps the last one, otherwise it holds it one period and
+    then applies zero (its safe input after a 1.5·Ts timeout), so the loop does not run away
+    through the held command and the state stays finite (tr P depends on the arrivals only)."""
+    timeout = "" if hold else f"actuation_timeout_s = {1.5 * TS!r}\n"
     n = A.shape[0]
+    if deadbeat:  # cheap control with B = I: K → A, one command undoes what x̂ knows
+        controller = (f'kind = "lqr"\nQ = {toml_matrix(np.eye(n))}\n'
+                      f'R = {toml_matrix(1e-8 * np.eye(B.shape[1]))}')
+    else:
+        controller = f'kind = "lqr"\nQ = {toml_matrix(np.eye(n))}\nR = {toml_matrix(np.eye(B.shape[1]))}'
     return f"""name = "oracle"
 seed = {seed}
 duration_s = {samples * TS!r}
@@ -38,15 +48,13 @@ duration_s = {samples * TS!r}
 model = "linear"
 discrete = true
 Ts = {TS}
-A = {toml_matrix(A)}
+{timeout}A = {toml_matrix(A)}
 B = {toml_matrix(B)}
 C = {toml_matrix(C)}
 W = {toml_matrix(W)}
 V = {toml_matrix(V)}
 [controller]
-kind = "lqr"
-Q = {toml_matrix(np.eye(n))}
-R = {toml_matrix(np.eye(B.shape[1]))}
+{controller}
 [estimator]
 kind = "kalman"
 gain = "time_varying"
@@ -55,7 +63,7 @@ input = "applied"
 detectors = {detectors}
 [links.sensor.impair]
 loss = {1.0 - arrival!r}
-{extra}"""
+"""
 
 
 def run(ncs, args, text, workdir, name):
@@ -189,16 +197,20 @@ def lower_bound(A, W, lam):
 
 PLANTS = {
     "scalar": (np.array([[1.2]]), np.array([[1.0]]), np.array([[1.0]])),
-    "two-state": (np.array([[1.2, 1.0], [0.0, 1.1]]), np.array([[0.0], [1.0]]),
+    "two-state": (np.array([[1.2, 1.0], [0.0, 1.1]]), np.eye(2),
                   np.array([[1.0, 0.0]])),
 }
-SHORT, LONG, SEEDS = 250, 4000, 20
+SHORT, LONG, SEEDS = 100, 800, 20
 
 
 def mean_trace(ncs, workdir, A, B, C, lam, samples, seed):
     n, p = A.shape[0], C.shape[0]
-    s = run(ncs, ["sim"], scenario(A, B, C, np.eye(n), np.eye(p), lam, samples, seed), workdir,
-            "sinopoli")
+    # The plant holds its last command over lost samples, as the estimator assumes when it
+    # bridges them; below the critical rate that loop itself runs away (the state grows
+    # about ×1.3 a sample), so the runs stay short enough for it to stay finite: a run
+    # that overflows reports no statistic, though tr P depends on the arrivals only.
+    s = run(ncs, ["sim"], scenario(A, B, C, np.eye(n), np.eye(p), lam, samples, seed, hold=True),
+            workdir, "sinopoli")
     e = s["estimation"]
     if e["mean_trace_P_prior"] is None:
         raise RuntimeError("a run reported no mean trace P: " + json.dumps(e))
@@ -215,8 +227,8 @@ def check_sinopoli(ncs, workdir, rows=None):
     """Generated cases: for each plant, arrival rates drawn below the lower bound λ_min and
     above the upper bound λ_max (and above 1 − 1/ρ⁴, where P has a finite variance, so a
     mean over seeds has a confidence interval). Below: the median over seeds of the run's
-    mean tr P grows with the run length (×16 samples: the tail index predicts ≥ ×4 at
-    λ_c − 0.1, ≥ ×60 at λ = 0.05). Above: it does not grow (< ×1.4), and the long runs' mean
+    mean tr P grows with the run length (×8 samples: the tail index predicts ≥ ×3 at
+    λ_c − 0.1, ≥ ×30 at λ = 0.05). Above: it does not grow (< ×1.4), and the long runs' mean
     lies within Sinopoli's bracket tr S̄ ≤ lim E[P] ≤ tr V̄, at 99 %."""
     rng = np.random.default_rng(2004)
     failures = []
