@@ -168,23 +168,27 @@ StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, cons
                                                        const Matrix& V, double arrival) {
   if (!(arrival >= 0.0 && arrival <= 1.0))
     throw std::invalid_argument(fmt::format("arrival probability {} is not in [0, 1]", arrival));
-  const auto n = d.A.rows(), p = d.C.rows();
+  const auto n = d.A.rows(), p = d.C.rows(), m = d.B.cols();
   require_square(W, n, "plant.W");
   require_square(V, p, "plant.V");
   const Matrix I = Matrix::Identity(n, n);
   StationaryCovariance out;
   out.arrival = arrival;
-  // x̂_{k|k} = x − (I − γMC) e + γ M v, so
-  //   x⁺ = (A − BK) x + BK (I − γMC) e − γ BKM v + w,   e⁺ = A (I − γMC) e − γ AM v + w.
-  const auto jump = [&](double gamma, Matrix& F, Matrix& G) {
-    const Matrix IMC = I - gamma * M * d.C;
-    F.resize(2 * n, 2 * n);
-    F << d.A - d.B * K, d.B * K * IMC, Matrix::Zero(n, n), d.A * IMC;
-    G.resize(2 * n, n + p);
-    G << I, -gamma * d.B * K * M, I, -gamma * d.A * M;
-  };
-  jump(1.0, out.F_arrived, out.G_arrived);
-  jump(0.0, out.F_lost, out.G_lost);
+  // An arrival: x̂_{k|k} = x − (I − MC) e + M v and u_k = −K x̂_{k|k}, so
+  //   x⁺ = (A − BK) x + BK (I − MC) e − BKM v + w,   e⁺ = A (I − MC) e − AM v + w.
+  // A loss brings no command: the plant holds u_{k−1}, and the estimator bridges with it:
+  //   x⁺ = A x + B u_{k−1} + w,   e⁺ = A e + w,   u stays.
+  const Matrix IMC = I - M * d.C;
+  out.F_arrived = Matrix::Zero(2 * n + m, 2 * n + m);
+  out.F_arrived << d.A - d.B * K, d.B * K * IMC, Matrix::Zero(n, m), Matrix::Zero(n, n), d.A * IMC,
+      Matrix::Zero(n, m), -K, K * IMC, Matrix::Zero(m, m);
+  out.G_arrived = Matrix::Zero(2 * n + m, n + p);
+  out.G_arrived << I, -d.B * K * M, I, -d.A * M, Matrix::Zero(m, n), -K * M;
+  out.F_lost = Matrix::Zero(2 * n + m, 2 * n + m);
+  out.F_lost << d.A, Matrix::Zero(n, n), d.B, Matrix::Zero(n, n), d.A, Matrix::Zero(n, m),
+      Matrix::Zero(m, n), Matrix::Zero(m, n), Matrix::Identity(m, m);
+  out.G_lost = Matrix::Zero(2 * n + m, n + p);
+  out.G_lost << I, Matrix::Zero(n, p), I, Matrix::Zero(n, p), Matrix::Zero(m, n + p);
   Matrix noise = Matrix::Zero(n + p, n + p);
   noise.topLeftCorner(n, n) = W;
   noise.bottomRightCorner(p, p) = V;
@@ -198,11 +202,11 @@ StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, cons
   if (!out.exists) return out;
   const Matrix GNG = arrival * out.G_arrived * noise * out.G_arrived.transpose() +
                      (1.0 - arrival) * out.G_lost * noise * out.G_lost.transpose();
-  const auto m = 2 * n;
-  const Matrix L = Matrix::Identity(m * m, m * m) - FF;
-  Eigen::Map<const Vector> g(GNG.data(), m * m);
+  const auto q = 2 * n + m;
+  const Matrix L = Matrix::Identity(q * q, q * q) - FF;
+  Eigen::Map<const Vector> g(GNG.data(), q * q);
   const Vector x = L.partialPivLu().solve(g);
-  const Matrix X = Eigen::Map<const Matrix>(x.data(), m, m);
+  const Matrix X = Eigen::Map<const Matrix>(x.data(), q, q);
   out.joint = 0.5 * (X + X.transpose());
   return out;
 }

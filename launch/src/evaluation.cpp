@@ -91,11 +91,11 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
   // distance; 2·d₀ + k leaves d₀ for the linearisation error of a nonlinear plant.
   if (const auto* basis = d.stability_basis(); basis && basis->joint.trace() > 0.0) {
     const Matrix joint_inv = floored_inverse(basis->joint);
-    Vector z0(2 * n);
-    z0 << s.plant.x0 - x_target_, s.plant.x0 - s.estimator.x0;
+    Vector z0(basis->joint.rows());
+    z0 << s.plant.x0 - x_target_, s.plant.x0 - s.estimator.x0, d.op.u - u_target_;
     d0_ = std::sqrt(std::max(0.0, z0.dot(joint_inv * z0)));
     Sxx_inv_ = floored_inverse(basis->joint.topLeftCorner(n, n));
-    See_inv_ = floored_inverse(basis->joint.bottomRightCorner(n, n));
+    See_inv_ = floored_inverse(basis->joint.block(n, n, n, n));
     sigma_bound_ = 2.0 * d0_ + s.expect.divergence_sigmas;
     covariance_rule_ = true;
   }

@@ -17,6 +17,13 @@ namespace ncs {
 
 namespace {
 
+// The estimation results (Sinopoli's critical rate) have their own generated page.
+std::string estimation_results_pointer() {
+  return "\n## Estimation over a lossy link\n\n"
+         "Sinopoli's critical arrival rate, measured through `ncs sim` beside the paper's "
+         "bounds: [estimation.md](estimation.md).\n";
+}
+
 namespace fs = std::filesystem;
 
 // Watermark cost runs are this many times the scenario's duration: the measured increase
@@ -180,6 +187,8 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
        << "|---|---|---|---|---|---|\n"
        << costs.str();
   }
+
+  md << estimation_results_pointer();
 
   if (cmd.markdown.empty()) {
     out << md.str();

@@ -84,13 +84,20 @@ def run(ncs, args, text, workdir, name):
 
 
 def jump_matrices(A, B, C, K, M, gamma):
-    """The joint loop in (x, e = x − x̂_{k|k−1}), from the component equations:
-    x̂_{k|k} = x̂_{k|k−1} + γ M (y − C x̂_{k|k−1}), u = −K x̂_{k|k}, x⁺ = A x + B u + w."""
-    n = A.shape[0]
-    I = np.eye(n)
-    IMC = I - gamma * M @ C
-    F = np.block([[A - B @ K, B @ K @ IMC], [np.zeros((n, n)), A @ IMC]])
-    G = np.block([[I, -gamma * B @ K @ M], [I, -gamma * A @ M]])
+    """The joint loop in (x, e = x − x̂_{k|k−1}, u_{k−1}), from the component equations. On
+    arrival x̂_{k|k} = x̂_{k|k−1} + M (y − C x̂_{k|k−1}) and u = −K x̂_{k|k}; on loss no
+    command is sent, the plant holds u_{k−1} and the estimator predicts with it."""
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    I, Z = np.eye(n), np.zeros
+    if gamma:
+        IMC = I - M @ C
+        F = np.block([[A - B @ K, B @ K @ IMC, Z((n, m))], [Z((n, n)), A @ IMC, Z((n, m))],
+                      [-K, K @ IMC, Z((m, m))]])
+        G = np.block([[I, -B @ K @ M], [I, -A @ M], [Z((m, n)), -K @ M]])
+    else:
+        F = np.block([[A, Z((n, n)), B], [Z((n, n)), A, Z((n, m))],
+                      [Z((m, n)), Z((m, n)), np.eye(m)]])
+        G = np.block([[I, Z((n, p))], [I, Z((n, p))], [Z((m, n + p))]])
     return F, G
 
 
@@ -139,7 +146,7 @@ def check_lyapunov(ncs, workdir):
         if not lossy["mean_square_stable"] or rho > 0.95:
             continue
         paths, steps = 4000, 400
-        z = np.zeros((paths, 2 * n))
+        z = np.zeros((paths, F1.shape[0]))
         Lw = np.linalg.cholesky(N)
         for _ in range(steps):
             g = rng.random(paths) < arrival

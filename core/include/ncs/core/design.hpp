@@ -57,15 +57,16 @@ Matrix discrete_lyapunov(const Matrix& F, const Matrix& G);
 
 /// The joint loop of plant, filter-form observer (fixed gain M) and u = −K x̂_{k|k}, with
 /// process noise W and measurement noise V, each measurement arriving with probability
-/// `arrival` (Bernoulli; a lost one is a time update only, the plant gets every command),
-/// in (x, e = x − x̂_{k|k−1}): z⁺ = F_γ z + G_γ [w; v], γ = 1 on arrival, 0 on loss.
+/// `arrival` (Bernoulli). A lost one brings no command: the plant holds the previous one
+/// and the estimator bridges with it (a time update only). In z = (x, e = x − x̂_{k|k−1},
+/// u_{k−1}): z⁺ = F_γ z + G_γ [w; v], γ = 1 on arrival, 0 on loss.
 struct StationaryCovariance {
   double arrival = 1.0;
   /// Spectral radius of E[F_γ ⊗ F_γ]: below 1 the loop is mean-square stable (for
   /// arrival = 1, the square of the joint closed loop's spectral radius).
   double mean_square_radius = 0.0;
   bool exists = false;  ///< mean-square stable: `joint` is the stationary second moment
-  Matrix joint;         ///< 2n×2n E[z zᵀ] in (x, e), model units²
+  Matrix joint;         ///< (2n+m)² E[z zᵀ] in (x, e, u_{k−1}), model units²
   Matrix F_arrived, F_lost, G_arrived, G_lost;  ///< the jump system's matrices
 };
 StationaryCovariance stationary_closed_loop_covariance(const StateSpace& discrete_model,
