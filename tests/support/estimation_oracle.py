@@ -5,6 +5,8 @@ usage: estimation_oracle.py lyapunov NCS          stationary covariance of `ncs 
        estimation_oracle.py sinopoli NCS          Sinopoli et al. 2004's critical arrival rate,
                                                   through `ncs sim` runs over seeds (a test)
        estimation_oracle.py markdown NCS          the same, as docs/estimation.md's tables
+       estimation_oracle.py hold NCS              the hold-last-input loop around its
+                                                  mean-square critical rate (prints a table)
 
 Everything theoretical here is computed with numpy/scipy from the papers' equations, never
 from the testbed's own code: the testbed only runs (`ncs design --json`, `ncs sim`).
@@ -298,16 +300,46 @@ def markdown(ncs, workdir):
     return []
 
 
+def hold_loop(ncs, workdir):
+    """The scalar loop when the plant holds its last command over lost samples (steady
+    gain, the design's fixed M): the mean-square critical arrival rate from the jump
+    system `ncs design` solves (bisection on its mean-square radius), then the stability
+    verdict over 20 seeds of 3000 samples around it. Prints; claims nothing."""
+    A, B, C = PLANTS["scalar"]
+
+    def text(lam, samples, seed):
+        return scenario(A, B, C, np.eye(1), np.eye(1), lam, samples, seed, hold=True).replace(
+            'gain = "time_varying"', 'gain = "steady"')
+
+    def radius(lam):
+        d = run(ncs, ["design", "--json"], text(lam, 100, 1), workdir, "hold")
+        return d["stationary_covariance"]["sensor_loss"]["mean_square_radius"]
+
+    lo, hi = 0.0, 1.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if radius(mid) < 1 else (mid, hi)
+    print(f"| mean-square critical arrival rate of the hold loop | {hi:.3f} |")
+    print("\n| λ (arrival) | runs called unstable (of 20) | median cost |\n|---|---|---|")
+    for lam in (hi - 0.15, hi - 0.05, hi + 0.05, hi + 0.15, hi + 0.25):
+        runs = [run(ncs, ["sim"], text(lam, 3000, seed), workdir, "hold") for seed in range(1, 21)]
+        unstable = sum(1 for r in runs if not r["stable"])
+        costs = [r["cost"] for r in runs if r["cost"] is not None]
+        median = f"{np.median(costs):.4g}" if costs else "null (overflow)"
+        print(f"| {lam:.3f} | {unstable} | {median} |")
+    return []
+
+
 def main(argv):
-    if len(argv) != 3 or argv[1] not in ("lyapunov", "sinopoli", "markdown"):
+    if len(argv) != 3 or argv[1] not in ("lyapunov", "sinopoli", "markdown", "hold"):
         print(__doc__, file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory(prefix="ncs-oracle-") as workdir:
         failures = {"lyapunov": check_lyapunov, "sinopoli": check_sinopoli,
-                    "markdown": markdown}[argv[1]](argv[2], workdir)
+                    "markdown": markdown, "hold": hold_loop}[argv[1]](argv[2], workdir)
     for f in failures:
         print("FAILED: " + f, file=sys.stderr)
-    if argv[1] != "markdown":
+    if argv[1] not in ("markdown", "hold"):
         print(f"{argv[1]}: {'FAILED' if failures else 'passed'}")
     return 1 if failures else 0
 
