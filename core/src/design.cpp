@@ -154,6 +154,63 @@ Matrix joint_closed_loop(const StateSpace& d, const Matrix& K, const Matrix& M) 
   return T * Phi * T;
 }
 
+Matrix discrete_lyapunov(const Matrix& F, const Matrix& G) {
+  const auto n = F.rows();
+  const Matrix K = Matrix::Identity(n * n, n * n) - Eigen::kroneckerProduct(F, F).eval();
+  Eigen::Map<const Vector> g(G.data(), n * n);
+  const Vector x = K.partialPivLu().solve(g);
+  const Matrix X = Eigen::Map<const Matrix>(x.data(), n, n);
+  return 0.5 * (X + X.transpose());
+}
+
+StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, const Matrix& K,
+                                                       const Matrix& M, const Matrix& W,
+                                                       const Matrix& V, double arrival) {
+  if (!(arrival >= 0.0 && arrival <= 1.0))
+    throw std::invalid_argument(fmt::format("arrival probability {} is not in [0, 1]", arrival));
+  const auto n = d.A.rows(), p = d.C.rows(), m = d.B.cols();
+  require_square(W, n, "plant.W");
+  require_square(V, p, "plant.V");
+  const Matrix I = Matrix::Identity(n, n);
+  StationaryCovariance out;
+  out.arrival = arrival;
+  // An arrival: x̂_{k|k} = x − (I − MC) e + M v and u_k = −K x̂_{k|k}, so
+  //   x⁺ = (A − BK) x + BK (I − MC) e − BKM v + w,   e⁺ = A (I − MC) e − AM v + w.
+  // A loss brings no command: the plant holds u_{k−1}, and the estimator bridges with it:
+  //   x⁺ = A x + B u_{k−1} + w,   e⁺ = A e + w,   u stays.
+  const Matrix IMC = I - M * d.C;
+  out.F_arrived = Matrix::Zero(2 * n + m, 2 * n + m);
+  out.F_arrived << d.A - d.B * K, d.B * K * IMC, Matrix::Zero(n, m), Matrix::Zero(n, n), d.A * IMC,
+      Matrix::Zero(n, m), -K, K * IMC, Matrix::Zero(m, m);
+  out.G_arrived = Matrix::Zero(2 * n + m, n + p);
+  out.G_arrived << I, -d.B * K * M, I, -d.A * M, Matrix::Zero(m, n), -K * M;
+  out.F_lost = Matrix::Zero(2 * n + m, 2 * n + m);
+  out.F_lost << d.A, Matrix::Zero(n, n), d.B, Matrix::Zero(n, n), d.A, Matrix::Zero(n, m),
+      Matrix::Zero(m, n), Matrix::Zero(m, n), Matrix::Identity(m, m);
+  out.G_lost = Matrix::Zero(2 * n + m, n + p);
+  out.G_lost << I, Matrix::Zero(n, p), I, Matrix::Zero(n, p), Matrix::Zero(m, n + p);
+  Matrix noise = Matrix::Zero(n + p, n + p);
+  noise.topLeftCorner(n, n) = W;
+  noise.bottomRightCorner(p, p) = V;
+  // Second moment of a Bernoulli jump linear system: Σ = E[F Σ Fᵀ] + E[G N Gᵀ], i.e.
+  // (I − E[F ⊗ F]) vec Σ = vec E[G N Gᵀ]; it exists iff ρ(E[F ⊗ F]) < 1.
+  const Matrix FF = arrival * Eigen::kroneckerProduct(out.F_arrived, out.F_arrived).eval() +
+                    (1.0 - arrival) * Eigen::kroneckerProduct(out.F_lost, out.F_lost).eval();
+  const Eigen::EigenSolver<Matrix> eig(FF, false);
+  out.mean_square_radius = eig.eigenvalues().cwiseAbs().maxCoeff();
+  out.exists = out.mean_square_radius < 1.0;
+  if (!out.exists) return out;
+  const Matrix GNG = arrival * out.G_arrived * noise * out.G_arrived.transpose() +
+                     (1.0 - arrival) * out.G_lost * noise * out.G_lost.transpose();
+  const auto q = 2 * n + m;
+  const Matrix L = Matrix::Identity(q * q, q * q) - FF;
+  Eigen::Map<const Vector> g(GNG.data(), q * q);
+  const Vector x = L.partialPivLu().solve(g);
+  const Matrix X = Eigen::Map<const Matrix>(x.data(), q, q);
+  out.joint = 0.5 * (X + X.transpose());
+  return out;
+}
+
 SeparationCheck check_separation(const StateSpace& d, const Matrix& K,
                                  const ObserverDesign& observer) {
   SeparationCheck c;

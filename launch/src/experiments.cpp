@@ -18,6 +18,13 @@ namespace ncs {
 
 namespace {
 
+// The estimation results (Sinopoli's critical rate) have their own generated page.
+std::string estimation_results_pointer() {
+  return "\n## Estimation over a lossy link\n\n"
+         "Sinopoli's critical arrival rate, measured through `ncs sim` beside the paper's "
+         "bounds: [estimation.md](estimation.md).\n";
+}
+
 namespace fs = std::filesystem;
 
 // Watermark cost runs are this many times the scenario's duration: the measured increase
@@ -244,6 +251,7 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
                         sweep.holds() ? "yes" : "NO", first);
     }
   }
+  md << estimation_results_pointer();
 
   if (cmd.markdown.empty()) {
     out << md.str();
