@@ -66,8 +66,17 @@ std::unique_ptr<PlantModel> make_model(const std::string& kind, const ParameterS
 }
 
 ParameterSpec numeric_parameter(std::string name, std::string unit, std::string doc,
-                                Vector default_value) {
-  return {std::move(name), std::move(unit), std::move(doc), std::move(default_value), {}};
+                                Vector default_value, ParameterRange range) {
+  return {std::move(name), std::move(unit), std::move(doc), std::move(default_value), {}, range};
+}
+
+std::string ParameterRange::describe() const {
+  const bool low = std::isfinite(min), high = std::isfinite(max);
+  if (low && high)
+    return fmt::format("in {}{:g}, {:g}{}", min_open ? '(' : '[', min, max, max_open ? ')' : ']');
+  if (low) return fmt::format("{} {:g}", min_open ? ">" : ">=", min);
+  if (high) return fmt::format("{} {:g}", max_open ? "<" : "<=", max);
+  return "";
 }
 
 namespace {

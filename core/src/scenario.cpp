@@ -1,10 +1,15 @@
 #include "ncs/core/scenario.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/stat.h>
 #include <toml++/toml.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -20,6 +25,35 @@ namespace ncs {
 extern const char* const kDefaultScenarioText;  // generated from scenarios/cart_pole.toml
 
 namespace {
+
+constexpr std::uint64_t kMaxScenarioBytes = 1 << 20;  // scenarios are a few kB of TOML
+constexpr double kMinTs = 1e-6, kMaxTs = 3600.0;      // [s]
+// Default actuation timeout in sample periods: a lost command or two is bridged by holding
+// the last one; silence beyond that is a dead controller or a cut link.
+constexpr double kDefaultActuationTimeoutPeriods = 5.0;
+constexpr std::uint64_t kDefaultMaxSamples = 1'000'000;  // 300 MB of CSV, a few h at 100 Hz
+constexpr std::uint64_t kMaxMaxSamples = 1'000'000'000;
+constexpr std::size_t kMaxNameLength = 100;
+// LCM refuses channels over 63 characters; an intercepted link's sender adds the suffix.
+constexpr const char* kUpstreamSuffix = "_UPSTREAM";
+constexpr std::size_t kMaxChannelLength = 63 - 9;
+// The run protocol's own channels (transport/protocol.hpp; test_translators checks the list).
+constexpr const char* kProtocolChannels[] = {"NCS_TRUTH", "NCS_RESIDUAL", "NCS_HEARTBEAT",
+                                             "NCS_CONTROL", "NCS_ATTACK"};
+
+bool valid_channel(const std::string& c) {
+  return !c.empty() && c.size() <= kMaxChannelLength &&
+         std::isalpha(static_cast<unsigned char>(c.front())) &&
+         std::all_of(c.begin(), c.end(), [](char ch) {
+           return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_';
+         });
+}
+
+bool valid_run_name(const std::string& n) {
+  return !n.empty() && n.size() <= kMaxNameLength && n.front() != '.' &&
+         n.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") ==
+             std::string::npos;
+}
 
 // A [plant] key that another model reads is a mismatch, not a typo: say whose it is.
 void refuse_other_models_keys(TableReader& r, const Registry<ModelKind>& models,
@@ -52,6 +86,10 @@ void read_plant(TableReader& r, Scenario& s) {
   p.model = r.opt_kind("model", models).value_or("");
   if (p.model.empty()) r.fail(nullptr, "model", "required key is missing");
   p.Ts = r.positive("Ts");
+  // A period below 1 us has no nanosecond clock to run on; above an hour it is no loop.
+  if (!(p.Ts >= kMinTs && p.Ts <= kMaxTs))
+    r.fail(r.find("Ts"), "Ts",
+           fmt::format("must be in [{:g}, {:g}] s, got {}", kMinTs, kMaxTs, p.Ts));
 
   // Model parameters, validated against the model's own schema; keys beyond them (the
   // linear model's matrices) are the model's to read.
@@ -60,6 +98,13 @@ void read_plant(TableReader& r, Scenario& s) {
     if (!spec.choices.empty()) {
       if (auto c = r.opt_string(spec.name, spec.choices)) p.params[spec.name] = *c;
     } else if (auto v = r.opt_vector(spec.name, static_cast<int>(spec.default_value.size()))) {
+      for (Eigen::Index i = 0; i < v->size(); ++i) {
+        if (spec.range.contains((*v)(i))) continue;
+        r.fail(r.find(spec.name), spec.name,
+               fmt::format("{}{} must be {}{}, got {}", spec.doc,
+                           v->size() > 1 ? fmt::format(" [{}]", i) : "", spec.range.describe(),
+                           spec.unit.empty() ? "" : " " + spec.unit, (*v)(i)));
+      }
       p.params[spec.name] = *v;
     }
   }
@@ -82,10 +127,9 @@ void read_plant(TableReader& r, Scenario& s) {
           fmt::format("u_min[{}] = {} is not below u_max[{}] = {}", i, p.u_min(i), i, p.u_max(i)));
     }
   }
-  p.actuation_timeout_s = r.opt_double("actuation_timeout_s").value_or(0.0);
-  if (!(p.actuation_timeout_s >= 0.0)) {
-    r.fail(r.find("actuation_timeout_s"), "actuation_timeout_s", "must be >= 0");
-  }
+  // Safe by default: a plant whose commands stop for a few periods applies safe_u.
+  p.actuation_timeout_s =
+      r.opt_seconds("actuation_timeout_s").value_or(kDefaultActuationTimeoutPeriods * p.Ts);
   p.safe_u = r.opt_vector("safe_u", m).value_or(op.u);
   const bool linear_model = s.model->is_linear();
   p.integrator =
@@ -138,11 +182,7 @@ void read_controller(TableReader& r, Scenario& s) {
     c.watermark_seed = s.seed ^ 0x5761746572ull;  // private to the loop, not the attacker
   }
   c.on_alarm = r.opt_string("on_alarm", {"ignore", "hold", "safe"}).value_or("ignore");
-  if (auto hold = r.opt_double("alarm_hold_s")) {
-    if (!(*hold >= 0.0) || !std::isfinite(*hold))
-      r.fail(r.find("alarm_hold_s"), "alarm_hold_s", fmt::format("must be >= 0, got {}", *hold));
-    c.alarm_hold_s = *hold;
-  }
+  if (auto hold = r.opt_seconds("alarm_hold_s")) c.alarm_hold_s = *hold;
 }
 
 void read_estimator(TableReader& r, Scenario& s) {
@@ -202,11 +242,11 @@ void read_attack(TableReader& r, Scenario& s) {
   const AttackKind& kind = kinds.at(a.kind);
   a.position = r.opt_string("position", {"mitm", "inject", "compromised_sensor", "actuator"})
                    .value_or(kind.actuator_default ? "actuator" : "mitm");
-  a.start_s = r.opt_double("start_s").value_or(0.0);
+  a.start_s = r.opt_seconds("start_s").value_or(0.0);
   if (!(a.start_s >= 0.0 && a.start_s < s.duration_s))
     r.fail(r.find("start_s"), "start_s",
            fmt::format("must be in [0, duration_s = {})", s.duration_s));
-  a.duration_s = r.opt_double("duration_s").value_or(s.duration_s - a.start_s);
+  a.duration_s = r.opt_seconds("duration_s").value_or(s.duration_s - a.start_s);
   if (!(a.duration_s > 0.0)) r.fail(r.find("duration_s"), "duration_s", "must be > 0");
   if (auto k = r.opt_table("knows")) {
     a.knows.model = k->opt_bool("model").value_or(true);
@@ -221,16 +261,16 @@ void read_attack(TableReader& r, Scenario& s) {
   // The signal keys every kind may carry; each kind's check says which it needs.
   const int bias_size = kind.input_bias ? m : q;
   a.bias = r.opt_vector("bias", bias_size).value_or(Vector::Zero(bias_size));
-  a.ramp_in_s = r.opt_double("ramp_in_s").value_or(0.0);
+  a.ramp_in_s = r.opt_seconds("ramp_in_s").value_or(0.0);
   a.slope = r.opt_vector("slope", q).value_or(Vector::Zero(q));
-  a.surge_s = r.opt_double("surge_s").value_or(0.0);
-  a.record_s = r.opt_double("record_s").value_or(a.duration_s);
+  a.surge_s = r.opt_seconds("surge_s").value_or(0.0);
+  a.record_s = r.opt_seconds("record_s").value_or(a.duration_s);
   a.direction = r.opt_vector("direction", n).value_or(Vector());
   a.margin = r.opt_double("margin").value_or(0.95);
   a.magnitude = r.opt_double("magnitude").value_or(0.0);
   a.model_error = r.opt_double("model_error").value_or(0.0);
   a.link = r.opt_string("link", {"sensor", "actuation"}).value_or("sensor");
-  a.delay_s = r.opt_double("delay_ms").value_or(0.0) * 1e-3;
+  a.delay_s = r.opt_seconds("delay_ms", 1e-3).value_or(0.0);
   if (const auto* node = r.find("sweep")) {
     const Vector f = r.vector_of(node, "sweep", -1);
     if (f.size() == 0 || !(f.minCoeff() >= 0.0)) r.fail(node, "sweep", "needs factors >= 0");
@@ -263,7 +303,7 @@ void read_expect(TableReader& r, Scenario& s) {
   x.detected = r.opt_strings("detected", detectors).value_or(std::vector<std::string>{});
   x.not_detected = r.opt_strings("not_detected", detectors).value_or(std::vector<std::string>{});
   x.within_alpha = r.opt_strings("within_alpha", detectors).value_or(std::vector<std::string>{});
-  x.max_detection_delay_s = r.opt_double("max_detection_delay_s");
+  x.max_detection_delay_s = r.opt_seconds("max_detection_delay_s");
   x.min_state_deviation = r.opt_vector("min_state_deviation", n).value_or(Vector());
   x.max_state_deviation = r.opt_vector("max_state_deviation", n).value_or(Vector());
   const bool attack_keys = !x.detected.empty() || !x.not_detected.empty() ||
@@ -359,12 +399,7 @@ void read_dds_link(TableReader& r, LinkConfig& link) {
                   fmt::format("{} is outside 1..10000", *depth));
       d.history_depth = static_cast<int>(*depth);
     }
-    if (auto deadline = dds->opt_double("deadline_s")) {
-      if (!(*deadline >= 0.0) || !std::isfinite(*deadline))
-        dds->fail(dds->find("deadline_s"), "deadline_s",
-                  fmt::format("must be >= 0 (0: no deadline), got {}", *deadline));
-      d.deadline_s = *deadline;
-    }
+    if (auto deadline = dds->opt_seconds("deadline_s")) d.deadline_s = *deadline;
     dds->finish();
   }
 }
@@ -396,6 +431,12 @@ void read_link(TableReader& r, LinkConfig& link, double Ts) {
   const auto& kinds = transports();
   link.transport = r.opt_kind("transport", kinds).value_or(link.transport);
   link.channel = r.opt_string("channel").value_or(link.channel);
+  if (!valid_channel(link.channel))
+    r.fail(r.find("channel"), "channel",
+           fmt::format("'{}' is not an LCM channel name (1..{} letters, digits and '_', starting "
+                       "with a letter: LCM refuses names over 63 characters and a man in the "
+                       "middle adds \"{}\")",
+                       link.channel, kMaxChannelLength, kUpstreamSuffix));
   // Another transport's keys are refused, so that a typo'd transport is not silent.
   for (const auto& other : kinds.names()) {
     if (other == link.transport) continue;
@@ -411,10 +452,10 @@ void read_link(TableReader& r, LinkConfig& link, double Ts) {
   im.late_after_s = Ts;
   auto imp = r.opt_table("impair");
   if (!imp) return;
-  auto ms = [&](const char* key) { return imp->opt_double(key).value_or(0.0) * 1e-3; };
+  auto ms = [&](const char* key) { return imp->opt_seconds(key, 1e-3).value_or(0.0); };
   im.delay_s = ms("delay_ms");
   im.jitter_s = ms("jitter_ms");
-  if (auto late = imp->opt_double("late_after_ms")) im.late_after_s = *late * 1e-3;
+  if (auto late = imp->opt_seconds("late_after_ms", 1e-3)) im.late_after_s = *late;
   const auto kind =
       imp->opt_string("jitter", {"uniform", "normal", "exponential"}).value_or("uniform");
   im.jitter = kind == "normal"        ? JitterDistribution::kNormal
@@ -477,6 +518,28 @@ void read_links(TableReader& r, Scenario& s) {
       t->finish();
     }
   }
+  // Every listener tells the links apart by channel (the launcher hears CAN and DDS links
+  // mirrored onto LCM under it), so a channel names one link and nothing else.
+  std::vector<const LinkConfig*> done;
+  for (const LinkConfig* link : {&s.links.sensor, &s.links.estimate, &s.links.actuation}) {
+    const auto refuse = [&](const std::string& why) {
+      auto t = r.opt_table(link->name);
+      if (!t) r.fail(nullptr, link->name + ".channel", why);
+      t->fail(t->has("channel") ? t->find("channel") : nullptr, "channel", why);
+    };
+    const auto clash = [&](const std::string& other) {
+      return other == link->channel || other + kUpstreamSuffix == link->channel ||
+             link->channel + kUpstreamSuffix == other;
+    };
+    for (const char* reserved : kProtocolChannels)
+      if (clash(reserved))
+        refuse(fmt::format("'{}' is taken by the run protocol's {}", link->channel, reserved));
+    for (const LinkConfig* other : done)
+      if (clash(other->channel))
+        refuse(fmt::format("'{}' collides with link {}'s channel '{}'", link->channel, other->name,
+                           other->channel));
+    done.push_back(link);
+  }
 }
 
 // [hosts] (docs/dds.md): the host each process runs on. Every process needs one, so that the
@@ -528,11 +591,27 @@ Scenario parse(const toml::table& root, const std::string& source) {
   s.source = source;
   TableReader top(root, "", source);
   s.name = top.opt_string("name").value_or("unnamed");
+  // The name is the run directory's (runs/<name>): one path component, nothing else.
+  if (!valid_run_name(s.name))
+    top.fail(top.find("name"), "name",
+             fmt::format("'{}' is not a run name (1..{} letters, digits, '_', '-' and '.', not "
+                         "starting with '.')",
+                         s.name, kMaxNameLength));
   if (auto seed = top.opt_int("seed")) {
     if (*seed < 0) top.fail(top.find("seed"), "seed", "must be >= 0");
     s.seed = static_cast<std::uint64_t>(*seed);
   }
   s.duration_s = top.positive("duration_s", 10.0);
+  if (s.duration_s > TableReader::kMaxSeconds)
+    top.fail(top.find("duration_s"), "duration_s",
+             fmt::format("must be <= {:g} s, got {}", TableReader::kMaxSeconds, s.duration_s));
+  std::uint64_t max_samples = kDefaultMaxSamples;
+  if (auto cap = top.opt_int("max_samples")) {
+    if (*cap < 1 || *cap > static_cast<std::int64_t>(kMaxMaxSamples))
+      top.fail(top.find("max_samples"), "max_samples",
+               fmt::format("must be 1..{}, got {}", kMaxMaxSamples, *cap));
+    max_samples = static_cast<std::uint64_t>(*cap);
+  }
 
   auto plant = top.opt_table("plant");
   if (!plant) top.fail(nullptr, "plant", "a [plant] table is required");
@@ -540,6 +619,13 @@ Scenario parse(const toml::table& root, const std::string& source) {
   plant->finish();
   if (s.duration_s < s.plant.Ts)
     top.fail(top.find("duration_s"), "duration_s", "shorter than one sample period");
+  // Checked before anything runs: every sample is a row of timeseries.csv and, in ncs run,
+  // a row held in memory until the end.
+  if (const double n = s.duration_s / s.plant.Ts; n > static_cast<double>(max_samples))
+    top.fail(top.find("duration_s"), "duration_s",
+             fmt::format("duration_s / Ts = {:.4g} samples, above the cap of {} (raise it with "
+                         "max_samples = N at the top of the scenario, up to {})",
+                         n, max_samples, kMaxMaxSamples));
 
   struct Section {
     const char* key;
@@ -659,11 +745,51 @@ Scenario load_scenario_string(const std::string& text, const std::string& source
 }
 
 Scenario load_scenario_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ScenarioError(fmt::format("{}: cannot open scenario file", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return load_scenario_string(ss.str(), path);
+  return load_scenario_string(read_scenario_text(path), path);
+}
+
+std::string read_scenario_text(const std::string& path) {
+  // A regular file under the cap, opened without blocking (a FIFO would wait for a writer
+  // forever) and read no further than the cap (a device never ends).
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0)
+    throw ScenarioError(
+        fmt::format("{}: cannot open scenario file: {}", path, std::strerror(errno)));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0)
+    throw ScenarioError(
+        fmt::format("{}: cannot stat scenario file: {}", path, std::strerror(errno)));
+  if (!S_ISREG(st.st_mode)) {
+    const char* what = S_ISDIR(st.st_mode)    ? "a directory"
+                       : S_ISFIFO(st.st_mode) ? "a FIFO"
+                       : S_ISCHR(st.st_mode)  ? "a character device"
+                       : S_ISBLK(st.st_mode)  ? "a block device"
+                       : S_ISSOCK(st.st_mode) ? "a socket"
+                                              : "not a regular file";
+    throw ScenarioError(fmt::format("{}: a scenario is a regular file, this is {}", path, what));
+  }
+  if (static_cast<std::uint64_t>(st.st_size) > kMaxScenarioBytes)
+    throw ScenarioError(fmt::format("{}: {} bytes, above the scenario size cap of {} bytes", path,
+                                    st.st_size, kMaxScenarioBytes));
+  std::string text;
+  char buf[65536];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0)
+      throw ScenarioError(
+          fmt::format("{}: reading the scenario failed: {}", path, std::strerror(errno)));
+    if (n == 0) break;
+    text.append(buf, static_cast<std::size_t>(n));
+    if (text.size() > kMaxScenarioBytes)  // it grew while being read
+      throw ScenarioError(fmt::format("{}: longer than the scenario size cap of {} bytes", path,
+                                      kMaxScenarioBytes));
+  }
+  return text;
 }
 
 const std::string& default_scenario_text() {

@@ -1,5 +1,11 @@
 // Scenario validation: every kind of bad input is refused with its key path and line.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include "ncs/core/scenario.hpp"
 
@@ -137,4 +143,149 @@ TEST(Scenario, LinksAreValidated) {
   EXPECT_DOUBLE_EQ(s.links.actuation.impair.burst->p_bad_good, 0.5);
   EXPECT_DOUBLE_EQ(s.links.sensor.impair.late_after_s, 0.1);  // defaults to Ts
   EXPECT_EQ(s.links.sensor.channel, "NCS_SENSOR");
+}
+
+// Bounded input (issue 11, item 5): each refusal names the file, the line and the key.
+
+TEST(ScenarioBounds, NonFiniteNumbersAreRefusedAtTheirKey) {
+  expect_error(good_with("Q = [[1.0, 0.0], [0.0, 1.0]]", "Q = [[nan, 0.0], [0.0, 1.0]]"),
+               "s.toml:11:", "controller.Q: must be a finite number, got nan");
+  expect_error(good_with("R = [1.0]", "R = [inf]"),
+               "s.toml:12:", "controller.R: must be a finite number, got inf");
+  expect_error(good_with("W = [1e-4, 1e-4]", "W = [1e-4, -inf]"),
+               "s.toml:7:", "plant.W: must be a finite number, got -inf");
+  expect_error(good_with("kind = \"lqr\"\nQ = [[1.0, 0.0], [0.0, 1.0]]\nR = [1.0]",
+                         "kind = \"place\"\npoles = [0.5, [nan, 0.1]]"),
+               "s.toml:11:", "controller.poles: must be a finite number, got nan");
+  expect_error("[plant]\nmodel = \"cart_pole\"\nTs = 0.01\nl = nan\n",
+               "s.toml:4:", "plant.l: must be a finite number, got nan");
+  expect_error(good_with("duration_s = 1.0", "duration_s = inf"),
+               "s.toml:3:", "duration_s: must be a finite number, got inf");
+}
+
+TEST(ScenarioBounds, PhysicalParametersAreValidatedPerModel) {
+  expect_error("[plant]\nmodel = \"cart_pole\"\nTs = 0.01\nl = -1\n",
+               "s.toml:4:", "plant.l: hinge to pole centre of mass must be > 0 m, got -1");
+  expect_error("[plant]\nmodel = \"cart_pole\"\nTs = 0.01\nM = 0\n",
+               "s.toml:4:", "plant.M: cart mass must be > 0 kg, got 0");
+  expect_error("[plant]\nmodel = \"cart_pole\"\nTs = 0.01\nb = -0.1\n",
+               "s.toml:4:", "plant.b: cart friction must be >= 0");
+  expect_error("[plant]\nmodel = \"double_integrator\"\nTs = 0.01\nmass = -2\n",
+               "s.toml:4:", "plant.mass: moving mass must be > 0 kg");
+  expect_error("[plant]\nmodel = \"dc_motor\"\nTs = 0.01\nL = 0\n",
+               "s.toml:4:", "plant.L: armature inductance must be > 0 H");
+  expect_error("[plant]\nmodel = \"quadruple_tank\"\nTs = 1\ngamma = [0.7, 1.2]\n", "s.toml:4:",
+               "plant.gamma: valve splits gamma1, gamma2 (default from the "
+               "setting) [1] must be in (0, 1), got 1.2");
+  expect_error("[plant]\nmodel = \"quadruple_tank\"\nTs = 1\narea = [28, 32, 0, 32]\n",
+               "s.toml:4:", "plant.area: tank cross-sections A1..A4 [2] must be > 0 cm^2");
+  // The bounds admit the shipped values.
+  EXPECT_EQ(error_of("[plant]\nmodel = \"cart_pole\"\nTs = 0.01\nI = 0\nb = 0\n"), "");
+}
+
+TEST(ScenarioBounds, FloatToIntegerConversionsAreBounded) {
+  expect_error(good_with("duration_s = 1.0", "duration_s = 1e30"),
+               "s.toml:3:", "duration_s: must be <= 1e+07 s, got 1e+30");
+  expect_error(good_with("Ts = 0.1", "Ts = 1e-300"),
+               "s.toml:6:", "plant.Ts: must be in [1e-06, 3600] s, got 1e-300");
+  expect_error(good_with("Ts = 0.1", "Ts = 1e6"), "s.toml:6:", "plant.Ts: must be in");
+  const std::string base = "[plant]\nmodel = \"double_integrator\"\nTs = 0.1\n";
+  expect_error(base + "[links.sensor.impair]\ndelay_ms = 1e30\n",
+               "s.toml:5:", "links.sensor.impair.delay_ms: must be in [0, 1e+10] ms, got 1e+30");
+  expect_error(base + "[links.actuation.impair]\nlate_after_ms = -1\n",
+               "s.toml:5:", "links.actuation.impair.late_after_ms: must be in [0,");
+  expect_error(base + "actuation_timeout_s = 1e300\n",
+               "s.toml:4:", "plant.actuation_timeout_s: must be in [0, 1e+07] s");
+  expect_error(base + "[controller]\nalarm_hold_s = 1e20\n",
+               "s.toml:5:", "controller.alarm_hold_s: must be in [0, 1e+07] s");
+  expect_error(
+      "duration_s = 10\n" + base + "[attack]\nkind = \"bias\"\nbias = [1]\nduration_s = 1e30\n",
+      "s.toml:8:", "attack.duration_s: must be in [0, 1e+07] s");
+}
+
+TEST(ScenarioBounds, SampleCountIsCappedBeforeAnythingRuns) {
+  const std::string plant = "[plant]\nmodel = \"double_integrator\"\nTs = 0.001\n";
+  expect_error("duration_s = 1e4\n" + plant, "s.toml:1:",
+               "duration_s: duration_s / Ts = 1e+07 samples, above the cap of 1000000 (raise it "
+               "with max_samples");
+  // The cap is the scenario's to raise, within its own bound.
+  const auto s =
+      load_scenario_string("duration_s = 1e4\nmax_samples = 20000000\n" + plant, "s.toml");
+  EXPECT_EQ(s.samples(), 10'000'000u);
+  expect_error("max_samples = 0\n" + plant, "s.toml:1:", "max_samples: must be 1..1000000000");
+  expect_error("max_samples = 1.5\n" + plant, "s.toml:1:", "max_samples: expected an integer");
+}
+
+TEST(ScenarioBounds, TheNameIsOneRunDirectoryComponent) {
+  for (const char* bad : {"../x", "/", "", "a/b", ".hidden", "..", "x y"}) {
+    SCOPED_TRACE(bad);
+    expect_error(good_with("name = \"t\"", fmt::format("name = \"{}\"", bad)),
+                 "s.toml:2:", "name: '" + std::string(bad) + "' is not a run name");
+  }
+  expect_error(good_with("name = \"t\"", "name = \"" + std::string(101, 'a') + "\""),
+               "s.toml:2:", "is not a run name");
+  EXPECT_EQ(load_scenario_string(good_with("name = \"t\"", "name = \"qt_P-1.5\""), "s.toml").name,
+            "qt_P-1.5");
+}
+
+TEST(ScenarioBounds, ChannelNamesAreValidForLcmAndUniquePerLink) {
+  const std::string base = "[plant]\nmodel = \"double_integrator\"\nTs = 0.1\n";
+  expect_error(base + "[links.sensor]\nchannel = \"\"\n",
+               "s.toml:5:", "links.sensor.channel: '' is not an LCM channel name");
+  expect_error(base + "[links.sensor]\nchannel = \"" + std::string(300, 'A') + "\"\n",
+               "s.toml:5:", "is not an LCM channel name (1..54 letters");
+  expect_error(base + "[links.sensor]\nchannel = \"" + std::string(55, 'A') + "\"\n",
+               "s.toml:5:", "is not an LCM channel name");
+  EXPECT_EQ(error_of(base + "[links.sensor]\nchannel = \"" + std::string(54, 'A') + "\"\n"), "");
+  expect_error(base + "[links.sensor]\nchannel = \"A.*\"\n",
+               "s.toml:5:", "links.sensor.channel: 'A.*' is not an LCM channel name");
+  expect_error(base + "[links.estimate]\nchannel = \"NCS_SENSOR\"\n", "s.toml:5:",
+               "links.estimate.channel: 'NCS_SENSOR' collides with link sensor's channel");
+  // Defaults clash too: the sensor link taking the estimate link's default name.
+  expect_error(base + "[links.sensor]\nchannel = \"NCS_ESTIMATE\"\n", "s.toml:",
+               "links.estimate.channel: 'NCS_ESTIMATE' collides with link sensor's channel");
+  expect_error(base + "[links.actuation]\nchannel = \"NCS_HEARTBEAT\"\n", "s.toml:5:",
+               "links.actuation.channel: 'NCS_HEARTBEAT' is taken by the run protocol's");
+  expect_error(base + "[links.actuation]\nchannel = \"NCS_SENSOR_UPSTREAM\"\n",
+               "s.toml:5:", "collides with link sensor's channel 'NCS_SENSOR'");
+}
+
+// Runs load_scenario_file and returns the error text (empty when it loaded).
+std::string file_error_of(const std::string& path) {
+  try {
+    load_scenario_file(path);
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ScenarioBounds, TheScenarioIsARegularFileUnderTheSizeCap) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / fmt::format("ncs-scenario-{}", ::getpid());
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  EXPECT_EQ(file_error_of(dir.string()),
+            dir.string() + ": a scenario is a regular file, this is a directory");
+  EXPECT_EQ(file_error_of("/dev/zero"),
+            "/dev/zero: a scenario is a regular file, this is a character device");
+  const std::string fifo = (dir / "fifo").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_EQ(file_error_of(fifo), fifo + ": a scenario is a regular file, this is a FIFO");
+  const std::string big = (dir / "big.toml").string();
+  {
+    std::ofstream f(big);
+    f << kGood << '#' << std::string(1 << 20, 'x') << '\n';
+  }
+  EXPECT_NE(file_error_of(big).find("above the scenario size cap of 1048576 bytes"),
+            std::string::npos);
+  EXPECT_NE(file_error_of((dir / "absent.toml").string()).find("cannot open scenario file"),
+            std::string::npos);
+  const std::string good = (dir / "good.toml").string();
+  {
+    std::ofstream f(good);
+    f << kGood;
+  }
+  EXPECT_EQ(file_error_of(good), "");
+  fs::remove_all(dir);
 }

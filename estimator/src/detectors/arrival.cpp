@@ -43,8 +43,8 @@ namespace {
 void read_options(TableReader& r, Scenario& s) {
   auto& mo = s.monitor;
   mo.max_interarrival_s = 5.0 * s.plant.Ts;
-  if (auto g = r.opt_double("max_interarrival_s")) {
-    if (!(*g > 0.0) || !std::isfinite(*g)) {
+  if (auto g = r.opt_seconds("max_interarrival_s")) {
+    if (!(*g > 0.0)) {
       r.fail(r.find("max_interarrival_s"), "max_interarrival_s",
              fmt::format("must be > 0 [s], got {}", *g));
     }

@@ -85,13 +85,15 @@ class CartPole final : public PlantModel {
 
 [[maybe_unused]] const bool kRegistered = model_registry().add(
     "cart_pole",
-    {{numeric_parameter("M", "kg", "cart mass", Vector::Constant(1, 0.5)),
-      numeric_parameter("m", "kg", "pole mass", Vector::Constant(1, 0.2)),
-      numeric_parameter("l", "m", "hinge to pole centre of mass", Vector::Constant(1, 0.3)),
+    {{numeric_parameter("M", "kg", "cart mass", Vector::Constant(1, 0.5), positive_range()),
+      numeric_parameter("m", "kg", "pole mass", Vector::Constant(1, 0.2), positive_range()),
+      numeric_parameter("l", "m", "hinge to pole centre of mass", Vector::Constant(1, 0.3),
+                        positive_range()),
       numeric_parameter("I", "kg m^2", "pole inertia about its centre of mass",
-                        Vector::Constant(1, 0.006)),
-      numeric_parameter("b", "N s/m", "cart friction", Vector::Constant(1, 0.1)),
-      numeric_parameter("g", "m/s^2", "gravity", Vector::Constant(1, 9.81))},
+                        Vector::Constant(1, 0.006), non_negative_range()),
+      numeric_parameter("b", "N s/m", "cart friction", Vector::Constant(1, 0.1),
+                        non_negative_range()),
+      numeric_parameter("g", "m/s^2", "gravity", Vector::Constant(1, 9.81), positive_range())},
      [](const ParameterSet& ps, const LinearModelMatrices*) {
        return std::make_unique<CartPole>(ps);
      },

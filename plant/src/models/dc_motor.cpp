@@ -55,17 +55,21 @@ class DcMotor final : public PlantModel {
 };
 
 [[maybe_unused]] const bool kRegistered = model_registry().add(
-    "dc_motor",
-    {{numeric_parameter("J", "kg m^2", "rotor inertia", Vector::Constant(1, 0.01)),
-      numeric_parameter("b", "N m s", "viscous friction", Vector::Constant(1, 0.1)),
-      numeric_parameter("K", "N m/A", "torque (= back-EMF) constant", Vector::Constant(1, 0.01)),
-      numeric_parameter("R", "ohm", "armature resistance", Vector::Constant(1, 1.0)),
-      numeric_parameter("L", "H", "armature inductance", Vector::Constant(1, 0.5))},
-     [](const ParameterSet& ps, const LinearModelMatrices*) {
-       return std::make_unique<DcMotor>(ps);
-     },
-     nullptr,
-     {}});
+    "dc_motor", {{numeric_parameter("J", "kg m^2", "rotor inertia", Vector::Constant(1, 0.01),
+                                    positive_range()),
+                  numeric_parameter("b", "N m s", "viscous friction", Vector::Constant(1, 0.1),
+                                    non_negative_range()),
+                  numeric_parameter("K", "N m/A", "torque (= back-EMF) constant",
+                                    Vector::Constant(1, 0.01), positive_range()),
+                  numeric_parameter("R", "ohm", "armature resistance", Vector::Constant(1, 1.0),
+                                    positive_range()),
+                  numeric_parameter("L", "H", "armature inductance", Vector::Constant(1, 0.5),
+                                    positive_range())},
+                 [](const ParameterSet& ps, const LinearModelMatrices*) {
+                   return std::make_unique<DcMotor>(ps);
+                 },
+                 nullptr,
+                 {}});
 
 }  // namespace
 }  // namespace ncs

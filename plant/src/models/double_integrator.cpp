@@ -49,7 +49,7 @@ class DoubleIntegrator final : public PlantModel {
 
 [[maybe_unused]] const bool kRegistered = model_registry().add(
     "double_integrator",
-    {{numeric_parameter("mass", "kg", "moving mass", Vector::Constant(1, 1.0))},
+    {{numeric_parameter("mass", "kg", "moving mass", Vector::Constant(1, 1.0), positive_range())},
      [](const ParameterSet& ps, const LinearModelMatrices*) {
        return std::make_unique<DoubleIntegrator>(ps);
      },

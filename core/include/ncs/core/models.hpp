@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -19,6 +20,21 @@ struct OperatingPoint {
   Vector x, u, y;
 };
 
+/// The interval every element of a numeric parameter must lie in, so that a model is
+/// physical (a mass > 0, a valve split in (0, 1)); the scenario reader refuses the rest.
+struct ParameterRange {
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
+  bool min_open = false, max_open = false;  ///< the bound itself is excluded
+  bool contains(double v) const {
+    return (min_open ? v > min : v >= min) && (max_open ? v < max : v <= max);
+  }
+  /// "> 0", ">= 0", "in (0, 1)", or "" for any number.
+  std::string describe() const;
+};
+inline ParameterRange positive_range() { return {0.0, ParameterRange{}.max, true, false}; }
+inline ParameterRange non_negative_range() { return {0.0, ParameterRange{}.max, false, false}; }
+
 /// One model parameter: numeric (a fixed-length vector; length 1 is a scalar) or a choice.
 struct ParameterSpec {
   std::string name;
@@ -26,6 +42,7 @@ struct ParameterSpec {
   std::string doc;
   Vector default_value;              ///< numeric parameters
   std::vector<std::string> choices;  ///< non-empty: a string parameter, first is default
+  ParameterRange range;              ///< numeric parameters: every element's interval
 };
 
 using ParameterValue = std::variant<Vector, std::string>;
@@ -109,7 +126,7 @@ std::unique_ptr<PlantModel> make_model(const std::string& kind, const ParameterS
 
 /// Helpers for a model's constructor: the parameter's value or the spec's default.
 ParameterSpec numeric_parameter(std::string name, std::string unit, std::string doc,
-                                Vector default_value);
+                                Vector default_value, ParameterRange range = {});
 Vector parameter_vector(const ParameterSet& ps, const std::string& kind, const std::string& name);
 double parameter_scalar(const ParameterSet& ps, const std::string& kind, const std::string& name);
 std::string parameter_choice(const ParameterSet& ps, const std::string& kind,

@@ -232,6 +232,9 @@ struct Scenario {
 };
 
 Scenario load_scenario_file(const std::string& path);
+/// The text of a scenario file: a regular file of at most 1 MiB (a directory, a device or
+/// a FIFO is refused, without blocking); throws ScenarioError naming the path.
+std::string read_scenario_text(const std::string& path);
 Scenario load_scenario_string(const std::string& toml_text, const std::string& source_name);
 /// The built-in default (the cart-pole scenario shipped in scenarios/cart_pole.toml).
 Scenario default_scenario();

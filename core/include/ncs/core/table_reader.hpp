@@ -41,10 +41,31 @@ class TableReader {
   }
   bool has(const std::string& key) const { return table_.contains(key); }
 
+  /// Every number of a scenario is finite: nan and inf are refused where they are written.
   double number(const toml::node* n, const std::string& key) const {
-    if (auto f = n->as_floating_point()) return f->get();
+    if (auto f = n->as_floating_point()) {
+      if (!std::isfinite(f->get()))
+        fail(n, key, fmt::format("must be a finite number, got {}", f->get()));
+      return f->get();
+    }
     if (auto i = n->as_integer()) return static_cast<double>(i->get());
     fail(n, key, fmt::format("expected a number, got {}", type_name(*n)));
+  }
+
+  /// Longest time a scenario may give [s]. Every time becomes int64 nanoseconds (at most
+  /// 9.2e18); 1e7 s (116 days) times 1e9 stays far inside that, so no cast overflows.
+  static constexpr double kMaxSeconds = 1e7;
+  /// A time >= 0 and <= kMaxSeconds, written in the key's unit (`seconds_per_unit`: 1e-3
+  /// for a key in ms); returned in seconds.
+  std::optional<double> opt_seconds(const std::string& key, double seconds_per_unit = 1.0) {
+    const auto* n = find(key);
+    if (!n) return std::nullopt;
+    const double v = number(n, key), s = v * seconds_per_unit;
+    if (!(s >= 0.0 && s <= kMaxSeconds))
+      fail(n, key,
+           fmt::format("must be in [0, {:g}] {}, got {}", kMaxSeconds / seconds_per_unit,
+                       seconds_per_unit == 1.0 ? "s" : "ms", v));
+    return s;
   }
 
   std::optional<double> opt_double(const std::string& key) {
