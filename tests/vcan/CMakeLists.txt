@@ -19,5 +19,6 @@ gtest_discover_tests(test_vcan TEST_PREFIX "vcan." DISCOVERY_TIMEOUT 60
 
 # One VM boot for every vcan gtest case (a no-op where the host has CAN itself).
 add_test(NAME vcan.vm
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_vm_batch ${NCS_VCAN_RESULTS} $<TARGET_FILE:test_vcan>)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_vm_batch ${NCS_VCAN_RESULTS}
+          --keep ${PROJECT_BINARY_DIR} $<TARGET_FILE:test_vcan>)
 set_tests_properties(vcan.vm PROPERTIES LABELS vcan FIXTURES_SETUP vcan_vm TIMEOUT 400 RUN_SERIAL TRUE)
