@@ -14,6 +14,8 @@ add_library(ncs_launch
   src/run.cpp
   src/run_isolation.cpp
   src/run_listener.cpp
+  src/run_directory.cpp
+  src/event_log.cpp
   src/run_hosts.cpp
   src/progress_line.cpp
   src/experiments.cpp

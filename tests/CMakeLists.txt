@@ -26,13 +26,16 @@ ncs_unit_test(test_scenario unit/test_scenario.cpp)
 target_link_libraries(test_scenario PRIVATE ncs::core)
 ncs_unit_test(test_sim unit/test_sim.cpp)
 target_link_libraries(test_sim PRIVATE ncs::launch ncs::links)
+ncs_unit_test(test_run_directory unit/test_run_directory.cpp)
+target_include_directories(test_run_directory PRIVATE ${PROJECT_SOURCE_DIR}/launch/src)
+target_link_libraries(test_run_directory PRIVATE ncs::launch ncs::lcm fmt::fmt)
 
 # Every shipped scenario meets its own [expect] block in virtual time.
 file(GLOB NCS_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios/*.toml)
 foreach(file ${NCS_SCENARIOS})
   get_filename_component(stem ${file} NAME_WE)
   add_test(NAME scenario.sim.${stem}
-           COMMAND ncs sim ${file} --out ${CMAKE_CURRENT_BINARY_DIR}/runs/${stem})
+           COMMAND ncs sim ${file} --force --out ${CMAKE_CURRENT_BINARY_DIR}/runs/${stem})
   add_test(NAME scenario.design.${stem} COMMAND ncs design ${file} --json)
   set_tests_properties(scenario.sim.${stem} scenario.design.${stem} PROPERTIES LABELS unit)
 endforeach()
@@ -96,7 +99,7 @@ foreach(stem cart_pole attacks/cart_pole_bias attacks/qt_pminus_dos)
   string(REPLACE "/" "_" id ${stem})
   set(dir ${CMAKE_CURRENT_BINARY_DIR}/runs/schema_${id})
   add_test(NAME schema.sim.${id}
-           COMMAND sh -c "\"$0\" sim \"$1\" --out \"$2\" -q && \"$3\" \"$4\" \"$5\" \"$2/summary.json\""
+           COMMAND sh -c "\"$0\" sim \"$1\" --force --out \"$2\" -q && \"$3\" \"$4\" \"$5\" \"$2/summary.json\""
                    $<TARGET_FILE:ncs> ${PROJECT_SOURCE_DIR}/scenarios/${stem}.toml ${dir}
                    ${NCS_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/support/validate_summary.py
                    ${PROJECT_SOURCE_DIR}/docs/summary.schema.json)

@@ -4,6 +4,9 @@
 #include <fmt/ostream.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -13,6 +16,7 @@
 #include "ncs/core/slicot.hpp"
 #include "ncs/launch/design_report.hpp"
 #include "ncs/launch/run.hpp"
+#include "ncs/launch/run_directory.hpp"
 #include "ncs/launch/simulation.hpp"
 #include "ncs/launch/vcan.hpp"
 #include "ncs/launch/version.hpp"
@@ -73,10 +77,18 @@ nlohmann::json summary_json(const Scenario& s, std::uint64_t seed, const char* m
   return j;
 }
 
-void write_summary(const std::string& dir, const nlohmann::json& summary) {
-  std::ofstream js(dir + "/summary.json", std::ios::binary);
-  js << summary.dump(2) << '\n';
-  if (!js) throw std::runtime_error("writing " + dir + "/summary.json failed");
+// summary.json last: once it is closed, the directory is renamed into place.
+void write_summary(RunDirectory& dir, const nlohmann::json& summary) {
+  const auto file = dir.create("summary.json");
+  file->write(summary.dump(2));
+  file->write("\n");
+  file->close();
+}
+
+// The run directory of a command: --out, else runs/<scenario name> (the name is one path
+// component, which the scenario reader checked).
+std::string run_directory_path(const std::string& out_dir, const Scenario& s) {
+  return out_dir.empty() ? "runs/" + s.name : out_dir;
 }
 
 void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Result& r,
@@ -134,24 +146,25 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
   const Scenario& s = p->scenario;
   const SystemDesign& d = p->design;
   const std::uint64_t seed = cmd.seed.value_or(s.seed);
-  const std::string dir = cmd.out_dir.empty() ? "runs/" + s.name : cmd.out_dir;
   try {
-    std::filesystem::create_directories(dir);
-    std::ofstream csv(dir + "/timeseries.csv", std::ios::binary);
-    if (!csv) throw std::runtime_error("cannot write " + dir + "/timeseries.csv");
+    RunDirectory dir(run_directory_path(cmd.out_dir, s), cmd.force);
+    const auto csv = dir.create("timeseries.csv");
     SimulationOptions opt;
     opt.seed = seed;
-    opt.timeseries_csv = &csv;
+    opt.timeseries_csv = &csv->stream();
     const SimulationResult r = simulate(s, d, opt);
-    csv.close();
-    if (!csv) throw std::runtime_error("writing " + dir + "/timeseries.csv failed");
+    csv->close();
 
     nlohmann::json summary =
         summary_json(s, seed, "sim", r.score, r.links, r.end_to_end_latency_us, r.counters);
     summary["wall_time_s"] = r.wall_time_s;
     write_summary(dir, summary);
-    if (!cmd.quiet) print_score(out, s, r.score, dir);
+    dir.commit();
+    if (!cmd.quiet) print_score(out, s, r.score, dir.path());
     return r.score.passed() ? kExitOk : kExitExpectationFailed;
+  } catch (const RunDirectoryError& e) {
+    fmt::print(err, "ncs sim: {}\n", e.what());
+    return e.refusal() ? kExitBadInput : kExitRuntimeError;
   } catch (const std::exception& e) {
     fmt::print(err, "ncs sim: {}\n", e.what());
     return kExitRuntimeError;
@@ -164,7 +177,32 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
   const Scenario& s = p->scenario;
   const SystemDesign& d = p->design;
   namespace fs = std::filesystem;
+  RunOptions opt;
+  // --kill times inside the run, checked before anything starts.
+  for (const auto& k : cmd.kill) {
+    const auto at = k.find('@');
+    const std::string name = k.substr(0, at);
+    char* end = nullptr;
+    errno = 0;
+    const double t = at == std::string::npos ? -1.0 : std::strtod(k.c_str() + at + 1, &end);
+    const bool number_ok = at != std::string::npos && end != nullptr && end != k.c_str() + at + 1 &&
+                           *end == '\0' && errno == 0 && std::isfinite(t);
+    if (!(name == "plant" || name == "estimator" || name == "controller" ||
+          (name == "attacker" && s.attack)) ||
+        !number_ok || !(t >= 0.0 && t < s.duration_s)) {
+      fmt::print(err,
+                 "ncs run: --kill wants PROCESS@SECONDS (plant, estimator, controller or, with "
+                 "an [attack], attacker; 0 <= SECONDS < duration_s = {:g}), got '{}'\n",
+                 s.duration_s, k);
+      return kExitBadInput;
+    }
+    opt.kill_at.emplace_back(name, t);
+  }
   try {
+    // The run directory first: a refusal (an earlier run, another writer, a symbolic
+    // link) comes before anything starts.
+    RunDirectory run_dir(run_directory_path(cmd.out_dir, s), cmd.force);
+    const std::string dir = run_dir.incomplete_path();
     // Before any LCM instance, thread or child: the children inherit the namespace.
     const NetworkIsolation isolation = isolate_network();
     fmt::print(err, "ncs run: network isolation: {}\n", describe(isolation));
@@ -175,56 +213,32 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
       if (link->transport == "can") buses[link->can.iface] = buses[link->can.iface] || link->can.fd;
     for (const auto& [iface, fd] : buses) vcan_up(iface, fd);
 
-    const std::string dir = cmd.out_dir.empty() ? "runs/" + s.name : cmd.out_dir;
-    fs::create_directories(dir);
-    const std::string scenario_copy = fs::absolute(fs::path(dir) / "scenario.toml").string();
-    if (cmd.scenario.empty()) {
-      std::ofstream f(scenario_copy, std::ios::binary);
-      f << default_scenario_text();
-      if (!f) throw std::runtime_error("cannot write " + scenario_copy);
-    } else if (!fs::exists(scenario_copy) ||
-               !fs::equivalent(fs::absolute(cmd.scenario), scenario_copy)) {
-      fs::copy_file(cmd.scenario, scenario_copy, fs::copy_options::overwrite_existing);
+    const std::string scenario_copy = (fs::path(dir) / "scenario.toml").string();
+    {
+      const auto copy = run_dir.create("scenario.toml");
+      copy->write(cmd.scenario.empty() ? default_scenario_text()
+                                       : read_scenario_text(cmd.scenario));
+      copy->close();
     }
 
-    std::ofstream csv(dir + "/timeseries.csv", std::ios::binary);
-    if (!csv) throw std::runtime_error("cannot write " + dir + "/timeseries.csv");
-    RunOptions opt;
+    const auto csv = run_dir.create("timeseries.csv");
     // The children read the launcher's own copy (or the default), by absolute path.
     opt.scenario_path = cmd.scenario.empty() ? scenario_copy : fs::absolute(cmd.scenario).string();
     opt.bin_dir = cmd.bin_dir;
     opt.lcm_url = cmd.lcm_url;
     opt.event_log = dir + "/events.lcmlog";
-    opt.timeseries_csv = &csv;
+    opt.run_dir = dir;
+    opt.timeseries_csv = &csv->stream();
     opt.progress = !cmd.quiet;
-    for (const auto& k : cmd.kill) {
-      const auto at = k.find('@');
-      const std::string name = k.substr(0, at);
-      char* end = nullptr;
-      const double t = at == std::string::npos ? -1.0 : std::strtod(k.c_str() + at + 1, &end);
-      if (!(name == "plant" || name == "estimator" || name == "controller" ||
-            (name == "attacker" && s.attack)) ||
-          !(t >= 0.0) || end == nullptr || *end != '\0') {
-        fmt::print(
-            err,
-            "ncs run: --kill wants PROCESS@SECONDS (plant, estimator, controller or, with an "
-            "[attack], attacker), got '{}'\n",
-            k);
-        return kExitBadInput;
-      }
-      opt.kill_at.emplace_back(name, t);
-    }
     opt.progress_in_place = &err == &std::cerr && ::isatty(STDERR_FILENO) == 1;
-    const RunResult r = run_processes(s, d, opt, err);
-    csv.close();
+    RunResult r = run_processes(s, d, opt, err);
     if (!r.started) {
-      std::error_code ec;
-      fs::remove(dir + "/timeseries.csv", ec);
+      // Left incomplete: the directory says so, and keeps what was heard.
       fmt::print(err, "ncs run: the run did not start; nothing scored{}\n",
                  r.events_logged > 0 ? " (what was seen is in " + dir + "/events.lcmlog)" : "");
       return kExitRuntimeError;
     }
-    if (!csv) throw std::runtime_error("writing " + dir + "/timeseries.csv failed");
+    csv->close();
 
     nlohmann::json summary =
         summary_json(s, s.seed, "run", r.score, r.links, r.end_to_end_latency_us, r.counters);
@@ -234,8 +248,10 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
     summary["events_logged"] = r.events_logged;
     summary["errors"] = r.errors;
     summary["wall_time_s"] = r.wall_time_s;
-    write_summary(dir, summary);
-    if (!cmd.quiet) print_score(out, s, r.score, dir, ", " + dir + "/events.lcmlog");
+    write_summary(run_dir, summary);
+    run_dir.commit();
+    if (!cmd.quiet)
+      print_score(out, s, r.score, run_dir.path(), ", " + run_dir.path() + "/events.lcmlog");
     if (!r.errors.empty()) {
       fmt::print(err, "ncs run: FAILED ({}): {}\n",
                  r.errors.size() == 1 ? "1 error" : fmt::format("{} errors", r.errors.size()),
@@ -243,6 +259,9 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
       return kExitRuntimeError;
     }
     return r.score.passed() ? kExitOk : kExitExpectationFailed;
+  } catch (const RunDirectoryError& e) {
+    fmt::print(err, "ncs run: {}\n", e.what());
+    return e.refusal() ? kExitBadInput : kExitRuntimeError;
   } catch (const std::exception& e) {
     fmt::print(err, "ncs run: {}\n", e.what());
     return kExitRuntimeError;

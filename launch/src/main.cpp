@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   auto* seed_opt = s->add_option("--seed", seed, "Random seed (default: the scenario's)");
   s->add_option("--out", sim.out_dir, "Run directory (default: runs/<scenario name>)");
   s->add_flag("--quiet,-q", sim.quiet, "Print nothing on success");
+  s->add_flag("--force", sim.force, "Replace an earlier run in the run directory");
 
   ncs::RunCommand run;
   auto* r =
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
   r->add_option("--bin-dir", run.bin_dir,
                 "Directory of ncs-plant, ncs-estimator, ncs-controller (default: next to ncs)");
   r->add_flag("--quiet,-q", run.quiet, "Print nothing on success, no progress line");
+  r->add_flag("--force", run.force, "Replace an earlier run in the run directory");
   r->add_option("--kill", run.kill, "Fault injection: SIGKILL PROCESS at SECONDS into the run")
       ->type_name("PROCESS@SECONDS");
 

@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <memory>
@@ -104,6 +105,10 @@ constexpr std::int64_t kDrainMarginNs = 200'000'000;
 
 constexpr std::int64_t kRunOverrunNs = 3'000'000'000;  // after t0 + duration: plant is late
 
+// A running process that sends no heartbeat for this many heartbeat periods is silent
+// (stopped, hung or starved): an error, as its death would be.
+constexpr std::int64_t kSilentHeartbeats = 5;
+
 const char* state_name(std::int8_t state) {
   switch (state) {
     case heartbeat_t::STARTING:
@@ -129,7 +134,9 @@ struct Child {
   bool external = false;  // started by someone else (spawn_processes off): heard, not owned
   bool exited = false;    // reaped, or never started
   std::optional<transport::ExitStatus> status;
-  std::int8_t state = -1;  // last heartbeat state, -1: none yet
+  std::int8_t state = -1;     // last heartbeat state, -1: none yet
+  std::int64_t heard_ns = 0;  // CLOCK_MONOTONIC of its last heartbeat
+  bool silent = false;        // reported silent (once per silence)
   bool ready = false, running = false, done = false;
   std::map<std::string, std::int64_t> counters;
 };
@@ -205,6 +212,8 @@ class Launcher {
   void finish();
   void progress(bool final_line);
   void listen();
+  void check_silence();
+  bool early_done(const Child& c, std::int64_t now) const;
 
   const Scenario& scenario_;
   const SystemDesign& design_;
@@ -259,6 +268,10 @@ void Launcher::listen() {
   hooks.heartbeat = [this](const heartbeat_t& hb) { on_heartbeat(hb); };
   hooks.command_heard = [this](std::uint64_t k) {
     if (draining_ && k >= N_) begin_stop();
+  };
+  hooks.log_failed = [this](const std::string& message) {
+    fail(message + "; stopping the run");
+    begin_stop();
   };
   listener_ = std::make_unique<RunListener>(scenario_, design_, loop_, *bus_, options_.event_log,
                                             options_.timeseries_csv, std::move(hooks));
@@ -354,9 +367,41 @@ void Launcher::on_child_exit(Child& c) {
   check_finished();
 }
 
+// DONE before the run's last sample is due (the plant) or before STOP (the others) is
+// no end of the run: an error, and ignored.
+bool Launcher::early_done(const Child& c, std::int64_t now) const {
+  if (phase_ >= Phase::kStopping || !t0_ns_) return false;
+  if (c.name != transport::kPlant) return true;
+  const auto period = static_cast<std::int64_t>(std::llround(scenario_.plant.Ts * 1e9));
+  return now < *t0_ns_ + static_cast<std::int64_t>(N_) * period;
+}
+
+void Launcher::check_silence() {
+  const std::int64_t now = monotonic_ns();
+  for (auto& c : children_) {
+    if (c.exited || !c.running || c.done) continue;
+    const std::int64_t quiet = now - c.heard_ns;
+    if (quiet <= kSilentHeartbeats * transport::kHeartbeatPeriodNs) {
+      c.silent = false;
+      continue;
+    }
+    if (c.silent) continue;
+    c.silent = true;
+    fail(fmt::format("{} sent no heartbeat for {:.2f} s at t = {:.3f} s (stopped or hung)", c.name,
+                     static_cast<double>(quiet) * 1e-9, run_time_s(now)));
+  }
+}
+
 void Launcher::on_heartbeat(const heartbeat_t& hb) {
   Child* c = find(hb.process);
   if (c == nullptr) return;
+  const std::int64_t now = monotonic_ns();
+  c->heard_ns = now;
+  if (hb.state == heartbeat_t::DONE && !c->done && early_done(*c, now)) {
+    fail(fmt::format("{} reported DONE at t = {:.3f} s, before the end of the run; ignored",
+                     c->name, run_time_s(now)));
+    return;
+  }
   c->state = hb.state;
   for (std::size_t i = 0; i < hb.counter_name.size() && i < hb.counter.size(); ++i)
     c->counters[hb.counter_name[i]] = hb.counter[i];
@@ -371,6 +416,8 @@ void Launcher::on_heartbeat(const heartbeat_t& hb) {
     phase_ = Phase::kRunning;
     reached_running_ = true;
     loop_.cancel(start_timer_);
+    phase_timers_.push_back(loop_.add_periodic(now, transport::kHeartbeatPeriodNs,
+                                               [this](std::uint64_t) { check_silence(); }));
   }
   if (phase_ == Phase::kRunning && c->name == transport::kPlant && c->done) drain_then_stop();
   if (phase_ == Phase::kStopping) check_finished();
@@ -504,6 +551,7 @@ void Launcher::finish() {
     if (::poll(&pfd, 1, 0) <= 0 || !(pfd.revents & POLLIN)) break;
     bus_->handle_ready();
   }
+  if (listener_) listener_->close_log();  // a failure is an error of the run (log_failed)
   progress_line_.clear();
   for (const auto& c : children_)
     if (!c.done && c.exited && c.spawned)

@@ -23,8 +23,15 @@ RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::Ev
                          Hooks hooks)
     : scenario_(s), hooks_(std::move(hooks)), recorder_(s, d, csv, 0) {
   if (!event_log.empty()) {
-    log_ = std::make_unique<lcm::LogFile>(event_log, "w");
-    if (!log_->good()) throw std::runtime_error("cannot write " + event_log);
+    log_ = std::make_unique<EventLogWriter>(event_log);
+    loop.add_periodic(monotonic_ns() + kLogFlushPeriodNs, kLogFlushPeriodNs, [this](std::uint64_t) {
+      if (!log_) return;
+      try {
+        log_->flush();
+      } catch (const RunDirectoryError& e) {
+        log_failure(e);
+      }
+    });
     lcm::Subscription* all = bus.lcm().subscribeFunction(".*", &RunListener::record_thunk, this);
     if (all == nullptr) throw std::runtime_error("LCM: cannot subscribe to every channel");
     all->setQueueCapacity(transport::LcmBus::kSubscriptionQueueCapacity);
@@ -102,13 +109,30 @@ void RunListener::on_command_sent(const actuation_t& msg) {
 }
 
 void RunListener::record(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  lcm::LogEvent ev{};
-  ev.eventnum = eventnum_++;
-  ev.timestamp = rbuf->recv_utime;
-  ev.channel = channel;
-  ev.datalen = static_cast<std::int32_t>(rbuf->data_size);
-  ev.data = rbuf->data;
-  if (log_->writeEvent(&ev) == 0) ++events_logged_;
+  if (!log_) return;
+  try {
+    log_->write(rbuf->recv_utime, channel, rbuf->data, rbuf->data_size);
+    ++events_logged_;
+  } catch (const RunDirectoryError& e) {
+    log_failure(e);
+  }
+}
+
+void RunListener::log_failure(const std::exception& e) {
+  log_.reset();  // its destructor closes the file without another try at the buffer's bytes
+  if (hooks_.log_failed) hooks_.log_failed(e.what());
+}
+
+bool RunListener::close_log() {
+  if (!log_) return true;
+  try {
+    log_->close();
+    log_.reset();
+    return true;
+  } catch (const RunDirectoryError& e) {
+    log_failure(e);
+    return false;
+  }
 }
 
 RunEvaluator::Result RunListener::score(std::ostream& err) {

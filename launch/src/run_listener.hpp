@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "event_log.hpp"
 #include "ncs/launch/evaluation.hpp"
 #include "ncs/launch/run_recorder.hpp"
 #include "ncs/transport/event_loop.hpp"
@@ -27,11 +28,21 @@ class RunListener {
     std::function<void(const heartbeat_t&)> heartbeat;
     /// A command newer than any before reached the plant's side of the actuation link.
     std::function<void(std::uint64_t k)> command_heard;
+    /// The event log could not be written (the message names the file and the cause);
+    /// nothing more is logged.
+    std::function<void(const std::string& message)> log_failed;
   };
 
-  /// Subscribes on `bus`; `event_log` empty: no log. Throws when the log cannot be written.
+  /// Subscribes on `bus`; `event_log` empty: no log, else a new file (never overwritten,
+  /// no symbolic link followed) flushed every kLogFlushPeriodNs. Throws when it cannot be
+  /// created.
   RunListener(const Scenario& scenario, const SystemDesign& design, transport::EventLoop& loop,
               transport::LcmBus& bus, const std::string& event_log, std::ostream* csv, Hooks hooks);
+
+  /// How often the event log is handed to the kernel: what a SIGKILL can lose [ns].
+  static constexpr std::int64_t kLogFlushPeriodNs = 100'000'000;
+  /// Flushes, syncs and closes the event log; false (after log_failed) when that failed.
+  bool close_log();
 
   /// CLOCK_MONOTONIC of sample 0 [ns], once the run starts.
   void set_t0(std::int64_t t0_ns) { t0_ns_ = t0_ns; }
@@ -61,8 +72,8 @@ class RunListener {
 
   const Scenario& scenario_;
   Hooks hooks_;
-  std::unique_ptr<lcm::LogFile> log_;
-  std::int64_t eventnum_ = 0;
+  void log_failure(const std::exception& e);
+  std::unique_ptr<EventLogWriter> log_;
   std::uint64_t events_logged_ = 0;
   std::vector<std::unique_ptr<transport::SampleChannel>> mirrors_;  // links not on LCM
   RunRecorder recorder_;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <iterator>
 
 namespace ncs {
@@ -24,6 +25,40 @@ std::vector<std::string> detector_names(const Scenario& s, const SystemDesign& d
   const Estimator probe(s, d);  // the monitor's detectors, in its order
   for (const auto& det : probe.monitor().detectors()) names.push_back(det->name());
   return names;
+}
+
+// Coverage bounds: a correct run falls below them with probability about 1e-6, so a run
+// that does fell short of what its configured impairments explain.
+constexpr double kCoverageZ = 4.753;  // standard normal quantile of 1 − 1e-6
+
+// A link's stationary loss probability and the extra variance per sample its burst
+// (Gilbert–Elliott) chain adds to a count of losses: 2 πG πB Δ² λ / (1 − λ), λ = 1 − p − r
+// the chain's second eigenvalue, Δ the loss difference between its states.
+struct LinkLoss {
+  double mean = 0.0, burst_variance = 0.0;
+};
+LinkLoss link_loss(const ImpairmentConfig& im) {
+  if (!im.burst) return {im.loss, 0.0};
+  const auto& ge = *im.burst;
+  const double moves = ge.p_good_bad + ge.p_bad_good;
+  if (moves <= 0.0) return {ge.loss_good, 0.0};  // stays in the good state it starts in
+  const double bad = ge.p_good_bad / moves, good = 1.0 - bad;
+  const double lambda = 1.0 - moves, delta = ge.loss_bad - ge.loss_good;
+  const double extra =
+      lambda > 0.0 ? 2.0 * good * bad * delta * delta * lambda / (1.0 - lambda) : 0.0;
+  return {good * ge.loss_good + bad * ge.loss_bad, extra};
+}
+
+// True when only loss removes estimates: no reordering (a sample overtaken is dropped as
+// stale), no rate cap (queues), and no attacker on the sensor link (it drops or forges).
+bool estimates_lost_only_by_loss(const Scenario& s) {
+  for (const LinkConfig* l : {&s.links.sensor, &s.links.estimate}) {
+    const auto& im = l->impair;
+    const bool jitter_reorders = im.jitter_s > 0.0 && !(im.jitter == JitterDistribution::kUniform &&
+                                                        2.0 * im.jitter_s < s.plant.Ts);
+    if (im.reorder > 0.0 || im.rate_bps > 0.0 || jitter_reorders) return false;
+  }
+  return !(s.attack && s.attack->on_sensor_link());
 }
 
 }  // namespace
@@ -165,7 +200,10 @@ void RunRecorder::score(const Row& r, const Row* next) {
     return;
   }
   eval_.on_truth(r.k, r.x, next->u_before);
-  if (r.estimated) eval_.on_estimate(r.k, r.x, r.x_hat);
+  if (r.estimated) {
+    eval_.on_estimate(r.k, r.x, r.x_hat);
+    ++estimated_;
+  }
 }
 
 void RunRecorder::write(const Row& r, const Row* next) {
@@ -193,10 +231,36 @@ void RunRecorder::write(const Row& r, const Row* next) {
   *csv_ << line_;
 }
 
+void RunRecorder::check_coverage(RunEvaluator::Result& r) const {
+  // Truth travels plant → launcher on a channel no [links] impairment touches: configured
+  // loss explains no unscored sample, so the tolerance is zero.
+  if (unscored_ > 0)
+    r.failures.push_back(fmt::format(
+        "{} of {} samples were not scored (no truth heard for them); the truth channel is not "
+        "impaired, so no configured loss explains them",
+        unscored_, samples_));
+  // An estimate crosses the sensor and the estimate link: each scored sample has one with
+  // probability q = (1 − L_sensor)(1 − L_estimate). Fewer than the count's lower bound is
+  // an estimator or listener that went silent. A runaway loop is judged on its runaway.
+  if (!r.stable || r.estimate_diverged || !estimates_lost_only_by_loss(scenario_)) return;
+  const LinkLoss ls = link_loss(scenario_.links.sensor.impair),
+                 le = link_loss(scenario_.links.estimate.impair);
+  const double q = (1.0 - ls.mean) * (1.0 - le.mean);
+  const double n = static_cast<double>(r.samples);
+  const double sd = std::sqrt(n * (q * (1.0 - q) + ls.burst_variance + le.burst_variance));
+  const double lower = std::max(0.0, std::floor(n * q - kCoverageZ * sd - 1e-9));
+  if (static_cast<double>(estimated_) < lower)
+    r.failures.push_back(fmt::format(
+        "estimates heard for {} of {} scored samples, below the {:.0f} the links' configured "
+        "loss explains (sensor {:.3g}, estimate {:.3g}; one-sided bound at 1e-6)",
+        estimated_, r.samples, lower, ls.mean, le.mean));
+}
+
 RunEvaluator::Result RunRecorder::finish() {
   score_through(samples_);
   RunEvaluator::Result r = eval_.finish();
   r.unscored = unscored_;
+  check_coverage(r);
   return r;
 }
 

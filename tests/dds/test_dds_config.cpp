@@ -158,7 +158,7 @@ TEST(DdsScenario, BadKeysNameFileLineAndKey) {
                 .find("links.sensor.dds.history_depth"),
             std::string::npos);
   EXPECT_NE(error_of("[links.sensor]\ntransport = \"dds\"\n[links.sensor.dds]\ndeadline_s = -1\n")
-                .find("links.sensor.dds.deadline_s: must be >= 0"),
+                .find("links.sensor.dds.deadline_s: must be in [0, 1e+07] s, got -1"),
             std::string::npos);
   EXPECT_NE(error_of("[links.sensor]\ntransport = \"dds\"\n[links.sensor.dds]\ndeadline = 1\n")
                 .find("links.sensor.dds.deadline"),

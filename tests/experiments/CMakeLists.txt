@@ -6,7 +6,7 @@ file(GLOB NCS_ATTACK_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios
 foreach(file ${NCS_ATTACK_SCENARIOS})
   get_filename_component(stem ${file} NAME_WE)
   add_test(NAME experiment.sim.${stem}
-           COMMAND ncs sim ${file} --out ${CMAKE_CURRENT_BINARY_DIR}/runs/${stem} -q)
+           COMMAND ncs sim ${file} --force --out ${CMAKE_CURRENT_BINARY_DIR}/runs/${stem} -q)
   add_test(NAME experiment.design.${stem} COMMAND ncs design ${file} --json)
   set_tests_properties(experiment.sim.${stem} experiment.design.${stem}
                        PROPERTIES LABELS experiment)

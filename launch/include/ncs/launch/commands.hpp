@@ -28,6 +28,7 @@ struct SimCommand {
   std::optional<std::uint64_t> seed;
   std::string out_dir;  ///< empty: runs/<scenario name>
   bool quiet = false;
+  bool force = false;  ///< replace an earlier run in out_dir (see RunDirectory)
 };
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err);
 
@@ -37,6 +38,7 @@ struct RunCommand {
   std::string lcm_url;   ///< empty: LcmBus::kDefaultUrl
   std::string bin_dir;   ///< where the ncs-* executables are (empty: next to this executable)
   bool quiet = false;    ///< no score and no progress line
+  bool force = false;    ///< replace an earlier run in out_dir (see RunDirectory)
   std::vector<std::string> kill;  ///< fault injection, each "NAME@SECONDS"
 };
 /// Separate processes over LCM in real time, in a private network namespace; writes

@@ -61,6 +61,9 @@ class RunRecorder {
   void score_through(std::uint64_t last);
   void score(const Row& r, const Row* next);
   void write(const Row& r, const Row* next);
+  /// [expect] fails when fewer samples were scored, or fewer estimates heard, than the
+  /// configured impairments explain (docs/design.md, "Scoring what was seen").
+  void check_coverage(RunEvaluator::Result& r) const;
 
   const Scenario& scenario_;
   std::ostream* csv_;
@@ -72,6 +75,7 @@ class RunRecorder {
   std::uint64_t attack_first_ = 0, attack_last_ = 0;
   bool attacked_ = false;
   std::uint64_t out_of_range_ = 0, too_late_ = 0, unscored_ = 0;
+  std::uint64_t estimated_ = 0;  // scored samples with an estimate heard
   std::string line_;
 };
 
