@@ -1,0 +1,271 @@
+// The fault table against `ncs run` (label hostile): a process killed or stopped, the
+// launcher interrupted or killed, a full disk. Each run fails with its reason, or is left
+// visibly incomplete, and the run directory loses nothing it claims. Every wait is on an
+// event (the event log growing, a line of the launcher's), never a fixed sleep.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ncs/transport/child_process.hpp"
+#include "support/ncs_command.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  const auto d =
+      fs::temp_directory_path() / ("ncs-fault-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::remove_all(d.string() + ".incomplete");
+  return d;
+}
+
+json summary(const fs::path& dir) {
+  std::ifstream in(dir / "summary.json");
+  return json::parse(in);
+}
+
+std::int64_t realtime_us() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000 + ts.tv_nsec / 1000;
+}
+
+// `ncs run` (the built-in cart-pole, 10 s, so its children name the run directory on
+// their command line) with its stderr read by the test.
+class Launcher {
+ public:
+  explicit Launcher(std::vector<std::string> argv) {
+    ncs::transport::ChildOptions o;
+    o.argv = std::move(argv);
+    o.stderr_to = ncs::transport::ChildOutput::kPipe;
+    child_.emplace(std::move(o));
+    ::fcntl(child_->stderr_pipe().get(), F_SETFL, O_NONBLOCK);
+  }
+  // Reads stderr until `text` appears or `seconds` pass; true when it appeared.
+  bool wait_for_stderr(const std::string& text, double seconds) {
+    const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+    while (err_.find(text) == std::string::npos) {
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()).count();
+      if (left <= 0) return false;
+      pollfd p{child_->stderr_pipe().get(), POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left)) <= 0) continue;
+      if (!read_some()) return err_.find(text) != std::string::npos;
+    }
+    return true;
+  }
+  int wait() {
+    while (read_some()) {
+      pollfd p{child_->stderr_pipe().get(), POLLIN, 0};
+      ::poll(&p, 1, 1000);
+    }
+    const auto status = child_->wait();
+    return status.exited() ? status.exit_code() : 128 + status.signal();
+  }
+  void signal(int sig) { child_->signal(sig); }
+  pid_t pid() const { return child_->pid(); }
+  const std::string& stderr_text() const { return err_; }
+
+ private:
+  bool read_some() {  // false at end of file
+    char buf[4096];
+    for (;;) {
+      const ssize_t n = ::read(child_->stderr_pipe().get(), buf, sizeof buf);
+      if (n > 0) {
+        err_.append(buf, static_cast<std::size_t>(n));
+        continue;
+      }
+      return n < 0 && (errno == EAGAIN || errno == EINTR);
+    }
+  }
+  std::optional<ncs::transport::ChildProcess> child_;
+  std::string err_;
+};
+
+// Waits until `file` has at least `bytes` (the run is under way); false after 30 s.
+bool wait_for_size(const fs::path& file, std::uintmax_t bytes) {
+  const auto end = Clock::now() + std::chrono::seconds(30);
+  while (Clock::now() < end) {
+    std::error_code ec;
+    if (fs::file_size(file, ec) >= bytes && !ec) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // polling, not a wait
+  }
+  return false;
+}
+
+// Processes whose command line mentions `needle` (the run's children name its directory).
+std::vector<pid_t> processes_mentioning(const std::string& needle) {
+  std::vector<pid_t> out;
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(e.path() / "cmdline");
+    std::string cmd((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (cmd.find(needle) != std::string::npos) out.push_back(std::stoi(name));
+  }
+  return out;
+}
+
+// The child of `parent` running `comm`; -1 when none (yet).
+pid_t child_named(pid_t parent, const std::string& comm) {
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(e.path() / "stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto open = stat.find('('), close = stat.rfind(')');
+    if (open == std::string::npos || close == std::string::npos) continue;
+    std::istringstream rest(stat.substr(close + 2));
+    char state = 0;
+    pid_t ppid = 0;
+    rest >> state >> ppid;
+    if (ppid == parent && stat.substr(open + 1, close - open - 1) == comm) return std::stoi(name);
+  }
+  return -1;
+}
+
+// Every event of an LCM log with LCM's own reader: how many, and the last one's time.
+std::pair<std::int64_t, std::int64_t> read_log(const fs::path& file) {
+  lcm::LogFile log(file.string(), "r");
+  EXPECT_TRUE(log.good()) << file;
+  std::int64_t n = 0, last = 0;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    ++n;
+    last = ev->timestamp;
+  }
+  return {n, last};
+}
+
+std::string joined(const json& errors) {
+  std::string s;
+  for (const auto& e : errors) s += e.get<std::string>() + "\n";
+  return s;
+}
+
+class Faults : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root for the launcher's private network namespace";
+  }
+  const std::string ncs_ = ncs::test::ncs_executable();
+};
+
+}  // namespace
+
+TEST_F(Faults, AKilledPlantFailsTheRunAndItsExpectationsWithTheReason) {
+  const auto dir = fresh_dir("kill-plant");
+  EXPECT_EQ(ncs::test::run_ncs({"run", "--out", dir.string(), "-q", "--kill", "plant@3"}), 3);
+  const json j = summary(dir);
+  EXPECT_NE(joined(j["errors"]).find("plant exited unexpectedly"), std::string::npos);
+  EXPECT_EQ(j["processes"]["plant"]["signal"], 9);
+  // About 700 of 1000 samples were never seen: [expect] must not pass them.
+  EXPECT_GT(j["unscored_samples"].get<int>(), 600);
+  EXPECT_FALSE(j["expect"]["passed"].get<bool>());
+  EXPECT_NE(j["expect"]["failures"].dump().find("samples were not scored"), std::string::npos)
+      << j["expect"].dump();
+  // Nothing lost: the log holds every event the summary counts.
+  EXPECT_EQ(read_log(dir / "events.lcmlog").first, j["events_logged"].get<std::int64_t>());
+  fs::remove_all(dir);
+}
+
+TEST_F(Faults, AStoppedEstimatorIsAnError) {
+  const auto dir = fresh_dir("sigstop");
+  Launcher run({ncs_, "run", "--out", dir.string(), "-q"});
+  // Under way: truth and heartbeats in the log, then SIGSTOP until the launcher notices.
+  ASSERT_TRUE(wait_for_size(dir.string() + ".incomplete/events.lcmlog", 100'000));
+  const pid_t estimator = child_named(run.pid(), "ncs-estimator");
+  ASSERT_GT(estimator, 0);
+  ASSERT_EQ(::kill(estimator, SIGSTOP), 0);
+  const bool noticed = run.wait_for_stderr("estimator sent no heartbeat", 5.0);
+  ::kill(estimator, SIGCONT);
+  EXPECT_TRUE(noticed) << run.stderr_text();
+  EXPECT_EQ(run.wait(), 3) << run.stderr_text();
+  const json j = summary(dir);
+  EXPECT_NE(joined(j["errors"]).find("estimator sent no heartbeat for"), std::string::npos)
+      << j["errors"].dump();
+  fs::remove_all(dir);
+}
+
+TEST_F(Faults, SigintOfTheLauncherFailsTheRunWithItsReasonAndKeepsItsRecord) {
+  const auto dir = fresh_dir("sigint");
+  Launcher run({ncs_, "run", "--out", dir.string(), "-q"});
+  ASSERT_TRUE(wait_for_size(dir.string() + ".incomplete/events.lcmlog", 100'000));
+  run.signal(SIGINT);
+  EXPECT_EQ(run.wait(), 3) << run.stderr_text();
+  const json j = summary(dir);  // stopped in order: a complete record of a failed run
+  EXPECT_NE(joined(j["errors"]).find("interrupted by signal 2"), std::string::npos);
+  EXPECT_GT(j["unscored_samples"].get<int>(), 0);
+  EXPECT_FALSE(j["expect"]["passed"].get<bool>());
+  EXPECT_EQ(read_log(dir / "events.lcmlog").first, j["events_logged"].get<std::int64_t>());
+  EXPECT_TRUE(processes_mentioning(dir.string()).empty());
+  fs::remove_all(dir);
+}
+
+TEST_F(Faults, SigkillOfTheLauncherLeavesAVisiblyIncompleteRunLosingUnderASecond) {
+  const auto dir = fresh_dir("sigkill");
+  const fs::path incomplete = dir.string() + ".incomplete";
+  Launcher run({ncs_, "run", "--out", dir.string(), "-q"});
+  ASSERT_TRUE(wait_for_size(incomplete / "events.lcmlog", 200'000));
+  const std::int64_t killed_us = realtime_us();
+  run.signal(SIGKILL);
+  EXPECT_EQ(run.wait(), 128 + SIGKILL);
+  // No directory that claims a run; the incomplete one keeps the log up to the kill.
+  EXPECT_FALSE(fs::exists(dir));
+  EXPECT_FALSE(fs::exists(incomplete / "summary.json"));
+  const auto [events, last_us] = read_log(incomplete / "events.lcmlog");
+  EXPECT_GT(events, 1000);
+  EXPECT_LT(killed_us - last_us, 500'000) << "the log lost more than half a second";
+  // The children follow their parent (no orphans), and a rerun refuses to hide the record.
+  const auto end = Clock::now() + std::chrono::seconds(10);
+  while (!processes_mentioning(dir.string()).empty() && Clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_TRUE(processes_mentioning(dir.string()).empty());
+  EXPECT_EQ(ncs::test::run_ncs({"run", "--out", dir.string(), "-q"}), 2);
+  EXPECT_TRUE(fs::exists(incomplete / "events.lcmlog"));
+  fs::remove_all(incomplete);
+}
+
+TEST_F(Faults, AFullDiskStopsTheRunWithAClearError) {
+  // A 300 kB tmpfs in a mount namespace of the run's own: the event log fills it in seconds.
+  const auto mnt = fresh_dir("full");
+  fs::create_directories(mnt);
+  const std::string script =
+      "mount -t tmpfs -o size=300k ncs-full \"$1\" && exec \"$2\" run --out \"$1/run\" -q";
+  Launcher run({"/usr/bin/unshare", "--mount", "--propagation", "private", "/bin/sh", "-c", script,
+                "sh", mnt.string(), ncs_});
+  EXPECT_EQ(run.wait(), 3) << run.stderr_text();
+  EXPECT_NE(run.stderr_text().find("No space left on device"), std::string::npos)
+      << run.stderr_text();
+  EXPECT_NE(run.stderr_text().find("events.lcmlog failed"), std::string::npos) << run.stderr_text();
+  EXPECT_TRUE(processes_mentioning(mnt.string()).empty());
+  fs::remove_all(mnt);
+}
+
+TEST_F(Faults, KillTimesOutsideTheRunAreRefusedBeforeAnythingStarts) {
+  const auto dir = fresh_dir("kill-times");
+  for (const char* bad :
+       {"plant@1e400", "plant@-1", "plant@10", "plant@nan", "plant@", "plant@3x"}) {
+    SCOPED_TRACE(bad);
+    EXPECT_EQ(ncs::test::run_ncs({"run", "--out", dir.string(), "-q", "--kill", bad}), 2);
+    EXPECT_FALSE(fs::exists(dir));
+    EXPECT_FALSE(fs::exists(dir.string() + ".incomplete"));
+  }
+}
