@@ -93,11 +93,13 @@ gtest_discover_tests(test_modes PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIME
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 # The fault table against `ncs run` (label hostile): a process killed or stopped, the
 # launcher interrupted or killed, a full disk; real time, so alone (RUN_SERIAL).
+add_executable(forge_heartbeat lcm/forge_heartbeat.cpp)
+target_link_libraries(forge_heartbeat PRIVATE ncs::warnings ncs::msgs)
 add_executable(test_faults lcm/test_faults.cpp)
 target_include_directories(test_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_faults PRIVATE ncs::warnings ncs::lcm ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_faults PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
-add_dependencies(test_faults ncs ncs-plant ncs-estimator ncs-controller)
+add_dependencies(test_faults ncs ncs-plant ncs-estimator ncs-controller forge_heartbeat)
 gtest_discover_tests(test_faults PROPERTIES LABELS hostile TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 add_subdirectory(dds)

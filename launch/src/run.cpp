@@ -137,6 +137,7 @@ struct Child {
   std::int8_t state = -1;     // last heartbeat state, -1: none yet
   std::int64_t heard_ns = 0;  // CLOCK_MONOTONIC of its last heartbeat
   bool silent = false;        // reported silent (once per silence)
+  bool early_done = false;    // reported a DONE before the end (once)
   bool ready = false, running = false, done = false;
   std::map<std::string, std::int64_t> counters;
 };
@@ -398,8 +399,13 @@ void Launcher::on_heartbeat(const heartbeat_t& hb) {
   const std::int64_t now = monotonic_ns();
   c->heard_ns = now;
   if (hb.state == heartbeat_t::DONE && !c->done && early_done(*c, now)) {
-    fail(fmt::format("{} reported DONE at t = {:.3f} s, before the end of the run; ignored",
-                     c->name, run_time_s(now)));
+    // Once per process: a flood of them must not flood the summary.
+    if (!c->early_done)
+      fail(
+          fmt::format("{} reported DONE at t = {:.3f} s, before the end of the run; ignored "
+                      "(and any later early DONE)",
+                      c->name, run_time_s(now)));
+    c->early_done = true;
     return;
   }
   c->state = hb.state;

@@ -269,3 +269,35 @@ TEST_F(Faults, KillTimesOutsideTheRunAreRefusedBeforeAnythingStarts) {
     EXPECT_FALSE(fs::exists(dir.string() + ".incomplete"));
   }
 }
+
+// A forged DONE for the plant, published inside the run's own network namespace while it
+// runs, must not end the run early with a pass: either the launcher ignores it as
+// unauthenticated (exit 0, every sample scored) or reports it (exit 3, the reason), and
+// in neither case goes a sample unscored.
+TEST_F(Faults, AForgedEarlyDoneNeverPassesAShortRun) {
+  const auto dir = fresh_dir("forged-done");
+  Launcher run({ncs_, "run", "--out", dir.string(), "-q"});
+  ASSERT_TRUE(wait_for_size(dir.string() + ".incomplete/events.lcmlog", 100'000));
+  const std::string netns = "/proc/" + std::to_string(run.pid()) + "/ns/net";
+  const int ns_fd = ::open(netns.c_str(), O_RDONLY | O_CLOEXEC);
+  ASSERT_GE(ns_fd, 0) << netns;
+  ncs::transport::ChildOptions o;
+  o.argv = {std::string(NCS_BINARY_DIR) + "/bin/forge_heartbeat", "udpm://239.255.76.67:7667?ttl=0",
+            "plant", "3", "25"};
+  o.network_namespace = ns_fd;
+  ncs::transport::ChildProcess forger(std::move(o));
+  EXPECT_TRUE(forger.wait().success());
+  ::close(ns_fd);
+  const int rc = run.wait();
+  const json j = summary(dir);
+  EXPECT_EQ(j["unscored_samples"], 0) << run.stderr_text();
+  EXPECT_EQ(j["samples"], 1000);
+  if (rc == 0) {
+    EXPECT_TRUE(j["expect"]["passed"].get<bool>());
+  } else {
+    EXPECT_EQ(rc, 3) << run.stderr_text();
+    EXPECT_NE(joined(j["errors"]).find("plant reported DONE at t = "), std::string::npos)
+        << j["errors"].dump();
+  }
+  fs::remove_all(dir);
+}

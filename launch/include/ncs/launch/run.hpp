@@ -52,7 +52,7 @@ struct RunOptions {
   std::string scenario_path;  ///< absolute path of the scenario file given to the children
   std::string bin_dir;        ///< where ncs-<name> live (empty: executable_directory())
   std::string lcm_url;        ///< empty: LcmBus::kDefaultUrl
-  std::string event_log;      ///< LCM event log path (empty: none)
+  std::string event_log;      ///< LCM event log path, created new (empty: none)
   /// Run directory, for the DDS Security PKI (empty: the event log's directory, else ".").
   std::string run_dir;
   std::ostream* timeseries_csv = nullptr;
@@ -82,7 +82,8 @@ struct RunResult {
   double wall_time_s = 0.0;
   /// Everything that makes the run fail regardless of expectations, each already printed
   /// on `err` as "ncs run: ...": a process that did not start, was never READY, exited
-  /// unexpectedly, or the plant that never reported DONE.
+  /// unexpectedly, went silent (no heartbeat for 5 periods) or reported DONE before the
+  /// run's end, the plant that never reported DONE, a signal, an event log write failed.
   std::vector<std::string> errors;
 };
 
