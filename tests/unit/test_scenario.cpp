@@ -289,3 +289,19 @@ TEST(ScenarioBounds, TheScenarioIsARegularFileUnderTheSizeCap) {
   EXPECT_EQ(file_error_of(good), "");
   fs::remove_all(dir);
 }
+
+TEST(ScenarioBounds, EveryModelsDefaultsLieInTheirOwnRanges) {
+  const auto& models = model_registry();
+  ASSERT_FALSE(models.names().empty());
+  int bounded = 0;
+  for (const auto& name : models.names()) {
+    for (const auto& spec : models.at(name).parameters) {
+      if (!spec.range.describe().empty()) ++bounded;
+      for (Eigen::Index i = 0; i < spec.default_value.size(); ++i)
+        EXPECT_TRUE(spec.range.contains(spec.default_value(i)))
+            << name << "." << spec.name << " = " << spec.default_value(i) << " is not "
+            << spec.range.describe();
+    }
+  }
+  EXPECT_GE(bounded, 20);  // every physical parameter of the shipped models carries one
+}
