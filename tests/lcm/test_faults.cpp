@@ -13,6 +13,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -233,6 +234,8 @@ TEST_F(Faults, SigkillOfTheLauncherLeavesAVisiblyIncompleteRunLosingUnderASecond
   const auto [events, last_us] = read_log(incomplete / "events.lcmlog");
   EXPECT_GT(events, 1000);
   EXPECT_LT(killed_us - last_us, 500'000) << "the log lost more than half a second";
+  std::cout << "ncs run SIGKILLed: the log's last event " << (killed_us - last_us) / 1000
+            << " ms before the kill, " << events << " events kept\n";
   // The children follow their parent (no orphans), and a rerun refuses to hide the record.
   const auto end = Clock::now() + std::chrono::seconds(10);
   while (!processes_mentioning(dir.string()).empty() && Clock::now() < end)
