@@ -30,13 +30,18 @@ ncs_unit_test(test_sim unit/test_sim.cpp)
 target_link_libraries(test_sim PRIVATE ncs::launch ncs::links)
 ncs_unit_test(test_stability unit/test_stability.cpp)
 target_link_libraries(test_stability PRIVATE ncs::launch)
+ncs_unit_test(test_coverage unit/test_coverage.cpp)
+target_link_libraries(test_coverage PRIVATE ncs::launch fmt::fmt)
+ncs_unit_test(test_run_directory unit/test_run_directory.cpp)
+target_include_directories(test_run_directory PRIVATE ${PROJECT_SOURCE_DIR}/launch/src)
+target_link_libraries(test_run_directory PRIVATE ncs::launch ncs::lcm fmt::fmt)
 
 # Every shipped scenario meets its own [expect] block in virtual time.
 file(GLOB NCS_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios/*.toml)
 foreach(file ${NCS_SCENARIOS})
   get_filename_component(stem ${file} NAME_WE)
   add_test(NAME scenario.sim.${stem}
-           COMMAND ncs sim ${file} --out ${CMAKE_CURRENT_BINARY_DIR}/runs/${stem})
+           COMMAND ncs sim ${file} --force --out ${CMAKE_CURRENT_BINARY_DIR}/runs/${stem})
   add_test(NAME scenario.design.${stem} COMMAND ncs design ${file} --json)
   set_tests_properties(scenario.sim.${stem} scenario.design.${stem} PROPERTIES LABELS unit)
 endforeach()
@@ -90,6 +95,17 @@ target_compile_definitions(test_modes PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_D
 add_dependencies(test_modes ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
 gtest_discover_tests(test_modes PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+# The fault table against `ncs run` (label hostile): a process killed or stopped, the
+# launcher interrupted or killed, a full disk; real time, so alone (RUN_SERIAL).
+add_executable(forge_heartbeat lcm/forge_heartbeat.cpp)
+target_link_libraries(forge_heartbeat PRIVATE ncs::warnings ncs::msgs)
+add_executable(test_faults lcm/test_faults.cpp)
+target_include_directories(test_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_faults PRIVATE ncs::warnings ncs::lcm ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(test_faults PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(test_faults ncs ncs-plant ncs-estimator ncs-controller forge_heartbeat)
+gtest_discover_tests(test_faults PROPERTIES LABELS hostile TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
+  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 add_subdirectory(dds)
 add_subdirectory(can)
 add_subdirectory(experiments)
@@ -100,7 +116,7 @@ foreach(stem cart_pole attacks/cart_pole_bias attacks/qt_pminus_dos)
   string(REPLACE "/" "_" id ${stem})
   set(dir ${CMAKE_CURRENT_BINARY_DIR}/runs/schema_${id})
   add_test(NAME schema.sim.${id}
-           COMMAND sh -c "\"$0\" sim \"$1\" --out \"$2\" -q && \"$3\" \"$4\" \"$5\" \"$2/summary.json\""
+           COMMAND sh -c "\"$0\" sim \"$1\" --force --out \"$2\" -q && \"$3\" \"$4\" \"$5\" \"$2/summary.json\""
                    $<TARGET_FILE:ncs> ${PROJECT_SOURCE_DIR}/scenarios/${stem}.toml ${dir}
                    ${NCS_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/support/validate_summary.py
                    ${PROJECT_SOURCE_DIR}/docs/summary.schema.json)

@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
       "Run this many seeds (from --seed, default 1) without output files; succeed when the "
       "[expect] claims hold on at least 95 % of them");
   s->add_option("--jobs,-j", sim_seeds.jobs, "Threads for --seeds")->capture_default_str();
+  s->add_flag("--force", sim.force, "Replace an earlier run in the run directory");
 
   ncs::RunCommand run;
   auto* r =
@@ -43,6 +44,7 @@ int main(int argc, char** argv) {
   r->add_option("--bin-dir", run.bin_dir,
                 "Directory of ncs-plant, ncs-estimator, ncs-controller (default: next to ncs)");
   r->add_flag("--quiet,-q", run.quiet, "Print nothing on success, no progress line");
+  r->add_flag("--force", run.force, "Replace an earlier run in the run directory");
   r->add_option("--kill", run.kill, "Fault injection: SIGKILL PROCESS at SECONDS into the run")
       ->type_name("PROCESS@SECONDS");
 
