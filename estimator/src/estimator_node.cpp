@@ -75,4 +75,8 @@ void EstimatorNode::publish_residual(const ResidualReport& report, std::int64_t 
                transport::to_residual(report, transport::monotonic_ns()));
 }
 
+void EstimatorNode::publish_filter_step(const FilterStep& step, std::int64_t /*now_ns*/) {
+  bus_.publish(transport::kFilterStepChannel, transport::to_wire(step, transport::monotonic_ns()));
+}
+
 }  // namespace ncs

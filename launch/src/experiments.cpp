@@ -206,6 +206,8 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
        << costs.str();
   }
 
+  // Before the seed section, which check_results.cmake compares only for being there.
+  md << estimation_results_pointer();
   if (cmd.seeds > 0) {
     std::vector<fs::path> seed_files = files;
     for (const auto& dir : cmd.seed_dirs) {
@@ -251,7 +253,6 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
                         sweep.holds() ? "yes" : "NO", first);
     }
   }
-  md << estimation_results_pointer();
 
   if (cmd.markdown.empty()) {
     out << md.str();

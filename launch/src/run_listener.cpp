@@ -5,6 +5,7 @@
 
 #include <ncs/attack_t.hpp>
 #include <ncs/estimate_t.hpp>
+#include <ncs/filter_step_t.hpp>
 #include <ncs/residual_t.hpp>
 #include <ncs/sensor_t.hpp>
 #include <ncs/truth_t.hpp>
@@ -53,6 +54,12 @@ RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::Ev
                            ++truths_;
                            recorder_.on_truth(t);
                          });
+  bus.subscribe<filter_step_t>(transport::kFilterStepChannel,
+                               [this, n](const filter_step_t& msg, const lcm::ReceiveBuffer&) {
+                                 FilterStep step;
+                                 if (!transport::from_wire(msg, n, step)) return void(++malformed_);
+                                 recorder_.on_filter_step(step);
+                               });
   bus.subscribe<residual_t>(transport::kResidualChannel,
                             [this, p](const residual_t& msg, const lcm::ReceiveBuffer&) {
                               ResidualReport r;

@@ -8,7 +8,7 @@ execute_process(COMMAND ${NCS} experiments scenarios/attacks --markdown ${GENERA
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "ncs experiments failed (exit ${rc}): an experiment missed its [expect]")
 endif()
-set(fix "regenerate it with\n"
+string(CONCAT fix "regenerate it with\n"
         "  build/bin/ncs experiments scenarios/attacks --seeds 100 --seed-dir scenarios -j 2 "
         "--markdown docs/results.md")
 file(READ ${COMMITTED} committed)

@@ -142,6 +142,15 @@ TEST_F(Modes, AttackShowsInTheReceivedMeasurementOnlyInBothModes) {
   }
   EXPECT_TRUE(s["detectors"]["chi2"]["detected"].get<bool>());
   EXPECT_TRUE(r["detectors"]["chi2"]["detected"].get<bool>());
+  // The estimate is scored at every sample in both modes: ncs run hears the estimator's
+  // filter steps (filter_step_t), lost samples included, as ncs sim is handed them.
+  EXPECT_EQ(s["estimation"]["samples"].get<int>(), 1500);
+  EXPECT_GE(r["estimation"]["samples"].get<int>(), 1490);  // real time may lose a few
+  for (const auto* j : {&s, &r}) {
+    const double trace = (*j)["estimation"]["mean_trace_P_prior"].get<double>();
+    EXPECT_GT(trace, 0.0);
+    EXPECT_TRUE(std::isfinite(trace));
+  }
 }
 
 }  // namespace

@@ -73,7 +73,7 @@ def run(ncs, args, text, workdir, name):
     with open(path, "w", encoding="utf-8") as f:
         f.write(text)
     out = os.path.join(workdir, name)
-    res = subprocess.run([ncs] + args + [path] + (["--out", out, "-q"] if args[0] == "sim" else []),
+    res = subprocess.run([ncs] + args + [path] + (["--out", out, "--force", "-q"] if args[0] == "sim" else []),
                          capture_output=True, text=True, check=False)
     if args[0] == "design":
         if res.returncode not in (0, 4):

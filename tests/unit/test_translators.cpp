@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "ncs/transport/translators.hpp"
 
@@ -90,6 +91,21 @@ TEST(Translators, NonFiniteValuesAndNegativeIndicesAreMalformed) {
   auto neg = to_wire(ActuationSample{header(1), Vector{{1.0}}}, 0);
   neg.k = -3;
   EXPECT_FALSE(from_wire(neg, 1, a, sent_ns));
+}
+
+TEST(Translators, FilterStepRoundTripsAndRefusesWrongSizesAndNaNEstimates) {
+  FilterStep in{header(11), false, Vector{{1.0, 2.0}}, Vector{{1.5, 2.5}},
+                std::numeric_limits<double>::infinity()};
+  FilterStep out;
+  ASSERT_TRUE(from_wire(through_wire(to_wire(in, 4)), 2, out));
+  EXPECT_EQ(out.header.k, 11u);
+  EXPECT_FALSE(out.measured);
+  EXPECT_EQ(out.x_prior, in.x_prior);
+  EXPECT_EQ(out.x_post, in.x_post);
+  EXPECT_TRUE(std::isinf(out.trace_P_prior));  // a diverged filter is reported, not refused
+  EXPECT_FALSE(from_wire(to_wire(in, 4), 3, out));
+  in.x_post(1) = std::nan("");
+  EXPECT_FALSE(from_wire(to_wire(in, 4), 2, out));
 }
 
 TEST(Translators, ResidualCarriesEveryDetector) {

@@ -119,6 +119,28 @@ bool from_wire(const ncs::truth_t& msg, int n, int m, int p, TruthSample& out) {
          copy_checked(msg.y, msg.ny, p, out.y);
 }
 
+ncs::filter_step_t to_wire(const FilterStep& step, std::int64_t sent) {
+  ncs::filter_step_t m;
+  m.k = static_cast<std::int64_t>(step.header.k);
+  m.t_ns = step.header.t_ns;
+  m.sent_ns = sent;
+  m.measured = step.measured;
+  m.nx = static_cast<std::int16_t>(step.x_prior.size());
+  m.x_prior = to_std(step.x_prior);
+  m.x_post = to_std(step.x_post);
+  m.trace_P_prior = step.trace_P_prior;
+  return m;
+}
+
+bool from_wire(const ncs::filter_step_t& msg, int n, FilterStep& out) {
+  if (!header_ok(msg.k, msg.t_ns)) return false;
+  out.header = header_of(msg.k, msg.t_ns, 0);
+  out.measured = msg.measured != 0;
+  out.trace_P_prior = msg.trace_P_prior;
+  return copy_checked(msg.x_prior, msg.nx, n, out.x_prior) &&
+         copy_checked(msg.x_post, msg.nx, n, out.x_post);
+}
+
 ncs::residual_t to_residual(const ResidualReport& report, std::int64_t sent) {
   ncs::residual_t m;
   m.k = static_cast<std::int64_t>(report.header.k);

@@ -17,6 +17,7 @@ class EstimatorNode final : public transport::Node, private EstimatorNodeCore::O
  private:
   void send_estimate(const EstimateSample& estimate, std::int64_t now_ns) override;
   void publish_residual(const ResidualReport& report, std::int64_t now_ns) override;
+  void publish_filter_step(const FilterStep& step, std::int64_t now_ns) override;
   void on_sensor(const SensorSample& sample);
   /// Plant time of a CLOCK_MONOTONIC instant [ns].
   std::int64_t plant_time(std::int64_t monotonic) const { return monotonic - t0_ns_; }

@@ -15,6 +15,8 @@ inline constexpr const char* kResidualChannel = "NCS_RESIDUAL";    // residual_t
 inline constexpr const char* kHeartbeatChannel = "NCS_HEARTBEAT";  // heartbeat_t, all → launcher
 inline constexpr const char* kControlChannel = "NCS_CONTROL";      // control_t, launcher → all
 inline constexpr const char* kAttackChannel = "NCS_ATTACK";        // attack_t, attacker → scoring
+inline constexpr const char* kFilterStepChannel =
+    "NCS_FILTER_STEP";  // filter_step_t, estimator → scoring
 
 // Handshake, with every step repeated until acknowledged (LCM is UDP):
 //  1. each process publishes heartbeat READY every kHeartbeatPeriodNs once it has subscribed;

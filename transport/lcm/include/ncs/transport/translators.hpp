@@ -5,6 +5,7 @@
 
 #include <ncs/actuation_t.hpp>
 #include <ncs/estimate_t.hpp>
+#include <ncs/filter_step_t.hpp>
 #include <ncs/residual_t.hpp>
 #include <ncs/sensor_t.hpp>
 #include <ncs/truth_t.hpp>
@@ -26,6 +27,11 @@ bool from_wire(const ncs::sensor_t& msg, int p, int m, SensorSample& out, std::i
 bool from_wire(const ncs::estimate_t& msg, int n, EstimateSample& out, std::int64_t& sent_ns);
 bool from_wire(const ncs::actuation_t& msg, int m, ActuationSample& out, std::int64_t& sent_ns);
 bool from_wire(const ncs::truth_t& msg, int n, int m, int p, TruthSample& out);
+
+ncs::filter_step_t to_wire(const FilterStep& step, std::int64_t sent_ns);
+/// A filter step of n states; tr P may be +inf or NaN (a diverged filter is news), the
+/// estimates must be finite.
+bool from_wire(const ncs::filter_step_t& msg, int n, FilterStep& out);
 
 ncs::residual_t to_residual(const ResidualReport& report, std::int64_t sent_ns);
 /// A residual report with p outputs (r empty or of size p) and at most kMaxDetectors
