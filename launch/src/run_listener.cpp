@@ -23,6 +23,7 @@ RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::Ev
                          transport::LcmBus& bus, const std::string& event_log, std::ostream* csv,
                          Hooks hooks)
     : scenario_(s), hooks_(std::move(hooks)), recorder_(s, d, csv, 0) {
+  recorder_.estimates_heard_over_real_transports();
   if (!event_log.empty()) {
     log_ = std::make_unique<EventLogWriter>(event_log);
     loop.add_periodic(monotonic_ns() + kLogFlushPeriodNs, kLogFlushPeriodNs, [this](std::uint64_t) {

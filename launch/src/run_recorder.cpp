@@ -258,7 +258,9 @@ void RunRecorder::check_coverage(RunEvaluator::Result& r) const {
   // An estimate crosses the sensor and the estimate link: each scored sample has one with
   // probability q = (1 − L_sensor)(1 − L_estimate). Fewer than the count's lower bound is
   // an estimator or listener that went silent. A runaway loop is judged on its runaway.
-  if (!r.stable || r.estimate_diverged || !estimates_lost_only_by_loss(scenario_)) return;
+  if (real_transports_ || !r.stable || r.estimate_diverged ||
+      !estimates_lost_only_by_loss(scenario_))
+    return;
   const LinkLoss ls = link_loss(scenario_.links.sensor.impair),
                  le = link_loss(scenario_.links.estimate.impair);
   const double q = (1.0 - ls.mean) * (1.0 - le.mean);

@@ -21,6 +21,12 @@ class RunRecorder {
   RunRecorder(const Scenario& scenario, const SystemDesign& design, std::ostream* csv,
               std::size_t window);
 
+  /// The estimates reach this recorder over real sockets (`ncs run`), which drop datagrams
+  /// the scenario's impairments do not configure: the coverage bound on heard estimates,
+  /// exact for virtual links, is then not a verdict (a silent estimator is caught by its
+  /// missing heartbeats instead).
+  void estimates_heard_over_real_transports() { real_transports_ = true; }
+
   /// The plant's truth at t_k: x_k, the input over [t_{k−1}, t_k), the genuine y_k.
   void on_truth(const TruthSample& truth);
   /// The measurement as it reached the estimator's side of the sensor link (after
@@ -83,6 +89,7 @@ class RunRecorder {
   std::uint64_t out_of_range_ = 0, too_late_ = 0, unscored_ = 0;
   std::uint64_t estimated_ = 0;  // scored samples with an estimate heard
   std::string line_;
+  bool real_transports_ = false;
 };
 
 }  // namespace ncs
