@@ -17,8 +17,10 @@ endforeach()
 add_custom_command(
   OUTPUT ${NCS_MSGS_HEADERS}
   COMMAND ${LCM_GEN} -x --cpp-hpath ${NCS_MSGS_INCLUDE_DIR} ${NCS_LCM_FILES}
-  DEPENDS ${NCS_LCM_FILES}
-  COMMENT "lcm-gen: C++ headers for msgs/*.lcm"
+  COMMAND ${CMAKE_COMMAND} "-DHEADERS=${NCS_MSGS_HEADERS}" -P
+          ${PROJECT_SOURCE_DIR}/cmake/patch_lcm_decoders.cmake
+  DEPENDS ${NCS_LCM_FILES} ${PROJECT_SOURCE_DIR}/cmake/patch_lcm_decoders.cmake
+  COMMENT "lcm-gen: C++ headers for msgs/*.lcm, string lengths bounded below"
   VERBATIM)
 add_custom_target(ncs_msgs_cpp DEPENDS ${NCS_MSGS_HEADERS})
 

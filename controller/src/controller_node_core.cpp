@@ -2,12 +2,20 @@
 
 #include <cmath>
 
+#include "ncs/core/sample_clock.hpp"
+
 namespace ncs {
 
 ControllerNodeCore::ControllerNodeCore(const Scenario& s, const SystemDesign& d, Outputs& outputs)
-    : controller_(s, d), outputs_(outputs) {}
+    : controller_(s, d),
+      outputs_(outputs),
+      period_ns_(static_cast<std::int64_t>(std::llround(s.plant.Ts * 1e9))) {}
 
 void ControllerNodeCore::on_estimate(const EstimateSample& estimate, std::int64_t now_ns) {
+  if (from_the_future(estimate.header.k, now_ns, period_ns_)) {
+    ++estimates_future_;  // forged or corrupt: taken, it would make every genuine one stale
+    return;
+  }
   ++estimates_;
   const Command& cmd = controller_.on_estimate(estimate.header, estimate.x_hat);
   ++commands_;
@@ -34,6 +42,7 @@ CounterList ControllerNodeCore::counters() const {
   add_counter(out, "estimates", estimates_);
   add_counter(out, "commands", commands_);
   add_counter(out, "reactions", reactions_);
+  add_counter(out, "estimates_future", estimates_future_);
   return out;
 }
 

@@ -29,7 +29,10 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
   sensor_channel_->notify_deadline_missed([this] { core_.on_deadline_missed(); });
   // The commands the controller sends: bridge lost samples, or the "commanded" input model.
   actuation_channel_->on<ActuationSample>([this](const ActuationSample& command, std::int64_t) {
-    core_.on_command(command);  // malformed ones never get here: the plant counts them
+    core_.on_command(
+        command,
+        plant_time(
+            transport::monotonic_ns()));  // malformed ones never get here: the plant counts them
   });
   // The network-level detectors look at the clock once a period: silence is news too.
   node_.on_start([this](std::int64_t t0) {

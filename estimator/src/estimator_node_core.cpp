@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "ncs/core/sample_clock.hpp"
+
 namespace ncs {
 
 EstimatorNodeCore::EstimatorNodeCore(const Scenario& s, const SystemDesign& d, Outputs& outputs)
@@ -13,6 +15,8 @@ EstimatorNodeCore::EstimatorNodeCore(const Scenario& s, const SystemDesign& d, O
 }
 
 void EstimatorNodeCore::on_sensor(const SensorSample& sample, std::int64_t now_ns) {
+  // Before anything else: a gap bridged to a forged index would be ~10^12 filter steps.
+  if (from_the_future(sample.header.k, now_ns, period_ns_)) return void(++samples_future_);
   // The plant's report of commands that failed authentication feeds the "auth" detector.
   if (sample.header.flags & kFlagAuthFailure) estimator_.on_auth_failure();
   const auto est = estimator_.on_measurement(sample.header, sample.y, sample.u_applied, now_ns);
@@ -27,7 +31,8 @@ void EstimatorNodeCore::on_sensor(const SensorSample& sample, std::int64_t now_n
   }
 }
 
-void EstimatorNodeCore::on_command(const ActuationSample& command) {
+void EstimatorNodeCore::on_command(const ActuationSample& command, std::int64_t now_ns) {
+  if (from_the_future(command.header.k, now_ns, period_ns_)) return void(++commands_future_);
   estimator_.on_command(command.header.k, command.u);
 }
 
@@ -69,6 +74,8 @@ CounterList EstimatorNodeCore::counters() const {
   add_counter(out, "stale", e.stale);
   add_counter(out, "duplicate", e.duplicate);
   add_counter(out, "malformed", e.malformed);
+  add_counter(out, "samples_future", samples_future_);
+  add_counter(out, "commands_future", commands_future_);
   return out;
 }
 

@@ -189,8 +189,8 @@ class VirtualLoop final : PlantNodeCore::Outputs,
     // The commands as sent: on the upstream channel with a man in the middle.
     VirtualChannel<ActuationSample>& sent =
         mitm(s.links.actuation) ? actuation_upstream_ : actuation_;
-    sent.subscribe([this](const ActuationSample& u, std::int64_t) {
-      estimator_.on_command(u);
+    sent.subscribe([this](const ActuationSample& u, std::int64_t t) {
+      estimator_.on_command(u, t);
       recorder_.on_command(u);
     });
     if (attacker_) {

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <utility>
 
+#include "ncs/core/sample_clock.hpp"
+
 namespace ncs {
 
 PlantNodeCore::PlantNodeCore(const Scenario& s, std::uint64_t seed, Outputs& outputs)
@@ -24,6 +26,9 @@ void PlantNodeCore::on_actuation(const ActuationSample& command, std::int64_t no
     ++early_commands_;  // before sample 0: no sample to answer
     return;
   }
+  // A command answers a sample this plant has taken: a later index is forged or corrupt,
+  // and applied it would make every genuine command after it look stale.
+  if (command.header.k >= samples_ + kSampleClockSlack) return void(++future_commands_);
   const std::int64_t t = std::min(now_ns, next_sample_ns());
   if (t > sim_.time_ns()) sim_.advance_to(t);
   sim_.apply_command(command.header.k, command.u);
@@ -36,6 +41,7 @@ CounterList PlantNodeCore::counters() const {
   add_counter(out, "commands_applied", pc.applied);
   add_counter(out, "commands_stale", pc.stale + early_commands_);
   add_counter(out, "commands_malformed", pc.malformed);
+  add_counter(out, "commands_future", future_commands_);
   add_counter(out, "safe_input", pc.safe_input);
   return out;
 }

@@ -25,13 +25,14 @@ class ControllerNodeCore {
   void on_residual(const ResidualReport& report, std::int64_t now_ns);
 
   const StateFeedbackController& controller() const { return controller_; }
-  /// estimates, commands, reactions.
+  /// estimates, commands, reactions, estimates_future (indices ahead of this clock, refused).
   CounterList counters() const;
 
  private:
   StateFeedbackController controller_;
   Outputs& outputs_;
-  std::uint64_t estimates_ = 0, commands_ = 0, reactions_ = 0;
+  std::int64_t period_ns_;
+  std::uint64_t estimates_ = 0, commands_ = 0, reactions_ = 0, estimates_future_ = 0;
 };
 
 }  // namespace ncs

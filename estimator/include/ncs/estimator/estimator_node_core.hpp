@@ -30,7 +30,7 @@ class EstimatorNodeCore {
   /// A sensor sample arrived: estimate, then report the residual and the filter's steps.
   void on_sensor(const SensorSample& sample, std::int64_t now_ns);
   /// A command as the controller sent it (before any attacker on the actuation link).
-  void on_command(const ActuationSample& command);
+  void on_command(const ActuationSample& command, std::int64_t now_ns);
   /// The period's clock at t_k (k ≥ 1): the network-level detectors see silence, and a
   /// sample k − 1 that never came gets its alarm report without a residual.
   void on_tick(std::int64_t now_ns);
@@ -40,7 +40,8 @@ class EstimatorNodeCore {
   void on_deadline_missed() { estimator_.on_deadline_missed(); }
 
   const Estimator& estimator() const { return estimator_; }
-  /// accepted, missing, stale, duplicate, malformed.
+  /// accepted, missing, stale, duplicate, malformed, and samples_future / commands_future:
+  /// indices ahead of this node's clock, refused before they reach the filter.
   CounterList counters() const;
 
  private:
@@ -50,6 +51,7 @@ class EstimatorNodeCore {
   Outputs& outputs_;
   std::int64_t period_ns_;
   std::optional<std::uint64_t> last_accepted_;
+  std::uint64_t samples_future_ = 0, commands_future_ = 0;
   ResidualReport report_;
   FilterStep step_;
 };

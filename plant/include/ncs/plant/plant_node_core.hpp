@@ -43,7 +43,7 @@ class PlantNodeCore {
   PlantSimulator sim_;
   Outputs& outputs_;
   std::uint64_t last_sample_;
-  std::uint64_t samples_ = 0, early_commands_ = 0;
+  std::uint64_t samples_ = 0, early_commands_ = 0, future_commands_ = 0;
   bool auth_failure_pending_ = false;
 };
 

@@ -6,6 +6,7 @@
 #include <exception>
 #include <functional>
 #include <lcm/lcm-cpp.hpp>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -114,20 +115,28 @@ bool LcmBus::publish(const std::string& channel, const Msg& msg) {
   return publish_bytes(channel, encode_buffer_.data(), encode_buffer_.size());
 }
 
+/// Decodes one whole datagram as Msg. False, and `out` unspecified, for a foreign
+/// fingerprint, a truncated or padded datagram, or a length field that lies; it never reads
+/// outside [data, data + size) (the generated decoders' string lengths are bounded below
+/// at generation, cmake/patch_lcm_decoders.cmake).
+template <class Msg>
+bool decode_datagram(const void* data, std::size_t size, Msg& out) {
+  if (size > static_cast<std::size_t>(std::numeric_limits<int>::max())) return false;
+  const int length = static_cast<int>(size);
+  try {
+    return out.decode(data, 0, length) == length;
+  } catch (const std::exception&) {
+    return false;  // a negative array length makes the generated resize() throw
+  }
+}
+
 template <class Msg>
 void LcmBus::subscribe(const std::string& channel,
                        std::function<void(const Msg&, const lcm::ReceiveBuffer&)> handler) {
   add_raw_subscription(channel, [handler = std::move(handler)](const lcm::ReceiveBuffer& rbuf,
                                                                ChannelCounters& counters) {
     Msg msg;
-    const int size = static_cast<int>(rbuf.data_size);
-    int used = -1;
-    try {
-      used = msg.decode(rbuf.data, 0, size);
-    } catch (const std::exception&) {
-      used = -1;  // a corrupt (negative) array length makes the generated code resize() throw
-    }
-    if (used < 0 || used != size) {
+    if (!decode_datagram(rbuf.data, rbuf.data_size, msg)) {
       ++counters.decode_failures;
       return;
     }
