@@ -28,6 +28,8 @@ namespace {
 
 constexpr std::int64_t kGuardNs = 10'000'000'000;  // a test that waits this long has failed
 
+constexpr std::int64_t kCartPolePeriodNs = 10'000'000;  // scenarios/cart_pole.toml: Ts = 0.01
+
 pid_t spawn(const std::string& exe, const std::string& scenario) {
   std::vector<std::string> args{exe, "--scenario", scenario};
   std::vector<char*> argv;
@@ -101,6 +103,9 @@ TEST_F(NodeTest, EstimatorCountsAndDropsBadMessagesAndSurvives) {
   auto nan = to_wire(SensorSample{h, y, u}, monotonic_ns());
   nan.y[0] = std::nan("");
   bus.publish("NCS_SENSOR", nan);  // non-finite
+  // Sample 2 exists from t0 + 2·Ts on; the estimator refuses an index more than one
+  // period ahead of its clock (core/sample_clock.hpp), so wait for that instant.
+  loop.run_until(start.t0_ns + 2 * kCartPolePeriodNs);
   h.k = 2;
   bus.publish("NCS_SENSOR", to_wire(SensorSample{h, y, u}, monotonic_ns()));  // good again
   bus.publish("NCS_SENSOR", to_wire(SensorSample{h, y, u}, monotonic_ns()));  // duplicate
@@ -115,6 +120,7 @@ TEST_F(NodeTest, EstimatorCountsAndDropsBadMessagesAndSurvives) {
   EXPECT_EQ(done_counters["malformed"], 2);
   EXPECT_EQ(done_counters["duplicate"], 1);
   EXPECT_EQ(done_counters["missing"], 1);  // k = 1 never arrived in a usable form
+  EXPECT_EQ(done_counters["samples_future"], 0);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "status " << status;
