@@ -7,9 +7,7 @@
 namespace ncs {
 
 ControllerNodeCore::ControllerNodeCore(const Scenario& s, const SystemDesign& d, Outputs& outputs)
-    : controller_(s, d),
-      outputs_(outputs),
-      period_ns_(static_cast<std::int64_t>(std::llround(s.plant.Ts * 1e9))) {}
+    : controller_(s, d), outputs_(outputs), period_ns_(period_ns_of(s.plant.Ts)) {}
 
 void ControllerNodeCore::on_estimate(const EstimateSample& estimate, std::int64_t now_ns) {
   if (from_the_future(estimate.header.k, now_ns, period_ns_)) {

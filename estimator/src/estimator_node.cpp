@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "ncs/core/link_security.hpp"
+#include "ncs/core/sample_clock.hpp"
 #include "ncs/transport/protocol.hpp"
 #include "ncs/transport/translators.hpp"
 
@@ -37,7 +38,7 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
   // The network-level detectors look at the clock once a period: silence is news too.
   node_.on_start([this](std::int64_t t0) {
     t0_ns_ = t0;
-    const auto Ts = static_cast<std::int64_t>(std::llround(scenario_.plant.Ts * 1e9));
+    const auto Ts = period_ns_of(scenario_.plant.Ts);
     loop_.add_periodic(t0 + Ts, Ts, [this](std::uint64_t) {
       if (node_.running()) core_.on_tick(plant_time(transport::monotonic_ns()));
     });

@@ -7,9 +7,7 @@
 namespace ncs {
 
 EstimatorNodeCore::EstimatorNodeCore(const Scenario& s, const SystemDesign& d, Outputs& outputs)
-    : estimator_(s, d),
-      outputs_(outputs),
-      period_ns_(static_cast<std::int64_t>(std::llround(s.plant.Ts * 1e9))) {
+    : estimator_(s, d), outputs_(outputs), period_ns_(period_ns_of(s.plant.Ts)) {
   for (const auto& det : estimator_.monitor().detectors())
     report_.detectors.push_back({det->name(), 0.0, det->threshold(), false});
 }

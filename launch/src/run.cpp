@@ -20,6 +20,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "ncs/core/sample_clock.hpp"
 #include "ncs/dds/hosts.hpp"
 #include "ncs/transport/child_process.hpp"
 #include "ncs/transport/event_loop.hpp"
@@ -373,7 +374,7 @@ void Launcher::on_child_exit(Child& c) {
 bool Launcher::early_done(const Child& c, std::int64_t now) const {
   if (phase_ >= Phase::kStopping || !t0_ns_) return false;
   if (c.name != transport::kPlant) return true;
-  const auto period = static_cast<std::int64_t>(std::llround(scenario_.plant.Ts * 1e9));
+  const auto period = period_ns_of(scenario_.plant.Ts);
   return now < *t0_ns_ + static_cast<std::int64_t>(N_) * period;
 }
 

@@ -5,13 +5,15 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "ncs/core/sample_clock.hpp"
+
 namespace ncs {
 
 PlantSimulator::PlantSimulator(std::shared_ptr<const PlantModel> model, const PlantConfig& config,
                                std::uint64_t seed)
     : model_(std::move(model)),
       cfg_(config),
-      period_ns_(static_cast<std::int64_t>(std::llround(config.Ts * 1e9))),
+      period_ns_(period_ns_of(config.Ts)),
       exact_(config.integrator == Integrator::kExact || model_->discrete()),
       process_rng_(seed, "plant.process_noise"),
       measurement_rng_(seed, "plant.measurement_noise"),

@@ -100,7 +100,7 @@ TEST(SampleClock, TheControllerRefusesAFutureEstimateAndAnswersTheNextGenuineOne
   const SystemDesign d = design_system(s);
   Recorder out;
   ControllerNodeCore controller(s, d, out);
-  const std::int64_t Ts = static_cast<std::int64_t>(std::llround(s.plant.Ts * 1e9));
+  const std::int64_t Ts = period_ns_of(s.plant.Ts);
   EstimateSample e{{5, 5 * Ts, 0}, d.op.x};
   EstimateSample forged = e;
   forged.header.k = std::uint64_t{1} << 40;

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "ncs/core/sample_clock.hpp"
+
 namespace ncs::can {
 
 using transport::SampleKind;
@@ -128,7 +130,7 @@ std::unique_ptr<transport::SampleChannel> open_can_sample_channel(
     const std::string& channel_override) {
   const auto& model = *ctx.scenario.model;
   const transport::SampleShape shape{model.n(), model.m(), model.p()};
-  const auto period_ns = static_cast<std::int64_t>(std::llround(ctx.scenario.plant.Ts * 1e9));
+  const auto period_ns = period_ns_of(ctx.scenario.plant.Ts);
   // Senders always name their LCM channel; only another one (the attacker's upstream
   // channel) moves the link.
   if (channel_override.empty() || channel_override == link.channel)

@@ -4,9 +4,15 @@
 // and a gap to k = 2^40 makes the estimator bridge 10^12 samples.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 namespace ncs {
+
+/// The sample period Ts [s] as the integer nanoseconds every clock in the loop steps by.
+inline std::int64_t period_ns_of(double Ts_s) {
+  return static_cast<std::int64_t>(std::llround(Ts_s * 1e9));
+}
 
 /// Samples a receiver's clock may lag a sender's: scheduling and rounding at a period
 /// boundary. Larger leads are refused.
