@@ -148,7 +148,11 @@ if(NCS_PYTHON3_SCIPY)
            COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
                    sinopoli $<TARGET_FILE:ncs>)
   set_tests_properties(experiment.sinopoli_critical_arrival PROPERTIES LABELS experiment TIMEOUT 600)
+  add_test(NAME experiment.schenato_critical_rates
+           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
+                   schenato $<TARGET_FILE:ncs>)
+  set_tests_properties(experiment.schenato_critical_rates PROPERTIES LABELS experiment TIMEOUT 600)
 else()
   message(WARNING "no python3 with numpy and scipy (Debian: python3-scipy): the oracle tests "
-                  "of the stability basis and of Sinopoli's critical rate are not registered")
+                  "of the stability basis and of Sinopoli's and Schenato's critical rates are not registered")
 endif()

@@ -165,44 +165,74 @@ Matrix discrete_lyapunov(const Matrix& F, const Matrix& G) {
 
 StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, const Matrix& K,
                                                        const Matrix& M, const Matrix& W,
-                                                       const Matrix& V, double arrival) {
-  if (!(arrival >= 0.0 && arrival <= 1.0))
-    throw std::invalid_argument(fmt::format("arrival probability {} is not in [0, 1]", arrival));
+                                                       const Matrix& V, double sensor_arrival) {
+  return stationary_closed_loop_covariance(d, K, M, W, V, LoopArrivals{sensor_arrival, 1.0});
+}
+
+StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, const Matrix& K,
+                                                       const Matrix& M, const Matrix& W,
+                                                       const Matrix& V,
+                                                       const LoopArrivals& arrivals) {
+  for (const auto& [what, p] :
+       {std::pair{"sensor", arrivals.sensor}, std::pair{"command", arrivals.command}}) {
+    if (!(p >= 0.0 && p <= 1.0))
+      throw std::invalid_argument(
+          fmt::format("{} arrival probability {} is not in [0, 1]", what, p));
+  }
   const auto n = d.A.rows(), p = d.C.rows(), m = d.B.cols();
   require_square(W, n, "plant.W");
   require_square(V, p, "plant.V");
   const Matrix I = Matrix::Identity(n, n);
   StationaryCovariance out;
-  out.arrival = arrival;
+  out.arrival = arrivals.sensor;
+  out.command_arrival = arrivals.command;
+  out.missing_command = arrivals.missing_command;
+  // Without its command a period gets h·u_{k−1}: the held input, or u⁰ (h = 0).
+  const double h = arrivals.missing_command == MissingCommand::kHold ? 1.0 : 0.0;
   // An arrival: x̂_{k|k} = x − (I − MC) e + M v and u_k = −K x̂_{k|k}, so
   //   x⁺ = (A − BK) x + BK (I − MC) e − BKM v + w,   e⁺ = A (I − MC) e − AM v + w.
-  // A loss brings no command: the plant holds u_{k−1}, and the estimator bridges with it:
-  //   x⁺ = A x + B u_{k−1} + w,   e⁺ = A e + w,   u stays.
+  // Its command lost: the estimator heard no command either and predicts with h·u_{k−1}:
+  //   x⁺ = A x + h B u_{k−1} + w,   e⁺ = A (I − MC) e − AM v + w,   u becomes h·u_{k−1}.
+  // A lost measurement brings no command at all:
+  //   x⁺ = A x + h B u_{k−1} + w,   e⁺ = A e + w.
   const Matrix IMC = I - M * d.C;
+  const Matrix Znm = Matrix::Zero(n, m), Zmn = Matrix::Zero(m, n), Znp = Matrix::Zero(n, p);
+  const Matrix hB = h * d.B, hI = h * Matrix::Identity(m, m);
   out.F_arrived = Matrix::Zero(2 * n + m, 2 * n + m);
-  out.F_arrived << d.A - d.B * K, d.B * K * IMC, Matrix::Zero(n, m), Matrix::Zero(n, n), d.A * IMC,
-      Matrix::Zero(n, m), -K, K * IMC, Matrix::Zero(m, m);
+  out.F_arrived << d.A - d.B * K, d.B * K * IMC, Znm, Matrix::Zero(n, n), d.A * IMC, Znm, -K,
+      K * IMC, Matrix::Zero(m, m);
   out.G_arrived = Matrix::Zero(2 * n + m, n + p);
-  out.G_arrived << I, -d.B * K * M, I, -d.A * M, Matrix::Zero(m, n), -K * M;
+  out.G_arrived << I, -d.B * K * M, I, -d.A * M, Zmn, -K * M;
+  out.F_undelivered = Matrix::Zero(2 * n + m, 2 * n + m);
+  out.F_undelivered << d.A, Matrix::Zero(n, n), hB, Matrix::Zero(n, n), d.A * IMC, Znm, Zmn, Zmn,
+      hI;
+  out.G_undelivered = Matrix::Zero(2 * n + m, n + p);
+  out.G_undelivered << I, Znp, I, -d.A * M, Matrix::Zero(m, n + p);
   out.F_lost = Matrix::Zero(2 * n + m, 2 * n + m);
-  out.F_lost << d.A, Matrix::Zero(n, n), d.B, Matrix::Zero(n, n), d.A, Matrix::Zero(n, m),
-      Matrix::Zero(m, n), Matrix::Zero(m, n), Matrix::Identity(m, m);
+  out.F_lost << d.A, Matrix::Zero(n, n), hB, Matrix::Zero(n, n), d.A, Znm, Zmn, Zmn, hI;
   out.G_lost = Matrix::Zero(2 * n + m, n + p);
-  out.G_lost << I, Matrix::Zero(n, p), I, Matrix::Zero(n, p), Matrix::Zero(m, n + p);
+  out.G_lost << I, Znp, I, Znp, Matrix::Zero(m, n + p);
   Matrix noise = Matrix::Zero(n + p, n + p);
   noise.topLeftCorner(n, n) = W;
   noise.bottomRightCorner(p, p) = V;
+  const double pr[3] = {arrivals.sensor * arrivals.command,
+                        arrivals.sensor * (1.0 - arrivals.command), 1.0 - arrivals.sensor};
+  const Matrix* F[3] = {&out.F_arrived, &out.F_undelivered, &out.F_lost};
+  const Matrix* G[3] = {&out.G_arrived, &out.G_undelivered, &out.G_lost};
   // Second moment of a Bernoulli jump linear system: Σ = E[F Σ Fᵀ] + E[G N Gᵀ], i.e.
   // (I − E[F ⊗ F]) vec Σ = vec E[G N Gᵀ]; it exists iff ρ(E[F ⊗ F]) < 1.
-  const Matrix FF = arrival * Eigen::kroneckerProduct(out.F_arrived, out.F_arrived).eval() +
-                    (1.0 - arrival) * Eigen::kroneckerProduct(out.F_lost, out.F_lost).eval();
+  const auto q = 2 * n + m;
+  Matrix FF = Matrix::Zero(q * q, q * q);
+  Matrix GNG = Matrix::Zero(q, q);
+  for (int i = 0; i < 3; ++i) {
+    if (pr[i] == 0.0) continue;
+    FF += pr[i] * Eigen::kroneckerProduct(*F[i], *F[i]).eval();
+    GNG += pr[i] * (*G[i]) * noise * G[i]->transpose();
+  }
   const Eigen::EigenSolver<Matrix> eig(FF, false);
   out.mean_square_radius = eig.eigenvalues().cwiseAbs().maxCoeff();
   out.exists = out.mean_square_radius < 1.0;
   if (!out.exists) return out;
-  const Matrix GNG = arrival * out.G_arrived * noise * out.G_arrived.transpose() +
-                     (1.0 - arrival) * out.G_lost * noise * out.G_lost.transpose();
-  const auto q = 2 * n + m;
   const Matrix L = Matrix::Identity(q * q, q * q) - FF;
   Eigen::Map<const Vector> g(GNG.data(), q * q);
   const Vector x = L.partialPivLu().solve(g);

@@ -131,6 +131,8 @@ void read_plant(TableReader& r, Scenario& s) {
   p.actuation_timeout_s =
       r.opt_seconds("actuation_timeout_s").value_or(kDefaultActuationTimeoutPeriods * p.Ts);
   p.safe_u = r.opt_vector("safe_u", m).value_or(op.u);
+  p.missing_command =
+      r.opt_option<MissingCommand>("missing_command").value_or(MissingCommand::kHold);
   const bool linear_model = s.model->is_linear();
   p.integrator = r.opt_option<Integrator>("integrator")
                      .value_or(linear_model ? Integrator::kExact : Integrator::kRk4);

@@ -65,8 +65,13 @@ SystemDesign design_system(const Scenario& s) {
   d.separation = check_separation(d.discrete, d.K, d.observer);
   d.stationary_nominal =
       stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, 1.0);
-  d.stationary_lossy = stationary_closed_loop_covariance(
-      d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, long_run_arrival(s.links.sensor.impair));
+  // A command crosses the estimate link and the actuation link.
+  const LoopArrivals arrivals{
+      long_run_arrival(s.links.sensor.impair),
+      long_run_arrival(s.links.estimate.impair) * long_run_arrival(s.links.actuation.impair),
+      s.plant.missing_command};
+  d.stationary_lossy = stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W,
+                                                         s.plant.V, arrivals);
   return d;
 }
 

@@ -5,6 +5,7 @@ namespace ncs {
 Estimator::Estimator(const Scenario& s, const SystemDesign& d)
     : op_(d.op),
       use_applied_(s.estimator.input == EstimatorInput::kApplied),
+      hold_across_losses_(s.plant.missing_command == MissingCommand::kHold),
       observer_(d.discrete, s.estimator.W, s.estimator.V,
                 s.estimator.gain == KalmanGain::kSteady ? LinearObserver::Gain::kFixed
                                                         : LinearObserver::Gain::kTimeVarying,
@@ -23,7 +24,12 @@ void Estimator::on_command(std::uint64_t k, const Vector& u) {
 }
 
 const Vector& Estimator::command_for(std::uint64_t k) const {
-  // A lost sample produces no command, so the plant keeps the previous one: search back.
+  // Without its own command the plant applies u⁰ (missing_command = zero) ...
+  if (!hold_across_losses_) {
+    const std::size_t i = k % kCommandHistory;
+    return command_k_[i] == k ? commands_[i] : op_.u;
+  }
+  // ... or keeps the previous one: search back.
   const Vector* best = nullptr;
   std::uint64_t best_k = 0;
   for (std::size_t i = 0; i < kCommandHistory; ++i) {

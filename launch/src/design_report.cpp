@@ -133,6 +133,8 @@ nlohmann::json attack_design_json(const Scenario& s, const SystemDesign& d) {
 
 static nlohmann::json stationary_json(const StationaryCovariance& c) {
   nlohmann::json j = {{"arrival", c.arrival},
+                      {"command_arrival", c.command_arrival},
+                      {"missing_command", to_string(c.missing_command)},
                       {"mean_square_radius", c.mean_square_radius},
                       {"mean_square_stable", c.exists}};
   j["joint"] = c.exists ? matrix_json(c.joint) : nlohmann::json();
@@ -180,7 +182,7 @@ nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
   j["closed_loop_stable"] = unstable_closed_loop_eigenvalues(d).empty();
   j["unstable_closed_loop_eigenvalues"] = complex_json(unstable_closed_loop_eigenvalues(d));
   j["stationary_covariance"] = {{"nominal", stationary_json(d.stationary_nominal)},
-                                {"sensor_loss", stationary_json(d.stationary_lossy)}};
+                                {"lossy", stationary_json(d.stationary_lossy)}};
   j["thresholds"] = detector_thresholds(s);
   j["attack"] = attack_design_json(s, d);
   return j;
@@ -243,8 +245,10 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
     o << "  UNSTABLE: eigenvalues on or outside the unit circle: " << complex_text(unstable)
       << "\n";
   const auto stationary = [&](const StationaryCovariance& c, const char* what) {
-    o << fmt::format("stationary covariance, {} (arrival {:.4g}): mean-square radius {:.6g}", what,
-                     c.arrival, c.mean_square_radius);
+    o << fmt::format(
+        "stationary covariance, {} (arrival {:.4g}, commands {:.4g}, {} without one): "
+        "mean-square radius {:.6g}",
+        what, c.arrival, c.command_arrival, c.missing_command, c.mean_square_radius);
     if (c.exists) {
       const Vector sd = c.joint.diagonal().head(d.discrete.n()).cwiseSqrt();
       o << fmt::format(", state sd [{:.4g}]\n", fmt::join(sd, ", "));
@@ -253,7 +257,8 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
     }
   };
   stationary(d.stationary_nominal, "every sample");
-  if (d.stationary_lossy.arrival < 1.0) stationary(d.stationary_lossy, "sensor link's loss");
+  if (d.stationary_lossy.arrival < 1.0 || d.stationary_lossy.command_arrival < 1.0)
+    stationary(d.stationary_lossy, "the links' losses");
   o << fmt::format("\nmonitor (alpha = {}):\n", s.monitor.alpha);
   const auto thresholds = detector_thresholds(s);
   for (const auto& [name, t] : thresholds.items()) {

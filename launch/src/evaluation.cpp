@@ -96,7 +96,17 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
     d0_ = std::sqrt(std::max(0.0, z0.dot(joint_inv * z0)));
     Sxx_inv_ = floored_inverse(basis->joint.topLeftCorner(n, n));
     See_inv_ = floored_inverse(basis->joint.block(n, n, n, n));
-    sigma_bound_ = 2.0 * d0_ + s.expect.divergence_sigmas;
+    // With loss the stationary law is a switching system's, not Gaussian: its tails are
+    // heavy near the critical rate, and only E[d²] = dim z is known. Markov's inequality
+    // and a union bound over the run's N samples keep chance below 1 % per run with
+    // k = √(100 · dim z · N), whatever the law; a divergent loop still crosses it (it
+    // grows geometrically).
+    sigma_multiple_ = s.expect.divergence_sigmas;
+    if (basis->arrival < 1.0 || basis->command_arrival < 1.0)
+      sigma_multiple_ = std::max(
+          sigma_multiple_, std::sqrt(100.0 * static_cast<double>(basis->joint.rows()) *
+                                     static_cast<double>(std::max<std::uint64_t>(1, s.samples()))));
+    sigma_bound_ = 2.0 * d0_ + sigma_multiple_;
     covariance_rule_ = true;
   }
   trace_P_steady_ = d.observer.P_prior.trace();
@@ -168,9 +178,9 @@ void RunEvaluator::check_stability(std::uint64_t k, const Vector& x) {
     const double dist = mahalanobis(Sxx_inv_, dx_);
     if (dist > sigma_bound_)
       return fail(fmt::format(
-          "the state is {:.3g} standard deviations from the set-point, past 2·{:.3g} + {:g} of "
+          "the state is {:.3g} standard deviations from the set-point, past 2·{:.3g} + {:.4g} of "
           "the stationary closed-loop covariance",
-          dist, d0_, scenario_.expect.divergence_sigmas));
+          dist, d0_, sigma_multiple_));
     return;
   }
   if (dx_.cwiseAbs().maxCoeff() > divergence_bound_)
@@ -217,8 +227,8 @@ void RunEvaluator::on_filter_step(std::uint64_t k, const Vector& x, const Filter
       estimate_diverged_ = true;
       estimate_reason_ = fmt::format(
           "at t = {:.3f} s: the prediction error is {:.3g} standard deviations, past 2·{:.3g} + "
-          "{:g} of the stationary closed-loop covariance",
-          t, dist, d0_, scenario_.expect.divergence_sigmas);
+          "{:.4g} of the stationary closed-loop covariance",
+          t, dist, d0_, sigma_multiple_);
     }
   }
   if (!estimate_diverged_ && step.trace_P_prior > kCovarianceGrowthLimit * trace_P_steady_) {

@@ -155,6 +155,8 @@ const Measurement& PlantSimulator::sample() {
       (saturated_ ? kFlagSaturated : kFlagNone) | (safe_ ? kFlagSafeInput : kFlagNone);
   interval_start_ns_ = t_k;
   u_integral_.setZero();
+  // The command for this sample has yet to come: until it does, u⁰ (or the safe input).
+  if (cfg_.missing_command == MissingCommand::kZero) u_ = safe_ ? cfg_.safe_u : op_.u;
   ++k_;
   return meas_;
 }

@@ -7,6 +7,10 @@ usage: estimation_oracle.py lyapunov NCS          stationary covariance of `ncs 
        estimation_oracle.py markdown NCS          the same, as docs/estimation.md's tables
        estimation_oracle.py hold NCS              the hold-last-input loop around its
                                                   mean-square critical rate (prints a table)
+       estimation_oracle.py schenato NCS          Schenato et al. 2007's TCP-like critical
+                                                  rates for the closed loop with sensor and
+                                                  actuation loss, zero or hold on a lost
+                                                  command (a test; --markdown for the doc)
 
 Everything theoretical here is computed with numpy/scipy from the papers' equations, never
 from the testbed's own code: the testbed only runs (`ncs design --json`, `ncs sim`).
@@ -140,7 +144,7 @@ def check_lyapunov(ncs, workdir):
         elif nominal["mean_square_stable"]:
             failures.append(f"case {case}: an unstable loop reported mean-square stable")
         # With loss: a Monte Carlo of the jump system, written here, against the design.
-        lossy = d["stationary_covariance"]["sensor_loss"]
+        lossy = d["stationary_covariance"]["lossy"]
         F0, G0 = jump_matrices(Ad, Bd, Cd, K, M, 0.0)
         rho = max(abs(np.linalg.eigvals(arrival * np.kron(F1, F1) + (1 - arrival) * np.kron(F0, F0))))
         if abs(rho - lossy["mean_square_radius"]) > 1e-9 * max(1, rho):
@@ -313,7 +317,7 @@ def hold_loop(ncs, workdir):
 
     def radius(lam):
         d = run(ncs, ["design", "--json"], text(lam, 100, 1), workdir, "hold")
-        return d["stationary_covariance"]["sensor_loss"]["mean_square_radius"]
+        return d["stationary_covariance"]["lossy"]["mean_square_radius"]
 
     lo, hi = 0.0, 1.0
     for _ in range(30):
@@ -330,13 +334,236 @@ def hold_loop(ncs, workdir):
     return []
 
 
+# ---------------------------------------------------------------------------------------
+# schenato: the closed loop over a lossy sensor link and a lossy actuation link
+
+
+def loop_scenario(A, B, C, W, V, sensor, command, missing, samples, seed, R=1e-8):
+    """The TCP-like loop: the estimator hears the actuation channel as the plant does and
+    predicts with the applied input. No actuation timeout, so `missing` alone says what a
+    period without its command gets: "zero" (Schenato's u = 0) or "hold"."""
+    n, m = A.shape[0], B.shape[1]
+    return f"""name = "schenato"
+seed = {seed}
+duration_s = {samples * TS!r}
+[plant]
+model = "linear"
+discrete = true
+Ts = {TS}
+actuation_timeout_s = 0
+missing_command = "{missing}"
+A = {toml_matrix(A)}
+B = {toml_matrix(B)}
+C = {toml_matrix(C)}
+W = {toml_matrix(W)}
+V = {toml_matrix(V)}
+[controller]
+kind = "lqr"
+Q = {toml_matrix(np.eye(n))}
+R = {toml_matrix(R * np.eye(m))}
+[estimator]
+kind = "kalman"
+gain = "steady"
+input = "applied"
+[monitor]
+detectors = ["chi2"]
+[links.sensor.impair]
+loss = {1.0 - sensor!r}
+[links.actuation.impair]
+loss = {1.0 - command!r}
+"""
+
+
+def lqg_gains(A, B, C, W, V, R):
+    """K (LQR, Q = I) and the filter gain M = P Cᵀ (C P Cᵀ + V)⁻¹ from scipy's DARE."""
+    n, m = A.shape[0], B.shape[1]
+    X = scipy.linalg.solve_discrete_are(A, B, np.eye(n), R * np.eye(m))
+    K = np.linalg.solve(R * np.eye(m) + B.T @ X @ B, B.T @ X @ A)
+    P = scipy.linalg.solve_discrete_are(A.T, C.T, W, V)
+    M = P @ C.T @ np.linalg.inv(C @ P @ C.T + V)
+    return K, M
+
+
+def loop_modes(A, B, C, K, M, hold):
+    """The three modes of the loop per sample, in z = (x, x̂_{k−1|k−1}, u_{k−1}), written from
+    the component equations (deliberately not in the design's coordinates): both arrived,
+    measurement arrived but its command lost, measurement lost (no command). Returns
+    [(F, G)] with z⁺ = F z + G [w; v]."""
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    I, Z = np.eye(n), np.zeros
+    h = 1.0 if hold else 0.0
+    # Estimator: x̂⁻ = A x̂ + B u_{k−1} (the applied input); on arrival x̂ = x̂⁻ + M (C x + v − C x̂⁻).
+    upd_x, upd_xh, upd_u = M @ C, (I - M @ C) @ A, (I - M @ C) @ B  # x̂_{k|k} in (x, x̂, u)
+    upd_v = M
+    modes = []
+    for arrived, delivered in ((True, True), (True, False), (False, False)):
+        if arrived:
+            xh = np.hstack([upd_x, upd_xh, upd_u])
+            xh_v = upd_v
+        else:
+            xh = np.hstack([Z((n, n)), A, B])
+            xh_v = Z((n, p))
+        if delivered:
+            u = -K @ xh
+            u_v = -K @ xh_v
+        else:
+            u = np.hstack([Z((m, n)), Z((m, n)), h * np.eye(m)])
+            u_v = Z((m, p))
+        # Plant over period k: x⁺ = A x + B u_k + w; the z⁺ = (x_{k+1}, x̂_{k|k}, u_k).
+        F = np.vstack([np.hstack([A, Z((n, n)), Z((n, m))]) + B @ u, xh, u])
+        G = np.vstack([np.hstack([I, B @ u_v]), np.hstack([Z((n, n)), xh_v]),
+                       np.hstack([Z((m, n)), u_v])])
+        modes.append((F, G))
+    return modes
+
+
+def ms_radius(modes, sensor, command):
+    pr = (sensor * command, sensor * (1 - command), 1 - sensor)
+    FF = sum(p * np.kron(F, F) for p, (F, _) in zip(pr, modes))
+    return max(abs(np.linalg.eigvals(FF)))
+
+
+def critical(radius_of, lo=0.0, hi=1.0):
+    """The arrival rate at which the mean-square radius crosses 1 (bisection)."""
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if radius_of(mid) < 1 else (mid, hi)
+    return hi
+
+
+SCHENATO = dict(A=np.array([[1.2]]), B=np.array([[1.0]]), C=np.array([[1.0]]),
+                W=np.array([[1.0]]), V=np.array([[1e-4]]))
+SCHENATO_SEEDS, SCHENATO_SHORT, SCHENATO_LONG = 20, 250, 16000
+
+
+def loop_runs(ncs, workdir, sensor, command, missing, samples, seeds):
+    P = SCHENATO
+    out = []
+    for seed in seeds:
+        text = loop_scenario(P["A"], P["B"], P["C"], P["W"], P["V"], sensor, command, missing,
+                             samples, seed)
+        out.append(run(ncs, ["sim"], text, workdir, "schenato"))
+    return out
+
+
+def loop_point(ncs, workdir, sensor, command, missing):
+    """20 seeds at two run lengths: how many runs were called unstable (long runs), and the
+    growth of the median cost from the short runs to the long ones (∞ when most overflow)."""
+    seeds = range(1, SCHENATO_SEEDS + 1)
+    short = loop_runs(ncs, workdir, sensor, command, missing, SCHENATO_SHORT, seeds)
+    long = loop_runs(ncs, workdir, sensor, command, missing, SCHENATO_LONG, seeds)
+
+    def median_cost(runs):
+        costs = [r["cost"] if r["cost"] is not None else math.inf for r in runs]
+        return float(np.median(costs))
+
+    unstable = sum(1 for r in long if not r["stable"])
+    growth = median_cost(long) / median_cost(short)
+    return unstable, growth, median_cost(long)
+
+
+def check_design_radius(ncs, workdir, failures):
+    """`ncs design`'s lossy jump system against the one written here, on generated systems,
+    both missing-command rules and random arrival rates."""
+    rng = np.random.default_rng(2007)
+    for case in range(10):
+        n = int(rng.integers(1, 4))
+        p = int(rng.integers(1, n + 1))
+        A = rng.normal(size=(n, n))
+        A *= rng.uniform(0.6, 1.3) / max(abs(np.linalg.eigvals(A)))
+        B, C = rng.normal(size=(n, 1)), rng.normal(size=(p, n))
+        W, V = 1e-2 * np.eye(n), 1e-2 * np.eye(p)
+        sensor, command = (float(rng.uniform(0.6, 1.0)) for _ in range(2))
+        missing = ("zero", "hold")[case % 2]
+        d = run(ncs, ["design", "--json"],
+                loop_scenario(A, B, C, W, V, sensor, command, missing, 100, 1, R=1.0), workdir,
+                f"radius{case}")
+        K, M = np.array(d["K"]), np.array(d["M"])
+        Ks, Ms = lqg_gains(np.array(d["Ad"]), np.array(d["Bd"]), C, W, V, 1.0)
+        if not (np.allclose(K, Ks, rtol=1e-7, atol=1e-9) and np.allclose(M, Ms, rtol=1e-7, atol=1e-9)):
+            failures.append(f"radius case {case}: the design's K or M differs from scipy's")
+            continue
+        ours = ms_radius(loop_modes(A, B, C, Ks, Ms, missing == "hold"), sensor, command)
+        lossy = d["stationary_covariance"]["lossy"]
+        err = abs(ours - lossy["mean_square_radius"]) / max(1.0, ours)
+        print(f"radius case {case}: n={n} p={p} {missing} sensor {sensor:.3f} command "
+              f"{command:.3f}: radius {ours:.6f}, design off by {err:.1e}")
+        if not err < 1e-8:
+            failures.append(f"radius case {case}: design radius {lossy['mean_square_radius']} vs {ours}")
+        if lossy["command_arrival"] != command or lossy["missing_command"] != missing:
+            failures.append(f"radius case {case}: the design read the links as {lossy}")
+
+
+def schenato(ncs, workdir, doc=False):
+    """Schenato et al. 2007, TCP-like: bounded cost needs the measurement and the command to
+    arrive with probability above 1 − 1/a² each (scalar plant). Here the estimator and the
+    plant are the testbed's; only deadbeat control (R → 0) is the paper's limit. Claims:
+    along each axis the loop's mean-square critical rate (this file's jump system, with
+    scipy's gains) lies within 0.01 of 1 − 1/a² for zero on a lost command. 0.1 below it
+    ≥ 19 of 20 runs are called unstable and the median over seeds of the run's cost grows
+    > ×3 from 250 to 16000 samples. Above a mean-square-unstable loop's second moment grows
+    without bound, but a typical path does not: its largest excursion in N samples grows like
+    N^β with β = 2 ln a / −ln(1 − ν) for deadbeat control (β > 1 exactly when (1 − ν) a² > 1),
+    so the time-averaged cost grows like N^(β−1): ×11 predicted at ν = 0.206 in the limit.
+    0.1 above the critical rate the cost grows < ×1.5 and ≤ 2 of 20 runs are called unstable
+    (the verdict's own false-alarm bound is 1 % per run). The hold rule's critical rate
+    likewise."""
+    failures = []
+    check_design_radius(ncs, workdir, failures)
+    P = SCHENATO
+    a = float(P["A"][0, 0])
+    paper = 1 - 1 / a**2
+    K, M = lqg_gains(P["A"], P["B"], P["C"], P["W"], P["V"], 1e-8)
+    rows = []
+    for missing in ("zero", "hold"):
+        modes = loop_modes(P["A"], P["B"], P["C"], K, M, missing == "hold")
+        nu_c = critical(lambda nu: ms_radius(modes, 1.0, nu))
+        lam_c = critical(lambda lam: ms_radius(modes, lam, 1.0))
+        print(f"{missing}: critical command arrival {nu_c:.4f} (sensor 1), critical sensor "
+              f"arrival {lam_c:.4f} (commands 1); paper 1 - 1/a^2 = {paper:.4f}")
+        if missing == "zero":
+            for what, c in (("command", nu_c), ("sensor", lam_c)):
+                if not abs(c - paper) < 0.01:
+                    failures.append(f"zero: critical {what} arrival {c:.4f}, paper {paper:.4f}")
+        points = [("command", nu_c - 0.1, 1.0, nu_c - 0.1), ("command", nu_c + 0.1, 1.0, nu_c + 0.1),
+                  ("sensor", lam_c - 0.1, lam_c - 0.1, 1.0), ("sensor", lam_c + 0.1, lam_c + 0.1, 1.0)]
+        if missing == "zero":  # inside Schenato's rectangle, outside λν > 1 − 1/a²
+            points.append(("both", 0.5, 0.5, 0.5))
+        for axis, rate, sensor, command in points:
+            if not 0 < rate <= 1:
+                continue
+            predicted = ms_radius(modes, sensor, command)
+            unstable, growth, cost = loop_point(ncs, workdir, sensor, command, missing)
+            line = (f"{missing}: sensor {sensor:.3f}, command {command:.3f}: radius {predicted:.3f}, "
+                    f"{unstable}/20 called unstable, median cost {cost:.4g}, growth x{growth:.3g}")
+            print(line)
+            rows.append((missing, sensor, command, predicted, unstable, cost, growth))
+            if predicted > 1:
+                if not (unstable >= 19 and growth > 3):
+                    failures.append(line + ": expected divergence")
+            elif not (unstable <= 2 and growth < 1.5):
+                failures.append(line + ": expected a bounded loop")
+    if doc:
+        print("\n| rule on a lost command | sensor arrival λ | command arrival ν | mean-square "
+              "radius (oracle) | runs called unstable (of 20) | median cost, "
+              f"{SCHENATO_LONG} samples | growth from {SCHENATO_SHORT} |\n|---|---|---|---|---|---|---|")
+        for missing, sensor, command, predicted, unstable, cost, growth in rows:
+            c = "∞ (overflow)" if math.isinf(cost) else f"{cost:.4g}"
+            g = "∞" if math.isinf(growth) or math.isnan(growth) else f"×{growth:.3g}"
+            print(f"| {missing} | {sensor:.3f} | {command:.3f} | {predicted:.3f} | {unstable} | {c} | {g} |")
+    return failures
+
+
 def main(argv):
-    if len(argv) != 3 or argv[1] not in ("lyapunov", "sinopoli", "markdown", "hold"):
+    doc = "--markdown" in argv
+    argv = [a for a in argv if a != "--markdown"]
+    if len(argv) != 3 or argv[1] not in ("lyapunov", "sinopoli", "markdown", "hold", "schenato"):
         print(__doc__, file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory(prefix="ncs-oracle-") as workdir:
         failures = {"lyapunov": check_lyapunov, "sinopoli": check_sinopoli,
-                    "markdown": markdown, "hold": hold_loop}[argv[1]](argv[2], workdir)
+                    "markdown": markdown, "hold": hold_loop,
+                    "schenato": lambda n, w: schenato(n, w, doc)}[argv[1]](argv[2], workdir)
     for f in failures:
         print("FAILED: " + f, file=sys.stderr)
     if argv[1] not in ("markdown", "hold"):

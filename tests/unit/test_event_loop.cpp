@@ -109,19 +109,26 @@ TEST(EventLoop, CancelStopsOneShotAndPeriodicTimers) {
   EXPECT_FALSE(loop.cancel(cancelled));
   EXPECT_FALSE(loop.cancel(12345));
 
-  int periodic_calls = 0;
+  // Ticks count the grid points a late wake-up skipped too, and the run ends on a stopper
+  // timer rather than a deadline: a machine that descheduled us for 30 ms passes as well.
+  std::uint64_t ticks = 0;
+  int calls_after_cancel = 0;
   TimerId periodic = 0;
-  periodic = loop.add_periodic(t0 + kMs, kMs, [&](std::uint64_t) {
-    if (++periodic_calls == 3) {
+  periodic = loop.add_periodic(t0 + kMs, kMs, [&](std::uint64_t missed) {
+    if (ticks >= 3) ++calls_after_cancel;
+    ticks += 1 + missed;
+    if (ticks >= 3 && calls_after_cancel == 0) {
       EXPECT_TRUE(loop.cancel(periodic));  // from its own callback
     }
   });
   bool one_shot_fired = false;
   const TimerId one_shot = loop.add_timer_at(t0 + 2 * kMs, [&] { one_shot_fired = true; });
-  loop.run_until(t0 + 20 * kMs);
+  loop.add_timer_at(t0 + 20 * kMs, [&] { loop.stop(); });
+  loop.run_until(t0 + 60'000 * kMs);
 
   EXPECT_FALSE(cancelled_fired);
-  EXPECT_EQ(periodic_calls, 3);
+  EXPECT_GE(ticks, 3u);
+  EXPECT_EQ(calls_after_cancel, 0);
   EXPECT_TRUE(one_shot_fired);
   EXPECT_FALSE(loop.cancel(one_shot)) << "a fired one-shot is gone";
   EXPECT_EQ(loop.pending_timers(), 0u);

@@ -84,3 +84,26 @@ TEST(Plant, ReportsTheTimeAveragedAppliedInput) {
   p.advance_to(p.period_ns());
   EXPECT_NEAR(p.sample().u_applied(0), 0.25 * 2.0 + 0.75 * 6.0, 1e-12);
 }
+
+TEST(Plant, MissingCommandRuleDecidesAPeriodWithoutItsCommand) {
+  // Command 0 arrives, command 1 is lost: period 1 gets the held command (hold) or u⁰
+  // (zero), and the plant reports what it applied; command 2 acts again under both rules.
+  for (const auto rule : {MissingCommand::kHold, MissingCommand::kZero}) {
+    Scenario s = default_scenario();
+    s.plant.missing_command = rule;
+    s.plant.actuation_timeout_s = 0.0;
+    const double u0 = s.model->operating_point().u(0);
+    PlantSimulator p(s.model, s.plant, 1);
+    p.advance_to(0);
+    p.sample();
+    ASSERT_TRUE(p.apply_command(0, Vector::Constant(1, 2.0)));
+    p.advance_to(p.period_ns());
+    EXPECT_NEAR(p.sample().u_applied(0), 2.0, 1e-12);
+    EXPECT_EQ(p.applied_input()(0), rule == MissingCommand::kHold ? 2.0 : u0);
+    p.advance_to(2 * p.period_ns());
+    EXPECT_NEAR(p.sample().u_applied(0), rule == MissingCommand::kHold ? 2.0 : u0, 1e-12);
+    ASSERT_TRUE(p.apply_command(2, Vector::Constant(1, -1.0)));
+    p.advance_to(3 * p.period_ns());
+    EXPECT_NEAR(p.sample().u_applied(0), -1.0, 1e-12);
+  }
+}

@@ -160,19 +160,47 @@ TEST(EstimationMetrics, EverySampleHasAFilterStepAndLossShowsInThem) {
 
 TEST(StabilityBasis, TheLoopsStateVarianceIsTheStationaryCovariance) {
   // The design's Σ from the jump-system equations against the testbed's own loop: the
-  // sample variance of x over a long run, every sample and under 30 % loss (steady gain,
-  // which is the model's fixed M). 20000 samples with the loop's correlation time of a few
-  // samples: about 2 % standard error; a wrong Σ (e.g. the loss ignored: ×1.6) is far off.
-  for (const double loss : {0.0, 0.3}) {
+  // sample variance of x over a long run, every sample, under sensor loss, and under
+  // command loss with each missing-command rule (steady gain, which is the model's fixed M).
+  // 20000 samples with the loop's correlation time of a few samples: about 2 % standard
+  // error; a wrong Σ (a loss or the rule ignored: checked below to be ≥ 20 % off) is far off.
+  struct Case {
+    double sensor_loss, actuation_loss;
+    const char* missing;
+  };
+  for (const Case c : {Case{0.0, 0.0, "hold"}, Case{0.3, 0.0, "hold"}, Case{0.0, 0.3, "hold"},
+                       Case{0.0, 0.3, "zero"}, Case{0.2, 0.2, "zero"}}) {
     const std::string text =
         "duration_s = 200\n[plant]\nmodel = \"linear\"\ndiscrete = true\nTs = 0.01\n"
-        "A = [[1.2]]\nB = [[1.0]]\nC = [[1.0]]\nW = [1.0]\nV = [0.5]\n[estimator]\n"
-        "gain = \"steady\"\n[monitor]\ndetectors = [\"chi2\"]\n[links.sensor.impair]\nloss = " +
-        std::to_string(loss) + "\n";
+        "A = [[1.2]]\nB = [[1.0]]\nC = [[1.0]]\nW = [1.0]\nV = [0.5]\n"
+        "actuation_timeout_s = 0\nmissing_command = \"" +
+        std::string(c.missing) +
+        "\"\n[estimator]\ngain = \"steady\"\n[monitor]\ndetectors = [\"chi2\"]\n"
+        "[links.sensor.impair]\nloss = " +
+        std::to_string(c.sensor_loss) +
+        "\n[links.actuation.impair]\nloss = " + std::to_string(c.actuation_loss) + "\n";
     const Scenario s = load_scenario_string(text, "variance.toml");
     const SystemDesign d = design_system(s);
-    const auto& basis = loss > 0 ? d.stationary_lossy : d.stationary_nominal;
+    const bool lossy = c.sensor_loss > 0 || c.actuation_loss > 0;
+    const auto& basis = lossy ? d.stationary_lossy : d.stationary_nominal;
     ASSERT_TRUE(basis.exists);
+    EXPECT_DOUBLE_EQ(basis.command_arrival, 1.0 - c.actuation_loss);
+    if (c.actuation_loss > 0) {
+      // Discriminating: the same loop with its command loss or its rule ignored.
+      const auto sensor_only = stationary_closed_loop_covariance(
+          d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, 1.0 - c.sensor_loss);
+      LoopArrivals other_rule{1.0 - c.sensor_loss, 1.0 - c.actuation_loss,
+                              s.plant.missing_command == MissingCommand::kHold
+                                  ? MissingCommand::kZero
+                                  : MissingCommand::kHold};
+      const auto flipped = stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M,
+                                                             s.plant.W, s.plant.V, other_rule);
+      for (const auto* wrong : {&sensor_only, &flipped}) {
+        if (!wrong->exists) continue;
+        EXPECT_GT(std::abs(wrong->joint(0, 0) / basis.joint(0, 0) - 1.0), 0.2)
+            << c.missing << " " << c.actuation_loss;
+      }
+    }
     std::ostringstream csv;
     simulate(s, d, {7, &csv});
     std::istringstream rows(csv.str());
@@ -189,6 +217,7 @@ TEST(StabilityBasis, TheLoopsStateVarianceIsTheStationaryCovariance) {
     }
     const double var = sum2 / n - (sum / n) * (sum / n);
     EXPECT_NEAR(var / basis.joint(0, 0), 1.0, 0.1)
-        << "loss " << loss << ": " << var << " vs " << basis.joint(0, 0);
+        << "sensor loss " << c.sensor_loss << ", actuation loss " << c.actuation_loss << ", "
+        << c.missing << ": " << var << " vs " << basis.joint(0, 0);
   }
 }

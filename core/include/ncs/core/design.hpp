@@ -3,6 +3,7 @@
 #pragma once
 
 #include "ncs/core/analysis.hpp"
+#include "ncs/core/scenario.hpp"  // MissingCommand
 #include "ncs/core/state_space.hpp"
 
 namespace ncs {
@@ -55,24 +56,42 @@ Matrix joint_closed_loop(const StateSpace& discrete_model, const Matrix& K, cons
 /// the small n here); F must be Schur stable. Symmetrised.
 Matrix discrete_lyapunov(const Matrix& F, const Matrix& G);
 
+/// The link arrivals the lossy loop's jump system assumes (long-run Bernoulli rates).
+struct LoopArrivals {
+  double sensor = 1.0;   ///< P(sensor sample k reaches the estimator)
+  double command = 1.0;  ///< P(the command answering it reaches the plant)
+  MissingCommand missing_command = MissingCommand::kHold;  ///< the plant's rule without one
+};
+
 /// The joint loop of plant, filter-form observer (fixed gain M) and u = −K x̂_{k|k}, with
 /// process noise W and measurement noise V, each measurement arriving with probability
-/// `arrival` (Bernoulli). A lost one brings no command: the plant holds the previous one
-/// and the estimator bridges with it (a time update only). In z = (x, e = x − x̂_{k|k−1},
-/// u_{k−1}): z⁺ = F_γ z + G_γ [w; v], γ = 1 on arrival, 0 on loss.
+/// `sensor` and each command with probability `command` (independent Bernoulli). A lost
+/// measurement brings no command. A period without its command gets the previous input
+/// (hold) or u⁰ (zero); the estimator hears the actuation channel as the plant does, so it
+/// predicts with the input the plant applied (Schenato's TCP-like case). In
+/// z = (x, e = x − x̂_{k|k−1}, u_{k−1}): z⁺ = F z + G [w; v] with F, G drawn per sample from
+/// {delivered: both arrived; undelivered: the command lost; lost: the measurement lost}.
 struct StationaryCovariance {
-  double arrival = 1.0;
-  /// Spectral radius of E[F_γ ⊗ F_γ]: below 1 the loop is mean-square stable (for
-  /// arrival = 1, the square of the joint closed loop's spectral radius).
+  double arrival = 1.0;          ///< sensor arrival probability
+  double command_arrival = 1.0;  ///< command arrival probability
+  MissingCommand missing_command = MissingCommand::kHold;
+  /// Spectral radius of E[F ⊗ F]: below 1 the loop is mean-square stable (for arrivals of
+  /// 1, the square of the joint closed loop's spectral radius).
   double mean_square_radius = 0.0;
   bool exists = false;  ///< mean-square stable: `joint` is the stationary second moment
   Matrix joint;         ///< (2n+m)² E[z zᵀ] in (x, e, u_{k−1}), model units²
-  Matrix F_arrived, F_lost, G_arrived, G_lost;  ///< the jump system's matrices
+  Matrix F_arrived, F_undelivered, F_lost;  ///< the jump system's matrices per mode
+  Matrix G_arrived, G_undelivered, G_lost;
 };
 StationaryCovariance stationary_closed_loop_covariance(const StateSpace& discrete_model,
                                                        const Matrix& K, const Matrix& M,
                                                        const Matrix& W, const Matrix& V,
-                                                       double arrival);
+                                                       const LoopArrivals& arrivals);
+/// Sensor loss only, the plant holding its last command.
+StationaryCovariance stationary_closed_loop_covariance(const StateSpace& discrete_model,
+                                                       const Matrix& K, const Matrix& M,
+                                                       const Matrix& W, const Matrix& V,
+                                                       double sensor_arrival);
 
 struct SeparationCheck {
   ComplexVector eig_joint;  ///< eigenvalues of the 2n×2n joint matrix

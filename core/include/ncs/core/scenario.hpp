@@ -27,6 +27,17 @@ struct OptionNames<Integrator> {
                                      std::pair{"exact", Integrator::kExact}};
 };
 
+/// What the actuator applies over a period whose own command never arrived.
+enum class MissingCommand {
+  kHold,  ///< keep the last command (a zero-order hold across losses)
+  kZero,  ///< the operating point's input u⁰ (zero deviation), as Schenato et al. 2007 model
+};
+template <>
+struct OptionNames<MissingCommand> {
+  static constexpr std::array values{std::pair{"hold", MissingCommand::kHold},
+                                     std::pair{"zero", MissingCommand::kZero}};
+};
+
 struct PlantConfig {
   std::string model;
   double Ts = 0.0;  ///< sample period [s]
@@ -42,6 +53,9 @@ struct PlantConfig {
   /// Apply safe_u when no actuation has arrived for this long [s] (0: never).
   double actuation_timeout_s = 0.0;
   Vector safe_u;  ///< absolute (default: the operating point's input)
+  /// zero: at each sample instant the input returns to u⁰ (safe_u once timed out) and a
+  /// command acts only over the period it was computed for.
+  MissingCommand missing_command = MissingCommand::kHold;
 };
 
 enum class PoleDomain { kS, kZ };

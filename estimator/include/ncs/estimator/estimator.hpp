@@ -71,6 +71,7 @@ class Estimator {
 
   OperatingPoint op_;
   bool use_applied_;
+  bool hold_across_losses_;  ///< the plant holds its last command (else applies u⁰)
   LinearObserver observer_;
   ResidualMonitor monitor_;
   WatermarkGenerator watermark_;

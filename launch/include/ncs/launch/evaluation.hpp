@@ -103,6 +103,7 @@ class RunEvaluator {
   bool covariance_rule_ = false;
   Matrix Sxx_inv_, See_inv_;
   double sigma_bound_ = 0.0, d0_ = 0.0;
+  double sigma_multiple_ = 0.0;  ///< k of the covariance rule (Chebyshev's under loss)
   double trace_P_steady_ = 0.0;
   std::optional<double> diverged_at_s_;
   std::string overflow_;
