@@ -1,7 +1,7 @@
 # Attack kinds, one file each, registering themselves (options, checks and behaviour) in
 # attack_registry(). Like plant/'s models, nothing calls into their files, so the archive
 # is linked whole into ncs::core's interface: every scenario reader knows every attack.
-# It links the core base and the estimator (the shaping attacks run their own estimator
+# It links the core base and the estimator (takeover and surge run their own estimator
 # copy), never ncs::core itself, which would make a cycle.
 add_library(ncs_attacks
   src/attacks/bias.cpp
@@ -13,10 +13,12 @@ add_library(ncs_attacks
   src/attacks/shaping.cpp
   src/attacks/stealthy.cpp
   src/attacks/surge.cpp
+  src/attacks/takeover.cpp
   src/attacks/zero_dynamics.cpp
 )
 target_include_directories(ncs_attacks PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(ncs_attacks PUBLIC ncs_core_base ncs_estimator PRIVATE ncs::warnings fmt::fmt)
+target_link_libraries(ncs_attacks PUBLIC ncs_core_base ncs_estimator
+  PRIVATE ncs::warnings fmt::fmt Boost::headers)
 target_link_libraries(ncs_core INTERFACE "$<LINK_LIBRARY:WHOLE_ARCHIVE,ncs_attacks>")
 
 # ncs::attacker: the attack library (components on vectors, same code in ncs sim and ncs run).

@@ -148,6 +148,16 @@ if(NCS_PYTHON3_SCIPY)
            COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
                    sinopoli $<TARGET_FILE:ncs>)
   set_tests_properties(experiment.sinopoli_critical_arrival PROPERTIES LABELS experiment TIMEOUT 600)
+  # The additive stealthy attack's reachable bound against an SOCP solved by scipy, and a
+  # Monte Carlo through ncs sim of what it reaches with noise.
+  add_test(NAME oracle.stealthy_bound
+           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/stealthy_oracle.py
+                   bound $<TARGET_FILE:ncs>)
+  set_tests_properties(oracle.stealthy_bound PROPERTIES LABELS unit TIMEOUT 300)
+  add_test(NAME experiment.stealthy_montecarlo
+           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/stealthy_oracle.py
+                   montecarlo $<TARGET_FILE:ncs>)
+  set_tests_properties(experiment.stealthy_montecarlo PROPERTIES LABELS experiment TIMEOUT 600)
 else()
   message(WARNING "no python3 with numpy and scipy (Debian: python3-scipy): the oracle tests "
                   "of the stability basis and of Sinopoli's critical rate are not registered")

@@ -268,6 +268,16 @@ void read_attack(TableReader& r, Scenario& s) {
   a.record_s = r.opt_seconds("record_s").value_or(a.duration_s);
   a.direction = r.opt_vector("direction", n).value_or(Vector());
   a.margin = r.opt_double("margin").value_or(0.95);
+  a.alarm_rate = r.opt_double("alarm_rate").value_or(1.2 * s.monitor.alpha);
+  if (const auto* node = r.find("target_state")) {
+    if (const auto* str = node->as_string(); str && str->get() == "worst") {
+      a.target_state = -1;
+    } else if (node->as_string()) {
+      r.fail(node, "target_state", "a state index 0.." + std::to_string(n - 1) + " or \"worst\"");
+    } else {
+      a.target_state = *r.opt_int_in("target_state", 0, n - 1);
+    }
+  }
   a.magnitude = r.opt_double("magnitude").value_or(0.0);
   a.model_error = r.opt_double("model_error").value_or(0.0);
   a.link = r.opt_option<AttackedLink>("link").value_or(AttackedLink::kSensor);

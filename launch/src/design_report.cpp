@@ -2,9 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <sstream>
 
 #include "ncs/attacker/attacker.hpp"
+#include "ncs/attacker/stealthy_plan.hpp"
 #include "ncs/estimator/detectors.hpp"
 
 namespace ncs {
@@ -127,6 +129,20 @@ nlohmann::json attack_design_json(const Scenario& s, const SystemDesign& d) {
     j["input_direction"] = vector_json(attacker.zero_input_direction());
     // |z| > 1: the state along the zero direction grows while the output stays at zero.
     j["grows"] = std::abs(*z) > 1.0;
+  }
+  if (a.kind == "stealthy") {
+    const StealthyPlan plan = plan_stealthy_attack(s, d);
+    auto bound = nlohmann::json::array();  // +inf (an unbounded reachable set) is null
+    for (Eigen::Index i = 0; i < plan.bound.size(); ++i)
+      bound.push_back(std::isfinite(plan.bound(i)) ? nlohmann::json(plan.bound(i))
+                                                   : nlohmann::json());
+    j["stealthy"] = {{"detector", plan.detector},
+                     {"alarm_rate", plan.alarm_rate},
+                     {"delta", plan.delta},
+                     {"residual_covariance", matrix_json(plan.S)},
+                     {"target_state", plan.target},
+                     {"reachable_bound", bound},
+                     {"bound_sample", plan.bound_sample}};
   }
   return j;
 }
@@ -294,6 +310,19 @@ std::string design_to_text(const Scenario& s, const SystemDesign& d) {
           "[{:.4g}]\n",
           z.real(), z.imag(), std::abs(z), std::abs(z) > 1.0 ? "grows with no output" : "decays",
           fmt::join(Attacker(s, d).zero_input_direction(), ", "));
+    }
+    if (attack.contains("stealthy")) {
+      const StealthyPlan plan = plan_stealthy_attack(s, d);
+      o << fmt::format(
+          "  additive injection y + a_k against {}: per-sample alarm rate {:.4g}, residual "
+          "budget ||S^-1/2 dr|| <= delta = {:.4g}\n"
+          "  reachable bound per state (max |dx_i| over every admissible sequence, any sample "
+          "from the attack start on; aims at {}):\n",
+          plan.detector, plan.alarm_rate, plan.delta, sn[static_cast<std::size_t>(plan.target)]);
+      for (Eigen::Index i = 0; i < plan.bound.size(); ++i) {
+        o << fmt::format("    {:12} {:.6g}  at sample {}\n", sn[static_cast<std::size_t>(i)],
+                         plan.bound(i), plan.bound_sample[static_cast<std::size_t>(i)]);
+      }
     }
   }
   return o.str();

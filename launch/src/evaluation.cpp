@@ -6,6 +6,8 @@
 #include <boost/math/distributions/binomial.hpp>
 #include <cmath>
 
+#include "ncs/attacker/stealthy_plan.hpp"
+
 namespace ncs {
 
 namespace {
@@ -115,6 +117,7 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
   std::tie(attack_first_, attack_last_) = s.attack_window();
   max_deviation_ = Vector::Zero(n);
   max_bias_ = Vector::Zero(n);
+  if (s.attack && s.attack->kind == "stealthy") reachable_bound_ = plan_stealthy_attack(s, d).bound;
 }
 
 void RunEvaluator::on_truth(std::uint64_t k, const Vector& x, const Vector& u) {
@@ -314,6 +317,10 @@ RunEvaluator::Result RunEvaluator::finish() const {
   r.attacked = scenario_.attack.has_value();
   r.max_state_deviation = max_deviation_;
   r.max_estimation_bias = max_bias_;
+  if (reachable_bound_.size() > 0) {
+    r.reachable_bound = reachable_bound_;
+    r.impact_over_bound = max_deviation_.cwiseQuotient(reachable_bound_);
+  }
   r.overflow_reason = overflow_;
   if (r.overflow_reason.empty() && !std::isfinite(cost_sum_))
     r.overflow_reason = "the control cost overflowed";
@@ -323,7 +330,7 @@ RunEvaluator::Result RunEvaluator::finish() const {
     if (r.unstable_reason.empty()) r.unstable_reason = r.overflow_reason;
     r.cost = nan;
     for (Vector* v : {&r.rms_estimation_error, &r.max_abs_state, &r.max_state_deviation,
-                      &r.max_estimation_bias})
+                      &r.max_estimation_bias, &r.impact_over_bound})
       v->setConstant(nan);
     auto& m = r.estimation;
     for (auto* p : {&m.all, &m.first_half, &m.second_half}) {
@@ -558,6 +565,10 @@ nlohmann::json RunEvaluator::to_json(const Result& r) {
   if (r.attacked) {
     j["impact"] = {{"max_state_deviation", vec(r.max_state_deviation)},
                    {"max_estimation_bias", vec(r.max_estimation_bias)}};
+    if (r.reachable_bound.size() > 0) {
+      j["impact"]["reachable_bound"] = vec(r.reachable_bound);  // null: unbounded
+      j["impact"]["impact_over_bound"] = vec(r.impact_over_bound);
+    }
   }
   j["expect"] = {{"passed", r.passed()}, {"failures", r.failures}};
   return j;

@@ -4,12 +4,16 @@
 #include <fmt/ostream.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "ncs/attacker/stealthy_plan.hpp"
 #include "ncs/controller/state_feedback.hpp"
 #include "ncs/core/system_design.hpp"
+#include "ncs/estimator/calibration.hpp"
+#include "ncs/estimator/detectors.hpp"
 #include "ncs/launch/commands.hpp"
 #include "ncs/launch/seed_sweep.hpp"
 #include "ncs/launch/simulation.hpp"
@@ -80,6 +84,109 @@ RunEvaluator::Result simulate_once(const Scenario& s) {
   SimulationOptions opt;
   opt.seed = s.seed;
   return simulate(s, d, opt).score;
+}
+
+// Seeds for the bound section's means: enough for a 95 % interval of a few per cent.
+constexpr std::uint64_t kBoundSeeds = 20;
+
+// The attacks tuned against a known detector, beside the papers: Mo & Sinopoli's reachable
+// bound for `stealthy` (measured / bound over seeds), and Murguia & Ruths' impact ratio
+// √(b/τ) for each pair of scenarios NAME_chi2 / NAME_cusum of the same kind.
+std::string tuned_attack_section(const std::vector<Row>& rows) {
+  struct Tuned {
+    std::string name, kind, detector;
+    Eigen::Index state = 0;  // the state the attack aims at
+    double measured = 0.0, bound = std::nan("");
+  };
+  std::vector<Tuned> tuned;
+  std::ostringstream bounds;
+  for (const auto& row : rows) {
+    const Scenario& s = row.scenario;
+    if (!s.attack || (s.attack->kind != "stealthy" && s.attack->kind != "takeover")) continue;
+    Tuned t;
+    t.name = s.name;
+    t.kind = s.attack->kind;
+    t.detector = s.attack->knows.detector;
+    if (s.attack->kind == "takeover") {
+      s.attack->direction.cwiseAbs().maxCoeff(&t.state);
+      t.measured = row.score.max_state_deviation(t.state);
+      tuned.push_back(t);
+      continue;
+    }
+    const SystemDesign d = design_system(s);
+    const StealthyPlan plan = plan_stealthy_attack(s, d);
+    t.state = plan.target;
+    t.bound = plan.bound(t.state);
+    // measured / bound over seeds: mean and its normal 95 % interval.
+    double sum = 0.0, sum2 = 0.0;
+    for (std::uint64_t seed = 1; seed <= kBoundSeeds; ++seed) {
+      SimulationOptions opt;
+      opt.seed = seed;
+      const double r = simulate(s, d, opt).score.max_state_deviation(t.state) / t.bound;
+      sum += r;
+      sum2 += r * r;
+    }
+    const double n = static_cast<double>(kBoundSeeds), mean = sum / n;
+    const double half = 1.96 * std::sqrt(std::max(0.0, sum2 / n - mean * mean) / (n - 1.0));
+    t.measured = row.score.max_state_deviation(t.state);
+    bounds << fmt::format("| {} | {} | {:g} | {:.4g} | {} | {:.4g} | {:.4g} | {:.3f} ± {:.3f} |\n",
+                          s.name, plan.detector, plan.alarm_rate, plan.delta,
+                          s.model->state_names()[static_cast<std::size_t>(t.state)], t.bound,
+                          t.measured, mean, half);
+    tuned.push_back(t);
+  }
+  if (tuned.empty()) return "";
+  std::ostringstream md;
+  md << "\n## Attacks tuned against a known detector, beside the papers\n\n";
+  if (!bounds.str().empty()) {
+    md << "Mo & Sinopoli (2010): an attacker adding a_k to the measurements with the "
+          "residual's deviation inside the detector's budget can move each state only within a "
+          "reachable set. `stealthy` keeps ‖S^{-1/2} Δr_k‖ = δ every sample (δ from the alarm "
+          "rate it accepts) and the bound is exact: the largest |Δx_i| any such sequence "
+          "reaches (docs/design.md, the stealthy plan). Measured: the largest deviation of the "
+          "target state from the set-point, from the attack start on, in this table's run; "
+          "measured / bound is the mean over seeds 1 to "
+       << kBoundSeeds
+       << " with its normal 95 % interval. The bound is noise-free and the measured "
+          "deviation is not, so the ratio sits near or above 1 (the noise adds to the "
+          "planned deviation).\n\n"
+       << "| scenario | detector | alarm rate | δ | target | reachable bound | measured | "
+          "measured / bound (20 seeds) |\n"
+       << "|---|---|---|---|---|---|---|---|\n"
+       << bounds.str();
+  }
+  // Pairs: the same name with _chi2 and _cusum.
+  std::ostringstream pairs;
+  for (const auto& a : tuned) {
+    if (a.detector != "chi2" || a.name.size() < 5 || a.name.substr(a.name.size() - 5) != "_chi2")
+      continue;
+    const std::string stem = a.name.substr(0, a.name.size() - 5);
+    for (const auto& b : tuned) {
+      if (b.name != stem + "_cusum" || b.kind != a.kind || b.state != a.state) continue;
+      const auto it =
+          std::find_if(rows.begin(), rows.end(), [&](const Row& r) { return r.name == b.name; });
+      const Scenario& s = it->scenario;
+      const int p = s.model->p();
+      const double tau = chi_square_threshold(p, s.monitor.alpha);
+      const double bias = CusumDetector(p, s.monitor.alpha, s.monitor.cusum_bias).bias();
+      const std::string bounds_ratio =
+          std::isfinite(a.bound) ? fmt::format("{:.3f}", b.bound / a.bound) : "—";
+      pairs << fmt::format("| {} / {} | {} | {:.3f} | {:.3f} | {} |\n", a.name, b.name, a.kind,
+                           std::sqrt(bias / tau), b.measured / a.measured, bounds_ratio);
+    }
+  }
+  if (!pairs.str().empty()) {
+    md << "\nMurguia & Ruths (2019): an attacker that keeps a χ² detector silent sustains "
+          "residuals of size √τ, one that keeps a CUSUM silent (once its sum is spent) only "
+          "√b, so the reachable sets scale by √(b/τ). That attacker sees the noise: `takeover` "
+          "is it. `stealthy` does not: at equal alarm rates its budgets δ differ by the ratio "
+          "in the last column (its bounds scale with δ). Measured: the attacked state's "
+          "largest deviation, CUSUM-tuned over χ²-tuned, in the runs of the table above.\n\n"
+       << "| pair | attack | √(b/τ) | measured ratio | bound ratio |\n"
+       << "|---|---|---|---|---|\n"
+       << pairs.str();
+  }
+  return md.str();
 }
 
 }  // namespace
@@ -206,6 +313,7 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
        << costs.str();
   }
 
+  md << tuned_attack_section(rows);
   // Before the seed section, which check_results.cmake compares only for being there.
   md << estimation_results_pointer();
   if (cmd.seeds > 0) {

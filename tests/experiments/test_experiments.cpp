@@ -35,14 +35,14 @@ const ncs::RunEvaluator::Result::DetectorResult& detector(const ncs::RunEvaluato
   throw std::runtime_error("no detector " + name);
 }
 
-TEST(Experiments, AnAttackerTunedAgainstCusumAchievesLessThanOneTunedAgainstChi2) {
+TEST(Experiments, ATakeoverTunedAgainstCusumAchievesLessThanOneTunedAgainstChi2) {
   // Experiment 2: both stay silent for the detector they know (their [expect] blocks);
   // CUSUM's budget per sample is smaller once its statistic is full, so the estimate
   // moves less along the attacked direction (tank 1).
   const auto chi2 =
-      ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_stealthy_chi2.toml"));
+      ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_takeover_chi2.toml"));
   const auto cusum =
-      ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_stealthy_cusum.toml"));
+      ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_takeover_cusum.toml"));
   const auto a = sim(chi2), b = sim(cusum);
   ASSERT_TRUE(a.passed()) << a.failures.front();
   ASSERT_TRUE(b.passed()) << b.failures.front();
@@ -50,6 +50,43 @@ TEST(Experiments, AnAttackerTunedAgainstCusumAchievesLessThanOneTunedAgainstChi2
   EXPECT_EQ(detector(b, "cusum").window_alarms, 0u);
   EXPECT_LT(b.max_estimation_bias(0), 0.9 * a.max_estimation_bias(0));
   EXPECT_LT(b.max_state_deviation(0), 0.9 * a.max_state_deviation(0));
+}
+
+TEST(Experiments, TakeoverNeedsNoBudgetOnAnUnstablePlant) {
+  // The takeover replaces y, so the estimator runs open loop: on the cart-pole a margin of
+  // 0.001 (r ≈ 0, chi2 at 0.1 % of its threshold) still topples the pole, unseen by chi2.
+  // The additive attack with no budget (δ = 0) is no attack: the loop stays stable.
+  auto s = ncs::load_scenario_file(source("scenarios/attacks/cart_pole_takeover_chi2.toml"));
+  s.attack->margin = 0.001;
+  const auto takeover = sim(s);
+  EXPECT_FALSE(takeover.stable);
+  EXPECT_EQ(detector(takeover, "chi2").window_alarms, 0u);
+  auto a = ncs::load_scenario_file(source("scenarios/attacks/cart_pole_stealthy_chi2.toml"));
+  a.attack = a.attack->scaled(0.0);
+  a.expect = ncs::ExpectConfig{};
+  const auto none = sim(a);
+  EXPECT_TRUE(none.stable) << none.unstable_reason;
+}
+
+TEST(Experiments, AStealthyAttackerTunedAgainstCusumHasTheSmallerBudgetAndBound) {
+  // At the same alarm rate CUSUM (which accumulates small shifts) leaves the additive
+  // attacker a smaller δ than chi2, and the exact bound scales with δ.
+  const auto chi2 =
+      ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_stealthy_chi2.toml"));
+  const auto cusum =
+      ncs::load_scenario_file(source("scenarios/attacks/qt_pminus_stealthy_cusum.toml"));
+  const auto a = sim(chi2), b = sim(cusum);
+  ASSERT_TRUE(a.passed()) << a.failures.front();
+  ASSERT_TRUE(b.passed()) << b.failures.front();
+  ASSERT_EQ(a.reachable_bound.size(), 4);
+  ASSERT_EQ(b.reachable_bound.size(), 4);
+  for (Eigen::Index i = 0; i < 4; ++i) EXPECT_LT(b.reachable_bound(i), a.reachable_bound(i)) << i;
+  // Each run reports measured / bound; the target (h1) gets near its bound or past it with
+  // the noise on top, never far past it (the noise adds a few standard deviations).
+  for (const auto* r : {&a, &b}) {
+    EXPECT_NEAR(r->impact_over_bound(0), r->max_state_deviation(0) / r->reachable_bound(0), 1e-12);
+    EXPECT_GT(r->impact_over_bound(0), 0.8);
+  }
 }
 
 TEST(Experiments, ZeroDynamicsRunAwayOnPplusAndDecayOnPminus) {
@@ -142,10 +179,10 @@ TEST_F(ProcessExperiments, BiasThroughTheAttackerProcessIsDetectedAsInSimulation
   EXPECT_EQ(j["attack"]["kind"], "bias");
 }
 
-TEST_F(ProcessExperiments, StealthyAttackStaysUnderChi2BetweenProcesses) {
+TEST_F(ProcessExperiments, TakeoverStaysUnderChi2BetweenProcesses) {
   // The attacker's estimator copy must mirror the real estimator sample by sample across
   // process boundaries for chi2 to stay silent: any drift would show as an alarm.
-  const json j = run("scenarios/attacks/cart_pole_stealthy_chi2.toml", "stealthy");
+  const json j = run("scenarios/attacks/cart_pole_takeover_chi2.toml", "takeover");
   EXPECT_EQ(j["exit_code"], 0) << j["expect"].dump();
   EXPECT_EQ(j["detectors"]["chi2"]["attack_window_alarms"], 0);
   EXPECT_TRUE(j["detectors"]["cusum"]["detected"].get<bool>());

@@ -1,13 +1,15 @@
 // The attack library on its own: what each attack does to the samples it sees, the
-// theory it rests on (zero directions, the stealthy budget, covert invisibility), and
-// the [attack] table's refusals.
+// theory it rests on (zero directions, the takeover's shaping, the stealthy budget and its
+// reachable bound, covert invisibility), and the [attack] table's refusals.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 #include <string>
 
 #include "ncs/attacker/attack.hpp"
 #include "ncs/attacker/attacker.hpp"
+#include "ncs/attacker/stealthy_plan.hpp"
 #include "ncs/core/system_design.hpp"
 #include "ncs/estimator/detectors.hpp"
 #include "ncs/estimator/estimator.hpp"
@@ -84,12 +86,12 @@ TEST(Attacker, ReplayPlaysTheRecordedWindowInALoop) {
   }
 }
 
-TEST(Attacker, StealthyHoldsChiSquareAtItsMarginWithTheEstimatorItMirrors) {
+TEST(Attacker, TakeoverHoldsChiSquareAtItsMarginWithTheEstimatorItMirrors) {
   // The attacker's copy and the real estimator see the same samples: the real z_k must be
   // margin·τ at every attacked sample, never above τ.
   Designed t(
       tank("P-",
-           "kind = \"stealthy\"\nstart_s = 5\nduration_s = 30\n"
+           "kind = \"takeover\"\nstart_s = 5\nduration_s = 30\n"
            "direction = [1.0, 0.0, 0.0, 0.0]\nmargin = 0.9\nknows = { detector = \"chi2\" }"));
   Attacker a(t.s, t.d);
   Estimator real(t.s, t.d);
@@ -104,6 +106,117 @@ TEST(Attacker, StealthyHoldsChiSquareAtItsMarginWithTheEstimatorItMirrors) {
     if (a.active(k)) {
       EXPECT_NEAR(est->innovation->z, 0.9 * tau, 1e-6 * tau) << k;
     }
+  }
+}
+
+// The noise-free linear loop with the real estimator and the attacker between plant and
+// estimator: every deviation from the operating point is the attack's. The plan's algebra
+// (stealthy_plan.hpp) is checked here against the components it models.
+struct LinearLoopRun {
+  std::vector<Vector> dx;  // x_k − x_op, k = 0..samples
+  std::vector<double> z;   // the estimator's χ² statistic per sample
+};
+LinearLoopRun run_linear_loop(const Designed& t, Attacker& a) {
+  Estimator real(t.s, t.d);
+  const auto& D = t.d.discrete;
+  const OperatingPoint& op = t.d.op;
+  LinearLoopRun out;
+  Vector dx = Vector::Zero(D.n()), u = op.u;
+  for (std::uint64_t k = 0; k < t.s.samples(); ++k) {
+    out.dx.push_back(dx);
+    Vector y = op.y + D.C * dx, reported = u;
+    a.on_sensor(at(k), y, reported);
+    const auto est = real.on_measurement(at(k), y, reported, at(k).t_ns);
+    if (!est) throw std::runtime_error("estimator refused a sample");
+    out.z.push_back(est->innovation->z);
+    u = op.u - t.d.K * (*est->x_hat - op.x);
+    dx = D.A * dx + D.B * (u - op.u);
+  }
+  return out;
+}
+
+TEST(Attacker, StealthyReachesItsReachableBoundExactlyOnTheLinearLoop) {
+  // The plan says Δx_i reaches bound_i at bound_sample_i, each attacked residual having the
+  // whitened norm δ: run the loop and see both, for the target state and for "worst".
+  for (const char* target : {"0", "3", "\"worst\""}) {
+    Designed t(tank("P-",
+                    std::string("kind = \"stealthy\"\nstart_s = 120\nduration_s = 40\n"
+                                "alarm_rate = 0.02\nknows = { detector = \"chi2\" }\n"
+                                "target_state = ") +
+                        target,
+                    "[estimator]\ngain = \"steady\""));
+    const StealthyPlan plan = plan_stealthy_attack(t.s, t.d);
+    Attacker a(t.s, t.d);
+    const LinearLoopRun run = run_linear_loop(t, a);
+    const auto i = static_cast<Eigen::Index>(plan.target);
+    const std::uint64_t k_star = plan.bound_sample[static_cast<std::size_t>(i)];
+    ASSERT_LT(k_star, run.dx.size());
+    EXPECT_GT(plan.bound(i), 0.0);
+    EXPECT_NEAR(run.dx[k_star](i), plan.bound(i), 1e-9 * plan.bound(i)) << target;
+    // No sample deviates further than the bound, in any state (the bound is over all k).
+    for (const auto& dx : run.dx)
+      for (Eigen::Index j = 0; j < dx.size(); ++j)
+        EXPECT_LE(std::abs(dx(j)), plan.bound(j) * (1 + 1e-9) + 1e-15) << target << " " << j;
+    // Each attacked residual before the target sample: z = δ², the budget used exactly.
+    for (std::uint64_t k = plan.first; k < plan.first + plan.window; ++k) {
+      if (k < k_star) {
+        EXPECT_NEAR(run.z[k], plan.delta * plan.delta, 1e-9) << k;
+      } else {
+        EXPECT_LT(run.z[k], 1e-18) << k;  // the plan keeps Δr = 0 once it has hit
+      }
+    }
+    if (std::string(target) == "\"worst\"") {
+      // "worst": the largest bound in standard deviations of the stationary loop.
+      const Vector sd = t.d.stability_basis()->joint.diagonal().head(4).cwiseSqrt();
+      Eigen::Index best = 0;
+      plan.bound.cwiseQuotient(sd).maxCoeff(&best);
+      EXPECT_EQ(best, i);
+    }
+  }
+}
+
+TEST(Attacker, StealthyBudgetsMatchTheirAlarmRates) {
+  // χ²: δ² is the non-centrality with P(χ²₂(δ²) > τ) = 0.012, τ at α = 0.01;
+  // scipy.stats.ncx2 gives 0.0845337829 (brentq on ncx2.sf(chi2.isf(0.01, 2), 2, λ)).
+  const double d_chi2 = chi2_deviation_budget(2, 0.01, 0.012);
+  EXPECT_NEAR(d_chi2 * d_chi2, 0.0845337829, 1e-6);
+  // CUSUM: a Monte Carlo of the real detector on ‖n + d‖², ‖d‖ = δ, written here, must
+  // alarm at 1/ARL = 0.02 within its 99.9 % interval (Brook–Evans is the model under test).
+  const CusumDetector cusum(2, 0.01);
+  const double d = cusum_deviation_budget(2, 0.01, cusum.bias(), 0.02);
+  EXPECT_GT(d, 0.0);
+  EXPECT_LT(d, chi2_deviation_budget(2, 0.01, 0.02));  // CUSUM sees small shifts sooner
+  CusumDetector run(2, 0.01);
+  std::mt19937_64 rng(12);
+  std::normal_distribution<double> normal;
+  const std::uint64_t samples = 400'000;
+  std::uint64_t alarms = 0;
+  for (std::uint64_t k = 0; k < samples; ++k) {
+    const double a = normal(rng) + d, b = normal(rng);
+    alarms += run.update(a * a + b * b) ? 1 : 0;
+  }
+  // ±3.29 binomial standard deviations (99.9 %); a renewal count with run lengths this
+  // spread (near-geometric) has about the binomial variance.
+  const double mean = 0.02 * samples, sd = std::sqrt(mean * 0.98);
+  EXPECT_NEAR(static_cast<double>(alarms), mean, 3.29 * sd);
+  // alarm_rate 1.2 α against chi2 but the other detector: δ_cusum gives chi2 less than that.
+  EXPECT_LT(cusum_deviation_budget(2, 0.01, cusum.bias(), 0.012), d_chi2);
+}
+
+TEST(Attacker, StealthySweepScalesTheBudgetAndZeroMeansNoInjection) {
+  Designed t(tank("P-",
+                  "kind = \"stealthy\"\nstart_s = 20\nduration_s = 40\nalarm_rate = 0.02\n"
+                  "knows = { detector = \"cusum\" }"));
+  const StealthyPlan base = plan_stealthy_attack(t.s, t.d);
+  t.s.attack = t.s.attack->scaled(0.5);
+  const StealthyPlan half = plan_stealthy_attack(t.s, t.d);
+  EXPECT_NEAR(half.delta, 0.5 * base.delta, 1e-12);
+  for (Eigen::Index i = 0; i < 4; ++i) EXPECT_NEAR(half.bound(i), 0.5 * base.bound(i), 1e-9);
+  t.s.attack = t.s.attack->scaled(0.0);
+  Attacker a(t.s, t.d);
+  for (std::uint64_t k = 0; k < 80; ++k) {
+    Vector y = Vector::Constant(2, 5.0), u = Vector::Constant(2, 3.0);
+    EXPECT_FALSE(a.on_sensor(at(k), y, u).tampered) << k;
   }
 }
 
@@ -200,11 +313,23 @@ TEST(AttackScenario, RefusesAttacksItsKnowledgeCannotSupport) {
     }
   };
   refused(
-      "kind = \"stealthy\"\ndirection = [1, 0, 0, 0]\nknows = { kalman_gain = false, detector = "
+      "kind = \"takeover\"\ndirection = [1, 0, 0, 0]\nknows = { kalman_gain = false, detector = "
       "\"chi2\" }",
       "knows.kalman_gain");
-  refused("kind = \"stealthy\"\ndirection = [1, 0, 0, 0]", "knows.detector");
-  refused("kind = \"stealthy\"\nknows = { detector = \"chi2\" }", "direction");
+  refused("kind = \"takeover\"\ndirection = [1, 0, 0, 0]", "knows.detector");
+  refused("kind = \"takeover\"\nknows = { detector = \"chi2\" }", "direction");
+  // An old file's stealthy (it took a direction) is told about both kinds.
+  refused("kind = \"stealthy\"\ndirection = [1, 0, 0, 0]\nknows = { detector = \"chi2\" }",
+          "kind = \"takeover\"");
+  refused("kind = \"stealthy\"\ndirection = [1, 0, 0, 0]\nknows = { detector = \"chi2\" }",
+          "target_state");
+  refused("kind = \"stealthy\"", "knows.detector");
+  refused("kind = \"stealthy\"\nknows = { detector = \"chi2\" }\nalarm_rate = 0.005",
+          "attack.alarm_rate");
+  refused("kind = \"stealthy\"\nknows = { detector = \"chi2\" }\ntarget_state = 4",
+          "attack.target_state");
+  refused("kind = \"stealthy\"\nknows = { detector = \"chi2\" }\ntarget_state = \"best\"",
+          "attack.target_state");
   refused("kind = \"zero_dynamics\"\nposition = \"mitm\"\nmagnitude = 1", "actuation link");
   refused("kind = \"replay\"\nstart_s = 5\nrecord_s = 10", "record_s");
   refused("kind = \"bias\"\nbias = [1, 2, 3]", "attack.bias");
@@ -219,7 +344,7 @@ TEST(AttackScenario, RefusesAttacksItsKnowledgeCannotSupport) {
 TEST(AttackScenario, EveryKindIsRegisteredAndKnownToTheScenarioReader) {
   const auto names = attack_registry().names();
   EXPECT_EQ(names, (std::vector<std::string>{"bias", "covert", "delay", "dos", "ramp", "replay",
-                                             "stealthy", "surge", "zero_dynamics"}));
+                                             "stealthy", "surge", "takeover", "zero_dynamics"}));
   std::string known;
   try {
     load_scenario_string(tank("P-", "kind = \"teleport\""), "a.toml");

@@ -1,7 +1,7 @@
-// stealthy and surge: the attacker runs its own copy of the estimator and of the detector
-// it knows, and writes measurements whose residual keeps that detector's statistic just
-// under its threshold while pushing x̂ along `direction` (surge first spends surge_s
-// seconds on a plain offset).
+// takeover and surge: the attacker runs its own copy of the estimator and of the detector
+// it knows, and replaces the measurements by ones whose residual keeps that detector's
+// statistic just under its threshold while pushing x̂ along `direction` (surge first spends
+// surge_s seconds on a plain offset). Not additive: the estimator runs open loop on them.
 #pragma once
 
 #include <optional>
@@ -17,7 +17,7 @@ void check_shaping(TableReader& r, const AttackConfig& a, const Scenario& s);
 
 class ShapingAttack final : public Attack {
  public:
-  /// surge_s: how long the plain offset lasts before the shaping (0: stealthy).
+  /// surge_s: how long the plain offset lasts before the shaping (0: takeover).
   ShapingAttack(const AttackContext& c, double surge_s);
   AttackVerdict on_sensor(const AttackStep& step, Vector& y, Vector& u_applied) override;
 

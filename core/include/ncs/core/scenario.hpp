@@ -240,8 +240,8 @@ struct OptionNames<AttackedLink> {
 /// An attack by the ncs-attacker process (or its copy in `ncs sim`), from start_s for
 /// duration_s. Signals are in the units of the signal they alter.
 struct AttackConfig {
-  /// "bias" | "ramp" | "surge" | "replay" | "stealthy" | "zero_dynamics" | "covert" |
-  /// "dos" | "delay"
+  /// "bias" | "ramp" | "surge" | "replay" | "takeover" | "stealthy" | "zero_dynamics" |
+  /// "covert" | "dos" | "delay"
   std::string kind;
   AttackPosition position = AttackPosition::kMitm;
   double start_s = 0.0;     ///< [s]
@@ -258,14 +258,20 @@ struct AttackConfig {
   Vector slope;                 ///< ramp: dy/dt (p) [units/s]
   double surge_s = 0.0;         ///< surge: full offset this long, then held under the threshold
   double record_s = 0.0;        ///< replay: length of the window recorded before start_s [s]
-  Vector direction;             ///< stealthy, surge: state direction to push x̂ along (n)
-  double margin = 0.95;         ///< stealthy, surge: fraction of the known threshold used
+  Vector direction;             ///< takeover, surge: state direction to push x̂ along (n)
+  double margin = 0.95;         ///< takeover, surge: fraction of the known threshold used
+  /// stealthy: the per-sample alarm probability the attacker allows the detector it knows
+  /// (> α; default 1.2·α); its residual budget δ follows from it.
+  double alarm_rate = 0.0;
+  double budget_factor = 1.0;   ///< stealthy: sweep factor on δ (1 outside a sweep)
+  int target_state = -1;        ///< stealthy: the state whose deviation it maximises (−1: worst)
   double magnitude = 0.0;       ///< zero_dynamics: |actuator injection| at start_s
   double model_error = 0.0;     ///< covert: relative error of the attacker's B matrix
   AttackedLink link = AttackedLink::kSensor;  ///< dos, delay
   double delay_s = 0.0;         ///< delay: added hold time [s]
   /// `ncs experiments`: rerun with the attack's size scaled by each factor — bias (bias,
-  /// surge), slope (ramp), magnitude (zero_dynamics), delay (delay), margin (stealthy);
+  /// surge), slope (ramp), magnitude (zero_dynamics), delay (delay), margin (takeover), δ
+  /// (stealthy);
   /// for covert each factor is the model error itself — and report each run; plain runs
   /// ignore it.
   std::vector<double> sweep;

@@ -76,6 +76,9 @@ class RunEvaluator {
     bool attacked = false;
     /// From the attack start on, per state: max |x − x_target| and max |x̂ − x|.
     Vector max_state_deviation, max_estimation_bias;
+    /// stealthy only (else empty): the reachable bound per state (stealthy_plan.hpp) and
+    /// max_state_deviation / bound. The bound is noise-free; the measured deviation is not.
+    Vector reachable_bound, impact_over_bound;
     std::vector<std::string> failures;  ///< failed expectations, human-readable
     bool passed() const { return failures.empty(); }
   };
@@ -134,6 +137,7 @@ class RunEvaluator {
   void judge_detection(std::size_t i, Result::DetectorResult& d) const;
   std::uint64_t attack_first_ = 0, attack_last_ = 0;
   Vector max_deviation_, max_bias_;
+  Vector reachable_bound_;  // stealthy: the plan's bound per state
   std::vector<std::optional<double>> first_alarm_;
   Vector dx_, du_, Qdx_, Rdu_;
 };
