@@ -1,6 +1,7 @@
 // State-space models ẋ = Ax + Bu, y = Cx + Du (continuous) or x⁺ = Ax + Bu (discrete).
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "ncs/core/types.hpp"
@@ -25,6 +26,33 @@ struct StateSpace {
 /// Zero-order-hold discretisation: A_d = e^{A Ts}, B_d = ∫₀^Ts e^{A s} ds B,
 /// computed from the exponential of the block matrix [[A, B], [0, 0]] · Ts.
 StateSpace discretize_zoh(const StateSpace& continuous, double Ts);
+
+/// Exact ZOH of ẋ = Ax + Bu when each command lands `delay_s` after its sample instant
+/// (Åström & Wittenmark, Computer-Controlled Systems, ch. 2). With delay = d·Ts + τ,
+/// 0 ≤ τ < Ts, the input over [t_k, t_k + τ) is u_{k−d−1} and over [t_k + τ, t_{k+1})
+/// it is u_{k−d}:
+///   x_{k+1} = Φ x_k + Γ₀ u_{k−d} + Γ₁ u_{k−d−1},
+///   Γ₀ = ∫₀^{Ts−τ} e^{As} ds B,   Γ₁ = e^{A(Ts−τ)} ∫₀^τ e^{As} ds B,   Γ₀ + Γ₁ = B_d.
+/// A discrete model (x⁺ = Ax + Bu with the input in effect at the step) sees only the
+/// whole periods: Γ₀ = B, Γ₁ = 0 and τ is ignored.
+struct DelayedZoh {
+  Matrix Phi, Gamma0, Gamma1;
+  Matrix C, D;
+  double Ts = 0.0;                 ///< sample period [s]
+  double delay_s = 0.0;            ///< the whole delay d·Ts + τ [s]
+  std::int64_t whole_periods = 0;  ///< d
+  double fraction_s = 0.0;         ///< τ [s], 0 for a discrete model
+  /// The input history the recursion needs: u_{k−1} … u_{k−q}, q = d (+1 when Γ₁ ≠ 0).
+  std::int64_t past_inputs() const;
+  /// The delay-free discrete system in z_k = (x_k, u_{k−1}, …, u_{k−q}): z⁺ = F z + G u_k,
+  /// y_k = [C, 0…] z_k + D u(t_k) with D on the slot of the input in effect at t_k.
+  /// Throws std::invalid_argument past kMaxAugmentedPastInputs slots.
+  StateSpace augmented() const;
+  static constexpr std::int64_t kMaxAugmentedPastInputs = 1024;
+};
+
+/// Throws std::invalid_argument when Ts ≤ 0 or the delay is negative or not finite.
+DelayedZoh discretize_zoh_delayed(const StateSpace& model, double Ts, double delay_s);
 
 /// e^{A t} (Eigen's MatrixFunctions, Padé with scaling and squaring).
 Matrix expm(const Matrix& A, double t);
