@@ -13,7 +13,10 @@ PlantNodeCore::PlantNodeCore(const Scenario& s, std::uint64_t seed, Outputs& out
 void PlantNodeCore::take_sample() {
   sim_.advance_to(next_sample_ns());
   const Measurement& meas = sim_.sample();  // x_k, including the process noise w_{k−1}
-  SensorSample sample{meas.header, meas.y, meas.u_applied};
+  // The sensor reports the input in effect at t_k; the estimator keeps the previous
+  // report, the input since t_{k−1}, so the two acting over a period travel without a
+  // wider message. The truth keeps the period's time average, what the cost weighs.
+  SensorSample sample{meas.header, meas.y, meas.u_end};
   if (std::exchange(auth_failure_pending_, false)) sample.header.flags |= kFlagAuthFailure;
   const std::int64_t now = meas.header.t_ns;
   outputs_.send_sensor(sample, now);

@@ -29,6 +29,9 @@ PlantSimulator::PlantSimulator(std::shared_ptr<const PlantModel> model, const Pl
   v_.resize(model_->p());
   meas_.y.resize(model_->p());
   meas_.u_applied = u_;
+  meas_.u_start = u_;
+  meas_.u_end = u_;
+  u_at_interval_start_ = u_;
 }
 
 bool PlantSimulator::apply(const Vector& u) {
@@ -37,6 +40,7 @@ bool PlantSimulator::apply(const Vector& u) {
         fmt::format("plant: input has {} entries, expected {}", u.size(), model_->m()));
   }
   saturated_ = false;
+  last_apply_ns_ = t_ns_;
   for (Eigen::Index i = 0; i < u.size(); ++i) {
     // A NaN command is not an input: keep holding the previous one (and flag it).
     const double ui = std::isnan(u(i)) ? u_(i) : u(i);
@@ -120,6 +124,10 @@ const Measurement& PlantSimulator::sample() {
     throw std::logic_error(
         fmt::format("plant: sample {} taken at t = {} ns, expected {} ns", k_, t_ns_, t_k));
   }
+  // The inputs that acted over [t_{k−1}, t_k), before a timeout below switches at t_k.
+  meas_.u_start = u_at_interval_start_;
+  meas_.u_end = u_;
+  meas_.switch_ns = std::max(last_apply_ns_, interval_start_ns_);
   if (k_ > 0) {
     const double span = static_cast<double>(t_k - interval_start_ns_) * 1e-9;
     if (model_->discrete()) {
@@ -154,6 +162,7 @@ const Measurement& PlantSimulator::sample() {
   meas_.header.flags =
       (saturated_ ? kFlagSaturated : kFlagNone) | (safe_ ? kFlagSafeInput : kFlagNone);
   interval_start_ns_ = t_k;
+  u_at_interval_start_ = u_;
   u_integral_.setZero();
   ++k_;
   return meas_;

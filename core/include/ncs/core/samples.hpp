@@ -10,10 +10,13 @@
 
 namespace ncs {
 
-/// The plant's measurement y_k, with the input it applied over [t_{k−1}, t_k).
+/// The plant's measurement y_k, with the input it applied last before t_k.
 struct SensorSample {
   SampleHeader header;
   Vector y;
+  /// The input in effect at t_k: the latest command the plant applied, from its arrival
+  /// on (and on into the next period until another lands). With the previous sample's,
+  /// it gives both inputs that acted over [t_{k−1}, t_k), the switch being the loop's delay.
   Vector u_applied;
 };
 

@@ -16,6 +16,11 @@ struct Measurement {
   SampleHeader header;
   Vector y;          ///< measured output, absolute units of the model
   Vector u_applied;  ///< input applied over [t_{k−1}, t_k) (time average), absolute
+  /// The inputs that acted over [t_{k−1}, t_k): u_start from t_{k−1}, u_end up to t_k
+  /// (what the sensor sample reports), switched at switch_ns [ns plant time], the last
+  /// instant in the period an input was applied (t_{k−1} when none was). Absolute.
+  Vector u_start, u_end;
+  std::int64_t switch_ns = 0;
 };
 
 struct PlantCounters {
@@ -68,6 +73,8 @@ class PlantSimulator {
   bool saturated_ = false;
   bool safe_ = false;  ///< holding safe_u after an actuation timeout
   std::int64_t last_command_ns_ = 0;
+  std::int64_t last_apply_ns_ = 0;  ///< when apply() last ran (an input switch)
+  Vector u_at_interval_start_;
   std::optional<std::uint64_t> last_command_k_;
   PlantCounters counters_;
   bool exact_;
