@@ -203,6 +203,7 @@ void read_estimator(TableReader& r, Scenario& s) {
   e.W = r.opt_covariance("W", n).value_or(s.plant.W);
   e.V = r.opt_covariance("V", q).value_or(s.plant.V);
   e.input = r.opt_option<EstimatorInput>("input").value_or(EstimatorInput::kApplied);
+  e.delay_known = r.opt_bool("delay_known").value_or(true);
   e.x0 = r.opt_vector("x0", n).value_or(s.model->operating_point().x);
   e.P0 = r.opt_covariance("P0", n).value_or(Matrix());
 }

@@ -62,6 +62,18 @@ SystemDesign design_system(const Scenario& s) {
     d.observer = design_luenberger(d.discrete, poles, e.W, e.V);
   }
   d.P0 = e.P0.size() > 0 ? e.P0 : d.observer.P_prior;
+  d.delayed = discretize_zoh_delayed(d.model, s.plant.Ts, known_loop_delay_s(s));
+  if (d.delayed.whole_periods > kMaxKnownDelayPeriods)
+    throw DesignError(fmt::format(
+        "estimator.delay_known: the links' delays add up to {} s, {} sample periods; the "
+        "estimator follows a known delay of at most {} periods (set delay_known = false)",
+        d.delayed.delay_s, d.delayed.whole_periods, kMaxKnownDelayPeriods));
+  if (d.delayed.whole_periods > 0 || d.delayed.fraction_s > 0.0) {
+    const StateSpace aug = d.delayed.augmented();
+    Matrix K_ext = Matrix::Zero(d.K.rows(), aug.n());
+    K_ext.leftCols(d.K.cols()) = d.K;
+    d.eig_controller_delayed = eigenvalues(aug.A - aug.B * K_ext);
+  }
   d.separation = check_separation(d.discrete, d.K, d.observer);
   d.stationary_nominal =
       stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, 1.0);
@@ -76,6 +88,12 @@ const StationaryCovariance* SystemDesign::stability_basis() const {
   return nullptr;
 }
 
+double known_loop_delay_s(const Scenario& s) {
+  if (!s.estimator.delay_known) return 0.0;
+  const auto& l = s.links;
+  return l.sensor.impair.delay_s + l.estimate.impair.delay_s + l.actuation.impair.delay_s;
+}
+
 double long_run_arrival(const ImpairmentConfig& impair) {
   if (!impair.burst) return 1.0 - impair.loss;
   const auto& b = *impair.burst;
@@ -87,6 +105,8 @@ double long_run_arrival(const ImpairmentConfig& impair) {
 ComplexVector unstable_closed_loop_eigenvalues(const SystemDesign& d) {
   ComplexVector out;
   for (const auto z : d.separation.eig_joint)
+    if (std::abs(z) >= 1.0 - 1e-9) out.push_back(z);
+  for (const auto z : d.eig_controller_delayed)
     if (std::abs(z) >= 1.0 - 1e-9) out.push_back(z);
   return out;
 }

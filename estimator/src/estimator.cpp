@@ -11,7 +11,10 @@ Estimator::Estimator(const Scenario& s, const SystemDesign& d)
                 d.observer, s.estimator.x0 - d.op.x, d.P0),
       monitor_(s.monitor, d.discrete.p(), s.plant.Ts),
       watermark_(s.controller.watermark_seed, s.controller.watermark_sigma, d.discrete.m()),
-      CB_(d.discrete.C * d.discrete.B) {
+      delay_periods_(static_cast<std::uint64_t>(d.delayed.whole_periods)),
+      CG0_(d.discrete.C * d.delayed.Gamma0),
+      CG1_(d.discrete.C * d.delayed.Gamma1) {
+  observer_.set_input_timing(d.delayed.Gamma0, d.delayed.Gamma1);
   for (auto& c : commands_) c = op_.u;
   command_k_.fill(~0ull);
 }
@@ -34,6 +37,23 @@ const Vector& Estimator::command_for(std::uint64_t k) const {
     }
   }
   return best ? *best : op_.u;  // nothing known: assume the nominal input
+}
+
+const Vector& Estimator::input_at(std::uint64_t j, const Vector* report) const {
+  if (use_applied_) {
+    if (report) return *report;
+    if (report_k_ && *report_k_ == j) return report_u_;
+  }
+  // Sample i's command lands d periods and a fraction after t_i: by t_j, those up to
+  // j − 1 − d have (a fraction of zero lands at t_{i+d} itself, after that sample).
+  if (j < delay_periods_ + 1) return op_.u;
+  return command_for(j - 1 - delay_periods_);
+}
+
+void Estimator::predict_into(std::uint64_t k, const Vector* report) {
+  u_end_dev_ = input_at(k, report) - op_.u;
+  u_dev_ = input_at(k - 1, nullptr) - op_.u;
+  observer_.predict(u_end_dev_, u_dev_);
 }
 
 void Estimator::record_step(std::uint64_t k, bool measured) {
@@ -75,20 +95,16 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   steps_used_ = 0;
   // Bridge lost samples: predict with the commands sent for them, skip their update.
   for (std::uint64_t j = last_k_ ? *last_k_ + 1 : 0; j < h.k; ++j) {
-    if (j > 0) {
-      u_dev_ = command_for(j - 1) - op_.u;
-      observer_.predict(u_dev_);
-    }
+    if (j > 0) predict_into(j, nullptr);
     observer_.skip();
     record_step(j, false);
     ++counters_.missing;
     ++out.missed_before;
   }
-  if (h.k > 0) {
-    // Input over [t_{k−1}, t_k): what the plant applied, or what the controller sent.
-    u_dev_ = (use_applied_ ? u_applied : command_for(h.k - 1)) - op_.u;
-    observer_.predict(u_dev_);
-  }
+  // Inputs over [t_{k−1}, t_k): what the plant reports, or what the controller sent.
+  if (h.k > 0) predict_into(h.k, &u_applied);
+  report_k_ = h.k;
+  report_u_ = u_applied;
   y_dev_ = y - op_.y;
   const Innovation& innov = observer_.correct(y_dev_);
   record_step(h.k, true);
@@ -97,11 +113,16 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   sample.k = h.k;
   sample.arrival_ns = arrival_ns;
   sample.missed_before = out.missed_before;
-  if (watermark_.enabled() && h.k > 0) {
-    // The prediction used an input carrying e_{k−1}; a measurement that no longer responds
-    // to it (replay) leaves −C B e_{k−1} in r_k. See WatermarkDetector.
-    watermark_.excitation(h.k - 1, excitation_);
-    watermark_response_.noalias() = CB_ * excitation_;
+  if (watermark_.enabled() && h.k > delay_periods_) {
+    // The prediction used inputs carrying e_{k−1−d} (through Γ₀) and e_{k−2−d} (Γ₁); a
+    // measurement that no longer responds to them (replay) leaves −C (Γ₀ e_{k−1−d} +
+    // Γ₁ e_{k−2−d}) in r_k. See WatermarkDetector.
+    watermark_.excitation(h.k - 1 - delay_periods_, excitation_);
+    watermark_response_.noalias() = CG0_ * excitation_;
+    if (h.k >= delay_periods_ + 2) {
+      watermark_.excitation(h.k - 2 - delay_periods_, excitation_before_);
+      watermark_response_.noalias() += CG1_ * excitation_before_;
+    }
     sample.watermark_response = &watermark_response_;
   }
   out.alarm = monitor_.update(sample);

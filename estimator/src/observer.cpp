@@ -17,6 +17,8 @@ LinearObserver::LinearObserver(const StateSpace& d, const Matrix& W, const Matri
   if (x0.size() != n || P0.rows() != n || P0.cols() != n) {
     throw std::invalid_argument("observer: x0/P0 do not match the model size");
   }
+  Gamma0_ = d.B;
+  Gamma1_ = Matrix::Zero(d.B.rows(), d.B.cols());
   const Matrix IMC = Matrix::Identity(n, n) - M_ss_ * d.C;
   P_post_ss_ = IMC * P_prior_ss_ * IMC.transpose() + M_ss_ * V_ * M_ss_.transpose();
   S_ss_ = d.C * P_prior_ss_ * d.C.transpose() + V_;
@@ -37,9 +39,28 @@ void LinearObserver::check_steady() {
   if (steady_) P_prior_ = P_prior_ss_;
 }
 
+void LinearObserver::set_input_timing(const Matrix& Gamma0, const Matrix& Gamma1) {
+  if (Gamma0.rows() != model_.B.rows() || Gamma0.cols() != model_.B.cols() ||
+      Gamma1.rows() != model_.B.rows() || Gamma1.cols() != model_.B.cols())
+    throw std::invalid_argument("observer: Γ₀ and Γ₁ must have the size of B");
+  Gamma0_ = Gamma0;
+  Gamma1_ = Gamma1;
+}
+
 void LinearObserver::predict(const Vector& u) {
   x_prior_.noalias() = model_.A * x_post_;
   x_prior_.noalias() += model_.B * u;
+  propagate_covariance();
+}
+
+void LinearObserver::predict(const Vector& u_end, const Vector& u_start) {
+  x_prior_.noalias() = model_.A * x_post_;
+  x_prior_.noalias() += Gamma0_ * u_end;
+  x_prior_.noalias() += Gamma1_ * u_start;
+  propagate_covariance();
+}
+
+void LinearObserver::propagate_covariance() {
   if (steady_) return;  // P_{k|k−1} stays at the fixed point
   P_prior_ = model_.A * P_post_ * model_.A.transpose() + W_;
   P_prior_ = 0.5 * (P_prior_ + P_prior_.transpose());

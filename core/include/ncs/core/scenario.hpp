@@ -111,6 +111,9 @@ struct EstimatorConfig {
   PoleDomain poles_domain = PoleDomain::kZ;
   Matrix W, V;  ///< the filter's own noise model (default: the plant's)
   EstimatorInput input = EstimatorInput::kApplied;
+  /// The links' constant delays (sensor + estimate + actuation) are known: the filter
+  /// predicts with the delayed ZOH (Γ₀, Γ₁), else as if each command acted all period.
+  bool delay_known = true;
   Vector x0;                      ///< initial estimate, absolute (default: operating point)
   Matrix P0;                      ///< covariance of the initial error (default: steady P)
 };

@@ -38,9 +38,10 @@ class Estimator {
  public:
   Estimator(const Scenario& scenario, const SystemDesign& design);
 
-  /// A measurement y_k (absolute) with the input the plant reports having applied over
-  /// [t_{k−1}, t_k), received at arrival_ns (when it reached the estimator [ns]; any
-  /// monotonic clock, the same one on_tick() uses: in ncs sim the delivery time).
+  /// A measurement y_k (absolute) with the input the plant reports in effect at t_k (the
+  /// last command it applied; the previous sample's report is the one before), received
+  /// at arrival_ns (when it reached the estimator [ns]; any monotonic clock, the same one
+  /// on_tick() uses: in ncs sim the delivery time).
   /// Returns nothing when the sample is discarded.
   std::optional<EstimateUpdate> on_measurement(const SampleHeader& h, const Vector& y,
                                                const Vector& u_applied, std::int64_t arrival_ns);
@@ -63,9 +64,17 @@ class Estimator {
   const EstimatorCounters& counters() const { return counters_; }
 
  private:
-  /// The input the plant applied over [t_k, t_{k+1}) as far as the estimator knows: the
-  /// command for k, else the newest earlier one (the plant holds its last command).
+  /// The newest command the estimator heard for sample k or earlier (the plant holds its
+  /// last command), the operating input when none.
   const Vector& command_for(std::uint64_t k) const;
+  /// The input in effect at t_j as far as the estimator knows: the plant's report of j
+  /// (`report`, or the one kept from the previous sample) when the scenario says
+  /// "applied", else the newest command that can have landed by then, with the known delay
+  /// of whole periods: the command for j − 1 − d.
+  const Vector& input_at(std::uint64_t j, const Vector* report) const;
+  /// Time update into sample k (k ≥ 1): the inputs in effect at t_k and at t_{k−1} acted
+  /// over the period, through Γ₀ and Γ₁.
+  void predict_into(std::uint64_t k, const Vector* report);
   /// Records the observer's step at k into the next slot of steps_ (slots are reused).
   void record_step(std::uint64_t k, bool measured);
 
@@ -74,11 +83,16 @@ class Estimator {
   LinearObserver observer_;
   ResidualMonitor monitor_;
   WatermarkGenerator watermark_;
-  Matrix CB_;  ///< one-step response of y to an input step, C B (p×m)
-  Vector excitation_, watermark_response_;
+  std::uint64_t delay_periods_;  ///< whole periods of the known loop delay, d
+  Matrix CG0_, CG1_;  ///< one-step response of y to the period's two inputs, C Γ₀ and C Γ₁ (p×m)
+  std::optional<std::uint64_t> report_k_;  ///< the sample whose u_applied report is kept
+  Vector report_u_;
+  Vector excitation_, excitation_before_, watermark_response_, u_end_dev_;
   EstimatorCounters counters_;
   std::optional<std::uint64_t> last_k_;
   static constexpr std::size_t kCommandHistory = 256;
+  static_assert(static_cast<std::int64_t>(kCommandHistory) > kMaxKnownDelayPeriods + 2,
+                "the delayed commands must fit in the history");
   std::array<Vector, kCommandHistory> commands_;
   std::array<std::uint64_t, kCommandHistory> command_k_{};
   Vector y_dev_, u_dev_, x_hat_;

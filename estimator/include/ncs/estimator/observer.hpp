@@ -27,6 +27,11 @@ class LinearObserver {
 
   /// Time update k−1|k−1 → k|k−1 with the input held over [t_{k−1}, t_k).
   void predict(const Vector& u);
+  /// The same when a command lands inside the period: u_end acted from the switch to t_k,
+  /// u_start before it; x̂ = A x̂ + Γ₀ u_end + Γ₁ u_start (set_input_timing, default B, 0).
+  void predict(const Vector& u_end, const Vector& u_start);
+  /// Γ₀, Γ₁ of the delayed ZOH (DelayedZoh), both n×m; Γ₀ + Γ₁ is the period's B.
+  void set_input_timing(const Matrix& Gamma0, const Matrix& Gamma1);
   /// Measurement update k|k−1 → k|k.
   const Innovation& correct(const Vector& y);
   /// No measurement at k (lost or discarded): x̂_{k|k} = x̂_{k|k−1}, P_{k|k} = P_{k|k−1}.
@@ -41,9 +46,12 @@ class LinearObserver {
 
  private:
   void check_steady();
+  void propagate_covariance();  // P_{k|k−1} from P_{k−1|k−1}; the input does not enter it
 
   StateSpace model_;  // the discrete model (A, B, C, D) the filter runs on
   Matrix W_, V_;
+  Matrix Gamma0_,
+      Gamma1_;  // input timing: Γ₀ on the command in effect at t_k, Γ₁ on the one before
   Gain gain_;
   Matrix M_ss_, P_prior_ss_, P_post_ss_, S_ss_;
   Eigen::LDLT<Matrix> S_ss_ldlt_;
