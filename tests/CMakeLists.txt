@@ -45,6 +45,11 @@ foreach(file ${NCS_SCENARIOS})
   add_test(NAME scenario.design.${stem} COMMAND ncs design ${file} --json)
   set_tests_properties(scenario.sim.${stem} scenario.design.${stem} PROPERTIES LABELS unit)
 endforeach()
+ncs_unit_test(test_delay unit/test_delay.cpp)
+target_link_libraries(test_delay PRIVATE ncs::launch ncs::plant Boost::headers fmt::fmt)
+# The testbed's side of the delayed-ZOH oracle (support/delay_oracle.py).
+add_executable(delayed_zoh_dump support/delayed_zoh_dump.cpp)
+target_link_libraries(delayed_zoh_dump PRIVATE ncs::warnings ncs::core nlohmann_json::nlohmann_json)
 ncs_unit_test(test_plant unit/test_plant.cpp)
 target_link_libraries(test_plant PRIVATE ncs::plant)
 ncs_unit_test(test_impaired_link unit/test_impaired_link.cpp)
@@ -144,6 +149,10 @@ if(NCS_PYTHON3_SCIPY)
            COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
                    lyapunov $<TARGET_FILE:ncs>)
   set_tests_properties(oracle.stationary_covariance PROPERTIES LABELS unit)
+  add_test(NAME oracle.delayed_zoh
+           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/delay_oracle.py
+                   $<TARGET_FILE:delayed_zoh_dump>)
+  set_tests_properties(oracle.delayed_zoh PROPERTIES LABELS unit)
   add_test(NAME experiment.sinopoli_critical_arrival
            COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
                    sinopoli $<TARGET_FILE:ncs>)
