@@ -4,11 +4,13 @@
 #include <rapidcheck/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
 #include "ncs/can/codec.hpp"
 #include "ncs/can/crc8.hpp"
+#include "ncs/core/sample_clock.hpp"
 
 using namespace ncs;
 using namespace ncs::can;
@@ -61,10 +63,12 @@ struct Pair {
             c.protection == CanProtection::kSecoc ? std::optional(test_key()) : std::nullopt),
         dec(LinkLayout(c, kind, shape), kPeriod,
             c.protection == CanProtection::kSecoc ? std::optional(test_key()) : std::nullopt) {}
-  // Feeds every frame; returns the last verdict.
-  FrameVerdict feed(const std::vector<Frame>& frames) {
+  // Feeds every frame, with the receiver's clock bound `now_ns` when given; returns the last
+  // verdict.
+  FrameVerdict feed(const std::vector<Frame>& frames,
+                    std::optional<std::int64_t> now_ns = std::nullopt) {
     FrameVerdict v = FrameVerdict::kPartial;
-    for (const auto& f : frames) v = dec.accept(f);
+    for (const auto& f : frames) v = dec.accept(f, now_ns);
     return v;
   }
 };
@@ -193,6 +197,10 @@ TEST(CanCodec, AFreshReceiverTakesTheFirstSeqAsK) {
   EXPECT_EQ(header_of(link.dec.sample().sample).k, 44u);
   Pair secured(config(false, CanProtection::kSecoc), SampleKind::kActuation);
   EXPECT_EQ(secured.feed(secured.enc.encode(s)), FrameVerdict::kAuthFailed);
+  // With its clock (here: sample 300's instant) the resync finds the full counter.
+  EXPECT_EQ(secured.feed(secured.enc.encode(s), 300 * kPeriod), FrameVerdict::kSample);
+  EXPECT_EQ(header_of(secured.dec.sample().sample).k, 300u);
+  EXPECT_EQ(secured.dec.resyncs(), 1u);
 }
 
 TEST(CanCodec, CounterWrapsAroundOverManySamples) {
@@ -351,4 +359,241 @@ TEST(CanCodec, EncodeRefusesWrongSizes) {
       Encoder(LinkLayout(config(false, CanProtection::kSecoc), SampleKind::kSensor, kCartPole),
               std::nullopt),
       std::invalid_argument);
+}
+
+// ---- SecOC freshness resync (docs/can.md "Freshness resync") ----
+
+namespace {
+
+// The oracle for the resync candidates: every k in (last, latest] with the low bits seq,
+// enumerated one by one, newest first, the first `max_count`.
+std::vector<std::int64_t> candidates_by_enumeration(std::uint8_t seq, std::int64_t last,
+                                                    std::int64_t latest, int max_count) {
+  std::vector<std::int64_t> out;
+  for (std::int64_t k = latest; k > last && k >= 0 && static_cast<int>(out.size()) < max_count; --k)
+    if ((k & 0xFF) == seq) out.push_back(k);
+  return out;
+}
+
+// Extra MAC checks the resync makes for a frame with low bits `seq` that fails the nearest
+// value: the oracle's candidates other than the nearest one.
+std::uint64_t extra_checks(std::uint8_t seq, std::int64_t last, std::int64_t latest) {
+  const std::int64_t nearest = reconstruct_k(seq, last);
+  std::uint64_t n = 0;
+  for (const auto c : candidates_by_enumeration(seq, last, latest, kMaxResyncCandidates))
+    if (c != nearest) ++n;
+  return n;
+}
+
+// Feeds sample k of a secoc sensor link at the receiver clock bound (k + lead)·Ts, the way a
+// receiver that opened its link `lead` samples before the run's start sees it.
+FrameVerdict feed_at(Pair& link, std::uint64_t k, std::int64_t lead) {
+  return link.feed(link.enc.encode(sensor_sample(k)),
+                   (static_cast<std::int64_t>(k) + lead) * kPeriod);
+}
+
+}  // namespace
+
+TEST(CanCodec, ResyncCandidatesAreTheValuesUpToTheClockNewestFirst) {
+  std::mt19937_64 rng(11);
+  for (int trial = 0; trial < 20000; ++trial) {
+    const auto seq = static_cast<std::uint8_t>(rng());
+    const auto last = static_cast<std::int64_t>(rng() % 5000) - 1;  // -1: none accepted yet
+    const auto latest = static_cast<std::int64_t>(rng() % 6000) - 2;
+    const int max_count = 1 + static_cast<int>(rng() % kMaxResyncCandidates);
+    std::int64_t got[kMaxResyncCandidates];
+    const int n = resync_candidates(seq, last, latest, max_count, got);
+    ASSERT_EQ(std::vector<std::int64_t>(got, got + n),
+              candidates_by_enumeration(seq, last, latest, max_count))
+        << "seq " << int{seq} << " last " << last << " latest " << latest;
+  }
+}
+
+// The case: a 100 Hz SecOC link, 10 s (1000 samples) lost. Without the clock the
+// receiver accepts none of the 700 samples after the outage; with it every one, the first one
+// already, and the resync happens once per id (the sensor link has two).
+TEST(CanCodec, SecocRecoversAfterATenSecondOutage) {
+  const std::int64_t lead = 20;  // the receiver opened its link 0.2 s before the run's start
+  Pair with_clock(config(false, CanProtection::kSecoc), SampleKind::kSensor);
+  Pair without(config(false, CanProtection::kSecoc), SampleKind::kSensor);
+  for (std::uint64_t k = 0; k < 200; ++k) {
+    ASSERT_EQ(feed_at(with_clock, k, lead), FrameVerdict::kSample) << k;
+    ASSERT_EQ(without.feed(without.enc.encode(sensor_sample(k))), FrameVerdict::kSample) << k;
+  }
+  int accepted = 0, accepted_without = 0;
+  for (std::uint64_t k = 1200; k < 1900; ++k) {  // samples 200..1199 lost
+    if (feed_at(with_clock, k, lead) == FrameVerdict::kSample &&
+        header_of(with_clock.dec.sample().sample).k == k)
+      ++accepted;
+    else
+      ADD_FAILURE() << "sample " << k << " refused after the outage";
+    if (without.feed(without.enc.encode(sensor_sample(k))) == FrameVerdict::kSample)
+      ++accepted_without;
+  }
+  EXPECT_EQ(accepted, 700);
+  EXPECT_EQ(accepted_without, 0);  // the limit this resync removes
+  EXPECT_EQ(with_clock.dec.resyncs(), 2u);
+  // Frame 0 of sample 1200: candidates (199, 1221] newest first are 1200 itself (the nearest,
+  // 944, is tried first and fails); frame 1 likewise: one extra MAC check each.
+  EXPECT_EQ(with_clock.dec.resync_attempts(), 2u);
+}
+
+// The true limit: any outage length recovers at its first sample as long as the genuine
+// counter lies within the 16 newest candidates below the receiver's clock bound, i.e. the
+// bound (lead + kSampleClockSlack) is at most 16·256 − 1 samples ahead. Outages up to
+// 10^6 samples (2.8 h at 100 Hz) are swept against leads on both sides of that limit.
+TEST(CanCodec, SecocResyncReachesAnyOutageWithinTheClockLead) {
+  constexpr std::int64_t kLimit = 256 * kMaxResyncCandidates - 1 - 1;  // largest lead: 4094
+  for (const std::int64_t lead :
+       {std::int64_t{0}, std::int64_t{1}, std::int64_t{127}, std::int64_t{128}, std::int64_t{255},
+        std::int64_t{256}, std::int64_t{1000}, kLimit, kLimit + 1, std::int64_t{10000}}) {
+    for (const std::uint64_t lost :
+         {std::uint64_t{126}, std::uint64_t{127}, std::uint64_t{128}, std::uint64_t{255},
+          std::uint64_t{256}, std::uint64_t{257}, std::uint64_t{1000}, std::uint64_t{4095},
+          std::uint64_t{4096}, std::uint64_t{100000}, std::uint64_t{1000000}}) {
+      Pair link(config(false, CanProtection::kSecoc), SampleKind::kActuation);
+      ActuationSample s;
+      s.u = Vector{{1.0}};
+      // Past sample 255, where the nearest value has no "k is never negative" help.
+      for (std::uint64_t k = 0; k < 1010; ++k) {
+        s.header.k = k;
+        ASSERT_EQ(link.feed(link.enc.encode(s), (static_cast<std::int64_t>(k) + lead) * kPeriod),
+                  FrameVerdict::kSample);
+      }
+      s.header.k = 1010 + lost;
+      const auto v =
+          link.feed(link.enc.encode(s), (static_cast<std::int64_t>(s.header.k) + lead) * kPeriod);
+      // Up to 126 lost the nearest value is right; beyond, only the resync within the lead.
+      const bool expected = lost <= 126 || lead <= kLimit;
+      EXPECT_EQ(v == FrameVerdict::kSample, expected) << "lead " << lead << ", " << lost << " lost";
+      if (v == FrameVerdict::kSample) {
+        EXPECT_EQ(header_of(link.dec.sample().sample).k, s.header.k);
+      }
+      EXPECT_LE(link.dec.resync_attempts(), static_cast<std::uint64_t>(kMaxResyncCandidates));
+    }
+  }
+}
+
+// After a resync the receiver is as strict as before: replays of frames from before and after
+// the outage are refused, random forgeries all fail, and every extra MAC check a forgery
+// caused is counted as the enumeration oracle predicts (so the forgery bound can be computed
+// from the counters: P(some forgery passed) <= MACs checked · 2^-24).
+TEST(CanCodec, ForgeriesAndReplaysAfterResyncStayRefused) {
+  const std::int64_t lead = 20;
+  Pair link(config(false, CanProtection::kSecoc), SampleKind::kSensor);
+  std::vector<std::vector<Frame>> before, after;
+  for (std::uint64_t k = 0; k < 300; ++k) {
+    before.push_back(link.enc.encode(sensor_sample(k)));
+    ASSERT_EQ(link.feed(before.back(), (static_cast<std::int64_t>(k) + lead) * kPeriod),
+              FrameVerdict::kSample);
+  }
+  for (std::uint64_t k = 1300; k < 1310; ++k) {  // 1000 lost
+    after.push_back(link.enc.encode(sensor_sample(k)));
+    ASSERT_EQ(link.feed(after.back(), (static_cast<std::int64_t>(k) + lead) * kPeriod),
+              FrameVerdict::kSample);
+  }
+  ASSERT_EQ(link.dec.resyncs(), 2u);
+  const std::int64_t now = (1310 + lead) * kPeriod;  // the clock a while after sample 1309
+  const std::int64_t latest = 1310 + lead + static_cast<std::int64_t>(kSampleClockSlack);
+  std::uint64_t predicted = link.dec.resync_attempts();
+  int accepted = 0, not_fresh = 0;
+  for (const auto* frames : {&before, &after}) {
+    for (const auto& sample : *frames) {
+      for (const Frame& f : sample) {
+        const auto v = link.dec.accept(f, now);
+        if (v == FrameVerdict::kPartial || v == FrameVerdict::kSample) ++accepted;
+        if (v == FrameVerdict::kNotFresh) ++not_fresh;
+        if (v == FrameVerdict::kAuthFailed) predicted += extra_checks(f.data[0], 1309, latest);
+      }
+    }
+  }
+  EXPECT_EQ(accepted, 0);
+  EXPECT_GE(not_fresh, 20);  // at least the 10 samples after the outage: authentic, not fresh
+  std::mt19937 rng(5);
+  int rejected = 0;
+  const int forgeries = 20000;
+  const std::uint64_t attempts_before = link.dec.resync_attempts();
+  for (int i = 0; i < forgeries; ++i) {
+    Frame f = after[0][static_cast<std::size_t>(i % 2)];
+    for (std::size_t b = 0; b < 8; ++b) f.data[b] = static_cast<std::uint8_t>(rng());
+    if (link.dec.accept(f, now) == FrameVerdict::kAuthFailed) ++rejected;
+    predicted += extra_checks(f.data[0], 1309, latest);
+  }
+  // P(one of 20000 forgeries passes) = 20000 · 2^-24 = 0.12 % (the lead is under 128 samples,
+  // so no extra candidate); the seed is fixed, so this outcome is deterministic.
+  EXPECT_EQ(rejected, forgeries);
+  EXPECT_EQ(link.dec.resync_attempts(), predicted);
+  EXPECT_EQ(link.dec.resyncs(), 2u);
+  const double checks =
+      1.0 + static_cast<double>(link.dec.resync_attempts() - attempts_before) / forgeries;
+  EXPECT_DOUBLE_EQ(checks, 1.0);
+  std::printf("after resync, lead %lld samples: %.3f MAC checks per forged frame\n",
+              static_cast<long long>(lead), checks);
+  // The genuine stream goes on.
+  EXPECT_EQ(feed_at(link, 1310, lead), FrameVerdict::kSample);
+}
+
+// During an outage the window between the last accepted value and the clock widens, and a
+// forged frame costs more MAC checks, never more than 1 + kMaxResyncCandidates: measured at
+// 10 s of silence on a 100 Hz link, at 41 s and at ten minutes; and with a lead of 200
+// samples (2 s), where the window is wider than the nearest value reaches even without an
+// outage.
+TEST(CanCodec, ForgeryChanceDuringAnOutageIsBoundedByTheCandidateCap) {
+  struct Case {
+    std::int64_t silent, lead;
+  };
+  for (const Case c : {Case{0, 200}, Case{1000, 20}, Case{4100, 20}, Case{60000, 20}}) {
+    Pair link(config(false, CanProtection::kSecoc), SampleKind::kSensor);
+    for (std::uint64_t k = 0; k < 100; ++k)
+      ASSERT_EQ(feed_at(link, k, c.lead), FrameVerdict::kSample);
+    const std::int64_t now = (99 + c.silent + c.lead) * kPeriod;
+    const std::int64_t latest = 99 + c.silent + c.lead + 1;
+    std::mt19937 rng(static_cast<unsigned>(c.silent + 1));
+    const int forgeries = 5000;
+    int rejected = 0;
+    std::uint64_t predicted = link.dec.resync_attempts();
+    const std::uint64_t attempts_before = predicted;
+    for (int i = 0; i < forgeries; ++i) {
+      Frame f = link.enc.encode(sensor_sample(0))[static_cast<std::size_t>(i % 2)];
+      for (std::size_t b = 0; b < 8; ++b) f.data[b] = static_cast<std::uint8_t>(rng());
+      if (link.dec.accept(f, now) == FrameVerdict::kAuthFailed) ++rejected;
+      predicted += extra_checks(f.data[0], 99, latest);
+    }
+    EXPECT_EQ(rejected, forgeries);
+    EXPECT_EQ(link.dec.resync_attempts(), predicted);
+    const double checks =
+        1.0 + static_cast<double>(link.dec.resync_attempts() - attempts_before) / forgeries;
+    EXPECT_LE(checks, 1.0 + kMaxResyncCandidates);
+    std::printf(
+        "%lld samples silent, lead %lld: %.2f MAC checks per forged frame, P(pass) <= %.3g\n",
+        static_cast<long long>(c.silent), static_cast<long long>(c.lead), checks,
+        checks * std::ldexp(1.0, -24));
+  }
+}
+
+// What the docs say of links without a MAC: E2E cannot tell the candidates apart, so after
+// 127 or more lost samples it refuses frames as repeated until the low bits come round, then
+// takes k short by 256 (docs/can.md, docs/security.md: not resynced).
+TEST(CanCodec, E2eAfterALongOutageTakesKShortByAMultipleOf256) {
+  Pair link(config(false, CanProtection::kE2e), SampleKind::kActuation);
+  ActuationSample s;
+  s.u = Vector{{1.0}};
+  for (std::uint64_t k = 0; k < 300; ++k) {
+    s.header.k = k;
+    ASSERT_EQ(link.feed(link.enc.encode(s), static_cast<std::int64_t>(k) * kPeriod),
+              FrameVerdict::kSample);
+  }
+  int repeated = 0;
+  for (std::uint64_t k = 300 + 1000; k < 300 + 1000 + 256; ++k) {  // 1000 lost
+    s.header.k = k;
+    const auto v = link.feed(link.enc.encode(s), static_cast<std::int64_t>(k) * kPeriod);
+    if (v == FrameVerdict::kRepeated) {
+      ++repeated;
+      continue;
+    }
+    ASSERT_EQ(v, FrameVerdict::kSample) << k;
+    EXPECT_EQ(header_of(link.dec.sample().sample).k, k - 1024) << k;
+  }
+  EXPECT_GT(repeated, 0);
+  EXPECT_LE(repeated, 128);
 }

@@ -59,7 +59,8 @@ CanSampleChannel::CanSampleChannel(const LinkConfig& link, SampleKind kind,
       loop_(loop),
       socket_(open_socket(link)),
       encoder_(layout_for(link, kind, shape), key_for(link)),
-      decoder_(encoder_.layout(), period_ns, key_for(link)) {
+      decoder_(encoder_.layout(), period_ns, key_for(link)),
+      opened_ns_(transport::monotonic_ns()) {
   // Until someone subscribes the filter passes error frames only, which are counted.
   loop_.add_reader(socket_.fd(), [this] { drain(); });
 }
@@ -100,7 +101,7 @@ void CanSampleChannel::drain() {
   for (int i = 0; i < 256; ++i) {
     auto received = socket_.receive();
     if (!received) return;
-    const FrameVerdict v = decoder_.accept(received->frame);
+    const FrameVerdict v = decoder_.accept(received->frame, transport::monotonic_ns() - opened_ns_);
     ++verdicts_[static_cast<std::size_t>(v)];
     if (v != FrameVerdict::kSample) continue;
     last_timestamp_ns_ = received->timestamp_ns;
@@ -122,6 +123,8 @@ void CanSampleChannel::append_counters(const std::string& prefix, transport::Cou
   add("kernel_drops", c.kernel_drops);
   add("saturated", encoder_.saturated());
   add("incomplete", decoder_.incomplete());
+  add("resyncs", decoder_.resyncs());
+  add("resync_attempts", decoder_.resync_attempts());
   for (const FrameVerdict v : kRejections) add(to_string(v), verdicts(v));
 }
 

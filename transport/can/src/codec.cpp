@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "ncs/can/crc8.hpp"
+#include "ncs/core/sample_clock.hpp"
 
 namespace ncs::can {
 
@@ -68,6 +69,16 @@ std::int64_t reconstruct_k(std::uint8_t seq, std::int64_t reference) {
   std::int64_t k = reference + delta;
   if (k < 0) k += 256;  // k is never negative: near the start, the only candidate is ahead
   return k;
+}
+
+int resync_candidates(std::uint8_t seq, std::int64_t last, std::int64_t latest, int max_count,
+                      std::int64_t* out) {
+  if (latest < 0) return 0;
+  // The newest k <= latest with low bits seq, then 256 back each step.
+  std::int64_t k = latest - ((latest - seq) & 0xFF);
+  int count = 0;
+  for (; count < max_count && k > last && k >= 0; k -= 256) out[count++] = k;
+  return count;
 }
 
 const char* to_string(FrameVerdict verdict) {
@@ -247,7 +258,32 @@ bool Decoder::authentic(const Frame& frame, int index, std::int64_t freshness) {
   return diff == 0;
 }
 
-FrameVerdict Decoder::accept(const Frame& frame) {
+std::int64_t Decoder::authentic_freshness(const Frame& frame, int index, std::int64_t nearest,
+                                          std::int64_t last_here,
+                                          std::optional<std::int64_t> now_ns) {
+  if (authentic(frame, index, nearest)) return nearest;
+  // Resync (AUTOSAR receiver-side freshness management): after 127 or more lost samples the
+  // nearest value is 256·j short. The genuine counter is no later than the receiver's clock
+  // allows, so only the values up to that bound are tried, newest first, and at most
+  // kMaxResyncCandidates: the forgery chance of a frame stays (1 + tried) · 2^-24.
+  if (!now_ns || period_ns_ <= 0) return -1;
+  const std::int64_t latest =
+      (*now_ns <= 0 ? 0 : *now_ns / period_ns_) + static_cast<std::int64_t>(kSampleClockSlack);
+  std::int64_t candidates[kMaxResyncCandidates];
+  const int count =
+      resync_candidates(frame.data[0], last_here, latest, kMaxResyncCandidates, candidates);
+  for (int i = 0; i < count; ++i) {
+    if (candidates[i] == nearest) continue;  // already refused
+    ++resync_attempts_;
+    if (authentic(frame, index, candidates[i])) {
+      ++resyncs_;
+      return candidates[i];
+    }
+  }
+  return -1;
+}
+
+FrameVerdict Decoder::accept(const Frame& frame, std::optional<std::int64_t> now_ns) {
   const auto& cfg = layout_.config();
   if (frame.id < cfg.base_id ||
       frame.id >= cfg.base_id + static_cast<std::uint32_t>(layout_.frames()))
@@ -257,7 +293,7 @@ FrameVerdict Decoder::accept(const Frame& frame) {
   if (frame.fd != cfg.fd || frame.len != layout_.length(index)) return FrameVerdict::kWrongLength;
 
   const std::int64_t last_here = last_k_per_id_[slot];
-  const std::int64_t k = reconstruct_k(frame.data[0], last_here >= 0 ? last_here : last_k_);
+  std::int64_t k = reconstruct_k(frame.data[0], last_here >= 0 ? last_here : last_k_);
   switch (cfg.protection) {
     case CanProtection::kNone:
       if (frame.data[1] != 0 || frame.data[2] != 0 || frame.data[3] != 0)
@@ -269,7 +305,8 @@ FrameVerdict Decoder::accept(const Frame& frame) {
       if (k <= last_here) return FrameVerdict::kRepeated;
       break;
     case CanProtection::kSecoc:
-      if (!authentic(frame, index, k)) return FrameVerdict::kAuthFailed;
+      k = authentic_freshness(frame, index, k, last_here, now_ns);
+      if (k < 0) return FrameVerdict::kAuthFailed;
       if (k <= last_here) return FrameVerdict::kNotFresh;
       break;
   }

@@ -51,6 +51,9 @@ class CanSampleChannel final : public transport::SampleChannel {
   std::uint64_t send_failures_ = 0;
   std::uint64_t verdicts_[9] = {};
   std::int64_t last_timestamp_ns_ = 0;
+  // CLOCK_MONOTONIC at construction [ns]: a process opens its links before the run's START,
+  // so t0 is later and (now - opened_ns_) bounds the plant time from above (SecOC resync).
+  std::int64_t opened_ns_ = 0;
 };
 
 /// Id offset of a link's upstream block: where the sender of an intercepted link transmits,

@@ -39,6 +39,16 @@ double decode_int16(std::int16_t raw, double scale);
 /// Sample index from its low 8 bits: the k nearest to `reference` (-1: none seen, k = seq).
 std::int64_t reconstruct_k(std::uint8_t seq, std::int64_t reference);
 
+/// SecOC freshness resync: extra full-counter candidates a receiver tries after an outage, at
+/// most this many per frame. Each costs 2^-24 forgery probability (docs/can.md).
+inline constexpr int kMaxResyncCandidates = 16;
+
+/// The resync candidates of a frame with low 8 bits `seq`: every k with those low bits in
+/// (last, latest], newest first, at most `max_count`; `latest` is the receiver's clock bound
+/// (no sender has made a later sample). Fills `out`, returns how many.
+int resync_candidates(std::uint8_t seq, std::int64_t last, std::int64_t latest, int max_count,
+                      std::int64_t* out);
+
 /// What the receiver made of one frame.
 enum class FrameVerdict {
   kPartial,      ///< accepted, the sample needs more frames
@@ -106,15 +116,28 @@ class Decoder {
  public:
   /// `period_ns` rebuilds header.t_ns = k * period_ns [ns]; `key` for secoc.
   Decoder(LinkLayout layout, std::int64_t period_ns, std::optional<AesKey> key);
-  FrameVerdict accept(const Frame& frame);
+  /// `now_ns` [ns]: an upper bound on the plant time (now - t0, or any earlier t0), so no
+  /// genuine sample is later than now_ns / period + kSampleClockSlack. Given, a secoc link
+  /// whose nearest freshness candidate fails the MAC tries the resync candidates up to that
+  /// bound, so it recovers after an outage of any length; without it, no resync.
+  FrameVerdict accept(const Frame& frame, std::optional<std::int64_t> now_ns = std::nullopt);
   /// The sample completed by the last kSample verdict (sent_ns is 0: CAN does not carry it).
   [[nodiscard]] const transport::LinkMessage& sample() const { return sample_; }
   /// Samples abandoned because a frame of a newer sample arrived first.
   [[nodiscard]] std::uint64_t incomplete() const { return incomplete_; }
+  /// Secoc frames accepted under a counter found by resync (after an outage of >= 127 samples).
+  [[nodiscard]] std::uint64_t resyncs() const { return resyncs_; }
+  /// Resync candidates whose MAC was checked beyond the nearest one: each one a 2^-24 chance
+  /// for a forged frame, so P(some forgery passed) <= (MACs checked) * 2^-24.
+  [[nodiscard]] std::uint64_t resync_attempts() const { return resync_attempts_; }
   [[nodiscard]] const LinkLayout& layout() const { return layout_; }
 
  private:
   bool authentic(const Frame& frame, int index, std::int64_t freshness);
+  /// The secoc freshness of `frame`: the nearest candidate, else a resync candidate, whose MAC
+  /// matches; -1 when none does.
+  std::int64_t authentic_freshness(const Frame& frame, int index, std::int64_t nearest,
+                                   std::int64_t last_here, std::optional<std::int64_t> now_ns);
 
   LinkLayout layout_;
   std::int64_t period_ns_;
@@ -127,6 +150,8 @@ class Decoder {
   std::uint32_t flags_ = 0;
   std::vector<double> values_;
   std::uint64_t incomplete_ = 0;
+  std::uint64_t resyncs_ = 0;
+  std::uint64_t resync_attempts_ = 0;
   transport::LinkMessage sample_;
 };
 
