@@ -17,7 +17,9 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <string>
@@ -35,6 +37,7 @@
 using namespace ncs;
 using namespace ncs::can;
 using transport::EventLoop;
+using transport::header_of;
 using transport::SampleKind;
 using transport::SampleShape;
 
@@ -145,6 +148,28 @@ int shell(const std::string& command, std::string& output) {
   output = read_file(out_file);
   std::remove(out_file.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// The frame of one `candump -L` line: "(stamp) iface ID#DATA", CAN FD "ID##<flags>DATA";
+// nullopt for anything else.
+std::optional<Frame> parse_candump_line(const std::string& line) {
+  std::istringstream fields(line);
+  std::string stamp, iface, text;
+  if (!(fields >> stamp >> iface >> text)) return std::nullopt;
+  const auto hash = text.find('#');
+  if (hash == std::string::npos || hash == 0) return std::nullopt;
+  Frame f;
+  f.id = static_cast<std::uint32_t>(std::stoul(text.substr(0, hash), nullptr, 16));
+  std::string hex = text.substr(hash + 1);
+  if (!hex.empty() && hex[0] == '#') {  // CAN FD: a second '#' and one hex digit of flags
+    f.fd = true;
+    hex = hex.size() >= 2 ? hex.substr(2) : "";
+  }
+  if (hex.size() % 2 != 0 || hex.size() / 2 > f.data.size()) return std::nullopt;
+  f.len = static_cast<std::uint8_t>(hex.size() / 2);
+  for (std::size_t i = 0; i < f.len; ++i)
+    f.data[i] = static_cast<std::uint8_t>(std::stoul(hex.substr(2 * i, 2), nullptr, 16));
+  return f;
 }
 
 std::int64_t counter(const transport::SampleChannel& ch, const std::string& name) {
@@ -288,12 +313,17 @@ TEST_F(Vcan, BadFramesAreCountedAndDropped) {
 // stream interleaved with them all delivered, and a replayed genuine frame refused as not fresh.
 // A forgery passes a 24-bit MAC with probability 2^-24: P(any of 10^5) = 0.6 %; the forger's
 // seed is fixed and the interleaving deterministic, so the outcome does not vary between runs.
+// The channels' period is 1 s, so the genuine stream (one sample per batch) stays ahead of the
+// receiver's clock bound and no forgery gets resync candidates: the MAC checks per forgery,
+// and so the outcome, do not depend on how fast this machine runs (the resync's own forgery
+// bound is SecocResyncsAfterATenSecondOutage's and test_can_codec's business).
 TEST_F(Vcan, SecocRejectsForgeriesAndReplays) {
   const std::string key = write_key_file();
   const auto link = can_link("sensor", "vcan0", false, CanProtection::kSecoc, key);
   EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
-  CanSampleChannel genuine(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
-  CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kPeriodNs, loop);
+  constexpr std::int64_t kSlowPeriodNs = 1000 * kMs;
+  CanSampleChannel genuine(link, SampleKind::kSensor, kCartPole, kSlowPeriodNs, loop);
+  CanSampleChannel rx(link, SampleKind::kSensor, kCartPole, kSlowPeriodNs, loop);
   std::vector<std::uint64_t> got;
   rx.on<SensorSample>([&](const SensorSample& s, std::int64_t) { got.push_back(s.header.k); });
   CanSocket forger("vcan0", {});
@@ -334,6 +364,7 @@ TEST_F(Vcan, SecocRejectsForgeriesAndReplays) {
   }
   EXPECT_EQ(counter(rx, "auth_failures"), forged_total);
   EXPECT_EQ(counter(rx, "not_fresh"), 0);
+  EXPECT_EQ(counter(rx, "resync_attempts"), 0);
   EXPECT_EQ(counter(rx, "kernel_drops"), 0);
   ASSERT_EQ(got.size(), k);  // no genuine sample rejected
   for (std::uint64_t i = 0; i < k; ++i) EXPECT_EQ(got[i], i);
@@ -348,6 +379,189 @@ TEST_F(Vcan, SecocRejectsForgeriesAndReplays) {
   // And the genuine stream goes on.
   ASSERT_TRUE(genuine.send({sensor(k)}));
   ASSERT_TRUE(run_until(loop, [&] { return got.size() == k + 1; }));
+  std::remove(key.c_str());
+}
+
+// A 10 s outage of a 100 Hz SecOC link in real time, classic (vcan0) and CAN FD (vcanfd0)
+// side by side: an ingress filter (tc matchall drop) takes every frame off each bus before any
+// socket sees it, while the senders, paced by the clock through the nodes' ImpairedPublisher
+// (500 kbit/s cap), go on unaware. Every sample sent before and after the cut must arrive,
+// the first one after it already (one resync per id); a decoder without the receiver's clock
+// bound, fed from a tap on the same bus, shows the old limit (nothing after the outage). Then
+// replays from before and after the outage and random forgeries are all refused and the
+// stream goes on.
+TEST_F(Vcan, SecocResyncsAfterATenSecondOutage) {
+  std::string out;
+  if (shell("tc qdisc add dev vcan0 ingress && tc qdisc add dev vcanfd0 ingress", out) != 0) {
+    if (std::getenv("NCS_IN_VM") != nullptr) FAIL() << "tc qdisc ingress: " << out;
+    GTEST_SKIP() << "no ingress qdisc here (tc, sch_ingress): " << out;
+  }
+  const std::string key = write_key_file();
+  EventLoop loop(EventLoop::Options{.handle_signals = false, .on_signal = {}});
+  struct Side {
+    LinkConfig link;
+    std::unique_ptr<CanSampleChannel> tx, rx;
+    std::unique_ptr<transport::ImpairedPublisher> publisher;
+    std::unique_ptr<CanSocket> tap, injector;
+    std::vector<std::uint64_t> got;
+    std::int64_t first_after_ns = 0;  // CLOCK_MONOTONIC when the first sample after the cut came
+  };
+  std::vector<Side> sides(2);
+  for (std::size_t i = 0; i < sides.size(); ++i) {
+    const bool fd = i == 1;
+    Side& side = sides[i];
+    side.link = can_link("sensor", fd ? "vcanfd0" : "vcan0", fd, CanProtection::kSecoc, key);
+    side.link.impair.rate_bps = 500'000;
+    side.tx = std::make_unique<CanSampleChannel>(side.link, SampleKind::kSensor, kCartPole,
+                                                 kPeriodNs, loop);
+    side.rx = std::make_unique<CanSampleChannel>(side.link, SampleKind::kSensor, kCartPole,
+                                                 kPeriodNs, loop);
+    side.publisher = std::make_unique<transport::ImpairedPublisher>(*side.tx, loop, side.link, 1);
+    std::vector<std::uint32_t> ids;
+    for (int f = 0; f < LinkLayout(side.link.can, SampleKind::kSensor, kCartPole).frames(); ++f)
+      ids.push_back(side.link.can.base_id + static_cast<std::uint32_t>(f));
+    side.tap = std::make_unique<CanSocket>(
+        side.link.can.iface,
+        CanSocketOptions{.fd = fd, .ids = ids, .receive_buffer_bytes = 8 << 20});
+    side.injector = std::make_unique<CanSocket>(side.link.can.iface, CanSocketOptions{.fd = fd});
+  }
+  // Sample 0's instant, after the links opened (as in a run: links open before START).
+  const std::int64_t t0 = transport::monotonic_ns() + 200 * kMs;
+
+  // The clock gives k; a period the loop missed (a loaded machine, the tc commands) is not
+  // sent, and `sent_*` say which were. 50 samples on the bus, then the cut until the clock
+  // is 1000 samples (10 s) past the last one sent, then 100 samples after it.
+  constexpr std::uint64_t kBefore = 50, kOutage = 1000, kAfter = 100;
+  std::vector<std::uint64_t> sent_before, sent_after;
+  std::uint64_t sent_during = 0;
+  std::int64_t back_ns = 0;
+  bool cut = false, back = false, tc_ok = true;
+  std::uint64_t next_k = 0;
+  for (Side& side : sides) {
+    side.rx->on<SensorSample>([&side, &back](const SensorSample& sample, std::int64_t) {
+      side.got.push_back(sample.header.k);
+      if (back && side.first_after_ns == 0) side.first_after_ns = transport::monotonic_ns();
+    });
+  }
+  const auto tick = loop.add_periodic(t0, kPeriodNs, [&](std::uint64_t) {
+    const auto k = static_cast<std::uint64_t>((transport::monotonic_ns() - t0) / kPeriodNs);
+    if (k < next_k || sent_after.size() >= kAfter) return;
+    if (sent_before.size() >= kBefore && !cut) {
+      cut = true;
+      tc_ok = tc_ok && shell(
+                           "tc filter add dev vcan0 parent ffff: matchall action drop && "
+                           "tc filter add dev vcanfd0 parent ffff: matchall action drop",
+                           out) == 0;
+      return;  // this period is spent; the clock decides the next sample
+    }
+    if (cut && !back && k > sent_before.back() + kOutage) {
+      back = true;
+      tc_ok = tc_ok && shell(
+                           "tc filter del dev vcan0 parent ffff: && "
+                           "tc filter del dev vcanfd0 parent ffff:",
+                           out) == 0;
+      back_ns = transport::monotonic_ns();
+      return;
+    }
+    for (Side& side : sides) side.publisher->send(sensor(k), transport::monotonic_ns());
+    if (back)
+      sent_after.push_back(k);
+    else if (cut)
+      ++sent_during;
+    else
+      sent_before.push_back(k);
+    next_k = k + 1;
+  });
+  // Real time: 10 s of outage and about 1.5 s around it, more on a loaded machine.
+  const std::int64_t guard = transport::monotonic_ns() + 120'000 * kMs;
+  const auto all_in = [&] {
+    const std::size_t n = sent_before.size() + sent_after.size();
+    return sent_after.size() >= kAfter && sides[0].got.size() == n && sides[1].got.size() == n;
+  };
+  while (!all_in() && transport::monotonic_ns() < guard)
+    loop.run_until(transport::monotonic_ns() + 10 * kMs);
+  loop.cancel(tick);
+  ASSERT_TRUE(all_in()) << "classic " << sides[0].got.size() << ", FD " << sides[1].got.size()
+                        << " of " << sent_before.size() + sent_after.size() << " samples ("
+                        << sent_during << " sent during the cut); tc " << (tc_ok ? "ok" : out);
+  ASSERT_TRUE(tc_ok) << out;
+  ASSERT_GT(sent_after.front() - sent_before.back(), kOutage);  // the outage: over 10 s
+  ASSERT_GE(sent_during, 100u);                                 // the senders went on through it
+
+  std::vector<std::uint64_t> expected = sent_before;
+  expected.insert(expected.end(), sent_after.begin(), sent_after.end());
+  for (std::size_t i = 0; i < sides.size(); ++i) {
+    Side& side = sides[i];
+    const char* kind = i == 1 ? "FD" : "classic";
+    EXPECT_EQ(side.got, expected) << kind;
+    const auto frames = LinkLayout(side.link.can, SampleKind::kSensor, kCartPole).frames();
+    // One resync per id after the cut, and after any gap of 128 or more a stalled loop left.
+    std::int64_t long_gaps = 0;
+    for (std::size_t j = 1; j < expected.size(); ++j)
+      if (expected[j] - expected[j - 1] >= 128) ++long_gaps;
+    EXPECT_EQ(counter(*side.rx, "resyncs"), frames * long_gaps) << kind;
+    EXPECT_EQ(counter(*side.rx, "auth_failures"), 0) << kind;
+    EXPECT_EQ(counter(*side.rx, "not_fresh"), 0) << kind;
+    EXPECT_EQ(counter(*side.rx, "kernel_drops"), 0) << kind;
+    // The same bus through a decoder without the clock bound: nothing after the outage.
+    Decoder plain(LinkLayout(side.link.can, SampleKind::kSensor, kCartPole), kPeriodNs,
+                  read_key_file(key));
+    std::vector<Frame> captured;
+    int plain_after = 0, plain_before = 0;
+    while (auto r = side.tap->receive()) {
+      captured.push_back(r->frame);
+      if (plain.accept(r->frame) == FrameVerdict::kSample)
+        ++(header_of(plain.sample().sample).k >= sent_after.front() ? plain_after : plain_before);
+    }
+    EXPECT_EQ(captured.size(), expected.size() * static_cast<std::size_t>(frames)) << kind;
+    EXPECT_GT(plain_before, 0) << kind;
+    EXPECT_EQ(plain_after, 0) << kind << ": the outage was short enough for the nearest value";
+    const auto lost = sent_after.front() - sent_before.back() - 1;
+    std::printf(
+        "%s: %llu samples lost in the cut (%.2f s); the first after it (k %llu) accepted %.1f ms "
+        "after the bus came back, all %zu after it accepted; resyncs %lld, %lld extra MAC "
+        "checks\n",
+        kind, static_cast<unsigned long long>(lost), static_cast<double>(lost) * 0.01,
+        static_cast<unsigned long long>(sent_after.front()),
+        static_cast<double>(side.first_after_ns - back_ns) * 1e-6, sent_after.size(),
+        static_cast<long long>(counter(*side.rx, "resyncs")),
+        static_cast<long long>(counter(*side.rx, "resync_attempts")));
+
+    // Replays of everything the tap saw and random forgeries: all refused.
+    const auto before_counts = counter(*side.rx, "auth_failures") + counter(*side.rx, "not_fresh");
+    std::mt19937_64 rng(99 + i);
+    int injected = 0;
+    for (const Frame& f : captured) {
+      ASSERT_TRUE(side.injector->send(f, transport::monotonic_ns()));
+      ++injected;
+    }
+    for (int n = 0; n < 1000; ++n) {
+      Frame f = captured[static_cast<std::size_t>(n) % captured.size()];
+      for (std::size_t b = 0; b < f.len; ++b) f.data[b] = static_cast<std::uint8_t>(rng());
+      ASSERT_TRUE(side.injector->send(f, transport::monotonic_ns()));
+      ++injected;
+      if (n % 200 == 199) {  // within the receiver's socket buffer
+        ASSERT_TRUE(run_until(loop, [&] {
+          return counter(*side.rx, "auth_failures") + counter(*side.rx, "not_fresh") +
+                     counter(*side.rx, "malformed") - before_counts >=
+                 injected;
+        }));
+      }
+    }
+    ASSERT_TRUE(run_until(loop, [&] {
+      return counter(*side.rx, "auth_failures") + counter(*side.rx, "not_fresh") +
+                 counter(*side.rx, "malformed") - before_counts ==
+             injected;
+    })) << kind;
+    EXPECT_EQ(side.got.size(), expected.size()) << kind << ": an injected frame was accepted";
+    EXPECT_EQ(counter(*side.rx, "malformed"), 0) << kind;  // MAC first: nothing reached layout
+    EXPECT_EQ(counter(*side.rx, "resyncs"), frames * long_gaps) << kind;
+    // And the genuine stream goes on.
+    const auto k = static_cast<std::uint64_t>((transport::monotonic_ns() - t0) / kPeriodNs);
+    ASSERT_TRUE(side.tx->send({sensor(k)}));
+    ASSERT_TRUE(run_until(loop, [&] { return side.got.size() == expected.size() + 1; })) << kind;
+    EXPECT_EQ(side.got.back(), k) << kind;
+  }
   std::remove(key.c_str());
 }
 
@@ -453,18 +667,10 @@ TEST_F(Vcan, CandumpLogDecodesWithTheDbc) {
   std::string line;
   int samples = 0, frames = 0;
   while (std::getline(lines, line)) {
-    std::istringstream fields(line);
-    std::string stamp, iface, frame_text;
-    fields >> stamp >> iface >> frame_text;
-    const auto hash = frame_text.find('#');
-    ASSERT_NE(hash, std::string::npos) << line;
-    Frame f;
-    f.id = static_cast<std::uint32_t>(std::stoul(frame_text.substr(0, hash), nullptr, 16));
+    const auto parsed = parse_candump_line(line);
+    ASSERT_TRUE(parsed.has_value()) << line;
+    const Frame& f = *parsed;
     if (f.id == 0x11F) continue;
-    const std::string hex = frame_text.substr(hash + 1);
-    f.len = static_cast<std::uint8_t>(hex.size() / 2);
-    for (std::size_t i = 0; i < f.len; ++i)
-      f.data[i] = static_cast<std::uint8_t>(std::stoul(hex.substr(2 * i, 2), nullptr, 16));
     ++frames;
     if (dec.accept(f) == FrameVerdict::kSample) {
       const auto& got = decoded<SensorSample>(dec);
@@ -533,16 +739,27 @@ TEST_F(Vcan, ErrorFramesAreCounted) {
   EXPECT_EQ(rx.rejected(), 0u);
 }
 
-// The whole loop as processes over CAN: `ncs run` on a scenario whose sensor, estimate and
-// actuation links are CAN (SecOC, E2E, SecOC, 500 kbit/s cap). The launcher makes a fresh
-// network namespace per run and creates vcan0 in it; the plant's --bin-dir wrapper
-// records the bus with candump. The cart-pole must stay upright with every
-// sample authenticated, and the sensor frames candump recorded must decode (with the key) to
+// The whole loop as processes over CAN, classic and CAN FD: `ncs run` on the shipped
+// scenarios (classic: sensor and actuation SecOC, estimate E2E; FD: every link one FD frame
+// under SecOC; all at a 500 kbit/s cap). The launcher makes a fresh network namespace per run
+// and creates vcan0 in it; the plant's --bin-dir wrapper records the bus with candump. The
+// cart-pole must stay upright with every sample authenticated (and, with no outage, no
+// freshness resync), and the sensor frames candump recorded must decode (with the key) to
 // y_k = C x_k + v_k of the true states the plant logged: |v| < 6.5 mm or mrad (6.5 σ of the
 // 1e-3 noise plus half an int16 step; P(a false failure in 2000 values) ≈ 1e-7).
-TEST_F(Vcan, FullLoopOverCanWithCandump) {
+struct FullLoopCase {
+  const char* name;      ///< the case's suffix
+  const char* scenario;  ///< under scenarios/
+  bool fd;               ///< the sensor link's frames are CAN FD
+};
+
+class VcanFullLoop : public Vcan, public ::testing::WithParamInterface<FullLoopCase> {};
+
+TEST_P(VcanFullLoop, StaysUprightAuthenticatedAndTheBusDecodes) {
+  const FullLoopCase& param = GetParam();
   const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
-  const std::string dir = "/tmp/ncs_full_loop_" + std::to_string(::getpid());
+  const std::string dir =
+      "/tmp/ncs_full_loop_" + std::string(param.name) + "_" + std::to_string(::getpid());
   std::string out;
   ASSERT_EQ(shell("mkdir -p " + dir + "/bin", out), 0) << out;
   for (const char* process : {"plant", "estimator", "controller"}) {
@@ -553,14 +770,14 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
     w << "exec " << bin << "/ncs-" << process << " \"$@\"\n";
   }
   ASSERT_EQ(shell("chmod +x " + dir + "/bin/*", out), 0);
-  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_can.toml";
-  const int rc =
-      shell(bin + "/ncs run " + scenario + " --bin-dir " + dir + "/bin --out " + dir + "/run", out);
+  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/" + param.scenario;
+  const int rc = shell(
+      bin + "/ncs run " + scenario + " -q --bin-dir " + dir + "/bin --out " + dir + "/run", out);
   const auto summary_text = read_file(dir + "/run/summary.json");
   ASSERT_FALSE(summary_text.empty()) << out;
   const auto summary = nlohmann::json::parse(summary_text);
   // The launcher hears the CAN links through its mirrors, so it scores the run in full.
-  EXPECT_EQ(rc, 0) << out;
+  EXPECT_EQ(rc, 0) << out << summary.at("expect").dump();
   EXPECT_TRUE(summary.at("expect").at("passed").get<bool>()) << summary.at("expect").dump();
   EXPECT_EQ(summary.at("links").at("sensor").at("received_by_launcher"),
             summary.at("processes").at("estimator").at("counters").at("accepted"));
@@ -573,14 +790,14 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
   const auto& counters = [&](const char* p) -> const nlohmann::json& {
     return summary.at("processes").at(p).at("counters");
   };
-  EXPECT_GE(counters("estimator").at("accepted").get<int>(),
-            995);  // sensor samples that passed SecOC
-  EXPECT_GE(counters("controller").at("estimates").get<int>(), 995);    // passed E2E
-  EXPECT_GE(counters("plant").at("commands_applied").get<int>(), 995);  // passed SecOC
+  EXPECT_GE(counters("estimator").at("accepted").get<int>(), 995);  // sensor samples accepted
+  EXPECT_GE(counters("controller").at("estimates").get<int>(), 995);
+  EXPECT_GE(counters("plant").at("commands_applied").get<int>(), 995);
+  EXPECT_EQ(counters("estimator").at("rx.sensor.resyncs").get<int>(), 0);
   for (const char* p : {"plant", "estimator", "controller"}) {
     for (const auto& [name, value] : counters(p).items()) {
       if (name.ends_with("auth_failures") || name.ends_with("bad_crc") ||
-          name.ends_with("not_fresh")) {
+          name.ends_with("not_fresh") || name.ends_with("resyncs")) {
         EXPECT_EQ(value.get<int>(), 0) << p << " " << name;
       }
     }
@@ -588,28 +805,24 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
 
   // The sensor frames candump saw, authenticated and decoded with the scenario's key.
   const auto s = load_scenario_file(scenario);
-  Decoder dec(LinkLayout(s.links.sensor.can, SampleKind::kSensor, SampleShape{4, 1, 2}), kPeriodNs,
-              read_key_file(s.links.sensor.can.key_file));
+  ASSERT_EQ(s.links.sensor.can.fd, param.fd);
+  const LinkLayout layout(s.links.sensor.can, SampleKind::kSensor, SampleShape{4, 1, 2});
+  Decoder dec(layout, kPeriodNs, read_key_file(s.links.sensor.can.key_file));
   std::map<std::uint64_t, Vector> bus_y;
   std::istringstream lines(read_file(dir + "/candump.log"));
   std::string line;
+  int sensor_frames = 0;
   while (std::getline(lines, line)) {
-    std::istringstream fields(line);
-    std::string stamp, iface, frame_text;
-    fields >> stamp >> iface >> frame_text;
-    const auto hash = frame_text.find('#');
-    if (hash == std::string::npos) continue;
-    Frame f;
-    f.id = static_cast<std::uint32_t>(std::stoul(frame_text.substr(0, hash), nullptr, 16));
-    if (f.id != 0x110 && f.id != 0x111) continue;
-    const std::string hex = frame_text.substr(hash + 1);
-    f.len = static_cast<std::uint8_t>(hex.size() / 2);
-    for (std::size_t i = 0; i < f.len; ++i)
-      f.data[i] = static_cast<std::uint8_t>(std::stoul(hex.substr(2 * i, 2), nullptr, 16));
-    if (dec.accept(f) == FrameVerdict::kSample)
+    const auto f = parse_candump_line(line);
+    if (!f || f->id < layout.id(0) || f->id > layout.id(layout.frames() - 1)) continue;
+    ++sensor_frames;
+    EXPECT_EQ(f->fd, param.fd) << line;
+    if (dec.accept(*f) == FrameVerdict::kSample)
       bus_y[decoded<SensorSample>(dec).header.k] = decoded<SensorSample>(dec).y;
   }
   EXPECT_GE(bus_y.size(), 1000u) << "10 s at 100 Hz";
+  EXPECT_LE(static_cast<std::size_t>(sensor_frames),
+            (bus_y.size() + 2) * static_cast<std::size_t>(layout.frames()));
   // timeseries.csv: t,k,x1..x4,... with the plant's true state; y = (x, theta) for the cart-pole.
   std::istringstream csv(read_file(dir + "/run/timeseries.csv"));
   std::string row;
@@ -627,39 +840,19 @@ TEST_F(Vcan, FullLoopOverCanWithCandump) {
     ++compared;
   }
   EXPECT_GE(compared, 995);
-  std::printf("full loop over CAN: stable, cost %.4f, %zu sensor samples on the bus, %d compared\n",
-              summary.at("cost").get<double>(), bus_y.size(), compared);
+  std::printf(
+      "full loop over CAN (%s): stable, cost %.4f, %zu sensor samples on the bus, %d "
+      "compared\n",
+      param.name, summary.at("cost").get<double>(), bus_y.size(), compared);
   shell("rm -rf " + dir, out);
 }
 
-// The shipped CAN FD scenario as a user runs it: every link one FD frame per sample under
-// SecOC, nothing refused, the loop stable and its [expect] block met.
-TEST_F(Vcan, ShippedCanFdScenarioRunsWithSecoc) {
-  const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
-  const std::string dir = "/tmp/ncs_can_fd_" + std::to_string(::getpid());
-  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_can_fd.toml";
-  std::string out;
-  const int rc = shell(bin + "/ncs run " + scenario + " -q --out " + dir, out);
-  const auto text = read_file(dir + "/summary.json");
-  ASSERT_FALSE(text.empty()) << out;
-  const auto summary = nlohmann::json::parse(text);
-  EXPECT_EQ(rc, 0) << out << summary.at("expect").dump();
-  EXPECT_TRUE(summary.at("stable").get<bool>());
-  const auto& counters = [&](const char* p) -> const nlohmann::json& {
-    return summary.at("processes").at(p).at("counters");
-  };
-  EXPECT_GE(counters("estimator").at("accepted").get<int>(), 995);
-  EXPECT_GE(counters("controller").at("estimates").get<int>(), 995);
-  EXPECT_GE(counters("plant").at("commands_applied").get<int>(), 995);
-  for (const char* p : {"plant", "estimator", "controller"}) {
-    for (const auto& [name, value] : counters(p).items()) {
-      if (name.ends_with("auth_failures") || name.ends_with("not_fresh")) {
-        EXPECT_EQ(value.get<int>(), 0) << p << " " << name;
-      }
-    }
-  }
-  shell("rm -rf " + dir, out);
-}
+INSTANTIATE_TEST_SUITE_P(Links, VcanFullLoop,
+                         ::testing::Values(FullLoopCase{"classic", "cart_pole_can.toml", false},
+                                           FullLoopCase{"fd", "cart_pole_can_fd.toml", true}),
+                         [](const ::testing::TestParamInfo<FullLoopCase>& info) {
+                           return std::string(info.param.name);
+                         });
 
 // The attacker between CAN links: ncs-attacker hears the plant's sensor frames on the
 // upstream ids and alone forwards them, biased, on the link's own ids. The launcher
