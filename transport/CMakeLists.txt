@@ -2,7 +2,10 @@
 # descriptors, network namespaces, the SampleChannel interface); each transport has its
 # own folder; ncs::links (the factory and the process node) sits above them all, so no
 # transport reaches back.
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
+
 add_library(ncs_transport
+  src/aes_cmac.cpp
   src/file_descriptor.cpp
   src/child_process.cpp
   src/event_loop.cpp
@@ -15,7 +18,7 @@ target_include_directories(ncs_transport PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_transport
   PUBLIC ncs::core
-  PRIVATE ncs::warnings fmt::fmt PkgConfig::NL)
+  PRIVATE ncs::warnings fmt::fmt PkgConfig::NL OpenSSL::Crypto)
 
 add_subdirectory(lcm)
 add_subdirectory(can)

@@ -4,7 +4,6 @@ find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 
 add_library(ncs_can
   src/crc8.cpp
-  src/aes_cmac.cpp
   src/bit_timing.cpp
   src/codec.cpp
   src/can_socket.cpp

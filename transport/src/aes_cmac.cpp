@@ -1,4 +1,4 @@
-#include "ncs/can/aes_cmac.hpp"
+#include "ncs/transport/aes_cmac.hpp"
 
 #include <fmt/format.h>
 #include <openssl/core_names.h>
@@ -11,7 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
-namespace ncs::can {
+namespace ncs::transport {
 
 namespace {
 
@@ -27,6 +27,13 @@ namespace {
 AesKey read_key_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(fmt::format("key file {}: cannot be read", path));
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_key_text(text.str(), "key file " + path);
+}
+
+AesKey parse_key_text(std::string_view text, const std::string& where) {
+  std::istringstream in{std::string(text)};
   std::string hex, line;
   int line_no = 0;
   while (std::getline(in, line)) {
@@ -36,14 +43,13 @@ AesKey read_key_file(const std::string& path) {
     for (const char c : line) {
       if (std::isspace(static_cast<unsigned char>(c))) continue;
       if (!std::isxdigit(static_cast<unsigned char>(c)))
-        throw std::runtime_error(
-            fmt::format("key file {}:{}: '{}' is not a hex digit", path, line_no, c));
+        throw std::runtime_error(fmt::format("{}:{}: '{}' is not a hex digit", where, line_no, c));
       hex.push_back(c);
     }
   }
   if (hex.size() != 32)
-    throw std::runtime_error(fmt::format(
-        "key file {}: expected 32 hex digits (an AES-128 key), got {}", path, hex.size()));
+    throw std::runtime_error(
+        fmt::format("{}: expected 32 hex digits (an AES-128 key), got {}", where, hex.size()));
   AesKey key{};
   for (std::size_t i = 0; i < key.size(); ++i)
     key[i] = static_cast<std::uint8_t>(std::stoi(hex.substr(2 * i, 2), nullptr, 16));
@@ -87,4 +93,4 @@ CmacTag AesCmac::tag(std::span<const std::uint8_t> message) {
   return out;
 }
 
-}  // namespace ncs::can
+}  // namespace ncs::transport
