@@ -102,7 +102,7 @@ void AttackerNode::report_attack(const AttackEvent& e, std::int64_t /*now_ns*/) 
   m.action = wire_action(e.action);
   m.ndelta = static_cast<std::int16_t>(e.delta.size());
   m.delta.assign(e.delta.data(), e.delta.data() + e.delta.size());
-  bus_.publish(transport::kAttackChannel, m);
+  bus_.publish_authenticated(transport::kAttackChannel, m);
 }
 
 }  // namespace ncs

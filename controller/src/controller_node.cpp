@@ -23,9 +23,10 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
     }
     core_.on_estimate(estimate, plant_time());
   });
-  bus_.subscribe<ncs::residual_t>(
-      transport::kResidualChannel,
-      [this](const ncs::residual_t& m, const lcm::ReceiveBuffer&) { on_residual(m); });
+  // The estimator's signed residuals only: the safe mode must not follow a forged alarm.
+  bus_.subscribe_authenticated<ncs::residual_t>(
+      transport::kResidualChannel, {transport::kEstimator},
+      [this](const ncs::residual_t& m, const std::string&) { return on_residual(m); });
   node_.on_start([this](std::int64_t t0) { t0_ns_ = t0; });
   node_.counters([this] {
     transport::Counters out = core_.counters();
@@ -41,14 +42,15 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
   node_.ready();
 }
 
-void ControllerNode::on_residual(const ncs::residual_t& msg) {
-  if (!node_.running()) return;
+bool ControllerNode::on_residual(const ncs::residual_t& msg) {
+  if (!node_.running()) return true;
   ResidualReport report;
   if (!transport::from_wire(msg, scenario_.model->p(), report)) {
     ++malformed_residuals_;
-    return;
+    return false;
   }
   core_.on_residual(report, plant_time());
+  return true;
 }
 
 void ControllerNode::send_command(const ActuationSample& command, std::int64_t /*now_ns*/) {

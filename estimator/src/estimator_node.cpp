@@ -75,12 +75,13 @@ void EstimatorNode::send_estimate(const EstimateSample& estimate, std::int64_t /
 }
 
 void EstimatorNode::publish_residual(const ResidualReport& report, std::int64_t /*now_ns*/) {
-  bus_.publish(transport::kResidualChannel,
-               transport::to_residual(report, transport::monotonic_ns()));
+  bus_.publish_authenticated(transport::kResidualChannel,
+                             transport::to_residual(report, transport::monotonic_ns()));
 }
 
 void EstimatorNode::publish_filter_step(const FilterStep& step, std::int64_t /*now_ns*/) {
-  bus_.publish(transport::kFilterStepChannel, transport::to_wire(step, transport::monotonic_ns()));
+  bus_.publish_authenticated(transport::kFilterStepChannel,
+                             transport::to_wire(step, transport::monotonic_ns()));
 }
 
 }  // namespace ncs

@@ -284,6 +284,7 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
     summary["processes"] = r.processes;
     summary["network_isolation"] = describe(isolation);
     summary["events_logged"] = r.events_logged;
+    summary["control_plane"] = r.control_plane;
     summary["errors"] = r.errors;
     summary["wall_time_s"] = r.wall_time_s;
     write_summary(run_dir, summary);

@@ -12,6 +12,7 @@
 #include <array>
 #include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <memory>
@@ -23,6 +24,7 @@
 #include "ncs/core/sample_clock.hpp"
 #include "ncs/dds/hosts.hpp"
 #include "ncs/transport/child_process.hpp"
+#include "ncs/transport/control_auth.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/file_descriptor.hpp"
 #include "ncs/transport/lcm_bus.hpp"
@@ -65,7 +67,7 @@ std::string manual_host_commands(const Scenario& scenario, const std::string& sc
     fmt::format_to(std::back_inserter(out), "  on host {}:\n", host);
     for (const auto& [process, on] : placements) {
       if (on != host) continue;
-      std::string env;
+      std::string env = fmt::format("{}=<key file> ", transport::kControlKeyFileEnv);
       if (any_dds) env += "NCS_DDS_INTERFACE=<its interface> ";
       if (scenario.dds.security)
         env += fmt::format("NCS_DDS_SECURITY_DIR=<pki dir> NCS_DDS_IDENTITY={} ", process);
@@ -80,6 +82,13 @@ std::string manual_host_commands(const Scenario& scenario, const std::string& sc
       "coordinates, records and scores them (run_processes with RunOptions::spawn_processes "
       "= false), on a host of the same subnet.\n",
       transport::kControlChannel);
+  out += fmt::format(
+      "{0}: the control plane is authenticated. Make one run key for this run (`openssl rand "
+      "-hex 16 > run.key; chmod 600 run.key`), copy it to every host (mode 0600, owned by the "
+      "user who starts the process) and give the launcher the same file "
+      "(RunOptions::control_key_file). Use a fresh key for every run: a datagram recorded "
+      "under a reused key could be replayed into a later run.\n",
+      transport::kControlKeyFileEnv);
   if (any_dds)
     out +=
         "DDS: NCS_DDS_INTERFACE names the interface facing the other hosts; where it has no "
@@ -200,6 +209,9 @@ class Launcher {
   }
 
   bool build_hosts();
+  void open_bus();
+  void hand_keys(const Child& c, transport::ChildOptions& o, FileDescriptor& read_end);
+  nlohmann::json control_plane_json() const;
   std::vector<std::string> child_names() const;
   void spawn(Child& c);
   void watch_output(Child& c, FileDescriptor& fd, std::string& buf);
@@ -227,6 +239,9 @@ class Launcher {
   // threads to shut down once the interface is gone.
   std::unique_ptr<dds::HostNetwork> hosts_;
   std::string pki_dir_;  // [dds] security: the run's throw-away PKI
+  // The control plane's keys; before the bus and the listener, which hold it.
+  std::optional<transport::ControlKeys> keys_;
+  std::optional<transport::ControlAuthenticator> auth_;
   std::unique_ptr<transport::LcmBus> bus_;
   std::unique_ptr<RunListener> listener_;  // event log, recorder, latencies
   ProgressLine progress_line_;
@@ -265,6 +280,39 @@ bool Launcher::build_hosts() {
   return true;
 }
 
+void Launcher::open_bus() {
+  auth_.emplace(transport::kLauncher, *keys_);
+  bus_ = std::make_unique<transport::LcmBus>(url_);
+  bus_->authenticate_with(&*auth_);
+  bus_->attach(loop_);
+  listen();
+}
+
+nlohmann::json Launcher::control_plane_json() const {
+  const auto reasons = [](const transport::AuthCounters& c) {
+    return nlohmann::json{{"accepted", c.accepted},
+                          {"malformed", c.malformed},
+                          {"unknown_sender", c.unknown_sender},
+                          {"bad_mac", c.bad_mac},
+                          {"replayed", c.replayed}};
+  };
+  nlohmann::json j;
+  j["launcher"] = reasons(auth_->totals());
+  j["channels"] = nlohmann::json::object();
+  for (const auto& [channel, c] : auth_->counters()) j["channels"][channel] = reasons(c);
+  // Each process's own verdicts on what it received, from its heartbeats.
+  j["processes"] = nlohmann::json::object();
+  for (const auto& c : children_) {
+    nlohmann::json p = nlohmann::json::object();
+    for (const char* reason : {"accepted", "malformed", "unknown_sender", "bad_mac", "replayed"}) {
+      const auto it = c.counters.find(std::string("control.") + reason);
+      if (it != c.counters.end()) p[reason] = it->second;
+    }
+    j["processes"][c.name] = std::move(p);
+  }
+  return j;
+}
+
 void Launcher::listen() {
   RunListener::Hooks hooks;
   hooks.heartbeat = [this](const heartbeat_t& hb) { on_heartbeat(hb); };
@@ -275,8 +323,9 @@ void Launcher::listen() {
     fail(message + "; stopping the run");
     begin_stop();
   };
-  listener_ = std::make_unique<RunListener>(scenario_, design_, loop_, *bus_, options_.event_log,
-                                            options_.timeseries_csv, std::move(hooks));
+  listener_ =
+      std::make_unique<RunListener>(scenario_, design_, loop_, *bus_, options_.event_log,
+                                    options_.timeseries_csv, child_names(), std::move(hooks));
 }
 
 void Launcher::progress(bool final_line) {
@@ -297,6 +346,8 @@ void Launcher::spawn(Child& c) {
   transport::ChildOptions o;
   o.argv = process_argv(c.exe, options_.scenario_path, url_);
   o.environment = child_environment(c.name, hosts_.get(), pki_dir_);
+  FileDescriptor key_pipe;  // the read end, open in the child only after exec
+  hand_keys(c, o, key_pipe);
   o.stdout_to = o.stderr_to = transport::ChildOutput::kPipe;
   if (hosts_) o.network_namespace = hosts_->host(scenario_.hosts.at(c.name)).netns.get();
   o.own_process_group = true;  // a terminal's Ctrl-C reaches the launcher only, which stops them
@@ -319,6 +370,28 @@ void Launcher::spawn(Child& c) {
   loop_.add_reader(c.process->pidfd(), [this, &c] { on_child_exit(c); });
   watch_output(c, c.out, c.out_buf);
   watch_output(c, c.err, c.err_buf);
+}
+
+// The child's keys through a pipe it inherits: written whole (far below PIPE_BUF, so the
+// write never blocks) and closed here before it starts, so it reads them to end of file.
+void Launcher::hand_keys(const Child& c, transport::ChildOptions& o, FileDescriptor& read_end) {
+  std::vector<std::string> senders = transport::control_senders_read_by(c.name);
+  senders.push_back(c.name);
+  const std::string text = keys_->subset(senders).serialize();
+  std::array<int, 2> ends{};
+  transport::check_syscall(::pipe2(ends.data(), O_CLOEXEC), "pipe2(keys of ncs-" + c.name + ")");
+  read_end.reset(ends[0]);
+  FileDescriptor write_end(ends[1]);
+  if (::write(write_end.get(), text.data(), text.size()) != static_cast<ssize_t>(text.size()))
+    throw std::runtime_error(
+        fmt::format("cannot write the keys of ncs-{}: {}", c.name, std::strerror(errno)));
+  auto& env = *o.environment;
+  std::erase_if(env, [](const std::string& e) {
+    return e.starts_with(std::string(transport::kControlKeyFdEnv) + "=") ||
+           e.starts_with(std::string(transport::kControlKeyFileEnv) + "=");
+  });
+  env.push_back(fmt::format("{}={}", transport::kControlKeyFdEnv, read_end.get()));
+  o.inherited_fds.push_back(read_end.get());
 }
 
 void Launcher::watch_output(Child& c, FileDescriptor& fd, std::string& buf) {
@@ -444,7 +517,7 @@ void Launcher::publish_control(std::int8_t command) {
   control_t msg{};
   msg.command = command;
   msg.t0_ns = t0_ns_.value_or(0);
-  bus_->publish(transport::kControlChannel, msg);
+  bus_->publish_authenticated(transport::kControlChannel, msg);
   if (command == control_t::STOP) ++stops_sent_;
 }
 
@@ -607,6 +680,13 @@ void Launcher::finish() {
   }
   result_.started = reached_running_;
   result_.events_logged = listener_->events_logged();
+  result_.control_plane = control_plane_json();
+  if (const auto refused = auth_->totals(); refused.refused() > 0)
+    fmt::print(err_,
+               "ncs run: refused {} control-plane datagrams ({} malformed or unsigned, {} from "
+               "an unknown sender, {} with a bad tag, {} replayed)\n",
+               refused.refused(), refused.malformed, refused.unknown_sender, refused.bad_mac,
+               refused.replayed);
   if (result_.started) result_.score = listener_->score(err_);
 }
 
@@ -633,9 +713,8 @@ RunResult Launcher::run() {
     pki_dir_ = make_run_pki(run_dir, child_names(), err_);
   }
 
-  bus_ = std::make_unique<transport::LcmBus>(url_);
-  bus_->attach(loop_);
-  listen();
+  keys_ = transport::ControlKeys::from_run_key(transport::random_run_key());
+  open_bus();
 
   try {
     for (auto& c : children_) spawn(c);
@@ -671,9 +750,24 @@ RunResult Launcher::run() {
 // only runs the handshake, records and scores.
 RunResult Launcher::coordinate() {
   for (auto& c : children_) c.external = true;
-  bus_ = std::make_unique<transport::LcmBus>(url_);
-  bus_->attach(loop_);
-  listen();
+  // The run key the hand-started processes were given (manual_host_commands).
+  std::string key_file = options_.control_key_file;
+  if (key_file.empty())
+    if (const char* env = std::getenv(transport::kControlKeyFileEnv)) key_file = env;
+  if (key_file.empty()) {
+    fail(
+        fmt::format("processes started by hand need a control-plane run key: give the launcher "
+                    "the file their {} names (RunOptions::control_key_file)",
+                    transport::kControlKeyFileEnv));
+    return std::move(result_);
+  }
+  try {
+    keys_ = transport::ControlKeys::from_run_key(transport::read_private_key_file(key_file));
+  } catch (const std::exception& e) {
+    fail(e.what());
+    return std::move(result_);
+  }
+  open_bus();
   fmt::print(err_, "ncs run: waiting for {} to report READY on {}\n", missing(&Child::ready), url_);
   phase_timers_.push_back(loop_.add_timer_at(wall_start_ns_ + options_.ready_timeout_ns, [this] {
     if (phase_ != Phase::kWaitingReady) return;

@@ -21,7 +21,7 @@ using transport::monotonic_ns;
 
 RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::EventLoop& loop,
                          transport::LcmBus& bus, const std::string& event_log, std::ostream* csv,
-                         Hooks hooks)
+                         std::vector<std::string> processes, Hooks hooks)
     : scenario_(s), hooks_(std::move(hooks)), recorder_(s, d, csv, 0) {
   recorder_.estimates_heard_over_real_transports();
   if (!event_log.empty()) {
@@ -42,32 +42,53 @@ RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::Ev
   // scoring path below serves every transport.
   mirrors_ = transport::mirror_links_to_lcm({s, loop, bus});
   const int n = s.model->n(), m = s.model->m(), p = s.model->p();
-  bus.subscribe<ncs::attack_t>(
-      transport::kAttackChannel,
-      [this](const ncs::attack_t&, const lcm::ReceiveBuffer&) { ++attack_messages_; });
-  bus.subscribe<heartbeat_t>(
-      transport::kHeartbeatChannel,
-      [this](const heartbeat_t& hb, const lcm::ReceiveBuffer&) { hooks_.heartbeat(hb); });
-  bus.subscribe<truth_t>(transport::kTruthChannel,
-                         [this, n, m, p](const truth_t& msg, const lcm::ReceiveBuffer&) {
-                           TruthSample t;
-                           if (!transport::from_wire(msg, n, m, p, t)) return void(++malformed_);
-                           ++truths_;
-                           recorder_.on_truth(t);
-                         });
-  bus.subscribe<filter_step_t>(transport::kFilterStepChannel,
-                               [this, n](const filter_step_t& msg, const lcm::ReceiveBuffer&) {
-                                 FilterStep step;
-                                 if (!transport::from_wire(msg, n, step)) return void(++malformed_);
-                                 recorder_.on_filter_step(step);
-                               });
-  bus.subscribe<residual_t>(transport::kResidualChannel,
-                            [this, p](const residual_t& msg, const lcm::ReceiveBuffer&) {
-                              ResidualReport r;
-                              if (!transport::from_wire(msg, p, r)) return void(++malformed_);
-                              if (r.any_alarm()) ++alarms_;
-                              recorder_.on_residual(r);
-                            });
+  // What the verdict reads beside the loop's own links: signed, by the one process that
+  // may send it (control_auth.hpp); anything else is counted by the bus's authenticator.
+  bus.subscribe_authenticated<ncs::attack_t>(transport::kAttackChannel, {transport::kAttacker},
+                                             [this](const ncs::attack_t&, const std::string&) {
+                                               ++attack_messages_;
+                                               return true;
+                                             });
+  bus.subscribe_authenticated<heartbeat_t>(
+      transport::kHeartbeatChannel, std::move(processes),
+      [this](const heartbeat_t& hb, const std::string& sender) {
+        if (hb.process != sender) return false;  // signed by one, speaking for another
+        hooks_.heartbeat(hb);
+        return true;
+      });
+  bus.subscribe_authenticated<truth_t>(transport::kTruthChannel, {transport::kPlant},
+                                       [this, n, m, p](const truth_t& msg, const std::string&) {
+                                         TruthSample t;
+                                         if (!transport::from_wire(msg, n, m, p, t)) {
+                                           ++malformed_;
+                                           return false;
+                                         }
+                                         ++truths_;
+                                         recorder_.on_truth(t);
+                                         return true;
+                                       });
+  bus.subscribe_authenticated<filter_step_t>(
+      transport::kFilterStepChannel, {transport::kEstimator},
+      [this, n](const filter_step_t& msg, const std::string&) {
+        FilterStep step;
+        if (!transport::from_wire(msg, n, step)) {
+          ++malformed_;
+          return false;
+        }
+        recorder_.on_filter_step(step);
+        return true;
+      });
+  bus.subscribe_authenticated<residual_t>(transport::kResidualChannel, {transport::kEstimator},
+                                          [this, p](const residual_t& msg, const std::string&) {
+                                            ResidualReport r;
+                                            if (!transport::from_wire(msg, p, r)) {
+                                              ++malformed_;
+                                              return false;
+                                            }
+                                            if (r.any_alarm()) ++alarms_;
+                                            recorder_.on_residual(r);
+                                            return true;
+                                          });
   // The measurement as the estimator's side of the link carries it (after any attacker).
   bus.subscribe<sensor_t>(s.links.sensor.channel,
                           [this, p, m](const sensor_t& msg, const lcm::ReceiveBuffer&) {

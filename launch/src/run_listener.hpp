@@ -33,11 +33,13 @@ class RunListener {
     std::function<void(const std::string& message)> log_failed;
   };
 
-  /// Subscribes on `bus`; `event_log` empty: no log, else a new file (never overwritten,
-  /// no symbolic link followed) flushed every kLogFlushPeriodNs. Throws when it cannot be
-  /// created.
+  /// Subscribes on `bus`, which must authenticate (LcmBus::authenticate_with): heartbeats
+  /// are taken from `processes` only, each signed by the process it names. `event_log`
+  /// empty: no log, else a new file (never overwritten, no symbolic link followed) flushed
+  /// every kLogFlushPeriodNs. Throws when it cannot be created.
   RunListener(const Scenario& scenario, const SystemDesign& design, transport::EventLoop& loop,
-              transport::LcmBus& bus, const std::string& event_log, std::ostream* csv, Hooks hooks);
+              transport::LcmBus& bus, const std::string& event_log, std::ostream* csv,
+              std::vector<std::string> processes, Hooks hooks);
 
   /// How often the event log is handed to the kernel: what a SIGKILL can lose [ns].
   static constexpr std::int64_t kLogFlushPeriodNs = 100'000'000;

@@ -60,7 +60,8 @@ void PlantNode::send_sensor(const SensorSample& sample, std::int64_t /*now_ns*/)
 }
 
 void PlantNode::publish_truth(const TruthSample& truth, std::int64_t /*now_ns*/) {
-  bus_.publish(transport::kTruthChannel, transport::to_wire(truth, transport::monotonic_ns()));
+  bus_.publish_authenticated(transport::kTruthChannel,
+                             transport::to_wire(truth, transport::monotonic_ns()));
 }
 
 void PlantNode::on_actuation(const ActuationSample& command) {

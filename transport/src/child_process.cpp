@@ -69,6 +69,7 @@ Redirect prepare(ChildOutput to, const char* stream, const std::string& name) {
                              int out_fd, int err_fd, int status_fd, pid_t parent) {
   if (out_fd >= 0) ::dup2(out_fd, STDOUT_FILENO);
   if (err_fd >= 0) ::dup2(err_fd, STDERR_FILENO);
+  for (const int fd : o.inherited_fds) ::fcntl(fd, F_SETFD, 0);  // open across exec
   sigset_t none;
   ::sigemptyset(&none);
   ::sigprocmask(SIG_SETMASK, &none, nullptr);

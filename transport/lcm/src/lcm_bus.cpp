@@ -53,6 +53,13 @@ bool LcmBus::publish_bytes(const std::string& channel, const void* data, std::si
   return true;
 }
 
+ControlAuthenticator& LcmBus::require_authenticator(const std::string& channel) const {
+  if (auth_ == nullptr)
+    throw std::logic_error(fmt::format(
+        "LCM: '{}' is on the authenticated control plane, and this bus has no key", channel));
+  return *auth_;
+}
+
 ChannelCounters LcmBus::counters(const std::string& channel) const {
   const auto it = counters_.find(channel);
   return it == counters_.end() ? ChannelCounters{} : it->second;

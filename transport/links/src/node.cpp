@@ -12,15 +12,19 @@ namespace ncs::transport {
 
 ProcessNode::ProcessNode(std::string name, EventLoop& loop, LcmBus& bus)
     : name_(std::move(name)), loop_(loop), bus_(bus), state_(ncs::heartbeat_t::STARTING) {
-  bus_.subscribe<ncs::control_t>(
-      kControlChannel, [this](const ncs::control_t& c, const lcm::ReceiveBuffer&) {
+  // Only the launcher's signed START and STOP count (a forged STOP stopped every process).
+  bus_.subscribe_authenticated<ncs::control_t>(
+      kControlChannel, {kLauncher}, [this](const ncs::control_t& c, const std::string&) {
         if (c.command == ncs::control_t::START && state_ == ncs::heartbeat_t::READY) {
           state_ = ncs::heartbeat_t::RUNNING;
           beat();  // acknowledge at once, so the launcher stops repeating START
           if (on_start_) on_start_(c.t0_ns);
         } else if (c.command == ncs::control_t::STOP) {
           finish();
+        } else if (c.command != ncs::control_t::START) {
+          return false;  // no such command
         }
+        return true;
       });
 }
 
@@ -56,8 +60,14 @@ void ProcessNode::beat() {
       hb.counter.push_back(value);
     }
   }
+  Counters control;
+  bus_.authenticator()->append_counters(control);  // what it refused on the control plane
+  for (const auto& [name, value] : control) {
+    hb.counter_name.push_back(name);
+    hb.counter.push_back(value);
+  }
   hb.ncounters = static_cast<std::int16_t>(hb.counter.size());
-  bus_.publish(kHeartbeatChannel, hb);
+  bus_.publish_authenticated(kHeartbeatChannel, hb);
 }
 
 ImpairedPublisher::ImpairedPublisher(SampleChannel& channel, EventLoop& loop,

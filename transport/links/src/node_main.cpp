@@ -6,6 +6,8 @@
 #include <iostream>
 #include <optional>
 
+#include "ncs/transport/control_auth.hpp"
+
 namespace ncs::transport {
 
 std::int64_t decode_failures(const LcmBus& bus) {
@@ -36,8 +38,11 @@ int node_main(int argc, char** argv, const char* name, const NodeFactory& make) 
     return 2;
   }
   try {
+    // Keys first: a process without them could only be told apart from a forger by luck.
+    ControlAuthenticator auth(name, control_keys_from_environment(name));
     EventLoop loop;
     LcmBus bus(url);
+    bus.authenticate_with(&auth);
     bus.attach(loop);
     const NodeContext ctx{s, d, seed.value_or(s.seed), loop, bus};
     const auto node = make(ctx);

@@ -16,7 +16,7 @@ class ControllerNode final : public transport::Node, private ControllerNodeCore:
 
  private:
   void send_command(const ActuationSample& command, std::int64_t now_ns) override;
-  void on_residual(const ncs::residual_t& msg);
+  bool on_residual(const ncs::residual_t& msg);  // false: malformed
   std::int64_t plant_time() const { return transport::monotonic_ns() - t0_ns_; }
 
   const Scenario& scenario_;

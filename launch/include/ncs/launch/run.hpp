@@ -66,6 +66,10 @@ struct RunOptions {
   /// user's (give the launcher NCS_DDS_INTERFACE, and NCS_DDS_SECURITY_DIR with
   /// NCS_DDS_IDENTITY=launcher for a secured scenario). kill_at is ignored.
   bool spawn_processes = true;
+  /// spawn_processes off: the run key file the hand-started processes' NCS_CONTROL_KEY_FILE
+  /// names (mode 0600; empty: the launcher's own NCS_CONTROL_KEY_FILE). Spawned processes
+  /// get a fresh random key through an inherited pipe instead.
+  std::string control_key_file;
   /// Fault injection: SIGKILL process `first` at run time `second` [s] after t0.
   std::vector<std::pair<std::string, double>> kill_at;
 };
@@ -79,6 +83,9 @@ struct RunResult {
   nlohmann::json counters;               ///< like ncs sim's "counters", from the heartbeats
   std::uint64_t deadline_misses = 0;
   std::uint64_t events_logged = 0;
+  /// The authenticated control plane's verdicts: "launcher" (what it received, per reason),
+  /// "channels" (the same per channel) and "processes" (each one's, from its heartbeats).
+  nlohmann::json control_plane;
   double wall_time_s = 0.0;
   /// Everything that makes the run fail regardless of expectations, each already printed
   /// on `err` as "ncs run: ...": a process that did not start, was never READY, exited

@@ -34,6 +34,9 @@ struct ChildOptions {
   bool own_process_group = false;
   /// PR_SET_PDEATHSIG: the signal the child gets when the parent dies; 0 for none.
   int parent_death_signal = 0;
+  /// Descriptors the child keeps open under the same numbers: their close-on-exec flag is
+  /// cleared in the child only (e.g. a pipe that hands it a secret out of band). Not owned.
+  std::vector<int> inherited_fds;
   /// Names the child in messages; argv[0] when empty.
   std::string name;
 };

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "ncs/core/scenario.hpp"
 
@@ -34,6 +35,29 @@ inline constexpr const char* kPlant = "plant";
 inline constexpr const char* kEstimator = "estimator";
 inline constexpr const char* kController = "controller";
 inline constexpr const char* kAttacker = "attacker";
+/// The launcher signs control_t as this sender.
+inline constexpr const char* kLauncher = "launcher";
+
+// The control plane is authenticated (control_auth.hpp): every control_t, heartbeat_t,
+// truth_t, residual_t, filter_step_t and attack_t datagram ends in a trailer with its
+// sender, a per-sender sequence number and an AES-128-CMAC under that sender's key, derived
+// from a per-run key. The loop's own channels ([links.NAME].channel) carry no trailer.
+//
+// How a process gets its keys, out of band (never on the wire, never in the run directory):
+//  - started by `ncs run`: an inherited pipe whose descriptor number is in
+//    kControlKeyFdEnv; the launcher writes the process's keys into it and closes its end;
+//  - started by hand (RunOptions::spawn_processes = false): kControlKeyFileEnv names a file
+//    holding the run key (32 hex digits, read_key_file), owned by the user and not readable
+//    by group or others (mode 0600 or stricter); the launcher gets the same file.
+inline constexpr const char* kControlKeyFdEnv = "NCS_CONTROL_KEY_FD";
+inline constexpr const char* kControlKeyFileEnv = "NCS_CONTROL_KEY_FILE";
+
+/// The senders whose authenticated messages `process` reads: the launcher's control_t,
+/// and for the controller the estimator's residual_t. Their keys are handed to it too.
+inline std::vector<std::string> control_senders_read_by(const std::string& process) {
+  if (process == kController) return {kLauncher, kEstimator};
+  return {kLauncher};
+}
 
 /// A link a man-in-the-middle attacker sits on: its sender publishes here, and only the
 /// attacker forwards to the link's own channel (a compromised gateway between segments).

@@ -12,17 +12,22 @@
 #include <string>
 #include <vector>
 
+#include "ncs/transport/control_auth.hpp"
+
 namespace ncs::transport {
 
 class EventLoop;
 
 /// Per-channel totals since the bus was created. `received`, `decoded` and `decode_failures`
 /// count deliveries to subscriptions (a datagram seen by two subscriptions counts twice);
-/// received == decoded + decode_failures.
+/// received == decoded + decode_failures + auth_refused.
 struct ChannelCounters {
   std::uint64_t received = 0;
   std::uint64_t decoded = 0;
   std::uint64_t decode_failures = 0;  ///< wrong fingerprint, truncated, trailing bytes
+  /// An authenticated subscription's datagram refused before decoding (no or bad trailer,
+  /// unknown sender, bad tag, replay); the authenticator counts each reason.
+  std::uint64_t auth_refused = 0;
   std::uint64_t published = 0;
   std::uint64_t publish_failures = 0;  ///< encode or send failed
 };
@@ -67,6 +72,23 @@ class LcmBus {
   void subscribe(const std::string& channel,
                  std::function<void(const Msg&, const lcm::ReceiveBuffer&)> handler);
 
+  /// The control plane's signer and verifier (control_auth.hpp), not owned: it must outlive
+  /// every authenticated publish and delivery. Without one, the *_authenticated calls throw.
+  void authenticate_with(ControlAuthenticator* auth) { auth_ = auth; }
+  [[nodiscard]] ControlAuthenticator* authenticator() const { return auth_; }
+
+  /// Encodes `msg`, appends its trailer (sender, sequence number, tag) and sends it.
+  template <class Msg>
+  bool publish_authenticated(const std::string& channel, const Msg& msg);
+
+  /// Calls `handler(msg, sender)` for each datagram on `channel` (a plain name) whose trailer
+  /// verifies as one of `senders`', checked before its body is decoded, and whose body then
+  /// decodes as Msg to its last byte. `handler` returns false for a message it finds
+  /// malformed. Each datagram's verdict is counted by the authenticator, per reason.
+  template <class Msg>
+  void subscribe_authenticated(const std::string& channel, std::vector<std::string> senders,
+                               std::function<bool(const Msg&, const std::string& sender)> handler);
+
   /// Counters for `channel` exactly as passed to publish/subscribe (zeros when unknown).
   [[nodiscard]] ChannelCounters counters(const std::string& channel) const;
   [[nodiscard]] const std::map<std::string, ChannelCounters>& all_counters() const {
@@ -97,7 +119,11 @@ class LcmBus {
   std::map<std::string, ChannelCounters> counters_;
   std::vector<std::unique_ptr<RawSubscription>> subscriptions_;
   std::vector<std::uint8_t> encode_buffer_;  // reused, so steady publishing does not allocate
+  std::vector<std::uint8_t> sealed_buffer_;  // the same, with the trailer
   std::exception_ptr handler_error_;         // a handler must not throw through LCM's C frames
+  ControlAuthenticator* auth_ = nullptr;
+
+  ControlAuthenticator& require_authenticator(const std::string& channel) const;
 };
 
 template <class Msg>
@@ -128,6 +154,53 @@ bool decode_datagram(const void* data, std::size_t size, Msg& out) {
   } catch (const std::exception&) {
     return false;  // a negative array length makes the generated resize() throw
   }
+}
+
+template <class Msg>
+bool LcmBus::publish_authenticated(const std::string& channel, const Msg& msg) {
+  ControlAuthenticator& auth = require_authenticator(channel);
+  const int size = msg.getEncodedSize();
+  if (size < 0) {
+    ++counters_[channel].publish_failures;
+    return false;
+  }
+  encode_buffer_.resize(static_cast<std::size_t>(size));
+  if (msg.encode(encode_buffer_.data(), 0, size) != size) {
+    ++counters_[channel].publish_failures;
+    return false;
+  }
+  auth.seal(channel, encode_buffer_, sealed_buffer_);
+  return publish_bytes(channel, sealed_buffer_.data(), sealed_buffer_.size());
+}
+
+template <class Msg>
+void LcmBus::subscribe_authenticated(
+    const std::string& channel, std::vector<std::string> senders,
+    std::function<bool(const Msg&, const std::string& sender)> handler) {
+  ControlAuthenticator* auth = &require_authenticator(channel);
+  add_raw_subscription(
+      channel, [auth, channel, senders = std::move(senders), handler = std::move(handler)](
+                   const lcm::ReceiveBuffer& rbuf, ChannelCounters& counters) {
+        const auto* data = static_cast<const std::uint8_t*>(rbuf.data);
+        std::string sender;
+        std::size_t body = 0;
+        const AuthVerdict v = auth->open(channel, data, rbuf.data_size, senders, sender, body);
+        if (v != AuthVerdict::kAccepted) {
+          ++counters.auth_refused;
+          auth->count(channel, v);
+          return;
+        }
+        Msg msg;
+        if (!decode_datagram(data, body, msg)) {
+          ++counters.decode_failures;
+          auth->count(channel, AuthVerdict::kMalformed);
+          return;
+        }
+        ++counters.decoded;
+        // Counted before the handler runs, so a heartbeat it sends (DONE on STOP) includes it.
+        auth->count(channel, AuthVerdict::kAccepted);
+        if (!handler(msg, sender)) auth->recount_as_malformed(channel);
+      });
 }
 
 template <class Msg>
