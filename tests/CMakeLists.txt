@@ -73,6 +73,8 @@ ncs_unit_test(test_sample_clock unit/test_sample_clock.cpp)
 target_link_libraries(test_sample_clock PRIVATE ncs::plant ncs::estimator ncs::controller)
 ncs_unit_test(test_lcm_decoding unit/test_lcm_decoding.cpp)
 target_link_libraries(test_lcm_decoding PRIVATE ncs::lcm)
+ncs_unit_test(test_control_auth unit/test_control_auth.cpp)
+target_link_libraries(test_control_auth PRIVATE ncs::lcm)
 add_executable(test_nodes lcm/test_nodes.cpp)
 target_link_libraries(test_nodes PRIVATE ncs::warnings ncs::links GTest::gtest_main)
 target_compile_definitions(test_nodes PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
@@ -100,14 +102,15 @@ add_dependencies(test_modes ncs ncs-plant ncs-estimator ncs-controller ncs-attac
 gtest_discover_tests(test_modes PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 # The fault table against `ncs run` (label hostile): a process killed or stopped, the
-# launcher interrupted or killed, a full disk; real time, so alone (RUN_SERIAL).
-add_executable(forge_heartbeat lcm/forge_heartbeat.cpp)
-target_link_libraries(forge_heartbeat PRIVATE ncs::warnings ncs::msgs)
+# launcher interrupted or killed, a full disk, and forged, replayed and flooded control
+# messages (forge_control); real time, so alone (RUN_SERIAL).
+add_executable(forge_control lcm/forge_control.cpp)
+target_link_libraries(forge_control PRIVATE ncs::warnings ncs::msgs ncs::lcm)
 add_executable(test_faults lcm/test_faults.cpp)
 target_include_directories(test_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_faults PRIVATE ncs::warnings ncs::lcm ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_faults PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
-add_dependencies(test_faults ncs ncs-plant ncs-estimator ncs-controller forge_heartbeat)
+add_dependencies(test_faults ncs ncs-plant ncs-estimator ncs-controller forge_control)
 gtest_discover_tests(test_faults PROPERTIES LABELS hostile TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 add_subdirectory(dds)

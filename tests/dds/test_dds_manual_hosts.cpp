@@ -4,10 +4,15 @@
 // scores them from the bridge. Real time: 15 s.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -70,14 +75,31 @@ TEST(ManualHosts, ProcessesStartedByHandOnTheirHostsRunUnderALauncherThatStartsN
   std::vector<std::pair<std::string, std::string>> placements(s.hosts.begin(), s.hosts.end());
   dds::HostNetwork net(dds::HostNetwork::hosts_of(placements));
 
+  // The run key the printed instructions ask for, one file shared by every "host".
+  const std::string key_file = (std::filesystem::temp_directory_path() /
+                                ("ncs-manual-" + std::to_string(::getpid()) + ".key"))
+                                   .string();
+  {
+    std::random_device rd;  // a fresh run key, as the instructions say
+    std::ofstream key(key_file);
+    for (int i = 0; i < 4; ++i) key << std::hex << std::setw(8) << std::setfill('0') << rd();
+    key << '\n';
+  }
+  ASSERT_EQ(::chmod(key_file.c_str(), 0600), 0);
+
   auto started = commands_by_host(manual_host_commands(s, path, url));
   ASSERT_EQ(started.size(), 4u) << manual_host_commands(s, path, url);
   const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
   for (auto& p : started) {
-    // What the user types on that host, with its interface filled in.
+    // What the user types on that host, with its interface and key file filled in.
     std::string line = p.command;
-    const std::string placeholder = "<its interface>";
-    line.replace(line.find(placeholder), placeholder.size(), "eth0");
+    for (const auto& [placeholder, value] :
+         {std::pair<std::string, std::string>{"<its interface>", "eth0"},
+          {"<key file>", key_file}}) {
+      const auto at = line.find(placeholder);
+      ASSERT_NE(at, std::string::npos) << placeholder << " in " << line;
+      line.replace(at, placeholder.size(), value);
+    }
     const std::string shell = "PATH='" + bin + "':\"$PATH\"; " + line;
     const dds::HostNetwork::Host& host = net.host(p.host);
     p.pid = ::fork();
@@ -94,10 +116,12 @@ TEST(ManualHosts, ProcessesStartedByHandOnTheirHostsRunUnderALauncherThatStartsN
   RunOptions opt;
   opt.scenario_path = path;
   opt.spawn_processes = false;
+  opt.control_key_file = key_file;
   opt.progress = false;
   std::ostringstream err;
   const RunResult r = run_processes(s, d, opt, err);
   for (auto& p : started) EXPECT_EQ(exit_code(p.pid), 0) << p.host << ": " << p.command;
+  std::filesystem::remove(key_file);
 
   EXPECT_TRUE(r.errors.empty()) << err.str();
   ASSERT_TRUE(r.started) << err.str();

@@ -1,12 +1,24 @@
 /* Reads an ncs event log with LCM's C reader and the C types lcm-gen makes from msgs/:
  * prints "CHANNEL events decoded" per loop channel, and exits 1 if any sensor or truth
- * event fails to decode or sample indices go backwards in the plant's truth stream. */
+ * event fails to decode or sample indices go backwards in the plant's truth stream.
+ * Truth is on the authenticated control plane: its body is followed by a 44-byte trailer
+ * (sender, sequence number, "NCA1", tag; transport/lcm control_auth.hpp), which a reader
+ * that does not verify skips. */
 #include <lcm/eventlog.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "ncs_sensor_t.h"
 #include "ncs_truth_t.h"
+
+enum { kTrailerBytes = 44, kTagBytes = 16 };
+
+/* The length of the body before a control-plane trailer; -1 without one. */
+static int body_length(const lcm_eventlog_event_t* ev) {
+  const int n = (int)ev->datalen;
+  if (n < kTrailerBytes) return -1;
+  return memcmp((const char*)ev->data + n - kTagBytes - 4, "NCA1", 4) == 0 ? n - kTrailerBytes : -1;
+}
 
 int main(int argc, char** argv) {
   if (argc != 2) {
@@ -33,7 +45,8 @@ int main(int argc, char** argv) {
     } else if (strcmp(ev->channel, "NCS_TRUTH") == 0) {
       ncs_truth_t m;
       ++truth;
-      if (ncs_truth_t_decode(ev->data, 0, (int)ev->datalen, &m) == (int)ev->datalen) {
+      const int body = body_length(ev);
+      if (body >= 0 && ncs_truth_t_decode(ev->data, 0, body, &m) == body) {
         ++truth_ok;
         if (m.k <= last_k) ordered = 0;
         last_k = m.k;

@@ -1,7 +1,10 @@
 // The fault table against `ncs run` (label hostile): a process killed or stopped, the
 // launcher interrupted or killed, a full disk. Each run fails with its reason, or is left
-// visibly incomplete, and the run directory loses nothing it claims. Every wait is on an
-// event (the event log growing, a line of the launcher's), never a fixed sleep.
+// visibly incomplete, and the run directory loses nothing it claims. Then the control plane
+// attacked (forge_control): forged STOP, DONE, counters, truth and residuals, a replay and
+// a flood, each shown to reach the bus and to decode, each counted and without effect.
+// Every wait is on an event (the event log growing, a line of the launcher's), never a
+// fixed sleep.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <poll.h>
@@ -16,12 +19,14 @@
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "ncs/transport/child_process.hpp"
+#include "ncs/transport/file_descriptor.hpp"
 #include "support/ncs_command.hpp"
 
 namespace fs = std::filesystem;
@@ -273,34 +278,180 @@ TEST_F(Faults, KillTimesOutsideTheRunAreRefusedBeforeAnythingStarts) {
   }
 }
 
-// A forged DONE for the plant, published inside the run's own network namespace while it
-// runs, must not end the run early with a pass: either the launcher ignores it as
-// unauthenticated (exit 0, every sample scored) or reports it (exit 3, the reason), and
-// in neither case goes a sample unscored.
-TEST_F(Faults, AForgedEarlyDoneNeverPassesAShortRun) {
-  const auto dir = fresh_dir("forged-done");
-  Launcher run({ncs_, "run", "--out", dir.string(), "-q"});
-  ASSERT_TRUE(wait_for_size(dir.string() + ".incomplete/events.lcmlog", 100'000));
+// --- The control plane under attack, from inside the run's own network namespace ---
+
+namespace {
+
+// What forge_control reported: how many of its datagrams it heard back over the bus and
+// how many of those lcm-gen's own decoder takes (an unauthenticated receiver would act).
+struct Forgery {
+  bool ok = false;
+  std::int64_t seen = -1, decoded = -1;
+  std::string output;
+};
+
+// Plays `attack` with forge_control inside the network namespace of `run`'s launcher.
+Forgery forge(const Launcher& run, const std::string& attack, int count,
+              const std::string& process = "plant") {
   const std::string netns = "/proc/" + std::to_string(run.pid()) + "/ns/net";
-  const int ns_fd = ::open(netns.c_str(), O_RDONLY | O_CLOEXEC);
-  ASSERT_GE(ns_fd, 0) << netns;
+  ncs::transport::FileDescriptor ns(::open(netns.c_str(), O_RDONLY | O_CLOEXEC));
+  Forgery f;
+  if (!ns.valid()) return f;
   ncs::transport::ChildOptions o;
-  o.argv = {std::string(NCS_BINARY_DIR) + "/bin/forge_heartbeat", "udpm://239.255.76.67:7667?ttl=0",
-            "plant", "3", "25"};
-  o.network_namespace = ns_fd;
-  ncs::transport::ChildProcess forger(std::move(o));
-  EXPECT_TRUE(forger.wait().success());
-  ::close(ns_fd);
-  const int rc = run.wait();
-  const json j = summary(dir);
-  EXPECT_EQ(j["unscored_samples"], 0) << run.stderr_text();
+  o.argv = {std::string(NCS_BINARY_DIR) + "/bin/forge_control", "udpm://239.255.76.67:7667?ttl=0",
+            attack, std::to_string(count), process};
+  o.network_namespace = ns.get();
+  const auto r = ncs::transport::run_child(std::move(o));
+  f.output = r.out + r.err;
+  std::istringstream in(r.out);
+  std::string seen, decoded;
+  in >> seen >> f.seen >> decoded >> f.decoded;
+  f.ok = r.status.success() && seen == "seen" && decoded == "decoded";
+  return f;
+}
+
+// The forged datagrams really were on the bus, and would decode without authentication:
+// the attack is live, so what the run survives below is not survived by default.
+void expect_live(const Forgery& f, int count) {
+  ASSERT_TRUE(f.ok) << f.output;
+  EXPECT_EQ(f.seen, count) << f.output;
+  EXPECT_EQ(f.decoded, count) << f.output;
+}
+
+// An attacked run whose result is that of an unattacked one: exit 0, no error, every one of
+// the 1000 samples scored, a stable loop, [expect] passed, every process done.
+void expect_unaffected(int rc, const json& j, const std::string& stderr_text) {
+  EXPECT_EQ(rc, 0) << stderr_text;
+  EXPECT_TRUE(j["errors"].empty()) << j["errors"].dump();
   EXPECT_EQ(j["samples"], 1000);
-  if (rc == 0) {
-    EXPECT_TRUE(j["expect"]["passed"].get<bool>());
-  } else {
-    EXPECT_EQ(rc, 3) << run.stderr_text();
-    EXPECT_NE(joined(j["errors"]).find("plant reported DONE at t = "), std::string::npos)
-        << j["errors"].dump();
+  EXPECT_EQ(j["unscored_samples"], 0);
+  EXPECT_TRUE(j["stable"].get<bool>()) << j.dump();
+  EXPECT_TRUE(j["expect"]["passed"].get<bool>()) << j["expect"].dump();
+  for (const char* p : {"plant", "estimator", "controller"}) {
+    EXPECT_TRUE(j["processes"][p]["done"].get<bool>()) << p;
+    EXPECT_EQ(j["processes"][p]["exit_code"], 0) << p;
   }
-  fs::remove_all(dir);
+}
+
+std::int64_t refused(const json& j, const char* channel, const char* reason) {
+  const auto& c = j["control_plane"]["channels"];
+  return c.contains(channel) ? c[channel].value(reason, std::int64_t{0}) : 0;
+}
+
+std::int64_t process_refused(const json& j, const char* process, const char* reason) {
+  return j["control_plane"]["processes"][process].value(reason, std::int64_t{0});
+}
+
+class ControlPlane : public Faults {
+ protected:
+  // `ncs run` under way: the event log has grown past its first 100 kB.
+  void start(const std::string& name) {
+    dir_ = fresh_dir(name);
+    run_.emplace(std::vector<std::string>{ncs_, "run", "--out", dir_.string(), "-q"});
+    ASSERT_TRUE(wait_for_size(dir_.string() + ".incomplete/events.lcmlog", 100'000));
+  }
+  json finish(int& rc) {
+    rc = run_->wait();
+    std::cout << "ncs run stderr:\n" << run_->stderr_text();
+    return summary(dir_);
+  }
+  void TearDown() override {
+    if (!dir_.empty()) fs::remove_all(dir_);
+  }
+  fs::path dir_;
+  std::optional<Launcher> run_;
+};
+
+}  // namespace
+
+// A forged STOP, unsigned or under another key, used to stop every process at once.
+TEST_F(ControlPlane, AForgedStopStopsNothing) {
+  start("forged-stop");
+  const Forgery unsigned_stop = forge(*run_, "stop", 25);
+  const Forgery wrong_key = forge(*run_, "stop-wrong-key", 25);
+  expect_live(unsigned_stop, 25);
+  expect_live(wrong_key, 25);
+  int rc = 0;
+  const json j = finish(rc);
+  expect_unaffected(rc, j, run_->stderr_text());
+  for (const char* p : {"plant", "estimator", "controller"}) {
+    EXPECT_EQ(process_refused(j, p, "malformed"), 25) << p;
+    EXPECT_EQ(process_refused(j, p, "bad_mac"), 25) << p;
+    EXPECT_GT(process_refused(j, p, "accepted"), 0) << p;  // the genuine START and STOP
+  }
+}
+
+// A forged DONE for the plant used to end the run at once with "passed", 594 samples
+// unscored; then it was reported as an error. Unsigned, it is now refused and counted.
+TEST_F(ControlPlane, AForgedDoneNeverEndsOrFailsTheRun) {
+  start("forged-done");
+  const Forgery f = forge(*run_, "done", 25, "plant");
+  expect_live(f, 25);
+  int rc = 0;
+  const json j = finish(rc);
+  expect_unaffected(rc, j, run_->stderr_text());
+  EXPECT_EQ(run_->stderr_text().find("reported DONE"), std::string::npos);
+  EXPECT_EQ(refused(j, "NCS_HEARTBEAT", "malformed"), 25);
+}
+
+// Forged heartbeat counters used to land in summary.json as the plant's own.
+TEST_F(ControlPlane, ForgedHeartbeatCountersNeverReachTheSummary) {
+  start("forged-counters");
+  const Forgery f = forge(*run_, "counters", 25, "plant");
+  expect_live(f, 25);
+  int rc = 0;
+  const json j = finish(rc);
+  expect_unaffected(rc, j, run_->stderr_text());
+  const auto& plant = j["processes"]["plant"]["counters"];
+  EXPECT_EQ(plant["samples"], 1001);  // not the forged 999999
+  EXPECT_NE(plant["deadline_misses"], 424242);
+  EXPECT_EQ(plant["link.sensor.sent"], 1001);
+  EXPECT_NE(j["deadline_misses"], 424242);
+  EXPECT_EQ(refused(j, "NCS_HEARTBEAT", "malformed"), 25);
+}
+
+// Truth 2 s ahead of the plant with states of 1e6 would claim those samples first and
+// make the loop "unstable"; residuals ahead in alarm would be false alarms. Neither counts.
+TEST_F(ControlPlane, ForgedTruthAndResidualsNeverChangeTheVerdict) {
+  start("forged-telemetry");
+  const Forgery truth = forge(*run_, "truth", 50);
+  const Forgery residual = forge(*run_, "residual", 50);
+  expect_live(truth, 50);
+  expect_live(residual, 50);
+  int rc = 0;
+  const json j = finish(rc);
+  expect_unaffected(rc, j, run_->stderr_text());
+  EXPECT_EQ(refused(j, "NCS_TRUTH", "bad_mac"), 50);  // signed, but under a stranger's key
+  EXPECT_EQ(refused(j, "NCS_RESIDUAL", "malformed"), 50);
+  EXPECT_EQ(process_refused(j, "controller", "malformed"), 50);  // it reads residuals too
+}
+
+// A genuine heartbeat, captured and sent again: its tag verifies, its sequence number
+// does not move.
+TEST_F(ControlPlane, AReplayedGenuineHeartbeatIsCountedAndIgnored) {
+  start("replay");
+  const Forgery f = forge(*run_, "replay", 25);
+  expect_live(f, 25);
+  int rc = 0;
+  const json j = finish(rc);
+  expect_unaffected(rc, j, run_->stderr_text());
+  EXPECT_EQ(refused(j, "NCS_HEARTBEAT", "replayed"), 25);
+}
+
+// 8000 datagrams in 2 s over the control channels: garbage, unsigned STOPs and DONEs,
+// STOPs under another key. No crash, each counted, the run as if unattacked.
+TEST_F(ControlPlane, AFloodOfForgedControlIsCountedAndSurvived) {
+  start("flood");
+  const Forgery f = forge(*run_, "flood", 8000);
+  ASSERT_TRUE(f.ok) << f.output;
+  EXPECT_GT(f.seen, 7000) << f.output;
+  int rc = 0;
+  const json j = finish(rc);
+  expect_unaffected(rc, j, run_->stderr_text());
+  const auto& launcher = j["control_plane"]["launcher"];
+  EXPECT_GT(launcher["malformed"].get<std::int64_t>(), 3000);  // garbage and unsigned DONEs
+  for (const char* p : {"plant", "estimator", "controller"}) {
+    EXPECT_GT(process_refused(j, p, "malformed"), 1500) << p;  // unsigned STOPs
+    EXPECT_GT(process_refused(j, p, "bad_mac"), 1500) << p;    // STOPs under another key
+  }
 }

@@ -1,11 +1,16 @@
-// One process (ncs-estimator) started alone in a private network namespace, fed good,
-// foreign, truncated and malformed messages: it counts and drops the bad ones, never
-// crashes, and reports the counts in its DONE heartbeat.
+// One process (ncs-estimator) started alone in a private network namespace, as by hand
+// (its run key in a file), fed good, foreign, truncated and malformed messages, and forged,
+// unsigned and replayed control: it counts and drops the bad ones, never crashes, obeys
+// only the signed START and STOP, and reports the counts in its DONE heartbeat.
 #include <gtest/gtest.h>
 #include <spawn.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <ncs/actuation_t.hpp>
 #include <ncs/control_t.hpp>
@@ -13,6 +18,8 @@
 #include <ncs/sensor_t.hpp>
 #include <string>
 
+#include "ncs/transport/child_process.hpp"
+#include "ncs/transport/control_auth.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/lcm_bus.hpp"
 #include "ncs/transport/netns.hpp"
@@ -40,6 +47,8 @@ pid_t spawn(const std::string& exe, const std::string& scenario) {
   return pid;
 }
 
+constexpr const char* kRunKeyHex = "000102030405060708090a0b0c0d0e0f";
+
 class NodeTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -48,7 +57,20 @@ class NodeTest : public ::testing::Test {
     if (!can_create_network_namespace())
       GTEST_SKIP() << "unshare(CLONE_NEWNET) is not permitted here";
     enter_private_network_namespace();  // before any thread or child: they inherit it
+    // The run key a process started by hand reads (protocol.hpp), private to its owner.
+    key_file_ = std::filesystem::temp_directory_path() /
+                ("ncs-node-test-" + std::to_string(::getpid()) + ".key");
+    std::ofstream(key_file_) << kRunKeyHex << '\n';
+    ASSERT_EQ(::chmod(key_file_.c_str(), 0600), 0);
+    ASSERT_EQ(::setenv(kControlKeyFileEnv, key_file_.c_str(), 1), 0);
   }
+  void TearDown() override {
+    if (!key_file_.empty()) std::filesystem::remove(key_file_);
+  }
+  // The test speaks as the launcher, with the same run key.
+  ControlAuthenticator launcher_{kLauncher,
+                                 ControlKeys::from_run_key(parse_key_text(kRunKeyHex, "test"))};
+  std::filesystem::path key_file_;
 };
 
 }  // namespace
@@ -57,12 +79,12 @@ TEST_F(NodeTest, EstimatorCountsAndDropsBadMessagesAndSurvives) {
   const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole.toml";
   EventLoop loop;
   LcmBus bus;
+  bus.authenticate_with(&launcher_);
   bus.attach(loop);
   std::string state = "none";
   std::map<std::string, std::int64_t> done_counters;
-  bus.subscribe<ncs::heartbeat_t>(
-      kHeartbeatChannel, [&](const ncs::heartbeat_t& hb, const lcm::ReceiveBuffer&) {
-        if (hb.process != kEstimator) return;
+  bus.subscribe_authenticated<ncs::heartbeat_t>(
+      kHeartbeatChannel, {kEstimator}, [&](const ncs::heartbeat_t& hb, const std::string&) {
         if (hb.state == ncs::heartbeat_t::READY && state == "none") {
           state = "ready";
           loop.stop();
@@ -76,6 +98,7 @@ TEST_F(NodeTest, EstimatorCountsAndDropsBadMessagesAndSurvives) {
           state = "done";
           loop.stop();
         }
+        return true;
       });
   const pid_t pid = spawn(std::string(NCS_BINARY_DIR) + "/bin/ncs-estimator", scenario);
   auto wait_for = [&](const std::string& s) {
@@ -85,10 +108,10 @@ TEST_F(NodeTest, EstimatorCountsAndDropsBadMessagesAndSurvives) {
   wait_for("ready");
 
   state = "started";
-  ncs::control_t start;
+  ncs::control_t start{};
   start.command = ncs::control_t::START;
   start.t0_ns = monotonic_ns();
-  bus.publish(kControlChannel, start);
+  bus.publish_authenticated(kControlChannel, start);
   wait_for("running");
 
   SampleHeader h;
@@ -110,9 +133,9 @@ TEST_F(NodeTest, EstimatorCountsAndDropsBadMessagesAndSurvives) {
   bus.publish("NCS_SENSOR", to_wire(SensorSample{h, y, u}, monotonic_ns()));  // good again
   bus.publish("NCS_SENSOR", to_wire(SensorSample{h, y, u}, monotonic_ns()));  // duplicate
 
-  ncs::control_t stop;
+  ncs::control_t stop{};
   stop.command = ncs::control_t::STOP;
-  bus.publish(kControlChannel, stop);
+  bus.publish_authenticated(kControlChannel, stop);
   wait_for("done");
 
   EXPECT_EQ(done_counters["accepted"], 2);
@@ -124,4 +147,99 @@ TEST_F(NodeTest, EstimatorCountsAndDropsBadMessagesAndSurvives) {
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "status " << status;
+}
+
+TEST_F(NodeTest, OnlyTheLaunchersSignedControlIsObeyedAndEveryForgeryIsCounted) {
+  const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole.toml";
+  EventLoop loop;
+  LcmBus bus;
+  bus.authenticate_with(&launcher_);
+  bus.attach(loop);
+  std::int8_t state = -1;
+  std::map<std::string, std::int64_t> counters;
+  bus.subscribe_authenticated<ncs::heartbeat_t>(
+      kHeartbeatChannel, {kEstimator}, [&](const ncs::heartbeat_t& hb, const std::string&) {
+        state = hb.state;
+        for (std::size_t i = 0; i < hb.counter_name.size(); ++i)
+          counters[hb.counter_name[i]] = hb.counter[i];
+        return true;
+      });
+  // What an attacker on the bus sees is what the test sees: raw datagrams on NCS_CONTROL.
+  std::vector<std::vector<std::uint8_t>> control_seen;
+  bus.lcm().subscribeFunction(
+      kControlChannel,
+      +[](const lcm::ReceiveBuffer* rbuf, const std::string&,
+          std::vector<std::vector<std::uint8_t>>* seen) {
+        const auto* p = static_cast<const std::uint8_t*>(rbuf->data);
+        seen->emplace_back(p, p + rbuf->data_size);
+      },
+      &control_seen);
+  const pid_t pid = spawn(std::string(NCS_BINARY_DIR) + "/bin/ncs-estimator", scenario);
+  const auto settle = [&] { loop.run_until(monotonic_ns() + 300'000'000); };
+  const auto wait_for = [&](std::int8_t s) {
+    for (const auto end = monotonic_ns() + kGuardNs; state != s && monotonic_ns() < end;)
+      loop.run_until(monotonic_ns() + 20'000'000);
+    ASSERT_EQ(state, s);
+  };
+  wait_for(ncs::heartbeat_t::READY);
+
+  ncs::control_t start{};
+  start.command = ncs::control_t::START;
+  start.t0_ns = monotonic_ns();
+  ncs::control_t stop{};
+  stop.command = ncs::control_t::STOP;
+  const auto body = [](const ncs::control_t& c) {
+    std::vector<std::uint8_t> b(static_cast<std::size_t>(c.getEncodedSize()));
+    c.encode(b.data(), 0, static_cast<int>(b.size()));
+    return b;
+  };
+  ControlAuthenticator stranger(kLauncher, ControlKeys::from_run_key(random_run_key()));
+  ControlAuthenticator plant(kPlant, ControlKeys::from_run_key(parse_key_text(kRunKeyHex, "t")));
+  std::vector<std::uint8_t> sealed;
+
+  // START unsigned, under another key, and signed by a process that is not the launcher.
+  bus.publish(kControlChannel, start);
+  stranger.seal(kControlChannel, body(start), sealed);
+  bus.publish_bytes(kControlChannel, sealed.data(), sealed.size());
+  plant.seal(kControlChannel, body(start), sealed);
+  bus.publish_bytes(kControlChannel, sealed.data(), sealed.size());
+  settle();
+  EXPECT_EQ(state, static_cast<std::int8_t>(ncs::heartbeat_t::READY));  // none of them started it
+  ASSERT_EQ(control_seen.size(), 3u);  // yet all three were on the bus
+
+  // The genuine START, captured and replayed: obeyed once, the copy counted.
+  launcher_.seal(kControlChannel, body(start), sealed);
+  bus.publish_bytes(kControlChannel, sealed.data(), sealed.size());
+  wait_for(ncs::heartbeat_t::RUNNING);
+  bus.publish_bytes(kControlChannel, sealed.data(), sealed.size());
+
+  // STOP unsigned and under another key: it keeps running.
+  bus.publish(kControlChannel, stop);
+  stranger.seal(kControlChannel, body(stop), sealed);
+  bus.publish_bytes(kControlChannel, sealed.data(), sealed.size());
+  settle();
+  EXPECT_EQ(state, static_cast<std::int8_t>(ncs::heartbeat_t::RUNNING));
+  int status = 0;
+  EXPECT_EQ(::waitpid(pid, &status, WNOHANG), 0) << "a forged STOP stopped it";
+
+  bus.publish_authenticated(kControlChannel, stop);
+  wait_for(ncs::heartbeat_t::DONE);
+  EXPECT_EQ(counters["control.accepted"], 2);  // the START and the STOP
+  EXPECT_EQ(counters["control.malformed"], 2);
+  EXPECT_EQ(counters["control.bad_mac"], 2);
+  EXPECT_EQ(counters["control.unknown_sender"], 1);
+  EXPECT_EQ(counters["control.replayed"], 1);
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "status " << status;
+}
+
+TEST_F(NodeTest, AProcessWithoutAKeyRefusesToStartAndSaysHow) {
+  ASSERT_EQ(::unsetenv(kControlKeyFileEnv), 0);
+  ChildOptions o;
+  o.argv = {std::string(NCS_BINARY_DIR) + "/bin/ncs-estimator", "--scenario",
+            std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole.toml"};
+  const ChildResult r = run_child(o);
+  EXPECT_TRUE(r.status.exited() && r.status.exit_code() == 3) << r.status.describe();
+  EXPECT_NE(r.err.find("no control-plane key for estimator"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(kControlKeyFileEnv), std::string::npos) << r.err;
 }

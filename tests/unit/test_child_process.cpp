@@ -152,3 +152,22 @@ TEST(ChildProcess, MovesKeepOwnershipInOnePlace) {
   EXPECT_FALSE(a.running());  // NOLINT(bugprone-use-after-move): checking the moved-from state
   EXPECT_TRUE(b.kill_and_wait(SIGKILL).signaled());
 }
+
+TEST(ChildProcess, AnInheritedDescriptorIsOpenInTheChildAndOnlyThere) {
+  int ends[2];
+  ASSERT_EQ(::pipe2(ends, O_CLOEXEC), 0);
+  FileDescriptor read_end(ends[0]), write_end(ends[1]);
+  ASSERT_EQ(::write(write_end.get(), "secret", 6), 6);
+  write_end.reset();
+  const std::string fd = std::to_string(read_end.get());
+  auto o = shell("cat <&" + fd);
+  o.inherited_fds = {read_end.get()};
+  const auto r = run_child(o);
+  EXPECT_TRUE(r.status.success()) << r.err;
+  EXPECT_EQ(r.out, "secret");
+  // Still close-on-exec in the parent, so a child not given it has no such descriptor.
+  EXPECT_EQ(::fcntl(read_end.get(), F_GETFD) & FD_CLOEXEC, FD_CLOEXEC);
+  const auto other = run_child(shell("cat <&" + fd));
+  EXPECT_FALSE(other.status.success());
+  EXPECT_EQ(other.out, "");
+}
