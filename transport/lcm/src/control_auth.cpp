@@ -62,8 +62,7 @@ AesKey derive_sender_key(const AesKey& run_key, std::string_view sender) {
   input += '\x00';
   input += '\x80';
   AesCmac prf(run_key);
-  const CmacTag t =
-      prf.tag({reinterpret_cast<const std::uint8_t*>(input.data()), input.size()});
+  const CmacTag t = prf.tag({reinterpret_cast<const std::uint8_t*>(input.data()), input.size()});
   AesKey key{};
   std::copy(t.begin(), t.end(), key.begin());
   return key;

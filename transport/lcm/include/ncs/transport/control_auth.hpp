@@ -13,8 +13,8 @@
 #include <utility>
 #include <vector>
 
-#include "ncs/transport/aes_cmac.hpp"
 #include "ncs/core/counters.hpp"
+#include "ncs/transport/aes_cmac.hpp"
 
 namespace ncs::transport {
 
