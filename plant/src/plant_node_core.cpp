@@ -4,19 +4,28 @@
 #include <utility>
 
 #include "ncs/core/sample_clock.hpp"
+#include "ncs/core/system_design.hpp"
 
 namespace ncs {
 
 PlantNodeCore::PlantNodeCore(const Scenario& s, std::uint64_t seed, Outputs& outputs)
-    : sim_(s.model, s.plant, seed), outputs_(outputs), last_sample_(s.samples()) {}
+    : sim_(s.model, s.plant, seed),
+      outputs_(outputs),
+      last_sample_(s.samples()),
+      report_input_at_sample_(s.estimator.delay_known && known_loop_delay_s(s) > 0.0) {}
 
 void PlantNodeCore::take_sample() {
   sim_.advance_to(next_sample_ns());
   const Measurement& meas = sim_.sample();  // x_k, including the process noise w_{k−1}
-  // The sensor reports the input in effect at t_k; the estimator keeps the previous
-  // report, the input since t_{k−1}, so the two acting over a period travel without a
-  // wider message. The truth keeps the period's time average, what the cost weighs.
-  SensorSample sample{meas.header, meas.y, meas.u_end};
+  // With a known delay the sensor reports the input in effect at t_k; the estimator keeps
+  // the previous report, the input since t_{k−1}, so the two acting over a period travel
+  // without a wider message. Without one it reports the period's time average: a command
+  // still lands after t_k by the loop's own latency (a few per cent of Ts natively, most of
+  // it on an emulated CPU), and the average, taken as the period's input, errs only to
+  // second order in that latency where the value at t_k errs to first. In virtual time
+  // both are the same. The truth keeps the average, what the cost weighs.
+  SensorSample sample{meas.header, meas.y,
+                      report_input_at_sample_ ? meas.u_end : meas.u_applied};
   if (std::exchange(auth_failure_pending_, false)) sample.header.flags |= kFlagAuthFailure;
   const std::int64_t now = meas.header.t_ns;
   outputs_.send_sensor(sample, now);

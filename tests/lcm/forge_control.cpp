@@ -9,19 +9,31 @@
 //   residual        COUNT unsigned residual_t 2 s ahead of the estimator, every detector in alarm
 //   replay          the first genuine NCS_HEARTBEAT datagram heard, sent again COUNT times
 //   flood           COUNT datagrams over the control channels: garbage, unsigned, bad tags
+// and on the loop's own links (no authentication there: they are the attack surface),
+// each a genuine datagram copied and altered:
+//   future-sensor   COUNT sensor samples with k = 2^40 + i (ahead of every receiver's clock)
+//   future-estimate COUNT estimates with k = 2^40 + i
+//   future-actuation COUNT commands with k = 2^62 + i
+//   short-sensor    COUNT sensor samples whose output count is -32768
+//   negative-string COUNT 47-byte heartbeats whose process-name length is INT32_MIN
 // It listens on the channels it forges on and prints one line, "seen S decoded D": S of its
 // datagrams came back over the bus and D of those decode with lcm-gen's own decoder, i.e.
 // a receiver that does not authenticate would take them. Exit 0 when all were sent.
+#include <cctype>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <functional>
+#include <limits>
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
+#include <ncs/actuation_t.hpp>
 #include <ncs/control_t.hpp>
+#include <ncs/estimate_t.hpp>
 #include <ncs/heartbeat_t.hpp>
 #include <ncs/residual_t.hpp>
+#include <ncs/sensor_t.hpp>
 #include <ncs/truth_t.hpp>
 #include <optional>
 #include <random>
@@ -52,6 +64,13 @@ Bytes sign_with_random_key(const std::string& channel, const Bytes& body,
   Bytes out;
   forger.seal(channel, body, out);
   return out;
+}
+
+// `v` big-endian at `offset`, as LCM encodes integers.
+template <class Int>
+void put_be(Bytes& b, std::size_t offset, Int v) {
+  for (std::size_t i = 0; i < sizeof(Int); ++i)
+    b[offset + i] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(v) >> (8 * (sizeof(Int) - 1 - i)));
 }
 
 // Everything heard on the channels we forge on, and the first genuine datagram of each.
@@ -85,6 +104,9 @@ bool decodes_on(const std::string& channel, const Bytes& b) {
   if (channel == "NCS_HEARTBEAT") return stock_decodes<ncs::heartbeat_t>(b);
   if (channel == "NCS_TRUTH") return stock_decodes<ncs::truth_t>(b);
   if (channel == "NCS_RESIDUAL") return stock_decodes<ncs::residual_t>(b);
+  if (channel == "NCS_SENSOR") return stock_decodes<ncs::sensor_t>(b);
+  if (channel == "NCS_ESTIMATE") return stock_decodes<ncs::estimate_t>(b);
+  if (channel == "NCS_ACTUATION") return stock_decodes<ncs::actuation_t>(b);
   return false;
 }
 
@@ -105,7 +127,12 @@ int main(int argc, char** argv) {
   }
   Ears ears;
   ears.decodes = decodes_on;
-  for (const char* ch : {"NCS_CONTROL", "NCS_HEARTBEAT", "NCS_TRUTH", "NCS_RESIDUAL"}) {
+  // lcm-gen's own decoder would allocate 2 GiB and read past these (the fuzz regressions):
+  // none of them is a message, so none counts as decoded.
+  if (attack == "short-sensor" || attack == "negative-string")
+    ears.decodes = [](const std::string&, const Bytes&) { return false; };
+  for (const char* ch : {"NCS_CONTROL", "NCS_HEARTBEAT", "NCS_TRUTH", "NCS_RESIDUAL",
+                         "NCS_SENSOR", "NCS_ESTIMATE", "NCS_ACTUATION"}) {
     lcm::Subscription* sub = bus.subscribe(ch, &Ears::on, &ears);
     if (sub == nullptr) return 1;
     sub->setQueueCapacity(100'000);  // LCM drops silently past 30 queued by default
@@ -211,6 +238,37 @@ int main(int argc, char** argv) {
           plan.emplace_back("NCS_HEARTBEAT", encode(done));
           break;
       }
+    }
+  } else if (attack.rfind("future-", 0) == 0 || attack == "short-sensor") {
+    // LCM body: 8-byte fingerprint, then k (int64) first in every loop message; in
+    // sensor_t the output count (int16) follows k, t_ns, sent_ns and flags, at byte 36.
+    const std::string link = attack == "short-sensor" ? "sensor" : attack.substr(7);
+    std::string channel = "NCS_";
+    for (const char c : link) channel += static_cast<char>(std::toupper(c));
+    const auto genuine = first(channel);
+    if (!genuine || genuine->size() < 38) {
+      std::cerr << "forge_control: heard no " << channel << " to copy\n";
+      return 1;
+    }
+    const std::int64_t base = link == "actuation" ? (std::int64_t{1} << 62) : (std::int64_t{1} << 40);
+    for (int i = 0; i < count; ++i) {
+      Bytes b = *genuine;
+      if (attack == "short-sensor")
+        put_be<std::int16_t>(b, 36, std::numeric_limits<std::int16_t>::min());
+      else
+        put_be<std::int64_t>(b, 8, base + i);
+      plan.emplace_back(channel, std::move(b));
+    }
+  } else if (attack == "negative-string") {
+    // The datagram that crashed the launcher before decoding was bounded: a heartbeat's
+    // fingerprint, then the process name's length INT32_MIN, then 35 bytes of nothing.
+    const Bytes body = encode(ncs::heartbeat_t{});
+    for (int i = 0; i < count; ++i) {
+      Bytes b(47, 0);
+      std::copy(body.begin(), body.begin() + 8, b.begin());
+      put_be<std::int32_t>(b, 8, std::numeric_limits<std::int32_t>::min());
+      b[46] = static_cast<std::uint8_t>(i);  // distinct, so each is recognised coming back
+      plan.emplace_back("NCS_HEARTBEAT", std::move(b));
     }
   } else {
     std::cerr << "forge_control: unknown attack '" << attack << "'\n";

@@ -455,3 +455,59 @@ TEST_F(ControlPlane, AFloodOfForgedControlIsCountedAndSurvived) {
     EXPECT_GT(process_refused(j, p, "bad_mac"), 1500) << p;    // STOPs under another key
   }
 }
+
+// --- The loop's own links under attack: no authentication there, so each receiver's
+// bounds must hold (issue 11: a forged k = 2^62 command used to make the next 611 genuine
+// ones stale, five sensor samples at 2^40 made the estimator bridge about 10^12 samples) ---
+
+namespace {
+
+std::int64_t counter(const json& j, const char* process, const std::string& name) {
+  const auto& c = j["processes"][process]["counters"];
+  return c.contains(name) ? c[name].get<std::int64_t>() : -1;
+}
+
+}  // namespace
+
+// Sensor samples, estimates and commands with indices far ahead of every receiver's clock:
+// each refused at the receiver, counted, and the loop's result that of an unattacked run.
+TEST_F(ControlPlane, FutureIndicesOnTheLoopsLinksAreRefusedAndCounted) {
+  start("future-indices");
+  const Forgery sensor = forge(*run_, "future-sensor", 25);
+  const Forgery estimate = forge(*run_, "future-estimate", 25);
+  const Forgery actuation = forge(*run_, "future-actuation", 25);
+  expect_live(sensor, 25);
+  expect_live(estimate, 25);
+  expect_live(actuation, 25);
+  int rc = 0;
+  const json j = finish(rc);
+  expect_unaffected(rc, j, run_->stderr_text());
+  EXPECT_EQ(counter(j, "estimator", "samples_future"), 25) << j["processes"].dump();
+  EXPECT_EQ(counter(j, "controller", "estimates_future"), 25) << j["processes"].dump();
+  EXPECT_EQ(counter(j, "plant", "commands_future"), 25) << j["processes"].dump();
+  // Nothing was bridged: the estimator's missing samples are the link's own losses (none).
+  EXPECT_EQ(counter(j, "estimator", "missing"), 0) << j["processes"]["estimator"].dump();
+}
+
+// Lengths no decoder may trust: a sensor sample claiming -32768 outputs, and the 47-byte
+// heartbeat with a name length of INT32_MIN that used to crash the launcher. Each is
+// refused before any allocation, counted where it arrives, and the run goes on.
+TEST_F(ControlPlane, AbsurdLengthsAreRefusedAndCounted) {
+  start("absurd-lengths");
+  const Forgery sensor = forge(*run_, "short-sensor", 25);
+  const Forgery heartbeat = forge(*run_, "negative-string", 25);
+  ASSERT_TRUE(sensor.ok) << sensor.output;
+  ASSERT_TRUE(heartbeat.ok) << heartbeat.output;
+  EXPECT_EQ(sensor.seen, 25) << sensor.output;
+  EXPECT_EQ(heartbeat.seen, 25) << heartbeat.output;
+  int rc = 0;
+  const json j = finish(rc);
+  expect_unaffected(rc, j, run_->stderr_text());
+  // Refused by the bounded decoder (a decode failure on the sensor link's receive side),
+  // before the translator's checks of a decoded sample (malformed).
+  EXPECT_EQ(counter(j, "estimator", "rx.sensor.decode_failures"), 25)
+      << j["processes"]["estimator"].dump();
+  EXPECT_EQ(counter(j, "estimator", "rx.sensor.malformed"), 0);
+  EXPECT_EQ(counter(j, "estimator", "accepted"), 1001);  // every genuine sample
+  EXPECT_EQ(refused(j, "NCS_HEARTBEAT", "malformed"), 25) << j["control_plane"].dump();
+}

@@ -423,7 +423,9 @@ TEST_F(Vcan, SecocResyncsAfterATenSecondOutage) {
     side.tap = std::make_unique<CanSocket>(
         side.link.can.iface,
         CanSocketOptions{.fd = fd, .ids = ids, .receive_buffer_bytes = 8 << 20});
-    side.injector = std::make_unique<CanSocket>(side.link.can.iface, CanSocketOptions{.fd = fd});
+    CanSocketOptions injector;
+    injector.fd = fd;
+    side.injector = std::make_unique<CanSocket>(side.link.can.iface, injector);
   }
   // Sample 0's instant, after the links opened (as in a run: links open before START).
   const std::int64_t t0 = transport::monotonic_ns() + 200 * kMs;
@@ -765,8 +767,11 @@ TEST_P(VcanFullLoop, StaysUprightAuthenticatedAndTheBusDecodes) {
   for (const char* process : {"plant", "estimator", "controller"}) {
     std::ofstream w(dir + "/bin/ncs-" + process);
     w << "#!/bin/sh\n";
+    // Only the sensor block (the kernel filters): all that is decoded below, and a third of
+    // the frames, which matters on an emulated CPU where candump competes with the loop.
     if (std::string(process) == "plant")
-      w << "timeout 60 candump -L vcan0 > " << dir << "/candump.log &\n";
+      w << "timeout 60 candump -L vcan0," << (param.fd ? "190" : "110") << ":7F0 > " << dir
+        << "/candump.log &\n";
     w << "exec " << bin << "/ncs-" << process << " \"$@\"\n";
   }
   ASSERT_EQ(shell("chmod +x " + dir + "/bin/*", out), 0);
@@ -850,8 +855,8 @@ TEST_P(VcanFullLoop, StaysUprightAuthenticatedAndTheBusDecodes) {
 INSTANTIATE_TEST_SUITE_P(Links, VcanFullLoop,
                          ::testing::Values(FullLoopCase{"classic", "cart_pole_can.toml", false},
                                            FullLoopCase{"fd", "cart_pole_can_fd.toml", true}),
-                         [](const ::testing::TestParamInfo<FullLoopCase>& info) {
-                           return std::string(info.param.name);
+                         [](const ::testing::TestParamInfo<FullLoopCase>& c) {
+                           return std::string(c.param.name);
                          });
 
 // The attacker between CAN links: ncs-attacker hears the plant's sensor frames on the
