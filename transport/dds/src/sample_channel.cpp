@@ -234,7 +234,7 @@ void DdsSampleChannel::take_all() {
       }
       ++counters_.received;
       if (pending == pending_.size()) pending_.emplace_back();
-      if (decode(samples[static_cast<std::size_t>(i)], pending_[pending])) {
+      if (sample_from_dds(kind_, shape_, samples[static_cast<std::size_t>(i)], pending_[pending])) {
         ++pending;
       } else {
         ++counters_.malformed;
@@ -256,28 +256,29 @@ void DdsSampleChannel::take_all() {
   }
 }
 
-bool DdsSampleChannel::decode(const void* sample, transport::LinkMessage& out) const {
-  if (transport::kind_of(out.sample) != kind_) out.sample = transport::empty_sample(kind_);
-  switch (kind_) {
+bool sample_from_dds(SampleKind kind, SampleShape shape, const void* sample,
+                     transport::LinkMessage& out) {
+  if (transport::kind_of(out.sample) != kind) out.sample = transport::empty_sample(kind);
+  switch (kind) {
     case SampleKind::kSensor: {
       const auto& m = *static_cast<const ncs_dds_SensorSample*>(sample);
       auto& s = std::get<SensorSample>(out.sample);
       out.sent_ns = m.sent_ns;
-      return header_checked(m.k, m.t_ns, m.flags, s.header) && copy_checked(m.y, shape_.p, s.y) &&
-             copy_checked(m.u_applied, shape_.m, s.u_applied);
+      return header_checked(m.k, m.t_ns, m.flags, s.header) && copy_checked(m.y, shape.p, s.y) &&
+             copy_checked(m.u_applied, shape.m, s.u_applied);
     }
     case SampleKind::kEstimate: {
       const auto& m = *static_cast<const ncs_dds_EstimateSample*>(sample);
       auto& s = std::get<EstimateSample>(out.sample);
       out.sent_ns = m.sent_ns;
       return header_checked(m.k, m.t_ns, m.flags, s.header) &&
-             copy_checked(m.x_hat, shape_.n, s.x_hat);
+             copy_checked(m.x_hat, shape.n, s.x_hat);
     }
     case SampleKind::kActuation: {
       const auto& m = *static_cast<const ncs_dds_ActuationSample*>(sample);
       auto& s = std::get<ActuationSample>(out.sample);
       out.sent_ns = m.sent_ns;
-      return header_checked(m.k, m.t_ns, m.flags, s.header) && copy_checked(m.u, shape_.m, s.u);
+      return header_checked(m.k, m.t_ns, m.flags, s.header) && copy_checked(m.u, shape.m, s.u);
     }
   }
   return false;

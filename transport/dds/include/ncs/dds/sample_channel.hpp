@@ -95,7 +95,6 @@ class DdsSampleChannel final : public transport::SampleChannel {
   void make_writer();
   void drain();
   void take_all();
-  bool decode(const void* sample, transport::LinkMessage& out) const;
 
   std::shared_ptr<Participant> participant_;
   transport::EventLoop& loop_;
@@ -117,6 +116,14 @@ class DdsSampleChannel final : public transport::SampleChannel {
   mutable DdsChannelCounters counters_;
   std::vector<transport::LinkMessage> pending_;  // one take's well-formed samples, reused
 };
+
+/// A received DDS sample checked and converted into `out`, as a channel's reader does with
+/// each sample it takes: `sample` points to the IDL struct of `kind` (msgs/ncs.idl:
+/// ncs_dds_SensorSample, ncs_dds_EstimateSample, ncs_dds_ActuationSample). False, with `out`
+/// unspecified, for a negative k or t_ns, a sequence of another length than `shape` gives
+/// the kind, or a NaN or ±inf element. Pure: no channel, no domain (the fuzz target's entry).
+bool sample_from_dds(SampleKind kind, SampleShape shape, const void* sample,
+                     transport::LinkMessage& out);
 
 /// The DDS topic for open_sample_channel()'s `channel_override`, an LCM channel name: none
 /// or the link's own channel is the link's topic; the link's channel plus a suffix (the
