@@ -12,6 +12,7 @@ endif()
 
 option(NCS_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(NCS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(NCS_FUZZ "Build the libFuzzer targets of tests/fuzz and the fuzz label (Clang)" OFF)
 option(BUILD_TESTING "Build the tests" ON)
 option(NCS_BUILD_BENCH "Build the benchmarks in bench/" ON)
 
@@ -41,10 +42,7 @@ target_compile_options(ncs_warnings INTERFACE
   $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<BOOL:${NCS_WERROR}>>:-Werror>)
 add_library(ncs::warnings ALIAS ncs_warnings)
 
-if(NCS_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
-endif()
+include(ncs_sanitizers)
 
 add_subdirectory(msgs)
 add_subdirectory(core)

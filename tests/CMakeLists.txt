@@ -2,9 +2,18 @@ find_package(GTest REQUIRED)
 find_package(rapidcheck REQUIRED)
 include(GoogleTest)
 
+# label_unit, label_experiment, label_fuzz build what `ctest -L <label>` runs and nothing
+# else (the sanitizer build of launch/bootstrap builds only these).
+add_custom_target(label_unit)
+add_custom_target(label_experiment)
+add_custom_target(label_fuzz)
+add_dependencies(label_unit ncs)
+add_dependencies(label_experiment ncs)
+
 # One executable per area; every test case becomes a ctest entry labelled `unit`.
 function(ncs_unit_test name)
   add_executable(${name} ${ARGN})
+  add_dependencies(label_unit ${name})
   target_link_libraries(${name} PRIVATE ncs::warnings GTest::gtest_main rapidcheck)
   target_compile_definitions(${name} PRIVATE
     NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
@@ -113,6 +122,7 @@ gtest_discover_tests(test_faults PROPERTIES LABELS hostile TIMEOUT 120 DISCOVERY
 add_subdirectory(dds)
 add_subdirectory(can)
 add_subdirectory(experiments)
+add_subdirectory(fuzz)
 
 # summary.json of ncs sim against its one schema (tests/lcm/test_modes.cpp does ncs run's).
 find_program(NCS_PYTHON3 python3)

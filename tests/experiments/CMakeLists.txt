@@ -39,5 +39,6 @@ target_link_libraries(test_experiments PRIVATE ncs::warnings ncs::launch ncs::tr
 target_compile_definitions(test_experiments PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_experiments ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
+add_dependencies(label_experiment test_experiments)
 gtest_discover_tests(test_experiments PROPERTIES LABELS experiment TIMEOUT 120 RUN_SERIAL TRUE
   DISCOVERY_TIMEOUT 60 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

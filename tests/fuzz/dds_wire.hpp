@@ -1,0 +1,103 @@
+// The serialized payload of a DDS sample as it arrives in an RTPS DATA submessage (a
+// 4-byte encapsulation header, then XCDR1 or XCDR2 data), and the steps Cyclone DDS takes
+// with it before a reader's dds_take() hands the struct over: dds_stream_normalize (the
+// bounds and byte-order pass that refuses malformed data) and dds_stream_read (into the
+// IDL struct). Shared by the dds_sample fuzz target and the corpus generator.
+#pragma once
+
+#include <dds/dds.h>
+#include <dds/ddsi/ddsi_cdrstream.h>
+
+#include <bit>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include "ncs.h"  // idlc's output for msgs/ncs.idl
+#include "ncs/transport/link_sample.hpp"
+
+namespace ncs::fuzz {
+
+inline const dds_topic_descriptor_t& dds_descriptor(transport::SampleKind kind) {
+  switch (kind) {
+    case transport::SampleKind::kSensor:
+      return ncs_dds_SensorSample_desc;
+    case transport::SampleKind::kEstimate:
+      return ncs_dds_EstimateSample_desc;
+    case transport::SampleKind::kActuation:
+      break;
+  }
+  return ncs_dds_ActuationSample_desc;
+}
+
+/// A sample struct of one IDL type, freed with everything it holds.
+struct DdsSample {
+  const dds_topic_descriptor_t* desc;
+  void* data;
+  explicit DdsSample(const dds_topic_descriptor_t& d) : desc(&d), data(dds_alloc(d.m_size)) {}
+  ~DdsSample() { dds_sample_free(data, desc, DDS_FREE_ALL); }
+  DdsSample(const DdsSample&) = delete;
+  DdsSample& operator=(const DdsSample&) = delete;
+};
+
+/// Encapsulation identifiers of the plain (final-type) encodings, as the two header bytes
+/// read big-endian.
+inline constexpr std::uint16_t kCdrBe = 0x0000, kCdrLe = 0x0001, kCdr2Be = 0x0006, kCdr2Le = 0x0007;
+
+/// `payload` (header included) into `out` the way Cyclone's default serdata does: false
+/// for an encoding other than plain CDR/CDR2 or data the normalizer refuses.
+inline bool dds_deserialize(const std::uint8_t* payload, std::size_t size, DdsSample& out) {
+  if (size < 4 || size > 0xFFFFFFF0u) return false;
+  const auto id = static_cast<std::uint16_t>((payload[0] << 8) | payload[1]);
+  const auto options = static_cast<std::uint16_t>((payload[2] << 8) | payload[3]);
+  std::uint32_t xcdr = 0;
+  switch (id) {
+    case kCdrBe:
+    case kCdrLe:
+      xcdr = 1;
+      break;
+    case kCdr2Be:
+    case kCdr2Le:
+      xcdr = 2;
+      break;
+    default:
+      return false;
+  }
+  const bool big_endian = (id & 1) == 0;
+  const bool bswap = big_endian != (std::endian::native == std::endian::big);
+  const std::uint32_t pad = options & 3u;
+  const auto body = static_cast<std::uint32_t>(size - 4);
+  if (body < pad) return false;
+  // An exact-size heap copy: the normalizer works in place, and reads past it are real.
+  std::unique_ptr<char[]> data(new char[body == 0 ? 1 : body]);
+  if (body > 0) std::memcpy(data.get(), payload + 4, body);
+  std::uint32_t actual = 0;
+  if (dds_stream_normalize_data(data.get(), &actual, body - pad, bswap, xcdr, out.desc->m_ops) ==
+      nullptr)
+    return false;
+  dds_istream_t is;
+  dds_istream_init(&is, actual, data.get(), xcdr);
+  dds_stream_read(&is, static_cast<char*>(out.data), out.desc->m_ops);
+  dds_istream_fini(&is);
+  return true;
+}
+
+/// The serialized payload of `sample` (little-endian XCDR`xcdr`), header included, as
+/// Cyclone's writer puts it on the wire.
+inline std::vector<std::uint8_t> dds_serialize(const DdsSample& sample, std::uint32_t xcdr) {
+  dds_ostreamLE_t os;
+  dds_ostreamLE_init(&os, 0, xcdr);
+  dds_stream_writeLE(&os, static_cast<const char*>(sample.data), sample.desc->m_ops);
+  const std::uint16_t id = xcdr == 2 ? kCdr2Le : kCdrLe;
+  const std::uint32_t pad = (4 - os.x.m_index % 4) % 4;
+  std::vector<std::uint8_t> out = {static_cast<std::uint8_t>(id >> 8),
+                                   static_cast<std::uint8_t>(id & 0xFF), 0,
+                                   static_cast<std::uint8_t>(pad)};
+  out.insert(out.end(), os.x.m_buffer, os.x.m_buffer + os.x.m_index);
+  out.insert(out.end(), pad, 0);
+  dds_ostreamLE_fini(&os);
+  return out;
+}
+
+}  // namespace ncs::fuzz
