@@ -4,11 +4,13 @@
 // DdsSampleChannel runs on every sample it takes) with the built-in scenario's sizes.
 //
 // Input: byte 0 picks the topic type (sensor, estimate, actuation), the rest is the payload
-// as in an RTPS DATA submessage (encapsulation header, then the CDR data).
+// as in an RTPS DATA submessage (encapsulation header, then the XCDR1 data; XCDR2 is left
+// out, see dds_wire.hpp).
 //
 // Properties: nothing crashes or leaks; sample_from_dds accepts exactly the samples with
 // k >= 0, t_ns >= 0, sequences of the scenario's lengths and finite elements (judged here
-// from the struct, independently), and what it accepts is the struct's content bit for bit.
+// from the struct, independently), and what it accepts is the struct's content bit for bit;
+// Cyclone's writer and reader round-trip the struct to the same verdict.
 #include <cmath>
 #include <cstring>
 
@@ -106,8 +108,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   NCS_FUZZ_CHECK(accepted == expected_and_checked(kind, sample.data, accepted, message));
 
   // What Cyclone read, written again by Cyclone's writer, reads back to the same verdict.
-  for (const std::uint32_t xcdr : {1u, 2u}) {
-    const std::vector<std::uint8_t> again = ncs::fuzz::dds_serialize(sample, xcdr);
+  {
+    const std::vector<std::uint8_t> again = ncs::fuzz::dds_serialize(sample, 1);
     ncs::fuzz::DdsSample reread(ncs::fuzz::dds_descriptor(kind));
     NCS_FUZZ_CHECK(ncs::fuzz::dds_deserialize(again.data(), again.size(), reread));
     ncs::transport::LinkMessage second;

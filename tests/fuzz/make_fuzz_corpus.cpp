@@ -234,7 +234,7 @@ void dds_corpus(const fs::path& dir) {
         break;
       }
     }
-    for (const std::uint32_t xcdr : {1u, 2u}) {
+    for (const std::uint32_t xcdr : {1u}) {
       Bytes input = {static_cast<std::uint8_t>(kind)};
       const Bytes payload = ncs::fuzz::dds_serialize(idl, xcdr);
       input.insert(input.end(), payload.begin(), payload.end());
