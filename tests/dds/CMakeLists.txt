@@ -4,7 +4,8 @@ ncs_unit_test(test_dds_config test_dds_config.cpp)
 target_link_libraries(test_dds_config PRIVATE ncs::dds)
 
 add_executable(test_dds_channel test_dds_channel.cpp)
-target_link_libraries(test_dds_channel PRIVATE ncs::warnings ncs::dds GTest::gtest_main)
+# ncs_dds_types: the IDL types' descriptors, for the data-representation tests' own endpoints.
+target_link_libraries(test_dds_channel PRIVATE ncs::warnings ncs::dds ncs_dds_types GTest::gtest_main)
 gtest_discover_tests(test_dds_channel PROPERTIES LABELS dds DISCOVERY_TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 

@@ -1,15 +1,18 @@
 // DdsSampleChannel over Cyclone DDS inside a private network namespace: round trip of each
 // sample kind, malformed samples counted, deadline misses counted, QoS choices in effect.
 // Two participants in one process stand for two processes (ignore-local is per participant).
+#include <dds/ddsi/ddsi_serdata.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "ncs.h"  // idlc's output for msgs/ncs.idl
 #include "ncs/dds/config.hpp"
 #include "ncs/dds/discovery.hpp"
 #include "ncs/dds/participant.hpp"
@@ -265,6 +268,84 @@ TEST_F(DdsChannelTest, IncompatibleReliabilityDoesNotMatch) {
   EXPECT_EQ(st.last_policy_id, static_cast<uint32_t>(DDS_RELIABILITY_QOS_POLICY_ID));
   EXPECT_EQ(w.peers(), 0u);
   EXPECT_EQ(r.peers(), 0u);
+}
+
+TEST_F(DdsChannelTest, AWriterAnnouncingXcdr2DoesNotMatchALoopReader) {
+  // The loop's endpoints are XCDR1 only (endpoint_qos): a writer announcing XCDR2 as its
+  // data representation is refused, on both ends.
+  const LinkConfig l = dds_link("sensor", "xcdr2_writer");
+  DdsSampleChannel r(subscriber_, l, SampleKind::kSensor, kShape, *loop_);
+  r.subscribe([](const LinkMessage&) {});
+  Entity topic(dds_create_topic(publisher_->get(), &ncs_dds_SensorSample_desc, "xcdr2_writer",
+                                nullptr, nullptr),
+               "dds_create_topic(test)");
+  const QosPtr qos = endpoint_qos(link_qos(l));
+  const dds_data_representation_id_t xcdr2[] = {DDS_DATA_REPRESENTATION_XCDR2};
+  dds_qset_data_representation(qos.get(), 1, xcdr2);
+  Entity writer(dds_create_writer(publisher_->get(), topic.get(), qos.get(), nullptr),
+                "dds_create_writer(test)");
+  ASSERT_TRUE(wait_status(writer.get(), DDS_OFFERED_INCOMPATIBLE_QOS_STATUS, kGuardNs));
+  dds_offered_incompatible_qos_status_t st{};
+  check(dds_get_offered_incompatible_qos_status(writer.get(), &st), "status");
+  EXPECT_EQ(st.last_policy_id, static_cast<uint32_t>(DDS_DATA_REPRESENTATION_QOS_POLICY_ID));
+  EXPECT_EQ(r.peers(), 0u);
+}
+
+TEST_F(DdsChannelTest, KnownIssueALoopReadersDeserializerStillTakesXcdr2) {
+  // The XCDR1-only QoS is no filter on what arrives. A reader's sertype, the one Cyclone
+  // 0.10.2's receive path hands every DATA payload of a matched writer to (remote_make_sample
+  // -> ddsi_serdata_from_ser), takes an XCDR2 encapsulation of these final types whatever
+  // the reader's data representation, so a writer that announces XCDR1 (or nothing: the
+  // default) and sends XCDR2 reaches the XCDR2 normalizer, whose bounds check for 8-byte
+  // members is short (docs/fuzzing.md, "Findings"). When this test fails, Cyclone refuses
+  // such a payload: update docs/fuzzing.md.
+  const LinkConfig l = dds_link("sensor", "xcdr2_payload");
+  DdsSampleChannel w(publisher_, l, SampleKind::kSensor, kShape, *loop_);
+  Entity topic(dds_create_topic(subscriber_->get(), &ncs_dds_SensorSample_desc, "xcdr2_payload",
+                                nullptr, nullptr),
+               "dds_create_topic(test)");
+  const QosPtr qos = endpoint_qos(link_qos(l));  // what DdsSampleChannel's reader gets
+  Entity reader(dds_create_reader(subscriber_->get(), topic.get(), qos.get(), nullptr),
+                "dds_create_reader(test)");
+  ASSERT_TRUE(w.wait_for_peers(1, kGuardNs));
+  // An ordinary sample (best effort: sent until one arrives), taken serialized, for the
+  // reader's sertype.
+  ddsi_serdata* taken = nullptr;
+  dds_sample_info_t info{};
+  const std::int64_t end = monotonic_ns() + kGuardNs;
+  for (std::uint64_t k = 1; monotonic_ns() < end; ++k) {
+    ASSERT_TRUE(w.send(sensor(k, vec({1.0, 2.0}), vec({0.5}))));
+    ::usleep(10'000);
+    if (dds_takecdr(reader.get(), &taken, 1, &info, 0) == 1) break;
+  }
+  ASSERT_NE(taken, nullptr) << "the ordinary sample never arrived";
+  const ddsi_sertype* type = taken->type;
+
+  // A well-formed XCDR2 little-endian SensorSample: 8-byte members aligned to 4, so sent_ns
+  // sits at 20 (XCDR1: 24).
+  std::vector<unsigned char> payload = {0x00, 0x07, 0x00, 0x00};  // CDR2_LE, no padding
+  const auto put = [&payload](const void* v, std::size_t n) {
+    const auto* b = static_cast<const unsigned char*>(v);
+    payload.insert(payload.end(), b, b + n);  // this host is little-endian (x86-64)
+  };
+  const std::int64_t k = 3, t_ns = 30 * kMs, sent_ns = 123456789;
+  const std::uint32_t flags = 5, two = 2, one = 1;
+  const double y[] = {1.0, 2.0}, u[] = {0.5};
+  put(&k, 8), put(&t_ns, 8), put(&flags, 4), put(&sent_ns, 8);
+  put(&two, 4), put(y, sizeof y), put(&one, 4), put(u, sizeof u);
+  ASSERT_EQ(payload.size(), 4u + 60u);
+  ddsrt_iovec_t iov{payload.data(), payload.size()};
+  ddsi_serdata* xcdr2 = ddsi_serdata_from_ser_iov(type, SDK_DATA, 1, &iov, payload.size());
+  ASSERT_NE(xcdr2, nullptr) << "Cyclone refused the XCDR2 payload for an XCDR1-only reader";
+  ncs_dds_SensorSample got{};
+  EXPECT_TRUE(ddsi_serdata_to_sample(xcdr2, &got, nullptr, nullptr));
+  EXPECT_EQ(got.k, k);
+  EXPECT_EQ(got.sent_ns, sent_ns);
+  ASSERT_EQ(got.y._length, 2u);
+  EXPECT_EQ(got.y._buffer[1], 2.0);
+  dds_sample_free(&got, &ncs_dds_SensorSample_desc, DDS_FREE_CONTENTS);
+  ddsi_serdata_unref(xcdr2);
+  ddsi_serdata_unref(taken);
 }
 
 TEST_F(DdsChannelTest, HistoryDepthDecidesWhatABacklogKeeps) {

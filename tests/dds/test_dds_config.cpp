@@ -139,6 +139,12 @@ deadline_s = 0.05
   EXPECT_STREQ(parts[0], "run_7");
   for (uint32_t i = 0; i < n; ++i) dds_free(parts[i]);
   dds_free(parts);
+  // XCDR1 only: the encoding the dds_sample fuzz target covers (docs/fuzzing.md).
+  dds_data_representation_id_t* reps = nullptr;
+  ASSERT_TRUE(dds_qget_data_representation(qos.get(), &n, &reps));
+  ASSERT_EQ(n, 1u);
+  EXPECT_EQ(reps[0], DDS_DATA_REPRESENTATION_XCDR1);
+  dds_free(reps);
 }
 
 TEST(DdsScenario, BadKeysNameFileLineAndKey) {

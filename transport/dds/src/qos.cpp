@@ -44,6 +44,12 @@ QosPtr endpoint_qos(const LinkQos& q) {
   dds_qset_deadline(qos.get(), q.deadline_ns > 0 ? q.deadline_ns : DDS_INFINITY);
   if (!q.partition.empty()) dds_qset_partition1(qos.get(), q.partition.c_str());
   dds_qset_ignorelocal(qos.get(), DDS_IGNORELOCAL_PARTICIPANT);
+  // XCDR1 only, the encoding the dds_sample fuzz target covers. A writer then never sends
+  // XCDR2 and a reader never matches a writer that announces it. It is not a filter on what
+  // arrives: Cyclone 0.10.2 checks a sample's encapsulation against nothing but the type, so
+  // a forged XCDR2 payload still reaches its normalizer (docs/fuzzing.md, "Findings").
+  const dds_data_representation_id_t xcdr1[] = {DDS_DATA_REPRESENTATION_XCDR1};
+  dds_qset_data_representation(qos.get(), 1, xcdr1);
   return qos;
 }
 

@@ -26,7 +26,9 @@ LinkQos link_qos(const LinkConfig& link);
 /// dds_qos_t for the link's endpoints: reliability (reliable blocks a writer at most 100 ms),
 /// KEEP_LAST history of the depth, VOLATILE durability (a late joiner wants no stale
 /// samples), the deadline, the partition, and ignore-local so a process never hears its
-/// own writer (LCM would loop it back; a loop link has one sender and one receiver process).
+/// own writer (LCM would loop it back; a loop link has one sender and one receiver process),
+/// and the XCDR1 data representation only (writers encode XCDR1; readers match no writer
+/// announcing XCDR2, which does not stop a forged XCDR2 sample: docs/fuzzing.md).
 QosPtr endpoint_qos(const LinkQos& qos);
 
 }  // namespace ncs::dds
