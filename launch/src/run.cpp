@@ -469,11 +469,12 @@ void Launcher::all_ready() {
     begin_stop();
   }));
   for (const auto& [name, at_s] : options_.kill_at) {
-    phase_timers_.push_back(
-        loop_.add_timer_at(*t0_ns_ + static_cast<std::int64_t>(at_s * 1e9), [this, name] {
-          Child* c = find(name);
+    // An init-capture: Clang 14 (the sanitized tree) cannot capture a structured binding.
+    phase_timers_.push_back(loop_.add_timer_at(
+        *t0_ns_ + static_cast<std::int64_t>(at_s * 1e9), [this, victim = name] {
+          Child* c = find(victim);
           if (c == nullptr || c->exited || !alive(*c)) return;
-          err_ << fmt::format("ncs run: fault injection: killing {} at t = {:.3f} s\n", name,
+          err_ << fmt::format("ncs run: fault injection: killing {} at t = {:.3f} s\n", victim,
                               run_time_s(monotonic_ns()));
           c->process->signal(SIGKILL);
         }));
