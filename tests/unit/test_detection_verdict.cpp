@@ -290,9 +290,8 @@ TEST(Wilson, MatchesTheScoreEquation) {
   for (const auto& [x, n] : {std::pair{95ULL, 100ULL}, std::pair{20ULL, 20ULL},
                              std::pair{0ULL, 20ULL}, std::pair{13ULL, 20ULL}}) {
     const double ph = static_cast<double>(x) / static_cast<double>(n);
-    auto g = [&](double p) {
-      return (ph - p) * (ph - p) - z * z * p * (1 - p) / static_cast<double>(n);
-    };
+    const double trials = static_cast<double>(n);  // Clang 14 cannot capture a binding
+    auto g = [&](double p) { return (ph - p) * (ph - p) - z * z * p * (1 - p) / trials; };
     auto root = [&](double a, double b) {  // g(a) and g(b) of opposite signs (or zero)
       for (int i = 0; i < 200; ++i) {
         const double m = 0.5 * (a + b);
