@@ -471,7 +471,10 @@ void Launcher::on_heartbeat(const heartbeat_t& hb) {
   Child* c = find(hb.process);
   if (c == nullptr) return;
   const std::int64_t now = monotonic_ns();
-  c->heard_ns = now;
+  // Alive when it sent, not when a busy launcher got round to reading it: the sender's
+  // CLOCK_MONOTONIC, the same clock on one host (authenticated, so not forged). One from a
+  // clock ahead of this one, or behind the last heard, keeps its arrival time.
+  c->heard_ns = hb.sent_ns > c->heard_ns && hb.sent_ns <= now ? hb.sent_ns : now;
   if (hb.state == heartbeat_t::DONE && !c->done && early_done(*c, now)) {
     // Once per process: a flood of them must not flood the summary.
     if (!c->early_done)
@@ -497,7 +500,11 @@ void Launcher::on_heartbeat(const heartbeat_t& hb) {
     reached_running_ = true;
     loop_.cancel(start_timer_);
     phase_timers_.push_back(loop_.add_periodic(now, transport::kHeartbeatPeriodNs,
-                                               [this](std::uint64_t) { check_silence(); }));
+                                               [this](std::uint64_t missed) {
+                                                 // Late itself (starved, not the children):
+                                                 // read what queued first, judge next tick.
+                                                 if (missed == 0) check_silence();
+                                               }));
   }
   if (phase_ == Phase::kRunning && c->name == transport::kPlant && c->done) drain_then_stop();
   if (phase_ == Phase::kStopping) check_finished();

@@ -1,6 +1,7 @@
 #include "ncs/plant/plant_node_core.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <utility>
 
 #include "ncs/core/sample_clock.hpp"
@@ -8,22 +9,35 @@
 
 namespace ncs {
 
+namespace {
+
+// A known delay with a fraction of a period (in integer nanoseconds, as the design counts
+// it) on a continuous plant: the one case where the filter needs the two inputs of a period.
+bool splits_the_period(const Scenario& s) {
+  if (!s.estimator.delay_known || s.model->discrete()) return false;
+  const auto period_ns = std::llround(s.plant.Ts * 1e9);
+  const auto delay_ns = std::llround(known_loop_delay_s(s) * 1e9);
+  return period_ns > 0 && delay_ns % period_ns != 0;
+}
+
+}  // namespace
+
 PlantNodeCore::PlantNodeCore(const Scenario& s, std::uint64_t seed, Outputs& outputs)
     : sim_(s.model, s.plant, seed),
       outputs_(outputs),
       last_sample_(s.samples()),
-      report_input_at_sample_(s.estimator.delay_known && known_loop_delay_s(s) > 0.0) {}
+      report_input_at_sample_(splits_the_period(s)) {}
 
 void PlantNodeCore::take_sample() {
   sim_.advance_to(next_sample_ns());
   const Measurement& meas = sim_.sample();  // x_k, including the process noise w_{k−1}
-  // With a known delay the sensor reports the input in effect at t_k; the estimator keeps
-  // the previous report, the input since t_{k−1}, so the two acting over a period travel
-  // without a wider message. Without one it reports the period's time average: a command
-  // still lands after t_k by the loop's own latency (a few per cent of Ts natively, most of
-  // it on an emulated CPU), and the average, taken as the period's input, errs only to
-  // second order in that latency where the value at t_k errs to first. In virtual time
-  // both are the same. The truth keeps the average, what the cost weighs.
+  // With a known delay inside a period the sensor reports the input in effect at t_k; the
+  // estimator keeps the previous report, the input since t_{k−1}, so the two acting over a
+  // period travel without a wider message. Otherwise (no delay, or whole periods) it reports
+  // the period's time average: a command still lands after t_k by the loop's own latency
+  // (a few per cent of Ts natively, most of it on an emulated CPU), and the average taken
+  // as the period's input errs only to second order in that latency, where the value at
+  // t_k errs to first. In virtual time both are the same. The truth keeps the average.
   SensorSample sample{meas.header, meas.y,
                       report_input_at_sample_ ? meas.u_end : meas.u_applied};
   if (std::exchange(auth_failure_pending_, false)) sample.header.flags |= kFlagAuthFailure;
