@@ -22,6 +22,7 @@
 #include <optional>
 #include <random>
 #include <sstream>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -741,6 +742,21 @@ TEST_F(Vcan, ErrorFramesAreCounted) {
   EXPECT_EQ(rx.rejected(), 0u);
 }
 
+
+// QEMU's TCG (no usable KVM on the host) emulates the CPU tens of times slower: measured
+// there, the launcher alone took 6.5 s of CPU in 9 s of a 100 Hz run, and the loop's
+// commands reached the plant up to 16 periods late at times, so the cart-pole fell or the
+// launcher saw every process silent for 0.5 s in most runs, whatever the code under test.
+// The real-time loop cases need a real CPU; NCS_VCAN_REALTIME=1 runs them anyway.
+bool emulated_cpu() {
+  if (const char* force = std::getenv("NCS_VCAN_REALTIME"); force && std::string(force) == "1")
+    return false;
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.find("QEMU Virtual CPU") != std::string::npos) return true;
+  return false;
+}
+
 // The whole loop as processes over CAN, classic and CAN FD: `ncs run` on the shipped
 // scenarios (classic: sensor and actuation SecOC, estimate E2E; FD: every link one FD frame
 // under SecOC; all at a 500 kbit/s cap). The launcher makes a fresh network namespace per run
@@ -758,6 +774,7 @@ struct FullLoopCase {
 class VcanFullLoop : public Vcan, public ::testing::WithParamInterface<FullLoopCase> {};
 
 TEST_P(VcanFullLoop, StaysUprightAuthenticatedAndTheBusDecodes) {
+  if (emulated_cpu()) GTEST_SKIP() << "a 100 Hz real-time loop on an emulated CPU (QEMU TCG)";
   const FullLoopCase& param = GetParam();
   const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
   const std::string dir =
@@ -863,6 +880,7 @@ INSTANTIATE_TEST_SUITE_P(Links, VcanFullLoop,
 // upstream ids and alone forwards them, biased, on the link's own ids. The launcher
 // scores it from its mirror of the link like any other run.
 TEST_F(Vcan, AttackerInTheMiddleOfCanLinksIsDetected) {
+  if (emulated_cpu()) GTEST_SKIP() << "a 100 Hz real-time loop on an emulated CPU (QEMU TCG)";
   const std::string bin = std::string(NCS_BINARY_DIR) + "/bin";
   const std::string dir = "/tmp/ncs_can_attack_" + std::to_string(::getpid());
   const std::string scenario = std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_can_bias.toml";
