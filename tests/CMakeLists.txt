@@ -59,6 +59,7 @@ target_link_libraries(test_delay PRIVATE ncs::launch ncs::plant Boost::headers f
 # The testbed's side of the delayed-ZOH oracle (support/delay_oracle.py).
 add_executable(delayed_zoh_dump support/delayed_zoh_dump.cpp)
 target_link_libraries(delayed_zoh_dump PRIVATE ncs::warnings ncs::core nlohmann_json::nlohmann_json)
+add_dependencies(label_unit delayed_zoh_dump)  # oracle.delayed_zoh (unit) runs it
 ncs_unit_test(test_plant unit/test_plant.cpp)
 target_link_libraries(test_plant PRIVATE ncs::plant)
 ncs_unit_test(test_impaired_link unit/test_impaired_link.cpp)
