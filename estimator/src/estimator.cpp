@@ -48,7 +48,7 @@ const Vector& Estimator::command_for(std::uint64_t k) const {
 const Vector& Estimator::input_at(std::uint64_t j, const Vector* report) const {
   if (use_applied_) {
     if (report) return *report;
-    if (report_k_ && *report_k_ == j) return report_u_;
+    if (last_k_ && *last_k_ == j) return report_u_;  // the previous sample's report
   }
   // Sample i's command lands d periods and a fraction after t_i: by t_j, those up to
   // j − 1 − d have (a fraction of zero lands at t_{i+d} itself, after that sample).
@@ -58,7 +58,12 @@ const Vector& Estimator::input_at(std::uint64_t j, const Vector* report) const {
 
 void Estimator::predict_into(std::uint64_t k, const Vector* report) {
   u_end_dev_ = input_at(k, report) - op_.u;
-  u_dev_ = input_at(k - 1, nullptr) - op_.u;
+  // Γ₁ weighs what acted from t_{k−1} until the command landed: the previous input, or
+  // u⁰ where the plant returns to it at every sample (missing_command = zero).
+  if (hold_across_losses_)
+    u_dev_ = input_at(k - 1, nullptr) - op_.u;
+  else
+    u_dev_.setZero(op_.u.size());
   observer_.predict(u_end_dev_, u_dev_);
 }
 
@@ -109,7 +114,6 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   }
   // Inputs over [t_{k−1}, t_k): what the plant reports, or what the controller sent.
   if (h.k > 0) predict_into(h.k, &u_applied);
-  report_k_ = h.k;
   report_u_ = u_applied;
   y_dev_ = y - op_.y;
   const Innovation& innov = observer_.correct(y_dev_);
@@ -125,7 +129,7 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
     // Γ₁ e_{k−2−d}) in r_k. See WatermarkDetector.
     watermark_.excitation(h.k - 1 - delay_periods_, excitation_);
     watermark_response_.noalias() = CG0_ * excitation_;
-    if (h.k >= delay_periods_ + 2) {
+    if (hold_across_losses_ && h.k >= delay_periods_ + 2) {  // zero: u⁰ before the landing
       watermark_.excitation(h.k - 2 - delay_periods_, excitation_before_);
       watermark_response_.noalias() += CG1_ * excitation_before_;
     }

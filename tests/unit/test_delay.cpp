@@ -177,10 +177,13 @@ TEST(DelayedZoh, NoiseFreeFilterPredictsExactlyWithTheKnownDelay) {
   const char* silent = "W = [0.0, 0.0]\nV = [0.0]\n";
   for (const double ms : {15.0, 65.0}) {
     for (const char* input : {"applied", "commanded"}) {
+      for (const MissingCommand rule : {MissingCommand::kHold, MissingCommand::kZero}) {
       double err[2];
       for (const bool known : {true, false}) {
         Scenario s = load_scenario_string(
             fast_mode_scenario(ms, known, 1, 5.0, false, input, silent), "quiet.toml");
+        // zero: u⁰ from each sample until its command lands, so Γ₁ weighs u⁰, not the last.
+        s.plant.missing_command = rule;
         Vector x0(2);
         x0 << 0.05, 0.0;  // a transient to drive the commands, known to the filter
         s.plant.x0 = x0;
@@ -190,8 +193,11 @@ TEST(DelayedZoh, NoiseFreeFilterPredictsExactlyWithTheKnownDelay) {
         ASSERT_EQ(e.size(), 2);
         err[known ? 0 : 1] = e.cwiseAbs().maxCoeff();
       }
-      EXPECT_LT(err[0], 1e-12) << ms << " ms, " << input << ": known delay";
-      EXPECT_GT(err[1], 1e-5) << ms << " ms, " << input << ": unaware";
+      EXPECT_LT(err[0], 1e-12) << ms << " ms, " << input << ", " << to_string(rule)
+                               << ": known delay";
+      EXPECT_GT(err[1], 1e-5) << ms << " ms, " << input << ", " << to_string(rule)
+                              << ": unaware";
+      }
     }
   }
 }

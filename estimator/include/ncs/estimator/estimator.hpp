@@ -86,8 +86,7 @@ class Estimator {
   WatermarkGenerator watermark_;
   std::uint64_t delay_periods_;  ///< whole periods of the known loop delay, d
   Matrix CG0_, CG1_;  ///< one-step response of y to the period's two inputs, C Γ₀ and C Γ₁ (p×m)
-  std::optional<std::uint64_t> report_k_;  ///< the sample whose u_applied report is kept
-  Vector report_u_;
+  Vector report_u_;  ///< sample last_k_'s u_applied report
   Vector excitation_, excitation_before_, watermark_response_, u_end_dev_;
   EstimatorCounters counters_;
   std::optional<std::uint64_t> last_k_;
