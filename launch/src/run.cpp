@@ -471,10 +471,12 @@ void Launcher::on_heartbeat(const heartbeat_t& hb) {
   Child* c = find(hb.process);
   if (c == nullptr) return;
   const std::int64_t now = monotonic_ns();
-  // Alive when it sent, not when a busy launcher got round to reading it: the sender's
-  // CLOCK_MONOTONIC, the same clock on one host (authenticated, so not forged). One from a
-  // clock ahead of this one, or behind the last heard, keeps its arrival time.
-  c->heard_ns = hb.sent_ns > c->heard_ns && hb.sent_ns <= now ? hb.sent_ns : now;
+  // Alive when it sent, not when a busy launcher got round to reading it: for a child of
+  // ours the sender's CLOCK_MONOTONIC is this host's (authenticated, so not forged). A
+  // process started by hand may run on another host, whose clock is not this one: there,
+  // and for a time ahead of now or behind the last heard, the arrival time.
+  const bool own_clock = c->spawned && hb.sent_ns > c->heard_ns && hb.sent_ns <= now;
+  c->heard_ns = own_clock ? hb.sent_ns : now;
   if (hb.state == heartbeat_t::DONE && !c->done && early_done(*c, now)) {
     // Once per process: a flood of them must not flood the summary.
     if (!c->early_done)
