@@ -290,11 +290,9 @@ void Launcher::open_bus() {
 
 nlohmann::json Launcher::control_plane_json() const {
   const auto reasons = [](const transport::AuthCounters& c) {
-    return nlohmann::json{{"accepted", c.accepted},
-                          {"malformed", c.malformed},
-                          {"unknown_sender", c.unknown_sender},
-                          {"bad_mac", c.bad_mac},
-                          {"replayed", c.replayed}};
+    nlohmann::json r = nlohmann::json::object();
+    for (const auto v : transport::kAuthVerdicts) r[transport::to_string(v)] = c[v];
+    return r;
   };
   nlohmann::json j;
   j["launcher"] = reasons(auth_->totals());
@@ -304,9 +302,9 @@ nlohmann::json Launcher::control_plane_json() const {
   j["processes"] = nlohmann::json::object();
   for (const auto& c : children_) {
     nlohmann::json p = nlohmann::json::object();
-    for (const char* reason : {"accepted", "malformed", "unknown_sender", "bad_mac", "replayed"}) {
-      const auto it = c.counters.find(std::string("control.") + reason);
-      if (it != c.counters.end()) p[reason] = it->second;
+    for (const auto v : transport::kAuthVerdicts) {
+      const auto it = c.counters.find(std::string("control.") + transport::to_string(v));
+      if (it != c.counters.end()) p[transport::to_string(v)] = it->second;
     }
     j["processes"][c.name] = std::move(p);
   }
@@ -501,12 +499,12 @@ void Launcher::on_heartbeat(const heartbeat_t& hb) {
     phase_ = Phase::kRunning;
     reached_running_ = true;
     loop_.cancel(start_timer_);
-    phase_timers_.push_back(loop_.add_periodic(now, transport::kHeartbeatPeriodNs,
-                                               [this](std::uint64_t missed) {
-                                                 // Late itself (starved, not the children):
-                                                 // read what queued first, judge next tick.
-                                                 if (missed == 0) check_silence();
-                                               }));
+    phase_timers_.push_back(
+        loop_.add_periodic(now, transport::kHeartbeatPeriodNs, [this](std::uint64_t missed) {
+          // Late itself (starved, not the children):
+          // read what queued first, judge next tick.
+          if (missed == 0) check_silence();
+        }));
   }
   if (phase_ == Phase::kRunning && c->name == transport::kPlant && c->done) drain_then_stop();
   if (phase_ == Phase::kStopping) check_finished();
@@ -552,8 +550,8 @@ void Launcher::all_ready() {
   }));
   for (const auto& [name, at_s] : options_.kill_at) {
     // An init-capture: Clang 14 (the sanitized tree) cannot capture a structured binding.
-    phase_timers_.push_back(loop_.add_timer_at(
-        *t0_ns_ + static_cast<std::int64_t>(at_s * 1e9), [this, victim = name] {
+    phase_timers_.push_back(
+        loop_.add_timer_at(*t0_ns_ + static_cast<std::int64_t>(at_s * 1e9), [this, victim = name] {
           Child* c = find(victim);
           if (c == nullptr || c->exited || !alive(*c)) return;
           err_ << fmt::format("ncs run: fault injection: killing {} at t = {:.3f} s\n", victim,
@@ -695,8 +693,10 @@ void Launcher::finish() {
     fmt::print(err_,
                "ncs run: refused {} control-plane datagrams ({} malformed or unsigned, {} from "
                "an unknown sender, {} with a bad tag, {} replayed)\n",
-               refused.refused(), refused.malformed, refused.unknown_sender, refused.bad_mac,
-               refused.replayed);
+               refused.refused(), refused[transport::AuthVerdict::kMalformed],
+               refused[transport::AuthVerdict::kUnknownSender],
+               refused[transport::AuthVerdict::kBadMac],
+               refused[transport::AuthVerdict::kReplayed]);
   if (result_.started) result_.score = listener_->score(err_);
 }
 

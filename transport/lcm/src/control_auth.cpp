@@ -13,6 +13,7 @@
 #include <charconv>
 #include <cstdlib>
 #include <cstring>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 
@@ -121,10 +122,7 @@ ControlKeys ControlKeys::parse(std::string_view text, const std::string& where) 
       throw std::runtime_error(
           fmt::format("control-plane keys from {}, line {}: expected 'SENDER <32 hex digits>'",
                       where, line_no));
-    AesKey key{};
-    for (std::size_t i = 0; i < key.size(); ++i)
-      key[i] = static_cast<std::uint8_t>(std::stoi(hex.substr(2 * i, 2), nullptr, 16));
-    out.add(sender, key);
+    out.add(sender, parse_key_text(hex, where));  // 32 hex digits, checked above
   }
   return out;
 }
@@ -194,32 +192,29 @@ ControlKeys control_keys_from_environment(const std::string& process) {
       process, kControlKeyFileEnv));
 }
 
-void AuthCounters::count(AuthVerdict v) {
+const char* to_string(AuthVerdict v) {
   switch (v) {
     case AuthVerdict::kAccepted:
-      ++accepted;
-      break;
+      return "accepted";
     case AuthVerdict::kMalformed:
-      ++malformed;
-      break;
+      return "malformed";
     case AuthVerdict::kUnknownSender:
-      ++unknown_sender;
-      break;
+      return "unknown_sender";
     case AuthVerdict::kBadMac:
-      ++bad_mac;
-      break;
+      return "bad_mac";
     case AuthVerdict::kReplayed:
-      ++replayed;
-      break;
+      return "replayed";
   }
+  return "?";
+}
+
+std::uint64_t AuthCounters::refused() const {
+  return std::accumulate(by_verdict.begin(), by_verdict.end(), std::uint64_t{0}) -
+         (*this)[AuthVerdict::kAccepted];
 }
 
 AuthCounters& AuthCounters::operator+=(const AuthCounters& o) {
-  accepted += o.accepted;
-  malformed += o.malformed;
-  unknown_sender += o.unknown_sender;
-  bad_mac += o.bad_mac;
-  replayed += o.replayed;
+  for (std::size_t i = 0; i < by_verdict.size(); ++i) by_verdict[i] += o.by_verdict[i];
   return *this;
 }
 
@@ -304,11 +299,8 @@ AuthCounters ControlAuthenticator::totals() const {
 
 void ControlAuthenticator::append_counters(CounterList& out) const {
   const AuthCounters t = totals();
-  add_counter(out, "control.accepted", t.accepted);
-  add_counter(out, "control.malformed", t.malformed);
-  add_counter(out, "control.unknown_sender", t.unknown_sender);
-  add_counter(out, "control.bad_mac", t.bad_mac);
-  add_counter(out, "control.replayed", t.replayed);
+  for (const AuthVerdict v : kAuthVerdicts)
+    add_counter(out, std::string("control.") + to_string(v), t[v]);
 }
 
 }  // namespace ncs::transport

@@ -54,15 +54,9 @@ void ProcessNode::beat() {
   hb.pid = static_cast<std::int32_t>(::getpid());
   hb.state = state_;
   hb.sent_ns = monotonic_ns();
-  if (counters_) {
-    for (const auto& [name, value] : counters_()) {
-      hb.counter_name.push_back(name);
-      hb.counter.push_back(value);
-    }
-  }
-  Counters control;
-  bus_.authenticator()->append_counters(control);  // what it refused on the control plane
-  for (const auto& [name, value] : control) {
+  Counters all = counters_ ? counters_() : Counters{};
+  bus_.authenticator()->append_counters(all);  // and what it refused on the control plane
+  for (const auto& [name, value] : all) {
     hb.counter_name.push_back(name);
     hb.counter.push_back(value);
   }

@@ -76,14 +76,20 @@ enum class AuthVerdict {
   kBadMac,         ///< the tag does not verify: forged, altered, or under another key
   kReplayed,       ///< a genuine tag, but a sequence number not above the last one heard
 };
+inline constexpr std::array kAuthVerdicts{AuthVerdict::kAccepted, AuthVerdict::kMalformed,
+                                          AuthVerdict::kUnknownSender, AuthVerdict::kBadMac,
+                                          AuthVerdict::kReplayed};
+/// The verdict's name in counters ("control.<name>") and summary.json.
+const char* to_string(AuthVerdict v);
 
 /// Per-reason counts of received datagrams on one channel (or over all of them).
 struct AuthCounters {
-  std::uint64_t accepted = 0, malformed = 0, unknown_sender = 0, bad_mac = 0, replayed = 0;
-  void count(AuthVerdict v);
-  [[nodiscard]] std::uint64_t refused() const {
-    return malformed + unknown_sender + bad_mac + replayed;
+  std::array<std::uint64_t, kAuthVerdicts.size()> by_verdict{};
+  void count(AuthVerdict v) { ++by_verdict[static_cast<std::size_t>(v)]; }
+  [[nodiscard]] std::uint64_t operator[](AuthVerdict v) const {
+    return by_verdict[static_cast<std::size_t>(v)];
   }
+  [[nodiscard]] std::uint64_t refused() const;
   AuthCounters& operator+=(const AuthCounters& o);
 };
 
@@ -110,9 +116,10 @@ class ControlAuthenticator {
   void count(const std::string& channel, AuthVerdict v) { by_channel_[channel].count(v); }
   /// One datagram counted accepted turned out malformed once decoded.
   void recount_as_malformed(const std::string& channel) {
-    auto& c = by_channel_[channel];
-    if (c.accepted > 0) --c.accepted;
-    ++c.malformed;
+    auto& c = by_channel_[channel].by_verdict;
+    auto& accepted = c[static_cast<std::size_t>(AuthVerdict::kAccepted)];
+    if (accepted > 0) --accepted;
+    ++c[static_cast<std::size_t>(AuthVerdict::kMalformed)];
   }
   [[nodiscard]] const std::map<std::string, AuthCounters>& counters() const { return by_channel_; }
   [[nodiscard]] AuthCounters totals() const;

@@ -1,6 +1,7 @@
 // LCM instance with typed publish/subscribe that counts, per channel, what failed to decode.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <exception>
@@ -124,21 +125,24 @@ class LcmBus {
   ControlAuthenticator* auth_ = nullptr;
 
   ControlAuthenticator& require_authenticator(const std::string& channel) const;
+  /// msg into encode_buffer_; false (and a publish failure counted) when it does not encode.
+  template <class Msg>
+  bool encode(const std::string& channel, const Msg& msg);
 };
 
 template <class Msg>
-bool LcmBus::publish(const std::string& channel, const Msg& msg) {
+bool LcmBus::encode(const std::string& channel, const Msg& msg) {
   const int size = msg.getEncodedSize();
-  if (size < 0) {
-    ++counters_[channel].publish_failures;
-    return false;
-  }
-  encode_buffer_.resize(static_cast<std::size_t>(size));
-  if (msg.encode(encode_buffer_.data(), 0, size) != size) {
-    ++counters_[channel].publish_failures;
-    return false;
-  }
-  return publish_bytes(channel, encode_buffer_.data(), encode_buffer_.size());
+  encode_buffer_.resize(static_cast<std::size_t>(std::max(size, 0)));
+  if (size >= 0 && msg.encode(encode_buffer_.data(), 0, size) == size) return true;
+  ++counters_[channel].publish_failures;
+  return false;
+}
+
+template <class Msg>
+bool LcmBus::publish(const std::string& channel, const Msg& msg) {
+  return encode(channel, msg) &&
+         publish_bytes(channel, encode_buffer_.data(), encode_buffer_.size());
 }
 
 /// Decodes one whole datagram as Msg. False, and `out` unspecified, for a foreign
@@ -159,16 +163,7 @@ bool decode_datagram(const void* data, std::size_t size, Msg& out) {
 template <class Msg>
 bool LcmBus::publish_authenticated(const std::string& channel, const Msg& msg) {
   ControlAuthenticator& auth = require_authenticator(channel);
-  const int size = msg.getEncodedSize();
-  if (size < 0) {
-    ++counters_[channel].publish_failures;
-    return false;
-  }
-  encode_buffer_.resize(static_cast<std::size_t>(size));
-  if (msg.encode(encode_buffer_.data(), 0, size) != size) {
-    ++counters_[channel].publish_failures;
-    return false;
-  }
+  if (!encode(channel, msg)) return false;
   auth.seal(channel, encode_buffer_, sealed_buffer_);
   return publish_bytes(channel, sealed_buffer_.data(), sealed_buffer_.size());
 }
