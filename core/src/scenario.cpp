@@ -368,10 +368,7 @@ void read_can_link(TableReader& r, LinkConfig& link) {
              fmt::format("{} is outside 0..{}", *data_id, 0xFFFF - 15));
     can.data_id = static_cast<std::uint32_t>(*data_id);
   }
-  const auto protection = r.opt_string("protection", {"none", "e2e", "secoc"}).value_or("none");
-  can.protection = protection == "e2e"     ? CanProtection::kE2e
-                   : protection == "secoc" ? CanProtection::kSecoc
-                                           : CanProtection::kNone;
+  can.protection = r.opt_option<CanProtection>("protection").value_or(CanProtection::kNone);
   can.key_file = r.opt_string("key_file").value_or("");
   if (can.protection == CanProtection::kSecoc && can.key_file.empty())
     r.fail(nullptr, "key_file", "required with protection = \"secoc\"");

@@ -59,30 +59,6 @@ ncs::transport::LinkSample sample(SampleKind kind, std::uint64_t k, int a, int b
   return ncs::ActuationSample{h, ramp(a, 2.0 + shift, 1.0)};
 }
 
-const char* kind_name(SampleKind kind) {
-  switch (kind) {
-    case SampleKind::kSensor:
-      return "sensor";
-    case SampleKind::kEstimate:
-      return "estimate";
-    case SampleKind::kActuation:
-      break;
-  }
-  return "actuation";
-}
-
-const char* protection_name(ncs::CanProtection p) {
-  switch (p) {
-    case ncs::CanProtection::kNone:
-      return "none";
-    case ncs::CanProtection::kE2e:
-      return "e2e";
-    case ncs::CanProtection::kSecoc:
-      break;
-  }
-  return "secoc";
-}
-
 // One frame in the can_decoder input format (fuzz_can_decoder.cpp).
 void append_frame(Bytes& out, const ncs::can::Frame& frame, std::uint32_t base_id) {
   static constexpr std::uint8_t kFdLengths[] = {0, 1,  2,  3,  4,  5,  6,  7,
@@ -102,9 +78,10 @@ void can_corpus(const fs::path& dir) {
   for (std::size_t i = 0; i < links.size(); ++i) {
     const auto& layout = links[i].layout;
     ncs::can::Encoder encoder(layout, links[i].key);
-    const std::string name = fmt::format(
-        "{}_{}_{}_{}x{}", kind_name(layout.kind()), layout.config().fd ? "fd" : "classic",
-        protection_name(layout.config().protection), layout.elements_a(), layout.elements_b());
+    const std::string name = fmt::format("{}_{}_{}_{}x{}", ncs::transport::to_string(layout.kind()),
+                                         layout.config().fd ? "fd" : "classic",
+                                         ncs::to_string(layout.config().protection),
+                                         layout.elements_a(), layout.elements_b());
     // Three samples in a row, and four across SEQ's wrap (k 254..257).
     for (const auto& [first, count, label] :
          {std::tuple{std::uint64_t{0}, 3, "k0"}, std::tuple{std::uint64_t{254}, 4, "wrap"}}) {
@@ -238,7 +215,7 @@ void dds_corpus(const fs::path& dir) {
       Bytes input = {static_cast<std::uint8_t>(kind)};
       const Bytes payload = ncs::fuzz::dds_serialize(idl, xcdr);
       input.insert(input.end(), payload.begin(), payload.end());
-      write(dir, fmt::format("{}_xcdr{}", kind_name(kind), xcdr), input);
+      write(dir, fmt::format("{}_xcdr{}", ncs::transport::to_string(kind), xcdr), input);
     }
   }
 }

@@ -82,8 +82,8 @@ struct OptionNames<AlarmReaction> {
 
 struct ControllerConfig {
   ControllerKind kind = ControllerKind::kLqr;
-  Matrix Q, R;               ///< discrete-loop weights (lqr)
-  ComplexVector poles;       ///< requested eig(A − BK) (place)
+  Matrix Q, R;          ///< discrete-loop weights (lqr)
+  ComplexVector poles;  ///< requested eig(A − BK) (place)
   PoleDomain poles_domain = PoleDomain::kZ;
   Vector reference;  ///< output set-point, deviation from y⁰ (size p or empty)
   /// Physical watermark: σ of the private excitation e_k ~ N(0, σ² I) added to every
@@ -128,8 +128,8 @@ struct EstimatorConfig {
   /// The links' constant delays (sensor + estimate + actuation) are known: the filter
   /// predicts with the delayed ZOH (Γ₀, Γ₁), else as if each command acted all period.
   bool delay_known = true;
-  Vector x0;                      ///< initial estimate, absolute (default: operating point)
-  Matrix P0;                      ///< covariance of the initial error (default: steady P)
+  Vector x0;  ///< initial estimate, absolute (default: operating point)
+  Matrix P0;  ///< covariance of the initial error (default: steady P)
 };
 
 struct MonitorConfig {
@@ -182,6 +182,12 @@ enum class CanProtection {
   kNone,   ///< no protection field content
   kE2e,    ///< AUTOSAR E2E profile 1 style: alive counter + CRC-8 (SAE J1850) with data id
   kSecoc,  ///< AUTOSAR SecOC style: 8-bit truncated freshness + 24-bit truncated AES-128-CMAC
+};
+template <>
+struct OptionNames<CanProtection> {
+  static constexpr std::array values{std::pair{"none", CanProtection::kNone},
+                                     std::pair{"e2e", CanProtection::kE2e},
+                                     std::pair{"secoc", CanProtection::kSecoc}};
 };
 
 /// `[links.NAME]` keys for transport = "can" (layout in msgs/ncs.dbc).
@@ -270,22 +276,22 @@ struct AttackConfig {
     bool threshold = true;    ///< that detector's threshold
     bool keys = false;        ///< authentication keys of the links it touches
   } knows;
-  Vector bias;                  ///< bias, surge: offset added to y (p); covert: to u (m)
-  double ramp_in_s = 0;         ///< bias: reach the full offset linearly over this time [s]
-  Vector slope;                 ///< ramp: dy/dt (p) [units/s]
-  double surge_s = 0.0;         ///< surge: full offset this long, then held under the threshold
-  double record_s = 0.0;        ///< replay: length of the window recorded before start_s [s]
-  Vector direction;             ///< takeover, surge: state direction to push x̂ along (n)
-  double margin = 0.95;         ///< takeover, surge: fraction of the known threshold used
+  Vector bias;            ///< bias, surge: offset added to y (p); covert: to u (m)
+  double ramp_in_s = 0;   ///< bias: reach the full offset linearly over this time [s]
+  Vector slope;           ///< ramp: dy/dt (p) [units/s]
+  double surge_s = 0.0;   ///< surge: full offset this long, then held under the threshold
+  double record_s = 0.0;  ///< replay: length of the window recorded before start_s [s]
+  Vector direction;       ///< takeover, surge: state direction to push x̂ along (n)
+  double margin = 0.95;   ///< takeover, surge: fraction of the known threshold used
   /// stealthy: the per-sample alarm probability the attacker allows the detector it knows
   /// (> α; default 1.2·α); its residual budget δ follows from it.
   double alarm_rate = 0.0;
-  double budget_factor = 1.0;   ///< stealthy: sweep factor on δ (1 outside a sweep)
-  int target_state = -1;        ///< stealthy: the state whose deviation it maximises (−1: worst)
-  double magnitude = 0.0;       ///< zero_dynamics: |actuator injection| at start_s
-  double model_error = 0.0;     ///< covert: relative error of the attacker's B matrix
+  double budget_factor = 1.0;  ///< stealthy: sweep factor on δ (1 outside a sweep)
+  int target_state = -1;       ///< stealthy: the state whose deviation it maximises (−1: worst)
+  double magnitude = 0.0;      ///< zero_dynamics: |actuator injection| at start_s
+  double model_error = 0.0;    ///< covert: relative error of the attacker's B matrix
   AttackedLink link = AttackedLink::kSensor;  ///< dos, delay
-  double delay_s = 0.0;         ///< delay: added hold time [s]
+  double delay_s = 0.0;                       ///< delay: added hold time [s]
   /// `ncs experiments`: rerun with the attack's size scaled by each factor — bias (bias,
   /// surge), slope (ramp), magnitude (zero_dynamics), delay (delay), margin (takeover), δ
   /// (stealthy);

@@ -14,6 +14,19 @@ namespace ncs::transport {
 /// ActuationSample.
 enum class SampleKind { kSensor, kEstimate, kActuation };
 
+/// "sensor", "estimate", "actuation": the link names of the scenario.
+constexpr const char* to_string(SampleKind kind) {
+  switch (kind) {
+    case SampleKind::kSensor:
+      return "sensor";
+    case SampleKind::kEstimate:
+      return "estimate";
+    case SampleKind::kActuation:
+      return "actuation";
+  }
+  return "?";
+}
+
 /// A sample of any link kind; its alternative is the link's SampleKind (same order).
 using LinkSample = std::variant<SensorSample, EstimateSample, ActuationSample>;
 
