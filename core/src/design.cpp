@@ -165,12 +165,6 @@ Matrix discrete_lyapunov(const Matrix& F, const Matrix& G) {
 
 StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, const Matrix& K,
                                                        const Matrix& M, const Matrix& W,
-                                                       const Matrix& V, double sensor_arrival) {
-  return stationary_closed_loop_covariance(d, K, M, W, V, LoopArrivals{sensor_arrival, 1.0});
-}
-
-StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, const Matrix& K,
-                                                       const Matrix& M, const Matrix& W,
                                                        const Matrix& V,
                                                        const LoopArrivals& arrivals) {
   for (const auto& [what, p] :

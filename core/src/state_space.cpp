@@ -9,6 +9,8 @@
 #include <sstream>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "ncs/core/sample_clock.hpp"
+
 namespace ncs {
 
 void StateSpace::validate(const std::string& where) const {
@@ -66,7 +68,7 @@ DelayedZoh discretize_zoh_delayed(const StateSpace& c, double Ts, double delay_s
   z.D = c.D;
   // Whole periods first, in integer nanoseconds as the loop counts time, so 0.02 s at
   // Ts = 0.01 s is two periods and not 1.999….
-  const auto period_ns = std::llround(Ts * 1e9), delay_ns = std::llround(delay_s * 1e9);
+  const auto period_ns = period_ns_of(Ts), delay_ns = nanoseconds_of(delay_s);
   z.whole_periods = period_ns > 0 ? delay_ns / period_ns : 0;
   const auto fraction_ns = period_ns > 0 ? delay_ns % period_ns : 0;
   const int n = c.n(), m = c.m();

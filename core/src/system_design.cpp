@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include "ncs/core/sample_clock.hpp"
 #include "ncs/core/slicot.hpp"
 
 namespace ncs {
@@ -75,8 +76,8 @@ SystemDesign design_system(const Scenario& s) {
     d.eig_controller_delayed = eigenvalues(aug.A - aug.B * K_ext);
   }
   d.separation = check_separation(d.discrete, d.K, d.observer);
-  d.stationary_nominal =
-      stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, 1.0);
+  d.stationary_nominal = stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W,
+                                                           s.plant.V, LoopArrivals{});
   // A command crosses the estimate link and the actuation link.
   const LoopArrivals arrivals{
       long_run_arrival(s.links.sensor.impair),
@@ -97,6 +98,12 @@ double known_loop_delay_s(const Scenario& s) {
   if (!s.estimator.delay_known) return 0.0;
   const auto& l = s.links;
   return l.sensor.impair.delay_s + l.estimate.impair.delay_s + l.actuation.impair.delay_s;
+}
+
+bool known_delay_splits_the_period(const Scenario& s) {
+  if (s.model->discrete()) return false;
+  const std::int64_t period = period_ns_of(s.plant.Ts);
+  return period > 0 && nanoseconds_of(known_loop_delay_s(s)) % period != 0;
 }
 
 double long_run_arrival(const ImpairmentConfig& impair) {

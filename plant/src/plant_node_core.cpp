@@ -1,7 +1,6 @@
 #include "ncs/plant/plant_node_core.hpp"
 
 #include <algorithm>
-#include <cmath>
 #include <utility>
 
 #include "ncs/core/sample_clock.hpp"
@@ -9,24 +8,11 @@
 
 namespace ncs {
 
-namespace {
-
-// A known delay with a fraction of a period (in integer nanoseconds, as the design counts
-// it) on a continuous plant: the one case where the filter needs the two inputs of a period.
-bool splits_the_period(const Scenario& s) {
-  if (!s.estimator.delay_known || s.model->discrete()) return false;
-  const auto period_ns = std::llround(s.plant.Ts * 1e9);
-  const auto delay_ns = std::llround(known_loop_delay_s(s) * 1e9);
-  return period_ns > 0 && delay_ns % period_ns != 0;
-}
-
-}  // namespace
-
 PlantNodeCore::PlantNodeCore(const Scenario& s, std::uint64_t seed, Outputs& outputs)
     : sim_(s.model, s.plant, seed),
       outputs_(outputs),
       last_sample_(s.samples()),
-      report_input_at_sample_(splits_the_period(s)) {}
+      report_input_at_sample_(known_delay_splits_the_period(s)) {}
 
 void PlantNodeCore::take_sample() {
   sim_.advance_to(next_sample_ns());
@@ -38,8 +24,7 @@ void PlantNodeCore::take_sample() {
   // (a few per cent of Ts natively, most of it on an emulated CPU), and the average taken
   // as the period's input errs only to second order in that latency, where the value at
   // t_k errs to first. In virtual time both are the same. The truth keeps the average.
-  SensorSample sample{meas.header, meas.y,
-                      report_input_at_sample_ ? meas.u_end : meas.u_applied};
+  SensorSample sample{meas.header, meas.y, report_input_at_sample_ ? meas.u_end : meas.u_applied};
   if (std::exchange(auth_failure_pending_, false)) sample.header.flags |= kFlagAuthFailure;
   const std::int64_t now = meas.header.t_ns;
   outputs_.send_sensor(sample, now);

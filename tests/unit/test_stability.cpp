@@ -188,7 +188,7 @@ TEST(StabilityBasis, TheLoopsStateVarianceIsTheStationaryCovariance) {
     if (c.actuation_loss > 0) {
       // Discriminating: the same loop with its command loss or its rule ignored.
       const auto sensor_only = stationary_closed_loop_covariance(
-          d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, 1.0 - c.sensor_loss);
+          d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, LoopArrivals{1.0 - c.sensor_loss});
       LoopArrivals other_rule{1.0 - c.sensor_loss, 1.0 - c.actuation_loss,
                               s.plant.missing_command == MissingCommand::kHold
                                   ? MissingCommand::kZero

@@ -87,11 +87,6 @@ StationaryCovariance stationary_closed_loop_covariance(const StateSpace& discret
                                                        const Matrix& K, const Matrix& M,
                                                        const Matrix& W, const Matrix& V,
                                                        const LoopArrivals& arrivals);
-/// Sensor loss only, the plant holding its last command.
-StationaryCovariance stationary_closed_loop_covariance(const StateSpace& discrete_model,
-                                                       const Matrix& K, const Matrix& M,
-                                                       const Matrix& W, const Matrix& V,
-                                                       double sensor_arrival);
 
 struct SeparationCheck {
   ComplexVector eig_joint;  ///< eigenvalues of the 2n×2n joint matrix

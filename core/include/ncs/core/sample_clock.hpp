@@ -9,10 +9,13 @@
 
 namespace ncs {
 
-/// The sample period Ts [s] as the integer nanoseconds every clock in the loop steps by.
-inline std::int64_t period_ns_of(double Ts_s) {
-  return static_cast<std::int64_t>(std::llround(Ts_s * 1e9));
+/// A time [s] as the integer nanoseconds the loop counts in.
+inline std::int64_t nanoseconds_of(double seconds) {
+  return static_cast<std::int64_t>(std::llround(seconds * 1e9));
 }
+
+/// The sample period Ts [s] as the integer nanoseconds every clock in the loop steps by.
+inline std::int64_t period_ns_of(double Ts_s) { return nanoseconds_of(Ts_s); }
 
 /// Samples a receiver's clock may lag a sender's: scheduling and rounding at a period
 /// boundary. Larger leads are refused.

@@ -14,9 +14,10 @@ namespace ncs {
 struct SensorSample {
   SampleHeader header;
   Vector y;
-  /// The input in effect at t_k: the latest command the plant applied, from its arrival
-  /// on (and on into the next period until another lands). With the previous sample's,
-  /// it gives both inputs that acted over [t_{k−1}, t_k), the switch being the loop's delay.
+  /// The input the plant applied over [t_{k−1}, t_k): its time average, or, where a known
+  /// delay ends inside a period (known_delay_splits_the_period), the input in effect at
+  /// t_k, which with the previous sample's gives both inputs of the period, the switch
+  /// being that delay.
   Vector u_applied;
 };
 

@@ -46,6 +46,12 @@ inline constexpr std::int64_t kMaxKnownDelayPeriods = 128;
 /// estimator.delay_known is false. Jitter, queueing and an attacker's delay are not in it.
 double known_loop_delay_s(const Scenario& scenario);
 
+/// True when the known delay ends inside a period on a continuous plant (counted in
+/// integer nanoseconds, as discretize_zoh_delayed splits it): the one case where the
+/// filter needs both inputs of a period, so the plant reports the input in effect at t_k
+/// rather than the period's average.
+bool known_delay_splits_the_period(const Scenario& scenario);
+
 /// Long-run fraction of samples a link delivers (1 − Bernoulli loss, or Gilbert–Elliott's
 /// stationary loss rate).
 double long_run_arrival(const ImpairmentConfig& impair);
