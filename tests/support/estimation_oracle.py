@@ -18,19 +18,16 @@ Exit 0 when every claim holds.
 """
 import json
 import math
-import os
-import subprocess
 import sys
 import tempfile
 
 import numpy as np
 import scipy.linalg
 
+from ncs_oracle import linear_plant_toml, lqg_gains, toml_matrix
+import ncs_oracle
+
 TS = 0.01
-
-
-def toml_matrix(M):
-    return "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in row) + "]" for row in M) + "]"
 
 
 def scenario(A, B, C, W, V, arrival, samples, seed, detectors='["chi2"]', hold=False,
@@ -50,16 +47,7 @@ def scenario(A, B, C, W, V, arrival, samples, seed, detectors='["chi2"]', hold=F
     return f"""name = "oracle"
 seed = {seed}
 duration_s = {samples * TS!r}
-[plant]
-model = "linear"
-discrete = true
-Ts = {TS}
-{timeout}A = {toml_matrix(A)}
-B = {toml_matrix(B)}
-C = {toml_matrix(C)}
-W = {toml_matrix(W)}
-V = {toml_matrix(V)}
-[controller]
+{linear_plant_toml(A, B, C, W, V, TS, timeout)}[controller]
 {controller}
 [estimator]
 kind = "kalman"
@@ -72,21 +60,9 @@ loss = {1.0 - arrival!r}
 """
 
 
-def run(ncs, args, text, workdir, name):
-    path = os.path.join(workdir, name + ".toml")
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(text)
-    out = os.path.join(workdir, name)
-    res = subprocess.run([ncs] + args + [path] + (["--out", out, "--force", "-q"] if args[0] == "sim" else []),
-                         capture_output=True, text=True, check=False)
-    if args[0] == "design":
-        if res.returncode not in (0, 4):
-            raise RuntimeError(f"ncs design failed ({res.returncode}): {res.stderr}")
-        return json.loads(res.stdout)
-    if res.returncode != 0:
-        raise RuntimeError(f"ncs sim failed ({res.returncode}): {res.stderr}")
-    with open(os.path.join(out, "summary.json"), encoding="utf-8") as f:
-        return json.load(f)
+def run(ncs, mode, text, workdir, name):
+    """ncs_oracle.run, where a sim must also pass its scenario's own claims (exit 0)."""
+    return ncs_oracle.run(ncs, mode, text, workdir, name, sim_returncodes=(0,))
 
 
 def jump_matrices(A, B, C, K, M, gamma):
@@ -126,7 +102,7 @@ def check_lyapunov(ncs, workdir):
         W = 0.5 * (W + W.T)
         V = 1e-3 * np.eye(p) * rng.uniform(0.5, 2)
         arrival = float(rng.uniform(0.7, 1.0))
-        d = run(ncs, ["design", "--json"], scenario(A, B, C, W, V, arrival, 100, 1), workdir,
+        d = run(ncs, "design", scenario(A, B, C, W, V, arrival, 100, 1), workdir,
                 f"lyap{case}")
         Ad, Bd, Cd = (np.array(d[k]) for k in ("Ad", "Bd", "C"))
         K, M = np.array(d["K"]), np.array(d["M"])
@@ -222,7 +198,7 @@ def mean_trace(ncs, workdir, A, B, C, lam, samples, seed):
     # bridges them; below the critical rate that loop itself runs away (the state grows
     # about ×1.3 a sample), so the runs stay short enough for it to stay finite: a run
     # that overflows reports no statistic, though tr P depends on the arrivals only.
-    s = run(ncs, ["sim"], scenario(A, B, C, np.eye(n), np.eye(p), lam, samples, seed, hold=True),
+    s = run(ncs, "sim", scenario(A, B, C, np.eye(n), np.eye(p), lam, samples, seed, hold=True),
             workdir, "sinopoli")
     e = s["estimation"]
     if e["mean_trace_P_prior"] is None:
@@ -316,7 +292,7 @@ def hold_loop(ncs, workdir):
             'gain = "time_varying"', 'gain = "steady"')
 
     def radius(lam):
-        d = run(ncs, ["design", "--json"], text(lam, 100, 1), workdir, "hold")
+        d = run(ncs, "design", text(lam, 100, 1), workdir, "hold")
         return d["stationary_covariance"]["lossy"]["mean_square_radius"]
 
     lo, hi = 0.0, 1.0
@@ -326,7 +302,7 @@ def hold_loop(ncs, workdir):
     print(f"| mean-square critical arrival rate of the hold loop | {hi:.3f} |")
     print("\n| λ (arrival) | runs called unstable (of 20) | median cost |\n|---|---|---|")
     for lam in (hi - 0.15, hi - 0.05, hi + 0.05, hi + 0.15, hi + 0.25):
-        runs = [run(ncs, ["sim"], text(lam, 3000, seed), workdir, "hold") for seed in range(1, 21)]
+        runs = [run(ncs, "sim", text(lam, 3000, seed), workdir, "hold") for seed in range(1, 21)]
         unstable = sum(1 for r in runs if not r["stable"])
         costs = [r["cost"] for r in runs if r["cost"] is not None]
         median = f"{np.median(costs):.4g}" if costs else "null (overflow)"
@@ -343,21 +319,11 @@ def loop_scenario(A, B, C, W, V, sensor, command, missing, samples, seed, R=1e-8
     predicts with the applied input. No actuation timeout, so `missing` alone says what a
     period without its command gets: "zero" (Schenato's u = 0) or "hold"."""
     n, m = A.shape[0], B.shape[1]
+    plant_extra = f'actuation_timeout_s = 0\nmissing_command = "{missing}"\n'
     return f"""name = "schenato"
 seed = {seed}
 duration_s = {samples * TS!r}
-[plant]
-model = "linear"
-discrete = true
-Ts = {TS}
-actuation_timeout_s = 0
-missing_command = "{missing}"
-A = {toml_matrix(A)}
-B = {toml_matrix(B)}
-C = {toml_matrix(C)}
-W = {toml_matrix(W)}
-V = {toml_matrix(V)}
-[controller]
+{linear_plant_toml(A, B, C, W, V, TS, plant_extra)}[controller]
 kind = "lqr"
 Q = {toml_matrix(np.eye(n))}
 R = {toml_matrix(R * np.eye(m))}
@@ -372,16 +338,6 @@ loss = {1.0 - sensor!r}
 [links.actuation.impair]
 loss = {1.0 - command!r}
 """
-
-
-def lqg_gains(A, B, C, W, V, R):
-    """K (LQR, Q = I) and the filter gain M = P Cᵀ (C P Cᵀ + V)⁻¹ from scipy's DARE."""
-    n, m = A.shape[0], B.shape[1]
-    X = scipy.linalg.solve_discrete_are(A, B, np.eye(n), R * np.eye(m))
-    K = np.linalg.solve(R * np.eye(m) + B.T @ X @ B, B.T @ X @ A)
-    P = scipy.linalg.solve_discrete_are(A.T, C.T, W, V)
-    M = P @ C.T @ np.linalg.inv(C @ P @ C.T + V)
-    return K, M
 
 
 def loop_modes(A, B, C, K, M, hold):
@@ -442,7 +398,7 @@ def loop_runs(ncs, workdir, sensor, command, missing, samples, seeds):
     for seed in seeds:
         text = loop_scenario(P["A"], P["B"], P["C"], P["W"], P["V"], sensor, command, missing,
                              samples, seed)
-        out.append(run(ncs, ["sim"], text, workdir, "schenato"))
+        out.append(run(ncs, "sim", text, workdir, "schenato"))
     return out
 
 
@@ -475,7 +431,7 @@ def check_design_radius(ncs, workdir, failures):
         W, V = 1e-2 * np.eye(n), 1e-2 * np.eye(p)
         sensor, command = (float(rng.uniform(0.6, 1.0)) for _ in range(2))
         missing = ("zero", "hold")[case % 2]
-        d = run(ncs, ["design", "--json"],
+        d = run(ncs, "design",
                 loop_scenario(A, B, C, W, V, sensor, command, missing, 100, 1, R=1.0), workdir,
                 f"radius{case}")
         K, M = np.array(d["K"]), np.array(d["M"])

@@ -13,9 +13,6 @@ u = −K x̂_{k|k}) with the injection a_k itself as the decision variable; it n
 testbed's deviation system. The χ² budget δ comes from scipy.stats.ncx2. Exit 0 when every
 claim holds.
 """
-import json
-import os
-import subprocess
 import sys
 import tempfile
 
@@ -23,9 +20,7 @@ import numpy as np
 import scipy.optimize
 import scipy.stats
 
-
-def toml_matrix(M):
-    return "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in row) + "]" for row in M) + "]"
+from ncs_oracle import linear_plant_toml, run, toml_matrix
 
 
 def scenario(A, B, C, W, V, start, window, samples, seed, detector, alarm_rate, target):
@@ -33,16 +28,7 @@ def scenario(A, B, C, W, V, start, window, samples, seed, detector, alarm_rate, 
     return f"""name = "stealthy_oracle"
 seed = {seed}
 duration_s = {float(samples)!r}
-[plant]
-model = "linear"
-discrete = true
-Ts = 1.0
-A = {toml_matrix(A)}
-B = {toml_matrix(B)}
-C = {toml_matrix(C)}
-W = {toml_matrix(W)}
-V = {toml_matrix(V)}
-[controller]
+{linear_plant_toml(A, B, C, W, V, 1.0)}[controller]
 kind = "lqr"
 Q = {toml_matrix(np.eye(n))}
 R = {toml_matrix(np.eye(B.shape[1]))}
@@ -59,25 +45,6 @@ alarm_rate = {alarm_rate!r}
 target_state = {target}
 knows = {{ detector = "{detector}" }}
 """
-
-
-def ncs_json(ncs, args, text, workdir, name):
-    path = os.path.join(workdir, name + ".toml")
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(text)
-    if args[0] == "design":
-        res = subprocess.run([ncs, "design", "--json", path], capture_output=True, text=True,
-                             check=False)
-        if res.returncode not in (0, 4):
-            raise RuntimeError(f"ncs design failed ({res.returncode}): {res.stderr}")
-        return json.loads(res.stdout)
-    out = os.path.join(workdir, name)
-    res = subprocess.run([ncs] + args + [path, "--out", out, "--force", "-q"],
-                         capture_output=True, text=True, check=False)
-    if not os.path.exists(os.path.join(out, "summary.json")):
-        raise RuntimeError(f"ncs sim failed ({res.returncode}): {res.stderr}")
-    with open(os.path.join(out, "summary.json"), encoding="utf-8") as f:
-        return json.load(f)
 
 
 def loop_response(A, B, C, K, M, window, samples_after_start):
@@ -140,8 +107,8 @@ def check_bound(ncs, workdir):
         detector = "chi2" if case < 7 else "cusum"
         start, window, after = 3, int(rng.integers(3, 7)), int(rng.integers(2, 6))
         samples = start + window + after
-        d = ncs_json(ncs, ["design"], scenario(A, B, C, W, V, start, window, samples, 1, detector,
-                                               0.02, 0), workdir, f"bound{case}")
+        d = run(ncs, "design", scenario(A, B, C, W, V, start, window, samples, 1, detector,
+                                        0.02, 0), workdir, f"bound{case}")
         st = d["attack"]["stealthy"]
         Ad, Bd, Cd = (np.array(d[k]) for k in ("Ad", "Bd", "C"))
         K, M = np.array(d["K"]), np.array(d["M"])
@@ -182,10 +149,10 @@ def check_montecarlo(ncs, workdir):
     reached = []
     for seed in rng.integers(1, 10**6, size=20):
         seed = int(seed)
-        att = ncs_json(ncs, ["sim"], scenario(A, B, C, W, V, start, window, samples, seed, "chi2",
-                                              0.05, 0), workdir, "mc_attack")
-        quiet = ncs_json(ncs, ["sim"], scenario(A, B, C, W, V, start, window, samples, seed,
-                                                "chi2", 0.010001, 0), workdir, "mc_noise")
+        att = run(ncs, "sim", scenario(A, B, C, W, V, start, window, samples, seed, "chi2",
+                                       0.05, 0), workdir, "mc_attack")
+        quiet = run(ncs, "sim", scenario(A, B, C, W, V, start, window, samples, seed,
+                                         "chi2", 0.010001, 0), workdir, "mc_noise")
         bound = np.array(att["attack"]["impact"]["reachable_bound"])
         got = np.array(att["attack"]["impact"]["max_state_deviation"])
         noise = np.array(quiet["attack"]["impact"]["max_state_deviation"])
