@@ -174,6 +174,8 @@ def main():
         print(f"delayed_zoh_dump failed ({res.returncode}): {res.stderr}", file=sys.stderr)
         return 1
     answers = json.loads(res.stdout)
+    # zip stops at the shorter list: a dump that answered fewer systems would check fewer.
+    assert len(answers) == len(cases), f"{len(answers)} answers for {len(cases)} systems"
     failures = []
     failed_cases = 0
     for i, (case, got) in enumerate(zip(cases, answers)):
