@@ -379,9 +379,9 @@ def ms_radius(modes, sensor, command):
     return max(abs(np.linalg.eigvals(FF)))
 
 
-def critical(radius_of, lo=0.0, hi=1.0):
+def critical(radius_of, lo=0.0, hi=1.0, steps=40):
     """The arrival rate at which the mean-square radius crosses 1 (bisection)."""
-    for _ in range(40):
+    for _ in range(steps):
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if radius_of(mid) < 1 else (mid, hi)
     return hi
@@ -390,6 +390,14 @@ def critical(radius_of, lo=0.0, hi=1.0):
 SCHENATO = dict(A=np.array([[1.2]]), B=np.array([[1.0]]), C=np.array([[1.0]]),
                 W=np.array([[1.0]]), V=np.array([[1e-4]]))
 SCHENATO_SEEDS, SCHENATO_SHORT, SCHENATO_LONG = 20, 250, 16000
+
+
+def design_radius(ncs, workdir, sensor, command, missing):
+    """The mean-square radius `ncs design --json` reports for SCHENATO's loop."""
+    P = SCHENATO
+    text = loop_scenario(P["A"], P["B"], P["C"], P["W"], P["V"], sensor, command, missing, 100, 1)
+    return run(ncs, "design", text, workdir, "schenato_design")["stationary_covariance"][
+        "lossy"]["mean_square_radius"]
 
 
 def loop_runs(ncs, workdir, sensor, command, missing, samples, seeds):
@@ -455,7 +463,9 @@ def schenato(ncs, workdir, doc=False):
     arrive with probability above 1 − 1/a² each (scalar plant). Here the estimator and the
     plant are the testbed's; only deadbeat control (R → 0) is the paper's limit. Claims:
     along each axis the loop's mean-square critical rate (this file's jump system, with
-    scipy's gains) lies within 0.01 of 1 − 1/a² for zero on a lost command. 0.1 below it
+    scipy's gains) lies within 0.01 of 1 − 1/a² for zero on a lost command, and so does
+    the testbed's own (bisected on the radius `ncs design --json` reports), within 10⁻⁶ of
+    this file's. 0.1 below it
     ≥ 19 of 20 runs are called unstable and the median over seeds of the run's cost grows
     > ×3 from 250 to 16000 samples. Above a mean-square-unstable loop's second moment grows
     without bound, but a typical path does not: its largest excursion in N samples grows like
@@ -470,17 +480,30 @@ def schenato(ncs, workdir, doc=False):
     a = float(P["A"][0, 0])
     paper = 1 - 1 / a**2
     K, M = lqg_gains(P["A"], P["B"], P["C"], P["W"], P["V"], 1e-8)
-    rows = []
+    rows, rates = [], []
     for missing in ("zero", "hold"):
         modes = loop_modes(P["A"], P["B"], P["C"], K, M, missing == "hold")
         nu_c = critical(lambda nu: ms_radius(modes, 1.0, nu))
         lam_c = critical(lambda lam: ms_radius(modes, lam, 1.0))
         print(f"{missing}: critical command arrival {nu_c:.4f} (sensor 1), critical sensor "
               f"arrival {lam_c:.4f} (commands 1); paper 1 - 1/a^2 = {paper:.4f}")
+        # The testbed's own: the same bisection on the radius `ncs design` reports (2⁻²⁵).
+        nu_t = critical(lambda nu: design_radius(ncs, workdir, 1.0, nu, missing), steps=25)
+        lam_t = critical(lambda lam: design_radius(ncs, workdir, lam, 1.0, missing), steps=25)
+        print(f"{missing}: ncs design: critical command arrival {nu_t:.4f} (minus the oracle's: "
+              f"{nu_t - nu_c:+.1e}), critical sensor arrival {lam_t:.4f} ({lam_t - lam_c:+.1e})")
+        rates.append((missing, "command", "λ = 1", nu_c, nu_t))
+        rates.append((missing, "sensor", "ν = 1", lam_c, lam_t))
         if missing == "zero":
-            for what, c in (("command", nu_c), ("sensor", lam_c)):
+            for what, c, t in (("command", nu_c, nu_t), ("sensor", lam_c, lam_t)):
                 if not abs(c - paper) < 0.01:
                     failures.append(f"zero: critical {what} arrival {c:.4f}, paper {paper:.4f}")
+                if not abs(t - paper) < 0.01:
+                    failures.append(f"zero: ncs design's critical {what} arrival {t:.4f}, "
+                                    f"paper {paper:.4f}")
+                if not abs(t - c) < 1e-6:
+                    failures.append(f"zero: ncs design's critical {what} arrival {t:.7f}, "
+                                    f"oracle's {c:.7f}")
         points = [("command", nu_c - 0.1, 1.0, nu_c - 0.1), ("command", nu_c + 0.1, 1.0, nu_c + 0.1),
                   ("sensor", lam_c - 0.1, lam_c - 0.1, 1.0), ("sensor", lam_c + 0.1, lam_c + 0.1, 1.0)]
         if missing == "zero":  # inside Schenato's rectangle, outside λν > 1 − 1/a²
@@ -500,6 +523,11 @@ def schenato(ncs, workdir, doc=False):
             elif not (unstable <= 2 and growth < 1.5):
                 failures.append(line + ": expected a bounded loop")
     if doc:
+        print("\n| critical rate | paper | oracle | ncs design |\n|---|---|---|---|")
+        for missing, what, other, c, t in rates:
+            p = f"1 − 1/a² = {paper:.4f}" if missing == "zero" else "—"
+            print(f"| {what} arrival ({other}), {missing} on a lost command | {p} | {c:.4f} | "
+                  f"{t:.4f} |")
         print("\n| rule on a lost command | sensor arrival λ | command arrival ν | mean-square "
               "radius (oracle) | runs called unstable (of 20) | median cost, "
               f"{SCHENATO_LONG} samples | growth from {SCHENATO_SHORT} |\n|---|---|---|---|---|---|---|")
