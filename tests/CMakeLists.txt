@@ -158,33 +158,37 @@ foreach(candidate ${NCS_PYTHON3} /usr/bin/python3)
     endif()
   endif()
 endforeach()
+
+# ncs_oracle_test(NAME SCRIPT LABEL label [TIMEOUT seconds] ARGS args...): runs
+# tests/support/SCRIPT with ARGS under that python3.
+function(ncs_oracle_test name script)
+  cmake_parse_arguments(PARSE_ARGV 2 arg "" "LABEL;TIMEOUT" "ARGS")
+  if(arg_UNPARSED_ARGUMENTS OR NOT arg_LABEL)
+    message(FATAL_ERROR "ncs_oracle_test(${name}): LABEL is required, ARGS carries the arguments")
+  endif()
+  add_test(NAME ${name}
+           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/${script} ${arg_ARGS})
+  set(properties LABELS ${arg_LABEL})
+  if(DEFINED arg_TIMEOUT)
+    list(APPEND properties TIMEOUT ${arg_TIMEOUT})
+  endif()
+  set_tests_properties(${name} PROPERTIES ${properties})
+endfunction()
 if(NCS_PYTHON3_SCIPY)
-  add_test(NAME oracle.stationary_covariance
-           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
-                   lyapunov $<TARGET_FILE:ncs>)
-  set_tests_properties(oracle.stationary_covariance PROPERTIES LABELS unit)
-  add_test(NAME oracle.delayed_zoh
-           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/delay_oracle.py
-                   $<TARGET_FILE:delayed_zoh_dump>)
-  set_tests_properties(oracle.delayed_zoh PROPERTIES LABELS unit)
-  add_test(NAME experiment.sinopoli_critical_arrival
-           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
-                   sinopoli $<TARGET_FILE:ncs>)
-  set_tests_properties(experiment.sinopoli_critical_arrival PROPERTIES LABELS experiment TIMEOUT 600)
-  add_test(NAME experiment.schenato_critical_rates
-           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/estimation_oracle.py
-                   schenato $<TARGET_FILE:ncs>)
-  set_tests_properties(experiment.schenato_critical_rates PROPERTIES LABELS experiment TIMEOUT 600)
+  ncs_oracle_test(oracle.stationary_covariance estimation_oracle.py LABEL unit
+                  ARGS lyapunov $<TARGET_FILE:ncs>)
+  ncs_oracle_test(oracle.delayed_zoh delay_oracle.py LABEL unit
+                  ARGS $<TARGET_FILE:delayed_zoh_dump>)
+  ncs_oracle_test(experiment.sinopoli_critical_arrival estimation_oracle.py
+                  LABEL experiment TIMEOUT 600 ARGS sinopoli $<TARGET_FILE:ncs>)
+  ncs_oracle_test(experiment.schenato_critical_rates estimation_oracle.py
+                  LABEL experiment TIMEOUT 600 ARGS schenato $<TARGET_FILE:ncs>)
   # The additive stealthy attack's reachable bound against an SOCP solved by scipy, and a
   # Monte Carlo through ncs sim of what it reaches with noise.
-  add_test(NAME oracle.stealthy_bound
-           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/stealthy_oracle.py
-                   bound $<TARGET_FILE:ncs>)
-  set_tests_properties(oracle.stealthy_bound PROPERTIES LABELS unit TIMEOUT 300)
-  add_test(NAME experiment.stealthy_montecarlo
-           COMMAND ${NCS_PYTHON3_SCIPY} ${PROJECT_SOURCE_DIR}/tests/support/stealthy_oracle.py
-                   montecarlo $<TARGET_FILE:ncs>)
-  set_tests_properties(experiment.stealthy_montecarlo PROPERTIES LABELS experiment TIMEOUT 600)
+  ncs_oracle_test(oracle.stealthy_bound stealthy_oracle.py
+                  LABEL unit TIMEOUT 300 ARGS bound $<TARGET_FILE:ncs>)
+  ncs_oracle_test(experiment.stealthy_montecarlo stealthy_oracle.py
+                  LABEL experiment TIMEOUT 600 ARGS montecarlo $<TARGET_FILE:ncs>)
 else()
   message(WARNING "no python3 with numpy and scipy (Debian: python3-scipy): the oracle tests "
                   "of the stability basis and of Sinopoli's and Schenato's critical rates are not registered")
