@@ -137,9 +137,10 @@ int main(int argc, char** argv) {
     if (sub == nullptr) return 1;
     sub->setQueueCapacity(100'000);  // LCM drops silently past 30 queued by default
   }
-  const auto pump = [&](double seconds) {  // hear what is on the bus for a while
+  // Hear what is on the bus until `enough()` or for at most `seconds`.
+  const auto pump_until = [&](double seconds, const auto& enough) {
     const auto end = Clock::now() + std::chrono::duration<double>(seconds);
-    while (Clock::now() < end) bus.handleTimeout(10);
+    while (!enough() && Clock::now() < end) bus.handleTimeout(10);
   };
   const auto first = [&](const std::string& channel) -> std::optional<Bytes> {
     for (int i = 0; i < 500 && !ears.first_heard.count(channel); ++i) bus.handleTimeout(10);
@@ -285,7 +286,9 @@ int main(int argc, char** argv) {
     while (bus.handleTimeout(0) > 0) {
     }
   }
-  pump(0.3);
+  // Every datagram sent comes back over the bus (they are counted per copy, so repeats
+  // count): wait for all of them rather than a fixed while, up to 3 s on a loaded host.
+  pump_until(3.0, [&] { return ears.seen >= plan.size(); });
   std::cout << "seen " << ears.seen << " decoded " << ears.decoded << '\n';
   return 0;
 }
