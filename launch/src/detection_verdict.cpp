@@ -6,7 +6,9 @@
 #include <boost/math/distributions/binomial.hpp>
 #include <boost/math/distributions/chi_squared.hpp>
 #include <boost/math/distributions/normal.hpp>
+#include <boost/math/distributions/students_t.hpp>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
 
 #include "ncs/estimator/detectors.hpp"
@@ -183,6 +185,21 @@ std::pair<double, double> wilson_interval(std::uint64_t successes, std::uint64_t
   const double centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
   const double half = z / (1.0 + z2 / n) * std::sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n));
   return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+MeanInterval mean_interval(const std::vector<double>& values, double confidence) {
+  MeanInterval m;
+  m.n = values.size();
+  if (m.n == 0) return {std::nan(""), std::nan(""), 0};
+  const double n = static_cast<double>(m.n);
+  m.mean = std::accumulate(values.begin(), values.end(), 0.0) / n;
+  if (m.n < 2) return {m.mean, std::nan(""), m.n};
+  double ss = 0.0;
+  for (const double v : values) ss += (v - m.mean) * (v - m.mean);
+  const double t = boost::math::quantile(boost::math::students_t_distribution<double>(n - 1.0),
+                                         0.5 * (1.0 + confidence));
+  m.half = t * std::sqrt(ss / (n - 1.0) / n);
+  return m;
 }
 
 }  // namespace ncs

@@ -78,4 +78,12 @@ double prefix_crossing_probability(std::uint64_t n, double rate, double level);
 std::pair<double, double> wilson_interval(std::uint64_t successes, std::uint64_t trials,
                                           double confidence = 0.95);
 
+/// A sample mean with the half-width of its two-sided Student-t interval at `confidence`
+/// (half is NaN below two values).
+struct MeanInterval {
+  double mean = 0.0, half = 0.0;
+  std::size_t n = 0;
+};
+MeanInterval mean_interval(const std::vector<double>& values, double confidence = 0.95);
+
 }  // namespace ncs
