@@ -305,6 +305,30 @@ TEST(Wilson, MatchesTheScoreEquation) {
   }
 }
 
+TEST(MeanInterval, MatchesTheTableAndCoversTheMeanAsOften) {
+  // Student's t table: t(0.975; 4) = 2.7764, so for 1..5 the half-width is
+  // 2.7764 · √2.5 / √5.
+  const MeanInterval m = mean_interval({1.0, 2.0, 3.0, 4.0, 5.0});
+  EXPECT_EQ(m.n, 5U);
+  EXPECT_DOUBLE_EQ(m.mean, 3.0);
+  EXPECT_NEAR(m.half, 2.7764451051977987 * std::sqrt(2.5 / 5.0), 1e-12);
+  EXPECT_TRUE(std::isnan(mean_interval({7.0}).half));
+  EXPECT_TRUE(std::isnan(mean_interval({}).mean));
+  // Coverage by Monte Carlo: 20000 samples of 5 normal values; the interval holds the true
+  // mean in 95 % of them. 99.9 % binomial band: ±3.29 √(0.95 · 0.05 / 20000) = ±0.0051.
+  std::mt19937_64 rng(20261215);
+  std::normal_distribution<double> normal(1.5, 2.0);
+  int covered = 0;
+  constexpr int kTrials = 20000;
+  for (int t = 0; t < kTrials; ++t) {
+    std::vector<double> v(5);
+    for (double& x : v) x = normal(rng);
+    const MeanInterval s = mean_interval(v, 0.95);
+    covered += std::abs(s.mean - 1.5) <= s.half ? 1 : 0;
+  }
+  EXPECT_NEAR(covered / static_cast<double>(kTrials), 0.95, 0.0051);
+}
+
 namespace {
 
 // The cart-pole bias scenario (Ts = 0.01 s, attack window [5 s, 10 s) = samples
