@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "ncs/can/aes_cmac.hpp"
+#include "ncs/can/codec.hpp"
 #include "ncs/can/crc8.hpp"
 
 using namespace ncs::can;

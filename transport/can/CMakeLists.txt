@@ -1,7 +1,5 @@
-# ncs::can: the CAN wire format (codec, E2E CRC, SecOC AES-CMAC), the frame bit-time model,
+# ncs::can: the CAN wire format (codec, E2E CRC, SecOC over ncs::transport's AES-CMAC), the frame bit-time model,
 # a SocketCAN socket and the SampleChannel over it.
-find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
-
 add_library(ncs_can
   src/crc8.cpp
   src/bit_timing.cpp
@@ -15,4 +13,4 @@ target_include_directories(ncs_can PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_can
   PUBLIC ncs::transport ncs::core
-  PRIVATE ncs::warnings fmt::fmt OpenSSL::Crypto Boost::headers)
+  PRIVATE ncs::warnings fmt::fmt Boost::headers)

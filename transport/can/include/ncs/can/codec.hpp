@@ -16,13 +16,20 @@
 #include <string>
 #include <vector>
 
-#include "ncs/can/aes_cmac.hpp"
 #include "ncs/can/bit_timing.hpp"
 #include "ncs/can/frame.hpp"
 #include "ncs/core/scenario.hpp"
+#include "ncs/transport/aes_cmac.hpp"
 #include "ncs/transport/sample_channel.hpp"
 
 namespace ncs::can {
+
+// SecOC's MAC is the one AES-128-CMAC the control plane uses too.
+using ::ncs::transport::AesCmac;
+using ::ncs::transport::AesKey;
+using ::ncs::transport::CmacTag;
+using ::ncs::transport::parse_key_text;
+using ::ncs::transport::read_key_file;
 
 inline constexpr int kIdsPerLink = 16;             ///< a link owns base_id .. base_id + 15
 inline constexpr std::int16_t kInt16Nan = -32768;  ///< the reserved raw value for NaN
