@@ -326,6 +326,16 @@ TEST(AttackScenario, RefusesAttacksItsKnowledgeCannotSupport) {
   refused("kind = \"stealthy\"", "knows.detector");
   refused("kind = \"stealthy\"\nknows = { detector = \"chi2\" }\nalarm_rate = 0.005",
           "attack.alarm_rate");
+  // The default 1.2 alpha leaves (alpha, 0.5) for alpha > 0.417; the error says it was not given.
+  try {
+    load_scenario_string(tank("P-", "kind = \"stealthy\"\nknows = { detector = \"chi2\" }",
+                              "[monitor]\nalpha = 0.45\n"),
+                         "a.toml");
+    ADD_FAILURE() << "accepted a default alarm_rate of 0.54";
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("not given: 1.2 alpha = 0.54"), std::string::npos)
+        << e.what();
+  }
   refused("kind = \"stealthy\"\nknows = { detector = \"chi2\" }\ntarget_state = 4",
           "attack.target_state");
   refused("kind = \"stealthy\"\nknows = { detector = \"chi2\" }\ntarget_state = \"best\"",

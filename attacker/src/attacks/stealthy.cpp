@@ -225,8 +225,11 @@ class Stealthy final : public Attack {
               "stealthy needs knows.detector and knows.threshold: its budget comes from them");
     r.require(a.alarm_rate > s.monitor.alpha && a.alarm_rate < 0.5, "alarm_rate",
               fmt::format("must lie in (alpha = {}, 0.5): the alarm probability the attacker "
-                          "allows the detector it knows",
-                          s.monitor.alpha));
+                          "allows the detector it knows{}",
+                          s.monitor.alpha,
+                          r.find("alarm_rate")
+                              ? ""
+                              : fmt::format(" (not given: 1.2 alpha = {:g})", a.alarm_rate)));
   };
   k.scale = [](AttackConfig& a, double f) { a.budget_factor *= f; };
   k.make = [](const AttackContext& c) -> std::unique_ptr<Attack> {
