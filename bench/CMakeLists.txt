@@ -1,6 +1,10 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_sim bench_sim.cpp)
-target_link_libraries(bench_sim PRIVATE ncs::launch ncs::warnings benchmark::benchmark)
+target_link_libraries(bench_sim PRIVATE ncs::launch ncs::warnings benchmark::benchmark fmt::fmt)
+# Whole-process `ncs sim`, with and without timeseries.csv, against that loop (issue 14).
+add_executable(bench_sim_output bench_sim_output.cpp)
+target_link_libraries(bench_sim_output PRIVATE ncs::launch ncs::warnings CLI11::CLI11 fmt::fmt)
+add_dependencies(bench_sim_output ncs)
 
 # Whole-loop latency (not Google Benchmark: one long real-time run).
 add_executable(bench_latency bench_latency.cpp)

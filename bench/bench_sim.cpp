@@ -1,7 +1,16 @@
 // Throughput of the virtual-time loop (`ncs sim` without output): plant, Kalman filter,
-// χ² and CUSUM monitor, LQR. Reports samples/s and ns per sample.
+// χ² and CUSUM monitor, LQR. Reports samples/s and ns per sample; and the cost of one
+// timeseries.csv number written three ways.
 #include <benchmark/benchmark.h>
+#include <fmt/format.h>
 
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "ncs/launch/csv_number.hpp"
 #include "ncs/launch/simulation.hpp"
 
 namespace {
@@ -30,8 +39,44 @@ void run(benchmark::State& state, ncs::Integrator integrator) {
 void BM_SimCartPoleLinearPlant(benchmark::State& state) { run(state, ncs::Integrator::kExact); }
 void BM_SimCartPoleNonlinearRk4(benchmark::State& state) { run(state, ncs::Integrator::kRk4); }
 
+// One timeseries.csv number (",%.10g") three ways, on normal draws scaled over 10^-3..10^2.
+template <class Append>
+void format_numbers(benchmark::State& state, Append append) {
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> normal;
+  std::vector<double> values(4096);
+  for (std::size_t i = 0; i < values.size(); ++i)
+    values[i] = normal(rng) * std::pow(10.0, static_cast<double>(i % 6) - 3.0);
+  std::string line;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    line.clear();
+    append(line, values[i++ % values.size()]);
+    benchmark::DoNotOptimize(line.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+void BM_CsvNumberToChars(benchmark::State& state) {
+  format_numbers(state, [](std::string& l, double v) { ncs::append_csv_number(l, v); });
+}
+void BM_CsvNumberFmtRuntime(benchmark::State& state) {
+  format_numbers(state, [](std::string& l, double v) {
+    fmt::format_to(std::back_inserter(l), ",{:.10g}", v);
+  });
+}
+void BM_CsvNumberSnprintf(benchmark::State& state) {
+  format_numbers(state, [](std::string& l, double v) {
+    char buf[32];
+    const int k = std::snprintf(buf, sizeof buf, ",%.10g", v);
+    l.append(buf, static_cast<std::size_t>(k));
+  });
+}
+
 }  // namespace
 
+BENCHMARK(BM_CsvNumberToChars);
+BENCHMARK(BM_CsvNumberFmtRuntime);
+BENCHMARK(BM_CsvNumberSnprintf);
 BENCHMARK(BM_SimCartPoleLinearPlant)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SimCartPoleNonlinearRk4)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

@@ -8,6 +8,7 @@ add_library(ncs_launch
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
   src/evaluation.cpp
   src/detection_verdict.cpp
+  src/parallel_for.cpp
   src/seed_sweep.cpp
   src/simulation.cpp
   src/run_recorder.cpp

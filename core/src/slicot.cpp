@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <initializer_list>
 #include <limits>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -224,6 +225,14 @@ double relative_mismatch(const ComplexVector& wanted, ComplexVector achieved) {
   return worst / scale;
 }
 
+// SLICOT is Fortran 77, which gfortran may compile with a routine's large local arrays in
+// static storage: two threads in one routine would share them. Designs run side by side in
+// `ncs experiments`, so one Fortran call at a time (a design makes a handful).
+std::mutex& fortran_mutex() {
+  static std::mutex m;
+  return m;
+}
+
 }  // namespace
 
 // ---- SB02OD: algebraic Riccati equations -----------------------------------------------
@@ -288,11 +297,14 @@ RiccatiSolution solve_riccati(TimeDomain domain, const Matrix& A, const Matrix& 
   const char uplo = 'U';
   const char jobl = 'Z';  // no cross term
   const char sort = 'S';  // stable eigenvalues first
-  sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &N, &M, &P, A.data(), &lda, B.data(), &ldb,
-          q.data(), &ldq, r.data(), &ldr, &l_unused, &ldl, &rcond, x.data(), &ldx, alfar.data(),
-          alfai.data(), beta.data(), s.data(), &lds, t.data(), &ldt, u.data(), &ldu, &tol,
-          iwork.data(), dwork.data(), &ldwork, bwork.data(), &info, kCharLen, kCharLen, kCharLen,
-          kCharLen, kCharLen, kCharLen);
+  {
+    const std::lock_guard lock(fortran_mutex());
+    sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &N, &M, &P, A.data(), &lda, B.data(), &ldb,
+            q.data(), &ldq, r.data(), &ldr, &l_unused, &ldl, &rcond, x.data(), &ldx, alfar.data(),
+            alfai.data(), beta.data(), s.data(), &lds, t.data(), &ldt, u.data(), &ldu, &tol,
+            iwork.data(), dwork.data(), &ldwork, bwork.data(), &info, kCharLen, kCharLen, kCharLen,
+            kCharLen, kCharLen, kCharLen);
+  }
 
   constexpr std::string_view kRoutine = "SB02OD";
   switch (info) {
@@ -389,9 +401,12 @@ Matrix place_poles_sb01bd(TimeDomain domain, const Matrix& A, const Matrix& B,
   fint iwarn = 0;  // count of ‖F‖ > 100‖A‖/‖B‖ steps: the result is still checked below
   fint info = 0;
   const char dico = domain == TimeDomain::kContinuous ? 'C' : 'D';
-  sb01bd_(&dico, &N, &M, &NP, &alpha, a.data(), &lda, B.data(), &ldb, wr.data(), wi.data(), &nfp,
-          &nap, &nup, f.data(), &ldf, z.data(), &ldz, &tol, dwork.data(), &ldwork, &iwarn, &info,
-          kCharLen);
+  {
+    const std::lock_guard lock(fortran_mutex());
+    sb01bd_(&dico, &N, &M, &NP, &alpha, a.data(), &lda, B.data(), &ldb, wr.data(), wi.data(), &nfp,
+            &nap, &nup, f.data(), &ldf, z.data(), &ldz, &tol, dwork.data(), &ldwork, &iwarn, &info,
+            kCharLen);
+  }
 
   // SB01BD leaves the uncontrollable eigenvalues it detected in the trailing NUP×NUP block.
   const auto uncontrollable_error = [&] {
@@ -481,9 +496,12 @@ ComplexVector invariant_zeros(const Matrix& A, const Matrix& B, const Matrix& C,
   fint nkrol = 0;
   fint info = 0;
   const char equil = 'S';  // balance the compound matrix first
-  ab08nd_(&equil, &N, &M, &P, A.data(), &lda, B.data(), &ldb, C.data(), &ldc, D.data(), &ldd, &nu,
-          &rank, &dinfz, &nkror, &nkrol, infz.data(), kronr.data(), kronl.data(), af.data(), &ldaf,
-          bf.data(), &ldbf, &tol, iwork.data(), dwork.data(), &ldwork, &info, kCharLen);
+  {
+    const std::lock_guard lock(fortran_mutex());
+    ab08nd_(&equil, &N, &M, &P, A.data(), &lda, B.data(), &ldb, C.data(), &ldc, D.data(), &ldd, &nu,
+            &rank, &dinfz, &nkror, &nkrol, infz.data(), kronr.data(), kronl.data(), af.data(),
+            &ldaf, bf.data(), &ldbf, &tol, iwork.data(), dwork.data(), &ldwork, &info, kCharLen);
+  }
   if (info < 0) {
     throw_illegal_argument(
         "AB08ND", info,
@@ -506,9 +524,12 @@ ComplexVector invariant_zeros(const Matrix& A, const Matrix& B, const Matrix& C,
   const fint lwork = to_fint(kDggevWorkPerN * nu + kBlockSize * nu, "DGGEV workspace");
   std::vector<double> work(static_cast<std::size_t>(lwork));
   const char no_vectors = 'N';
-  dggev_(&no_vectors, &no_vectors, &nu, a_pencil.data(), &ld_pencil, b_pencil.data(), &ld_pencil,
-         alphar.data(), alphai.data(), beta.data(), &vectors_unused, &ld_vectors, &vectors_unused,
-         &ld_vectors, work.data(), &lwork, &info, kCharLen, kCharLen);
+  {
+    const std::lock_guard lock(fortran_mutex());
+    dggev_(&no_vectors, &no_vectors, &nu, a_pencil.data(), &ld_pencil, b_pencil.data(), &ld_pencil,
+           alphar.data(), alphai.data(), beta.data(), &vectors_unused, &ld_vectors, &vectors_unused,
+           &ld_vectors, work.data(), &lwork, &info, kCharLen, kCharLen);
+  }
   if (info < 0) {
     throw_illegal_argument("DGGEV", info,
                            {"JOBVL", "JOBVR", "N", "A", "LDA", "B", "LDB", "ALPHAR", "ALPHAI",
@@ -552,8 +573,11 @@ Matrix matrix_exponential(const Matrix& A, double t) {
   fint iwarn = 0;  // accuracy warnings only: the exponential has been computed
   fint info = 0;
   const char balanc = 'S';  // balance (scale) A first
-  mb05od_(&balanc, &N, &kPadeOrder, &t, result.data(), &lda, &mdig, &idig, iwork.data(),
-          dwork.data(), &ldwork, &iwarn, &info, kCharLen);
+  {
+    const std::lock_guard lock(fortran_mutex());
+    mb05od_(&balanc, &N, &kPadeOrder, &t, result.data(), &lda, &mdig, &idig, iwork.data(),
+            dwork.data(), &ldwork, &iwarn, &info, kCharLen);
+  }
 
   constexpr std::string_view kRoutine = "MB05OD";
   switch (info) {

@@ -17,8 +17,8 @@
 #include "ncs/core/slicot.hpp"
 #include "ncs/launch/design_report.hpp"
 #include "ncs/launch/run.hpp"
-#include "ncs/launch/seed_sweep.hpp"
 #include "ncs/launch/run_directory.hpp"
+#include "ncs/launch/seed_sweep.hpp"
 #include "ncs/launch/simulation.hpp"
 #include "ncs/launch/vcan.hpp"
 #include "ncs/launch/version.hpp"
@@ -108,7 +108,7 @@ std::string run_directory_path(const std::string& out_dir, const Scenario& s) {
 }
 
 void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Result& r,
-                 const std::string& dir, const std::string& extra_files = "") {
+                 const std::string& dir, bool timeseries, const std::string& extra_files = "") {
   fmt::print(out, "{}: {} samples, {}, cost {:.6g}\n", s.name, r.samples,
              r.stable ? "stable" : "UNSTABLE (" + r.unstable_reason + ")", r.cost);
   fmt::print(out, "  rms estimation error [{:.4g}]\n", fmt::join(r.rms_estimation_error, ", "));
@@ -143,8 +143,12 @@ void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Resul
   } else {
     for (const auto& f : r.failures) fmt::print(out, "  expectation FAILED: {}\n", f);
   }
-  if (!dir.empty())
+  if (dir.empty()) return;
+  if (timeseries) {
     fmt::print(out, "  wrote {}/summary.json{} and {}/timeseries.csv\n", dir, extra_files, dir);
+  } else {
+    fmt::print(out, "  wrote {}/summary.json{} (no time series)\n", dir, extra_files);
+  }
 }
 
 }  // namespace
@@ -168,19 +172,19 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
   const std::uint64_t seed = cmd.seed.value_or(s.seed);
   try {
     RunDirectory dir(run_directory_path(cmd.out_dir, s), cmd.force);
-    const auto csv = dir.create("timeseries.csv");
+    const auto csv = cmd.timeseries ? dir.create("timeseries.csv") : nullptr;
     SimulationOptions opt;
     opt.seed = seed;
-    opt.timeseries_csv = &csv->stream();
+    opt.timeseries_csv = csv ? &csv->stream() : nullptr;
     const SimulationResult r = simulate(s, d, opt);
-    csv->close();
+    if (csv) csv->close();
 
     nlohmann::json summary =
         summary_json(s, seed, "sim", r.score, r.links, r.end_to_end_latency_us, r.counters);
     summary["wall_time_s"] = r.wall_time_s;
     write_summary(dir, summary);
     dir.commit();
-    if (!cmd.quiet) print_score(out, s, r.score, dir.path());
+    if (!cmd.quiet) print_score(out, s, r.score, dir.path(), cmd.timeseries);
     return r.score.passed() ? kExitOk : kExitExpectationFailed;
   } catch (const RunDirectoryError& e) {
     fmt::print(err, "ncs sim: {}\n", e.what());
@@ -259,14 +263,14 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
       copy->close();
     }
 
-    const auto csv = run_dir.create("timeseries.csv");
+    const auto csv = cmd.timeseries ? run_dir.create("timeseries.csv") : nullptr;
     // The children read the launcher's own copy (or the default), by absolute path.
     opt.scenario_path = cmd.scenario.empty() ? scenario_copy : fs::absolute(cmd.scenario).string();
     opt.bin_dir = cmd.bin_dir;
     opt.lcm_url = cmd.lcm_url;
     opt.event_log = dir + "/events.lcmlog";
     opt.run_dir = dir;
-    opt.timeseries_csv = &csv->stream();
+    opt.timeseries_csv = csv ? &csv->stream() : nullptr;
     opt.progress = !cmd.quiet;
     opt.progress_in_place = &err == &std::cerr && ::isatty(STDERR_FILENO) == 1;
     RunResult r = run_processes(s, d, opt, err);
@@ -276,7 +280,7 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
                  r.events_logged > 0 ? " (what was seen is in " + dir + "/events.lcmlog)" : "");
       return kExitRuntimeError;
     }
-    csv->close();
+    if (csv) csv->close();
 
     nlohmann::json summary =
         summary_json(s, s.seed, "run", r.score, r.links, r.end_to_end_latency_us, r.counters);
@@ -290,7 +294,8 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
     write_summary(run_dir, summary);
     run_dir.commit();
     if (!cmd.quiet)
-      print_score(out, s, r.score, run_dir.path(), ", " + run_dir.path() + "/events.lcmlog");
+      print_score(out, s, r.score, run_dir.path(), cmd.timeseries,
+                  ", " + run_dir.path() + "/events.lcmlog");
     if (!r.errors.empty()) {
       fmt::print(err, "ncs run: FAILED ({}): {}\n",
                  r.errors.size() == 1 ? "1 error" : fmt::format("{} errors", r.errors.size()),

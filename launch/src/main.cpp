@@ -5,6 +5,7 @@
 #include "dbc_command.hpp"
 #include "ncs/launch/commands.hpp"
 #include "ncs/launch/experiments.hpp"
+#include "ncs/launch/parallel_for.hpp"
 #include "ncs/launch/vcan.hpp"
 #include "ncs/launch/version.hpp"
 
@@ -32,8 +33,12 @@ int main(int argc, char** argv) {
       "--seeds", sim_seeds.seeds,
       "Run this many seeds (from --seed, default 1) without output files; succeed when the "
       "[expect] claims hold on at least 95 % of them");
-  s->add_option("--jobs,-j", sim_seeds.jobs, "Threads for --seeds")->capture_default_str();
+  sim_seeds.jobs = ncs::default_jobs();
+  s->add_option("--jobs,-j", sim_seeds.jobs, "Threads for --seeds (default: every core)")
+      ->capture_default_str();
   s->add_flag("--force", sim.force, "Replace an earlier run in the run directory");
+  s->add_flag("!--no-timeseries", sim.timeseries,
+              "Write no timeseries.csv (the summary only; scoring is the same)");
 
   ncs::RunCommand run;
   auto* r =
@@ -45,6 +50,8 @@ int main(int argc, char** argv) {
                 "Directory of ncs-plant, ncs-estimator, ncs-controller (default: next to ncs)");
   r->add_flag("--quiet,-q", run.quiet, "Print nothing on success, no progress line");
   r->add_flag("--force", run.force, "Replace an earlier run in the run directory");
+  r->add_flag("!--no-timeseries", run.timeseries,
+              "Write no timeseries.csv (the summary only; scoring is the same)");
   r->add_option("--kill", run.kill, "Fault injection: SIGKILL PROCESS at SECONDS into the run")
       ->type_name("PROCESS@SECONDS");
 
@@ -68,7 +75,10 @@ int main(int argc, char** argv) {
                 "Also run every scenario for seeds 1..N and tabulate how often its claims hold");
   x->add_option("--seed-dir", experiments.seed_dirs,
                 "Further folders whose scenarios join the --seeds table (not the others)");
-  x->add_option("--jobs,-j", experiments.jobs, "Threads for --seeds")->capture_default_str();
+  experiments.jobs = ncs::default_jobs();
+  x->add_option("--jobs,-j", experiments.jobs,
+                "Threads for the scenarios, their sweeps and seeds (default: every core)")
+      ->capture_default_str();
 
   ncs::DbcCommand dbc;
   ncs::add_dbc_command(app, dbc);

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <iterator>
 
+#include "ncs/launch/csv_number.hpp"
+
 namespace ncs {
 
 namespace {
@@ -13,7 +15,7 @@ namespace {
 void append(std::string& line, const Vector& v, bool present, Eigen::Index size) {
   for (Eigen::Index i = 0; i < size; ++i) {
     if (present) {
-      fmt::format_to(std::back_inserter(line), ",{:.10g}", v(i));
+      append_csv_number(line, v(i));
     } else {
       line += ',';  // a lost sample is an empty cell
     }
@@ -219,13 +221,14 @@ void RunRecorder::score(const Row& r, const Row* next) {
 void RunRecorder::write(const Row& r, const Row* next) {
   const auto& m = *scenario_.model;
   line_.clear();
-  fmt::format_to(std::back_inserter(line_), "{:.9f},{}",
-                 static_cast<double>(r.k) * scenario_.plant.Ts, r.k);
+  append_csv_time(line_, static_cast<double>(r.k) * scenario_.plant.Ts);
+  line_ += ',';
+  append_csv_count(line_, r.k);
   append(line_, r.x, r.truth, m.n());
   append(line_, r.x_hat, r.estimated, m.n());
   append(line_, r.step.x_prior, r.stepped, m.n());
   if (r.stepped) {
-    fmt::format_to(std::back_inserter(line_), ",{:.10g}", r.step.trace_P_prior);
+    append_csv_number(line_, r.step.trace_P_prior);
   } else {
     line_ += ',';
   }
@@ -236,8 +239,9 @@ void RunRecorder::write(const Row& r, const Row* next) {
   append(line_, next ? next->u_before : Vector(), next != nullptr, m.m());
   for (std::size_t i = 0; i < names_.size(); ++i) {
     if (r.residual) {
-      fmt::format_to(std::back_inserter(line_), ",{:.10g},{:.10g},{}", r.stat[i], r.threshold[i],
-                     r.alarm[i] ? 1 : 0);
+      append_csv_number(line_, r.stat[i]);
+      append_csv_number(line_, r.threshold[i]);
+      line_ += r.alarm[i] ? ",1" : ",0";
     } else {
       line_ += ",,,";
     }

@@ -3,14 +3,11 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <exception>
-#include <mutex>
-#include <thread>
 
 #include "ncs/core/system_design.hpp"
 #include "ncs/launch/detection_verdict.hpp"
+#include "ncs/launch/parallel_for.hpp"
 #include "ncs/launch/simulation.hpp"
 
 namespace ncs {
@@ -33,28 +30,11 @@ SeedSweep sweep_seeds(const Scenario& scenario, std::uint64_t first_seed, std::u
   out.seeds = seeds;
   const SystemDesign design = design_system(scenario);
   std::vector<std::vector<std::string>> failures(static_cast<std::size_t>(seeds));
-  std::atomic<std::uint64_t> next{0};
-  std::mutex error_mu;
-  std::exception_ptr error;
-  auto worker = [&] {
-    for (std::uint64_t i = next++; i < seeds; i = next++) {
-      try {
-        SimulationOptions opt;
-        opt.seed = first_seed + i;
-        failures[static_cast<std::size_t>(i)] = simulate(scenario, design, opt).score.failures;
-      } catch (...) {
-        const std::lock_guard lock(error_mu);
-        if (!error) error = std::current_exception();
-      }
-    }
-  };
-  const unsigned threads =
-      std::max(1u, std::min(jobs, static_cast<unsigned>(std::min<std::uint64_t>(seeds, 64))));
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+  parallel_for(static_cast<std::size_t>(seeds), jobs, [&](std::size_t i) {
+    SimulationOptions opt;
+    opt.seed = first_seed + i;
+    failures[i] = simulate(scenario, design, opt).score.failures;
+  });
   for (std::uint64_t i = 0; i < seeds; ++i) {
     auto& f = failures[static_cast<std::size_t>(i)];
     if (f.empty()) {

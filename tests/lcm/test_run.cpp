@@ -121,11 +121,13 @@ TEST_F(RunTest, SensorLossKeepsTheLoopStableAndFalseAlarmsCalibrated) {
   // 20 % Bernoulli loss on the sensor link for 30 s (≈ 2400 updates): the scenario's
   // [expect] checks stability and each detector's count against the 99 % binomial
   // interval of alpha; a correct monitor fails it with 1 % probability per detector.
+  // Without the time series (it reads none): the same scoring, summary only.
   const auto dir = run_dir("loss");
   EXPECT_EQ(
       ncs::test::run_ncs({"run", scenario("tests/lcm/scenarios/cart_pole_sensor_loss_30s.toml"),
-                          "--out", dir.string(), "-q"}),
+                          "--out", dir.string(), "-q", "--no-timeseries"}),
       0);
+  EXPECT_FALSE(fs::exists(dir / "timeseries.csv"));
   const json j = summary(dir);
   EXPECT_TRUE(j["expect"]["passed"].get<bool>()) << j["expect"].dump();
   const double lost =

@@ -1,15 +1,23 @@
 // `ncs sim` and `ncs design` end to end: determinism, refused designs, run directories.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 
 #include "ncs/core/system_design.hpp"
 #include "ncs/launch/commands.hpp"
+#include "ncs/launch/csv_number.hpp"
+#include "ncs/launch/parallel_for.hpp"
 #include "ncs/launch/seed_sweep.hpp"
 #include "ncs/launch/simulation.hpp"
 #include "ncs/transport/lcm_sample_channel.hpp"
@@ -57,6 +65,86 @@ TEST(Sim, SameSeedGivesByteIdenticalTimeSeries) {
   EXPECT_EQ(ta, slurp(b / "timeseries.csv"));
   EXPECT_NE(ta, slurp(c / "timeseries.csv"));  // and the seed matters
   for (const auto& d : {a, b, c}) fs::remove_all(d);
+}
+
+// fmt's "{:.10g}" / "{:.9f}" (what the CSV was written with before) is the oracle for the
+// to_chars writer: byte-identical over every exponent, signs, integers and the specials.
+TEST(CsvNumber, MatchesPrintfsTenSignificantDigitsAndNineDecimals) {
+  std::mt19937_64 rng(7);
+  std::vector<double> values = {0.0,
+                                -0.0,
+                                1.0,
+                                0.1,
+                                1e-5,
+                                123456789012.0,
+                                1e16,
+                                -2.5e-300,
+                                5e-324,
+                                std::numeric_limits<double>::max(),
+                                std::numeric_limits<double>::infinity(),
+                                -std::numeric_limits<double>::infinity(),
+                                std::numeric_limits<double>::quiet_NaN()};
+  std::uniform_int_distribution<std::uint64_t> bits;
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int i = 0; i < 200000; ++i) {
+    const std::uint64_t b = bits(rng);
+    double v = 0.0;
+    std::memcpy(&v, &b, sizeof v);  // any bit pattern: every exponent and NaN payload
+    values.push_back(v);
+    values.push_back(unit(rng) * std::pow(10.0, static_cast<double>(i % 40 - 20)));
+  }
+  std::string mine;
+  for (const double v : values) {
+    mine.clear();
+    append_csv_number(mine, v);
+    ASSERT_EQ(mine, fmt::format(",{:.10g}", v)) << std::hexfloat << v;
+  }
+  for (int i = 0; i < 200000; ++i) {
+    const double t = static_cast<double>(i) * (i % 3 == 0 ? 0.01 : i % 3 == 1 ? 1.0 : 0.001);
+    mine.clear();
+    append_csv_time(mine, t);
+    ASSERT_EQ(mine, fmt::format("{:.9f}", t)) << t;
+  }
+  mine.clear();
+  append_csv_count(mine, 18446744073709551615ULL);
+  EXPECT_EQ(mine, "18446744073709551615");
+}
+
+TEST(ParallelFor, RunsEveryIndexOnceAndRethrowsTheFirstFailure) {
+  for (const unsigned jobs : {0u, 1u, 2u, 7u, 300u}) {
+    std::vector<std::atomic<int>> hits(1000);
+    parallel_for(hits.size(), jobs, [&](std::size_t i) { ++hits[i]; });
+    for (std::size_t i = 0; i < hits.size(); ++i) ASSERT_EQ(hits[i].load(), 1) << i << " " << jobs;
+  }
+  std::atomic<int> ran{0};
+  EXPECT_THROW(parallel_for(100, 4,
+                            [&](std::size_t i) {
+                              ++ran;
+                              if (i % 10 == 3)
+                                throw std::runtime_error("index " + std::to_string(i));
+                            }),
+               std::runtime_error);
+  EXPECT_EQ(ran.load(), 100);  // the other indices still ran
+  parallel_for(0, 4, [](std::size_t) { FAIL() << "no index to run"; });
+}
+
+TEST(Sim, NoTimeseriesWritesTheSameSummaryAndNoCsv) {
+  const auto with = temp_dir("ts-with"), without = temp_dir("ts-without");
+  std::ostringstream out, err;
+  SimCommand a{"", 3, with.string(), true};
+  SimCommand b = a;
+  b.out_dir = without.string();
+  b.timeseries = false;
+  ASSERT_EQ(run_sim(a, out, err), kExitOk) << err.str();
+  ASSERT_EQ(run_sim(b, out, err), kExitOk) << err.str();
+  EXPECT_TRUE(fs::exists(with / "timeseries.csv"));
+  EXPECT_FALSE(fs::exists(without / "timeseries.csv"));
+  auto ja = nlohmann::json::parse(slurp(with / "summary.json"));
+  auto jb = nlohmann::json::parse(slurp(without / "summary.json"));
+  ja.erase("wall_time_s");
+  jb.erase("wall_time_s");
+  EXPECT_EQ(ja, jb);
+  for (const auto& d : {with, without}) fs::remove_all(d);
 }
 
 TEST(Sim, SummaryHasTheDocumentedKeys) {

@@ -32,6 +32,7 @@ struct SimCommand {
   std::string out_dir;  ///< empty: runs/<scenario name>
   bool quiet = false;
   bool force = false;  ///< replace an earlier run in out_dir (see RunDirectory)
+  bool timeseries = true;  ///< false: no timeseries.csv (campaigns need only the summary)
 };
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err);
 
@@ -55,6 +56,7 @@ struct RunCommand {
   bool quiet = false;    ///< no score and no progress line
   bool force = false;    ///< replace an earlier run in out_dir (see RunDirectory)
   std::vector<std::string> kill;  ///< fault injection, each "NAME@SECONDS"
+  bool timeseries = true;         ///< false: no timeseries.csv
 };
 /// Separate processes over LCM in real time, in a private network namespace; writes
 /// summary.json, timeseries.csv, events.lcmlog and scenario.toml into the run directory.
