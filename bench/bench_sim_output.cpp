@@ -60,8 +60,11 @@ int main(int argc, char** argv) {
   int repeats = 5;
   std::string ncs_path = (fs::read_symlink("/proc/self/exe").parent_path() / "ncs").string();
   app.add_option("--duration", duration_s, "Simulated seconds per run (Ts = 0.01 s)")
-      ->capture_default_str();
-  app.add_option("--repeats", repeats, "Rounds of the three measurements")->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--repeats", repeats, "Rounds of the three measurements")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--ncs", ncs_path, "The ncs executable")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 

@@ -106,8 +106,6 @@ RunEvaluator::Result simulate_once(const Scenario& s, const SystemDesign& d) {
   return simulate(s, d, opt).score;
 }
 
-RunEvaluator::Result simulate_once(const Scenario& s) { return simulate_once(s, design_system(s)); }
-
 // Seeds for the per-seed figures of the sections beside the papers: a Student-t 95 %
 // interval of a few per cent for the ratios, a Wilson interval for detection shares.
 constexpr std::uint64_t kPaperSeeds = 20;
@@ -341,9 +339,11 @@ void evaluate_row(Row& row) {
     with.duration_s = s.duration_s * kCostRunLengthFactor;
     Scenario without = with;
     without.controller.watermark_sigma = 0.0;
-    const double measured = simulate_once(with).cost - simulate_once(without).cost;
-    const double theory = watermark_cost_increase(
-        design_system(with), with.controller.Q, with.controller.R, with.controller.watermark_sigma);
+    // One design for all three: the watermark, like the attack, does not enter it.
+    const SystemDesign design = design_system(with);
+    const double measured = simulate_once(with, design).cost - simulate_once(without, design).cost;
+    const double theory = watermark_cost_increase(design, with.controller.Q, with.controller.R,
+                                                  with.controller.watermark_sigma);
     row.cost_row = fmt::format("| {} | {:g} | {:g} s | {:.4g} | {:.4g} | {:+.1f} % |\n", s.name,
                                s.controller.watermark_sigma, with.duration_s, measured, theory,
                                100.0 * (measured - theory) / theory);
