@@ -2,7 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
 #include <unsupported/Eigen/KroneckerProduct>
+#include <utility>
+#include <vector>
 
 #include "ncs/core/slicot.hpp"
 
@@ -25,7 +29,8 @@ void require_square(const Matrix& M, Eigen::Index n, const char* name) {
 
 }  // namespace
 
-LqrDesign design_lqr(const StateSpace& d, const Matrix& Q, const Matrix& R) {
+LqrDesign design_lqr(const StateSpace& d, const Matrix& Q, const Matrix& R,
+                     const StructuralReport* structure) {
   d.validate("controller model");
   if (!d.discrete()) throw std::invalid_argument("design_lqr: needs the discrete model");
   require_square(Q, d.n(), "controller.Q");
@@ -34,7 +39,7 @@ LqrDesign design_lqr(const StateSpace& d, const Matrix& Q, const Matrix& R) {
     throw DesignError(
         "controller: R is singular or not positive definite; every input needs a cost");
   }
-  const auto s = analyze_structure(d.A, d.B, d.C, true);
+  const StructuralReport s = structure ? *structure : analyze_structure(d.A, d.B, d.C, true);
   if (!s.stabilizable) {
     throw DesignError("controller: (A, B) is not stabilisable, no feedback can stabilise:\n" +
                       s.describe_unstabilizable());
@@ -77,19 +82,16 @@ Matrix ackermann(const Matrix& A, const Matrix& B, const ComplexVector& poles) {
 
 Matrix steady_error_covariance(const Matrix& A, const Matrix& C, const Matrix& M, const Matrix& W,
                                const Matrix& V) {
-  // Discrete Lyapunov P = F P Fᵀ + G, F = A(I − MC), G = A M V Mᵀ Aᵀ + W, solved by the
-  // Kronecker form: n ≤ ~20 here, so n² unknowns are cheap and exact.
+  // P = F P Fᵀ + G with F = A(I − MC), G = A M V Mᵀ Aᵀ + W.
   const auto n = A.rows();
   const Matrix F = A * (Matrix::Identity(n, n) - M * C);
-  const Matrix G = A * M * V * M.transpose() * A.transpose() + W;
-  const Matrix K = Matrix::Identity(n * n, n * n) - Eigen::kroneckerProduct(F, F).eval();
-  Eigen::Map<const Vector> g(G.data(), n * n);
-  const Vector p = K.partialPivLu().solve(g);
-  Matrix P = Eigen::Map<const Matrix>(p.data(), n, n);
-  return 0.5 * (P + P.transpose());
+  const Matrix AM = A * M;
+  const Matrix G = AM * V * AM.transpose() + W;
+  return discrete_lyapunov(F, G);
 }
 
-ObserverDesign design_kalman(const StateSpace& d, const Matrix& W, const Matrix& V) {
+ObserverDesign design_kalman(const StateSpace& d, const Matrix& W, const Matrix& V,
+                             const StructuralReport* structure) {
   d.validate("estimator model");
   require_square(W, d.n(), "estimator.W");
   require_square(V, d.p(), "estimator.V");
@@ -98,7 +100,7 @@ ObserverDesign design_kalman(const StateSpace& d, const Matrix& W, const Matrix&
         "estimator: V is singular or not positive definite; a Kalman filter needs every "
         "measurement to carry noise");
   }
-  const auto s = analyze_structure(d.A, d.B, d.C, true);
+  const StructuralReport s = structure ? *structure : analyze_structure(d.A, d.B, d.C, true);
   if (!s.detectable) {
     throw DesignError("estimator: (A, C) is not detectable, no observer can converge:\n" +
                       s.describe_undetectable());
@@ -116,9 +118,9 @@ ObserverDesign design_kalman(const StateSpace& d, const Matrix& W, const Matrix&
 }
 
 ObserverDesign design_luenberger(const StateSpace& d, const ComplexVector& poles, const Matrix& W,
-                                 const Matrix& V) {
+                                 const Matrix& V, const StructuralReport* structure) {
   d.validate("estimator model");
-  const auto s = analyze_structure(d.A, d.B, d.C, true);
+  const StructuralReport s = structure ? *structure : analyze_structure(d.A, d.B, d.C, true);
   if (!s.detectable) {
     throw DesignError("estimator: (A, C) is not detectable, no observer can converge:\n" +
                       s.describe_undetectable());
@@ -155,13 +157,140 @@ Matrix joint_closed_loop(const StateSpace& d, const Matrix& K, const Matrix& M) 
 }
 
 Matrix discrete_lyapunov(const Matrix& F, const Matrix& G) {
-  const auto n = F.rows();
-  const Matrix K = Matrix::Identity(n * n, n * n) - Eigen::kroneckerProduct(F, F).eval();
-  Eigen::Map<const Vector> g(G.data(), n * n);
-  const Vector x = K.partialPivLu().solve(g);
-  const Matrix X = Eigen::Map<const Matrix>(x.data(), n, n);
-  return 0.5 * (X + X.transpose());
+  return slicot::solve_stein(F, 0.5 * (G + G.transpose()));
 }
+
+namespace {
+
+// Up to this joint order q the lossy loop's second moment is solved in its Kronecker form
+// (q² unknowns, O(q⁶)): exact and cheap for the shipped plants (q ≤ 10) and the oracle of
+// the matrix-free path above it, which is O(q³) per operator application.
+constexpr Eigen::Index kKroneckerMaxOrder = 20;
+
+// 𝓛(X) = Σ pᵢ Fᵢ X Fᵢᵀ over the modes with pᵢ > 0.
+struct JumpOperator {
+  std::vector<double> p;
+  std::vector<const Matrix*> F;
+  Matrix operator()(const Matrix& X) const {
+    Matrix out = Matrix::Zero(X.rows(), X.cols());
+    for (std::size_t i = 0; i < p.size(); ++i)
+      out.noalias() += p[i] * (*F[i] * X * F[i]->transpose());
+    return out;
+  }
+};
+
+// ρ(𝓛) by restarted Arnoldi on the symmetric matrices (𝓛 maps them to themselves, and its
+// Perron eigenvalue ρ has a positive semidefinite eigenvector, so the Krylov space of I holds
+// it). Converged when the dominant Ritz pair's residual is below 1e-10·ρ.
+double jump_spectral_radius(const JumpOperator& L, Eigen::Index q) {
+  const Eigen::Index dim = q * q;
+  const Eigen::Index k = std::min<Eigen::Index>(dim, 60);
+  constexpr int kRestarts = 40;
+  constexpr double kTol = 1e-10;
+  Vector start = Eigen::Map<const Vector>(Matrix::Identity(q, q).eval().data(), dim);
+  double estimate = 0.0;
+  for (int restart = 0; restart < kRestarts; ++restart) {
+    Matrix V = Matrix::Zero(dim, k + 1);
+    Matrix H = Matrix::Zero(k + 1, k);
+    V.col(0) = start.normalized();
+    Eigen::Index steps = k;
+    for (Eigen::Index j = 0; j < k; ++j) {
+      const Matrix X = Eigen::Map<const Matrix>(V.col(j).data(), q, q);
+      const Matrix Y = L(X);
+      Vector w = Eigen::Map<const Vector>(Y.data(), dim);
+      for (int pass = 0; pass < 2; ++pass) {  // Gram–Schmidt twice keeps V orthonormal
+        const Vector h = V.leftCols(j + 1).transpose() * w;
+        w.noalias() -= V.leftCols(j + 1) * h;
+        H.col(j).head(j + 1) += h;
+      }
+      H(j + 1, j) = w.norm();
+      if (H(j + 1, j) <= 1e-14 * H.col(j).head(j + 1).norm()) {  // invariant subspace found
+        steps = j + 1;
+        break;
+      }
+      V.col(j + 1) = w / H(j + 1, j);
+    }
+    const Eigen::EigenSolver<Matrix> es(H.topLeftCorner(steps, steps), true);
+    if (es.info() != Eigen::Success)
+      throw NumericalError("mean-square radius: Hessenberg QR failed");
+    Eigen::Index best = 0;
+    for (Eigen::Index i = 1; i < steps; ++i)
+      if (std::abs(es.eigenvalues()(i)) > std::abs(es.eigenvalues()(best))) best = i;
+    estimate = std::abs(es.eigenvalues()(best));
+    const Eigen::VectorXcd y = es.eigenvectors().col(best);
+    const double residual =
+        steps < k || steps == dim ? 0.0 : H(steps, steps - 1) * std::abs(y(steps - 1)) / y.norm();
+    if (residual <= kTol * std::max(estimate, 1e-300)) return estimate;
+    start = V.leftCols(steps) * y.real();
+    if (start.norm() == 0.0) start = V.leftCols(steps) * y.imag();
+  }
+  throw NumericalError(fmt::format(
+      "mean-square radius: Arnoldi on the {}-dimensional jump operator did not converge in {} "
+      "restarts (estimate {})",
+      dim, kRestarts, estimate));
+}
+
+// Σ = 𝓛(Σ) + Q by the regular splitting 𝓛 = 𝓛₀ + 𝓛₁ with 𝓛₀(X) = p₀F₀XF₀ᵀ: each step one
+// Stein solve on a single Schur factorisation of √p₀F₀. It converges iff ρ(𝓛) < 1.
+Matrix jump_second_moment(const JumpOperator& L, const Matrix& Q) {
+  const slicot::SteinSolver stein(std::sqrt(L.p[0]) * *L.F[0]);
+  JumpOperator rest = L;
+  rest.p.erase(rest.p.begin());
+  rest.F.erase(rest.F.begin());
+  Matrix X = stein.solve(Q);
+  constexpr int kMaxSteps = 100000;
+  for (int step = 0; step < kMaxSteps; ++step) {
+    const Matrix R = rest(X) + Q;
+    Matrix next = stein.solve(0.5 * (R + R.transpose()));
+    const double change = (next - X).norm();
+    X = std::move(next);
+    if (change <= 1e-13 * X.norm()) return X;
+  }
+  throw NumericalError(fmt::format(
+      "stationary covariance: the splitting iteration did not converge in {} steps (the loop "
+      "is at the edge of mean-square stability)",
+      kMaxSteps));
+}
+
+// Every sample arrives: F_arrived is block triangular in (x, e) with a zero u column, so the
+// second moment splits into two n×n Stein equations (e, then x) and one Sylvester equation
+// (x, e) on the Schur forms of A − BK and A(I − MC), instead of one Stein equation of order
+// 2n + m; the u blocks follow from u_k = H (x, e)_k + G_u w_k. Its radius is
+// max(ρ(A − BK), ρ(A(I − MC)))².
+StationaryCovariance every_sample_arrives(const StateSpace& d, const Matrix& noise,
+                                          const Matrix& GNG, StationaryCovariance out) {
+  const auto n = d.A.rows(), m = d.B.cols();
+  const Matrix& F = out.F_arrived;
+  const Matrix A_cl = F.topLeftCorner(n, n);    // A − BK
+  const Matrix coupling = F.block(0, n, n, n);  // BK(I − MC)
+  const Matrix F_e = F.block(n, n, n, n);       // A(I − MC)
+  const slicot::SteinSolver x_side(A_cl), e_side(F_e);
+  const double rho = std::max(x_side.spectral_radius(), e_side.spectral_radius());
+  out.mean_square_radius = rho * rho;
+  out.exists = out.mean_square_radius < 1.0;
+  if (!out.exists) return out;
+  const Matrix S_ee = e_side.solve(GNG.block(n, n, n, n));
+  const Matrix S_xe =
+      x_side.solve_sylvester(e_side, coupling * S_ee * F_e.transpose() + GNG.block(0, n, n, n));
+  const Matrix cross = A_cl * S_xe * coupling.transpose();
+  const Matrix S_xx = x_side.solve(GNG.topLeftCorner(n, n) + cross + cross.transpose() +
+                                   coupling * S_ee * coupling.transpose());
+  Matrix S_z(2 * n, 2 * n);
+  S_z << S_xx, S_xe, S_xe.transpose(), S_ee;
+  const Matrix H = F.bottomLeftCorner(m, 2 * n);  // u_k = H (x, e)_k − KM v_k
+  const Matrix G_u = out.G_arrived.bottomRows(m);
+  const Matrix G_z = out.G_arrived.topRows(2 * n);
+  out.joint.resize(2 * n + m, 2 * n + m);
+  out.joint.topLeftCorner(2 * n, 2 * n) = S_z;
+  out.joint.topRightCorner(2 * n, m) =
+      F.topLeftCorner(2 * n, 2 * n) * S_z * H.transpose() + G_z * noise * G_u.transpose();
+  out.joint.bottomLeftCorner(m, 2 * n) = out.joint.topRightCorner(2 * n, m).transpose();
+  out.joint.bottomRightCorner(m, m) = H * S_z * H.transpose() + G_u * noise * G_u.transpose();
+  out.joint = 0.5 * (out.joint + out.joint.transpose());
+  return out;
+}
+
+}  // namespace
 
 StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, const Matrix& K,
                                                        const Matrix& M, const Matrix& W,
@@ -216,35 +345,72 @@ StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, cons
   // Second moment of a Bernoulli jump linear system: Σ = E[F Σ Fᵀ] + E[G N Gᵀ], i.e.
   // (I − E[F ⊗ F]) vec Σ = vec E[G N Gᵀ]; it exists iff ρ(E[F ⊗ F]) < 1.
   const auto q = 2 * n + m;
-  Matrix FF = Matrix::Zero(q * q, q * q);
+  JumpOperator L;
   Matrix GNG = Matrix::Zero(q, q);
   for (int i = 0; i < 3; ++i) {
     if (pr[i] == 0.0) continue;
-    FF += pr[i] * Eigen::kroneckerProduct(*F[i], *F[i]).eval();
+    L.p.push_back(pr[i]);
+    L.F.push_back(F[i]);
     GNG += pr[i] * (*G[i]) * noise * G[i]->transpose();
   }
-  const Eigen::EigenSolver<Matrix> eig(FF, false);
-  out.mean_square_radius = eig.eigenvalues().cwiseAbs().maxCoeff();
+  GNG = 0.5 * (GNG + GNG.transpose());
+  // The most likely mode leads: the splitting iteration converges fastest around it.
+  const auto lead = std::max_element(L.p.begin(), L.p.end()) - L.p.begin();
+  std::swap(L.p[0], L.p[static_cast<std::size_t>(lead)]);
+  std::swap(L.F[0], L.F[static_cast<std::size_t>(lead)]);
+  if (pr[0] == 1.0) return every_sample_arrives(d, noise, GNG, std::move(out));
+  if (L.p.size() == 1) {
+    // One mode: E[F ⊗ F] = p F ⊗ F has eigenvalues p λᵢλⱼ, so the radius is p ρ(F)², and
+    // Σ solves one Stein equation.
+    const slicot::SteinSolver stein(std::sqrt(L.p[0]) * *L.F[0]);
+    out.mean_square_radius = stein.spectral_radius() * stein.spectral_radius();
+    out.exists = out.mean_square_radius < 1.0;
+    if (out.exists) out.joint = stein.solve(GNG);
+    return out;
+  }
+  if (q <= kKroneckerMaxOrder) {
+    Matrix FF = Matrix::Zero(q * q, q * q);
+    for (std::size_t i = 0; i < L.p.size(); ++i)
+      FF += L.p[i] * Eigen::kroneckerProduct(*L.F[i], *L.F[i]).eval();
+    const Eigen::EigenSolver<Matrix> eig(FF, false);
+    out.mean_square_radius = eig.eigenvalues().cwiseAbs().maxCoeff();
+    out.exists = out.mean_square_radius < 1.0;
+    if (!out.exists) return out;
+    const Matrix I_minus_FF = Matrix::Identity(q * q, q * q) - FF;
+    Eigen::Map<const Vector> g(GNG.data(), q * q);
+    const Vector x = I_minus_FF.partialPivLu().solve(g);
+    const Matrix X = Eigen::Map<const Matrix>(x.data(), q, q);
+    out.joint = 0.5 * (X + X.transpose());
+    return out;
+  }
+  out.mean_square_radius = jump_spectral_radius(L, q);
   out.exists = out.mean_square_radius < 1.0;
-  if (!out.exists) return out;
-  const Matrix L = Matrix::Identity(q * q, q * q) - FF;
-  Eigen::Map<const Vector> g(GNG.data(), q * q);
-  const Vector x = L.partialPivLu().solve(g);
-  const Matrix X = Eigen::Map<const Matrix>(x.data(), q, q);
-  out.joint = 0.5 * (X + X.transpose());
+  if (out.exists) out.joint = jump_second_moment(L, GNG);
   return out;
 }
 
 SeparationCheck check_separation(const StateSpace& d, const Matrix& K,
-                                 const ObserverDesign& observer) {
-  SeparationCheck c;
-  c.eig_joint = eigenvalues(joint_closed_loop(d, K, observer.M));
-  c.eig_union = eigenvalues(d.A - d.B * K);
-  const auto eo = eigenvalues(d.A - observer.L * d.C);
-  c.eig_union.insert(c.eig_union.end(), eo.begin(), eo.end());
-  std::sort(c.eig_union.begin(), c.eig_union.end(), [](Complex a, Complex b) {
+                                 const ObserverDesign& observer,
+                                 const ComplexVector* eig_controller) {
+  const auto by_real_then_imaginary = [](Complex a, Complex b) {
     return a.real() != b.real() ? a.real() < b.real() : a.imag() < b.imag();
-  });
+  };
+  SeparationCheck c;
+  const Matrix J = joint_closed_loop(d, K, observer.M);
+  // Composed right, J is block upper triangular in (x, e) up to rounding, and then its
+  // spectrum is that of its diagonal blocks: two n×n eigenproblems instead of one 2n×2n.
+  const auto n = d.A.rows();
+  if (J.bottomLeftCorner(n, n).norm() <= 1e-12 * (1.0 + J.norm())) {
+    c.eig_joint = eigenvalues(J.topLeftCorner(n, n));
+    const auto lower = eigenvalues(J.bottomRightCorner(n, n));
+    c.eig_joint.insert(c.eig_joint.end(), lower.begin(), lower.end());
+    std::sort(c.eig_joint.begin(), c.eig_joint.end(), by_real_then_imaginary);
+  } else {
+    c.eig_joint = eigenvalues(J);
+  }
+  c.eig_union = eig_controller ? *eig_controller : eigenvalues(d.A - d.B * K);
+  c.eig_union.insert(c.eig_union.end(), observer.eig.begin(), observer.eig.end());
+  std::sort(c.eig_union.begin(), c.eig_union.end(), by_real_then_imaginary);
   c.error = eigenvalue_set_distance(c.eig_joint, c.eig_union);
   return c;
 }

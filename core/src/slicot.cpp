@@ -1,6 +1,6 @@
 // Wrappers over SLICOT 5.0 (the Debian 12 libslicot) and one LAPACK routine.
 //
-// The argument lists below are those of the SLICOT 5.0 Fortran headers; for these four
+// The argument lists below are those of the SLICOT 5.0 Fortran headers; for these seven
 // routines they are unchanged up to the current SLICOT-Reference (5.8). SLICOT's own
 // argument checks end in LAPACK's reference XERBLA, which prints and STOPs the process,
 // so every size is validated here before the call and INFO < 0 is reported only for the
@@ -54,6 +54,24 @@ void ab08nd_(const char* equil, const fint* n, const fint* m, const fint* p, con
 void mb05od_(const char* balanc, const fint* n, const fint* ndiag, const double* delta, double* a,
              const fint* lda, fint* mdig, fint* idig, fint* iwork, double* dwork,
              const fint* ldwork, fint* iwarn, fint* info, flen balanc_len);
+
+void ab01nd_(const char* jobz, const fint* n, const fint* m, double* a, const fint* lda, double* b,
+             const fint* ldb, fint* ncont, fint* indcon, fint* nblk, double* z, const fint* ldz,
+             double* tau, const double* tol, fint* iwork, double* dwork, const fint* ldwork,
+             fint* info, flen jobz_len);
+
+void sb03md_(const char* dico, const char* job, const char* fact, const char* trana, const fint* n,
+             double* a, const fint* lda, double* u, const fint* ldu, double* c, const fint* ldc,
+             double* scale, double* sep, double* ferr, double* wr, double* wi, fint* iwork,
+             double* dwork, const fint* ldwork, fint* info, flen dico_len, flen job_len,
+             flen fact_len, flen trana_len);
+
+void sb04pd_(const char* dico, const char* facta, const char* factb, const char* trana,
+             const char* tranb, const fint* isgn, const fint* m, const fint* n, const double* a,
+             const fint* lda, const double* u, const fint* ldu, const double* b, const fint* ldb,
+             const double* v, const fint* ldv, double* c, const fint* ldc, double* scale,
+             double* dwork, const fint* ldwork, fint* info, flen dico_len, flen facta_len,
+             flen factb_len, flen trana_len, flen tranb_len);
 
 void dggev_(const char* jobvl, const char* jobvr, const fint* n, double* a, const fint* lda,
             double* b, const fint* ldb, double* alphar, double* alphai, double* beta, double* vl,
@@ -599,5 +617,184 @@ Matrix matrix_exponential(const Matrix& A, double t) {
       throw_info(kRoutine, info, "undocumented error code");
   }
 }
+
+// ---- AB01ND: controllable staircase form ----------------------------------------------
+
+ControllableSplit controllable_split(const Matrix& A, const Matrix& B, double tol) {
+  constexpr std::string_view kFn = "controllable_split";
+  require_square(kFn, "A", A);
+  const Index n = A.rows();
+  const Index m = B.cols();
+  require_shape(kFn, "B", B, n, m);
+  if (!(tol >= 0.0 && tol < 1.0)) {
+    throw std::invalid_argument("controllable_split: tol must be in [0, 1), got " +
+                                std::to_string(tol));
+  }
+  ControllableSplit split;
+  if (n == 0) return split;
+  const fint N = to_fint(n, "n");
+  const fint M = to_fint(m, "m");
+  const fint lda = leading_dim(n);
+  const fint ldb = leading_dim(n);
+  const fint ldz = 1;  // JOBZ = 'N': Z is not referenced
+  // AB01ND's documented minimum LDWORK, and room for DORMQR's blocked updates.
+  const fint ldwork = to_fint(std::max({Index{1}, n, 3 * m}) + kBlockSize * n, "AB01ND workspace");
+  Matrix a = A;  // overwritten by the staircase form Zᵀ A Z
+  Matrix b = B;
+  fint ncont = 0;
+  fint indcon = 0;
+  std::vector<fint> nblk(static_cast<std::size_t>(n));
+  double z_unused = 0.0;
+  std::vector<double> tau(static_cast<std::size_t>(n));
+  std::vector<fint> iwork(std::max<Index>(1, m));
+  std::vector<double> dwork(static_cast<std::size_t>(ldwork));
+  fint info = 0;
+  const char jobz = 'N';
+  {
+    const std::lock_guard lock(fortran_mutex());
+    ab01nd_(&jobz, &N, &M, a.data(), &lda, b.data(), &ldb, &ncont, &indcon, nblk.data(), &z_unused,
+            &ldz, tau.data(), &tol, iwork.data(), dwork.data(), &ldwork, &info, kCharLen);
+  }
+  if (info < 0) {
+    throw_illegal_argument("AB01ND", info,
+                           {"JOBZ", "N", "M", "A", "LDA", "B", "LDB", "NCONT", "INDCON", "NBLK",
+                            "Z", "LDZ", "TAU", "TOL", "IWORK", "DWORK", "LDWORK", "INFO"});
+  }
+  if (info != 0) throw_info("AB01ND", info, "undocumented error code");
+  split.controllable_order = ncont;
+  split.uncontrollable_block = a.bottomRightCorner(n - ncont, n - ncont);
+  return split;
+}
+
+// ---- SB03MD: the Stein (discrete Lyapunov) equation -----------------------------------
+
+namespace {
+
+// X with F X Fᵀ − X = scale·C, on F's real Schur form S = Uᵀ F U when `factored`;
+// otherwise S, U and F's eigenvalues (when `eig` is given) are computed here. INFO = N+1
+// (almost reciprocal eigenvalues, so X was computed for a perturbed F) throws only when
+// `reciprocal_ok` is false: the Schur factors are valid either way.
+Matrix call_sb03md(bool factored, Matrix& s, Matrix& u, const Matrix& C, double& scale,
+                   ComplexVector* eig = nullptr, bool reciprocal_ok = false) {
+  const Index n = s.rows();
+  const fint N = to_fint(n, "n");
+  const fint ld = leading_dim(n);
+  // SB03MD's documented minimum LDWORK for JOB = 'X', and room for DGEES's blocked QR.
+  const fint ldwork =
+      to_fint(std::max({Index{1}, n * n, 3 * n}) + kBlockSize * n, "SB03MD workspace");
+  Matrix x = C;  // overwritten by the solution
+  std::vector<double> wr(static_cast<std::size_t>(std::max<Index>(1, n)));
+  std::vector<double> wi(wr.size());
+  fint iwork_unused = 0;  // not referenced for JOB = 'X'
+  std::vector<double> dwork(static_cast<std::size_t>(ldwork));
+  double sep_unused = 0.0;
+  double ferr_unused = 0.0;
+  fint info = 0;
+  const char dico = 'D';
+  const char job = 'X';
+  const char fact = factored ? 'F' : 'N';
+  const char trana = 'T';  // op(A) = Aᵀ: op(A)ᵀ X op(A) = F X Fᵀ
+  {
+    const std::lock_guard lock(fortran_mutex());
+    sb03md_(&dico, &job, &fact, &trana, &N, s.data(), &ld, u.data(), &ld, x.data(), &ld, &scale,
+            &sep_unused, &ferr_unused, wr.data(), wi.data(), &iwork_unused, dwork.data(), &ldwork,
+            &info, kCharLen, kCharLen, kCharLen, kCharLen);
+  }
+  constexpr std::string_view kRoutine = "SB03MD";
+  if (info < 0) {
+    throw_illegal_argument(
+        kRoutine, info,
+        {"DICO", "JOB",   "FACT", "TRANA", "N",  "A",  "LDA",   "U",     "LDU",    "C",
+         "LDC",  "SCALE", "SEP",  "FERR",  "WR", "WI", "IWORK", "DWORK", "LDWORK", "INFO"});
+  }
+  if (info == N + 1 && !reciprocal_ok) {
+    throw_info(kRoutine, info,
+               "F has almost reciprocal eigenvalues (λᵢλⱼ ≈ 1): F is not Schur stable, so "
+               "X = F X Fᵀ + Q has no stationary solution");
+  }
+  if (info > 0 && info <= N) {
+    throw_info(kRoutine, info, "the QR algorithm (DGEES) failed to converge");
+  }
+  if (eig != nullptr) {
+    eig->clear();
+    for (Index i = 0; i < n; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      eig->emplace_back(wr[k], wi[k]);
+    }
+  }
+  return x;
+}
+
+}  // namespace
+
+SteinSolver::SteinSolver(const Matrix& F) {
+  constexpr std::string_view kFn = "SteinSolver";
+  require_square(kFn, "F", F);
+  schur_ = F;
+  basis_ = Matrix::Zero(F.rows(), F.cols());
+  double scale = 1.0;
+  call_sb03md(false, schur_, basis_, Matrix::Zero(F.rows(), F.cols()), scale, &eigenvalues_,
+              /*reciprocal_ok=*/true);
+  for (const Complex& z : eigenvalues_) spectral_radius_ = std::max(spectral_radius_, std::abs(z));
+}
+
+Matrix SteinSolver::solve(const Matrix& Q) const {
+  constexpr std::string_view kFn = "SteinSolver::solve";
+  require_shape(kFn, "Q", Q, schur_.rows(), schur_.cols());
+  require_symmetric(kFn, "Q", Q);
+  Matrix s = schur_;  // SB03MD reads the factors; copies keep solve() const and reentrant
+  Matrix u = basis_;
+  double scale = 1.0;
+  const Matrix x = call_sb03md(true, s, u, -Q, scale);
+  if (!(scale > 0.0)) throw NumericalError("SB03MD: scale = 0, the solution overflows");
+  return (x + x.transpose()) / (2.0 * scale);
+}
+
+Matrix SteinSolver::solve_sylvester(const SteinSolver& right, const Matrix& R) const {
+  constexpr std::string_view kFn = "SteinSolver::solve_sylvester";
+  const Index m = schur_.rows();
+  const Index n = right.schur_.rows();
+  require_shape(kFn, "R", R, m, n);
+  const fint M = to_fint(m, "m");
+  const fint N = to_fint(n, "n");
+  const fint lda = leading_dim(m);
+  const fint ldb = leading_dim(n);
+  // SB04PD's minimum LDWORK with both factors given (discrete), and room for its BLAS 3
+  // updates of C (the routine's suggested M·N).
+  const fint ldwork = to_fint(std::max({Index{1}, m, n, 2 * m}) + m * n, "SB04PD workspace");
+  Matrix x = -R;  // SB04PD: F X Gᵀ − X = scale·C, so C = −R gives X = F X Gᵀ + R
+  std::vector<double> dwork(static_cast<std::size_t>(ldwork));
+  double scale = 1.0;
+  fint info = 0;
+  const fint isgn = -1;
+  const char dico = 'D';
+  const char factored = 'F';
+  const char no_transpose = 'N';
+  const char transpose = 'T';
+  {
+    const std::lock_guard lock(fortran_mutex());
+    sb04pd_(&dico, &factored, &factored, &no_transpose, &transpose, &isgn, &M, &N, schur_.data(),
+            &lda, basis_.data(), &lda, right.schur_.data(), &ldb, right.basis_.data(), &ldb,
+            x.data(), &lda, &scale, dwork.data(), &ldwork, &info, kCharLen, kCharLen, kCharLen,
+            kCharLen, kCharLen);
+  }
+  constexpr std::string_view kRoutine = "SB04PD";
+  if (info < 0) {
+    throw_illegal_argument(kRoutine, info,
+                           {"DICO", "FACTA", "FACTB", "TRANA", "TRANB",  "ISGN", "M", "N",
+                            "A",    "LDA",   "U",     "LDU",   "B",      "LDB",  "V", "LDV",
+                            "C",    "LDC",   "SCALE", "DWORK", "LDWORK", "INFO"});
+  }
+  if (info == M + N + 1) {
+    throw_info(kRoutine, info,
+               "F and G have almost reciprocal eigenvalues (λᵢμⱼ ≈ 1): X = F X Gᵀ + R is "
+               "singular");
+  }
+  if (info != 0) throw_info(kRoutine, info, "undocumented error code");
+  if (!(scale > 0.0)) throw NumericalError("SB04PD: scale = 0, the solution overflows");
+  return x / scale;
+}
+
+Matrix solve_stein(const Matrix& F, const Matrix& Q) { return SteinSolver(F).solve(Q); }
 
 }  // namespace ncs::slicot

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <utility>
+
 #include "ncs/core/sample_clock.hpp"
 #include "ncs/core/slicot.hpp"
 
@@ -34,14 +36,20 @@ SystemDesign design_system(const Scenario& s) {
   d.model = s.model->linearization();
   d.discrete = d.model.discrete() ? d.model : discretize_zoh(d.model, s.plant.Ts);
   d.structure = analyze_structure(d.discrete.A, d.discrete.B, d.discrete.C, true);
-  d.structure_continuous = analyze_structure(d.model.A, d.model.B, d.model.C, d.model.discrete());
+  // A discrete model is its own discretisation: one analysis serves both.
+  d.structure_continuous =
+      d.model.discrete() ? d.structure : analyze_structure(d.model.A, d.model.B, d.model.C, false);
   d.invariant_zeros = slicot::invariant_zeros(d.model.A, d.model.B, d.model.C, d.model.D);
   d.invariant_zeros_discrete =
-      slicot::invariant_zeros(d.discrete.A, d.discrete.B, d.discrete.C, d.discrete.D);
+      d.model.discrete()
+          ? d.invariant_zeros
+          : slicot::invariant_zeros(d.discrete.A, d.discrete.B, d.discrete.C, d.discrete.D);
 
   const auto& c = s.controller;
   if (c.kind == ControllerKind::kLqr) {
-    d.K = design_lqr(d.discrete, c.Q, c.R).K;
+    auto lqr = design_lqr(d.discrete, c.Q, c.R, &d.structure);
+    d.K = std::move(lqr.K);
+    d.eig_controller = std::move(lqr.eig);
   } else {
     const auto poles =
         c.poles_domain == PoleDomain::kS ? poles_s_to_z(c.poles, s.plant.Ts) : c.poles;
@@ -50,17 +58,17 @@ SystemDesign design_system(const Scenario& s) {
                         d.structure.describe_unstabilizable());
     }
     d.K = place(d.discrete.A, d.discrete.B, poles, true);
+    d.eig_controller = eigenvalues(d.discrete.A - d.discrete.B * d.K);
   }
-  d.eig_controller = eigenvalues(d.discrete.A - d.discrete.B * d.K);
   if (c.reference.size() > 0) reference_feedforward(d.discrete, d.Nx, d.Nu);
 
   const auto& e = s.estimator;
   if (e.kind == EstimatorKind::kKalman) {
-    d.observer = design_kalman(d.discrete, e.W, e.V);
+    d.observer = design_kalman(d.discrete, e.W, e.V, &d.structure);
   } else {
     const auto poles =
         e.poles_domain == PoleDomain::kS ? poles_s_to_z(e.poles, s.plant.Ts) : e.poles;
-    d.observer = design_luenberger(d.discrete, poles, e.W, e.V);
+    d.observer = design_luenberger(d.discrete, poles, e.W, e.V, &d.structure);
   }
   d.P0 = e.P0.size() > 0 ? e.P0 : d.observer.P_prior;
   d.delayed = discretize_zoh_delayed(d.model, s.plant.Ts, known_loop_delay_s(s));
@@ -75,16 +83,20 @@ SystemDesign design_system(const Scenario& s) {
     K_ext.leftCols(d.K.cols()) = d.K;
     d.eig_controller_delayed = eigenvalues(aug.A - aug.B * K_ext);
   }
-  d.separation = check_separation(d.discrete, d.K, d.observer);
-  d.stationary_nominal = stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W,
-                                                           s.plant.V, LoopArrivals{});
+  d.separation = check_separation(d.discrete, d.K, d.observer, &d.eig_controller);
+  d.stationary_nominal = stationary_closed_loop_covariance(
+      d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, {1.0, 1.0, s.plant.missing_command});
   // A command crosses the estimate link and the actuation link.
   const LoopArrivals arrivals{
       long_run_arrival(s.links.sensor.impair),
       long_run_arrival(s.links.estimate.impair) * long_run_arrival(s.links.actuation.impair),
       s.plant.missing_command};
-  d.stationary_lossy = stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W,
-                                                         s.plant.V, arrivals);
+  if (arrivals.sensor == 1.0 && arrivals.command == 1.0) {
+    d.stationary_lossy = d.stationary_nominal;  // no loss: the same jump system
+  } else {
+    d.stationary_lossy = stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W,
+                                                           s.plant.V, arrivals);
+  }
   return d;
 }
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <unsupported/Eigen/KroneckerProduct>
 
 #include "ncs/core/design.hpp"
 #include "ncs/core/models.hpp"
@@ -250,4 +251,202 @@ RC_GTEST_PROP(Separation, JointEigenvaluesAreTheUnion, ()) {
   // Eigenvalue perturbation scales with the conditioning of the joint matrix.
   const double scale = 1.0 + joint_closed_loop(d, lqr.K, obs.M).norm();
   RC_ASSERT(sep.error <= 1e-7 * scale);
+}
+
+namespace {
+
+// The PBH test as the structure analysis used to run it, kept as the oracle: a complex SVD
+// of [A − λI, B] per eigenvalue, singular values above 1e-9·σ_max counting.
+int pbh_rank_by_svd(const Matrix& A, const Matrix& B, Complex lambda) {
+  const auto n = A.rows();
+  Eigen::MatrixXcd M(n, n + B.cols());
+  M << A.cast<Complex>() - lambda * Eigen::MatrixXcd::Identity(n, n), B.cast<Complex>();
+  const Eigen::JacobiSVD<Eigen::MatrixXcd> svd(M);
+  const auto& s = svd.singularValues();
+  int r = 0;
+  for (Eigen::Index i = 0; i < s.size(); ++i) r += s(i) > kPbhRelativeTolerance * s(0) ? 1 : 0;
+  return r;
+}
+
+Matrix random_orthogonal(int n, std::mt19937& rng) {
+  std::normal_distribution<double> g;
+  Matrix G(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) G(i, j) = g(rng);
+  return Eigen::HouseholderQR<Matrix>(G).householderQ();
+}
+
+Matrix random_matrix(int r, int c, std::mt19937& rng) {
+  std::normal_distribution<double> g;
+  Matrix M(r, c);
+  for (int i = 0; i < r; ++i)
+    for (int j = 0; j < c; ++j) M(i, j) = g(rng);
+  return M;
+}
+
+}  // namespace
+
+TEST(Structure, StaircaseAgreesWithPbhOnRandomHiddenStructure) {
+  // (A, B) = T ([A_c A₁₂; 0 A_u], [B_c; 0]) Tᵀ with k hidden modes and a random rotation T:
+  // the staircase must find n − k and, per eigenvalue, the same verdict and rank as the SVD.
+  std::mt19937 rng(20261221);
+  int hidden_total = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const int n = 2 + trial % 7;
+    const int k = static_cast<int>(rng() % static_cast<unsigned>(n));
+    const int m = 1 + static_cast<int>(rng() % 2u);
+    Matrix S = random_matrix(n, n, rng);
+    S.bottomLeftCorner(k, n - k).setZero();
+    Matrix Bs = Matrix::Zero(n, m);
+    Bs.topRows(n - k) = random_matrix(n - k, m, rng);
+    const Matrix T = random_orthogonal(n, rng);
+    const Matrix A = T * S * T.transpose();
+    const Matrix B = T * Bs;
+    const Matrix C = random_matrix(1, n, rng);
+    const auto r = analyze_structure(A, B, C, true);
+    ASSERT_EQ(r.rank_controllability, n - k) << "trial " << trial;
+    int uncontrollable = 0;
+    for (const auto& mode : r.modes) {
+      const int oracle = pbh_rank_by_svd(A, B, mode.eigenvalue);
+      EXPECT_EQ(mode.rank_controllable, oracle) << "trial " << trial << " λ = " << mode.eigenvalue;
+      uncontrollable += mode.controllable ? 0 : 1;
+      // Observability is the same test on the dual pair.
+      EXPECT_EQ(mode.rank_observable,
+                pbh_rank_by_svd(A.transpose(), C.transpose(), mode.eigenvalue));
+    }
+    EXPECT_EQ(uncontrollable, k) << "trial " << trial;
+    hidden_total += k;
+  }
+  EXPECT_GT(hidden_total, 300);  // the sample really hides modes
+}
+
+TEST(Structure, AChainOfSixtyIntegratorsIsControllableWhereKrylovRankFails) {
+  // x⁺ = (I + N) x + e₆₀ u (a discretised chain): controllable, but the columns of
+  // [B, AB, …] grow like binomial coefficients up to 1e17, so an SVD of that matrix cannot
+  // see its rank. The staircase works on A and B themselves.
+  const int n = 60;
+  Matrix A = Matrix::Identity(n, n);
+  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1.0;
+  Matrix B = Matrix::Zero(n, 1);
+  B(n - 1, 0) = 1.0;
+  Matrix C = Matrix::Zero(1, n);
+  C(0, 0) = 1.0;
+  EXPECT_LT(numerical_rank(controllability_matrix(A, B)), n);
+  const auto r = analyze_structure(A, B, C, true);
+  EXPECT_EQ(r.rank_controllability, n);
+  EXPECT_EQ(r.rank_observability, n);
+  EXPECT_TRUE(r.controllable && r.observable && r.stabilizable && r.detectable);
+}
+
+TEST(Lyapunov, SteinSolverAgreesWithTheKroneckerFormAndSolvesLargeEquations) {
+  std::mt19937 rng(7);
+  for (int n = 1; n <= 12; ++n) {
+    Matrix F = random_matrix(n, n, rng);
+    double rho = 0.0;
+    for (const auto z : eigenvalues(F)) rho = std::max(rho, std::abs(z));
+    F *= 0.95 / rho;
+    const Matrix R = random_matrix(n, n, rng);
+    const Matrix Q = R * R.transpose();
+    const Matrix K = Matrix::Identity(n * n, n * n) - Eigen::kroneckerProduct(F, F).eval();
+    const Vector x = K.partialPivLu().solve(Eigen::Map<const Vector>(Q.data(), n * n));
+    const Matrix oracle = Eigen::Map<const Matrix>(x.data(), n, n);
+    EXPECT_TRUE(discrete_lyapunov(F, Q).isApprox(oracle, 1e-9)) << "n = " << n;
+  }
+  const int n = 150;
+  Matrix F = random_matrix(n, n, rng) / (1.2 * std::sqrt(n));
+  const Matrix Q = Matrix::Identity(n, n);
+  const slicot::SteinSolver stein(F);
+  for (double scale : {1.0, 3.0}) {
+    const Matrix X = stein.solve(scale * Q);
+    EXPECT_LT((F * X * F.transpose() + scale * Q - X).norm(), 1e-10 * X.norm());
+  }
+  // λ₁λ₂ = 1: X = F X Fᵀ + Q is singular there and the routine says so.
+  EXPECT_THROW(slicot::solve_stein(mat(2, 2, {2.0, 0.0, 0.0, 0.5}), Matrix::Identity(2, 2)),
+               NumericalError);
+}
+
+TEST(StationaryCovariance, TheMatrixFreePathAgreesWithTheKroneckerFormAboveItsLimit) {
+  // n = 10, m = 1: the joint order 2n + m = 21 is just above the Kronecker limit (20), so
+  // radius and covariance come from Arnoldi and the splitting iteration; the test solves the
+  // same jump system in Kronecker form from the returned matrices.
+  std::mt19937 rng(11);
+  const int n = 10;
+  Matrix A = random_matrix(n, n, rng) / std::sqrt(n);
+  const Matrix B = random_matrix(n, 1, rng), C = random_matrix(2, n, rng);
+  const StateSpace d{A, B, C, Matrix::Zero(2, 1), 0.01};
+  const Matrix W = 0.01 * Matrix::Identity(n, n), V = 0.1 * Matrix::Identity(2, 2);
+  const auto K = design_lqr(d, Matrix::Identity(n, n), Matrix::Identity(1, 1)).K;
+  const auto o = design_kalman(d, W, V);
+  int stable = 0, unstable = 0;
+  for (const double arrival : {0.97, 0.8, 0.5, 0.2}) {
+    for (const auto rule : {MissingCommand::kHold, MissingCommand::kZero}) {
+      const LoopArrivals arrivals{arrival, 0.9, rule};
+      const auto s = stationary_closed_loop_covariance(d, K, o.M, W, V, arrivals);
+      const int q = 2 * n + 1;
+      const double pr[3] = {arrival * 0.9, arrival * 0.1, 1.0 - arrival};
+      const Matrix* F[3] = {&s.F_arrived, &s.F_undelivered, &s.F_lost};
+      const Matrix* G[3] = {&s.G_arrived, &s.G_undelivered, &s.G_lost};
+      Matrix N = Matrix::Zero(n + 2, n + 2);
+      N.topLeftCorner(n, n) = W;
+      N.bottomRightCorner(2, 2) = V;
+      Matrix FF = Matrix::Zero(q * q, q * q), GNG = Matrix::Zero(q, q);
+      for (int i = 0; i < 3; ++i) {
+        FF += pr[i] * Eigen::kroneckerProduct(*F[i], *F[i]).eval();
+        GNG += pr[i] * (*G[i]) * N * G[i]->transpose();
+      }
+      const double radius =
+          Eigen::EigenSolver<Matrix>(FF, false).eigenvalues().cwiseAbs().maxCoeff();
+      EXPECT_NEAR(s.mean_square_radius, radius, 1e-8 * radius) << arrival;
+      ASSERT_EQ(s.exists, radius < 1.0) << arrival;
+      if (!s.exists) {
+        ++unstable;
+        continue;
+      }
+      ++stable;
+      const Matrix L = Matrix::Identity(q * q, q * q) - FF;
+      const Vector x = L.partialPivLu().solve(Eigen::Map<const Vector>(GNG.data(), q * q));
+      const Matrix oracle = Eigen::Map<const Matrix>(x.data(), q, q);
+      EXPECT_TRUE(s.joint.isApprox(oracle, 1e-8)) << arrival;
+    }
+  }
+  EXPECT_GT(stable, 0);
+  EXPECT_GT(unstable, 0);  // both sides of the mean-square boundary were checked
+}
+
+TEST(StationaryCovariance, EverySampleArrivingSplitsIntoBlocksThatAgreeWithOneFullStein) {
+  // The lossless loop is solved block by block (two n×n Stein equations and a Sylvester
+  // equation); the oracle solves the whole (2n + m)-order Stein equation of F_arrived.
+  std::mt19937 rng(3);
+  for (const int n : {1, 3, 12, 40}) {
+    const int m = 1 + n % 2, p = 1 + n % 3;
+    const Matrix A = random_matrix(n, n, rng) / std::sqrt(n);
+    const Matrix B = random_matrix(n, m, rng), C = random_matrix(p, n, rng);
+    const StateSpace d{A, B, C, Matrix::Zero(p, m), 0.01};
+    const Matrix W = 0.01 * Matrix::Identity(n, n), V = 0.1 * Matrix::Identity(p, p);
+    const auto K = design_lqr(d, Matrix::Identity(n, n), Matrix::Identity(m, m)).K;
+    const auto o = design_kalman(d, W, V);
+    const auto s = stationary_closed_loop_covariance(d, K, o.M, W, V, LoopArrivals{});
+    ASSERT_TRUE(s.exists) << "n = " << n;
+    Matrix N = Matrix::Zero(n + p, n + p);
+    N.topLeftCorner(n, n) = W;
+    N.bottomRightCorner(p, p) = V;
+    const Matrix Q = s.G_arrived * N * s.G_arrived.transpose();
+    const Matrix oracle = slicot::solve_stein(s.F_arrived, 0.5 * (Q + Q.transpose()));
+    EXPECT_TRUE(s.joint.isApprox(oracle, 1e-9)) << "n = " << n;
+    const double rho =
+        Eigen::EigenSolver<Matrix>(s.F_arrived, false).eigenvalues().cwiseAbs().maxCoeff();
+    EXPECT_NEAR(s.mean_square_radius, rho * rho, 1e-10) << "n = " << n;
+    // Without feedback an unstable plant has no stationary moment, and the radius says so.
+    const Matrix unstable =
+        A * (1.5 / Eigen::EigenSolver<Matrix>(A, false).eigenvalues().cwiseAbs().maxCoeff());
+    const StateSpace u{unstable, B, C, Matrix::Zero(p, m), 0.01};
+    const auto open = stationary_closed_loop_covariance(u, Matrix::Zero(m, n), o.M, W, V, {});
+    EXPECT_FALSE(open.exists);
+    EXPECT_NEAR(
+        open.mean_square_radius,
+        std::pow(
+            Eigen::EigenSolver<Matrix>(open.F_arrived, false).eigenvalues().cwiseAbs().maxCoeff(),
+            2),
+        1e-9);
+  }
 }

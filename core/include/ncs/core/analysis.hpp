@@ -1,4 +1,4 @@
-// Structural tests: Kalman rank tests, PBH per eigenvalue, stabilisability, detectability.
+// Structural tests: staircase (Kalman) ranks, PBH per eigenvalue, stabilisability, detectability.
 #pragma once
 
 #include <string>
@@ -20,8 +20,10 @@ struct ModeTest {
 
 struct StructuralReport {
   int n = 0;
-  int rank_controllability = 0;  ///< rank [B, AB, …, Aⁿ⁻¹B]
-  int rank_observability = 0;    ///< rank [C; CA; …; CAⁿ⁻¹]
+  /// rank [B, AB, …, Aⁿ⁻¹B], computed as the controllable subspace's dimension from the
+  /// orthogonal staircase form (the Krylov matrix itself is too ill-conditioned to rank).
+  int rank_controllability = 0;
+  int rank_observability = 0;  ///< rank [C; CA; …; CAⁿ⁻¹], by the staircase of (Aᵀ, Cᵀ)
   bool controllable = false;
   bool observable = false;
   bool stabilizable = false;    ///< every unstable mode controllable (PBH)
@@ -45,6 +47,9 @@ int numerical_rank(const Matrix& M, double rel_tol = -1.0);
 /// ε·cond(λ)-close to singular even for a mode that is exactly uncontrollable.
 inline constexpr double kPbhRelativeTolerance = 1e-9;
 
+/// O(n³) plus O(n·k³) for k uncontrollable (unobservable) modes: one staircase reduction
+/// (SLICOT AB01ND) of (A, B) and of (Aᵀ, Cᵀ), then each eigenvalue's PBH ranks from the
+/// uncontrollable (unobservable) block alone.
 StructuralReport analyze_structure(const Matrix& A, const Matrix& B, const Matrix& C,
                                    bool discrete);
 

@@ -16,7 +16,9 @@ struct LqrDesign {
 };
 
 /// Refuses (DesignError) an unstabilisable (A, B) naming the mode, or R not positive definite.
-LqrDesign design_lqr(const StateSpace& discrete_model, const Matrix& Q, const Matrix& R);
+/// `structure`, when given, is analyze_structure of the same model (computed once per design).
+LqrDesign design_lqr(const StateSpace& discrete_model, const Matrix& Q, const Matrix& R,
+                     const StructuralReport* structure = nullptr);
 
 /// K with eig(A − BK) = poles (SB01BD; Ackermann's formula is the single-input cross-check).
 Matrix place(const Matrix& A, const Matrix& B, const ComplexVector& poles, bool discrete);
@@ -36,13 +38,15 @@ struct ObserverDesign {
 
 /// Steady-state Kalman filter from the dual Riccati equation. W: process noise covariance
 /// (n×n, at Ts), V: measurement noise covariance (p×p, positive definite).
-ObserverDesign design_kalman(const StateSpace& discrete_model, const Matrix& W, const Matrix& V);
+ObserverDesign design_kalman(const StateSpace& discrete_model, const Matrix& W, const Matrix& V,
+                             const StructuralReport* structure = nullptr);
 
 /// Luenberger observer with eig(A − LC) = poles, in filter form: M places the poles of
 /// (A, CA) — eig(A − MCA) = eig(A − AMC) — so x̂_{k|k} exists even when A is singular.
 /// P_prior is the observer's steady error covariance under W and V (for the monitor).
 ObserverDesign design_luenberger(const StateSpace& discrete_model, const ComplexVector& poles,
-                                 const Matrix& W, const Matrix& V);
+                                 const Matrix& W, const Matrix& V,
+                                 const StructuralReport* structure = nullptr);
 
 /// Fixed point of P⁺ = A (I−MC) P (I−MC)ᵀ Aᵀ + A M V Mᵀ Aᵀ + W (any stabilising M).
 Matrix steady_error_covariance(const Matrix& A, const Matrix& C, const Matrix& M, const Matrix& W,
@@ -52,8 +56,8 @@ Matrix steady_error_covariance(const Matrix& A, const Matrix& C, const Matrix& M
 /// the component equations in (x, x̂_{k|k−1}) and returned in (x, e = x − x̂_{k|k−1}).
 Matrix joint_closed_loop(const StateSpace& discrete_model, const Matrix& K, const Matrix& M);
 
-/// Solution X of the discrete Lyapunov equation X = F X Fᵀ + G (Kronecker form, exact for
-/// the small n here); F must be Schur stable. Symmetrised.
+/// Solution X of the discrete Lyapunov equation X = F X Fᵀ + G (SLICOT SB03MD on the real
+/// Schur form of F, O(n³)); F must be Schur stable. Symmetrised.
 Matrix discrete_lyapunov(const Matrix& F, const Matrix& G);
 
 /// The link arrivals the lossy loop's jump system assumes (long-run Bernoulli rates).
@@ -76,7 +80,8 @@ struct StationaryCovariance {
   double command_arrival = 1.0;  ///< command arrival probability
   MissingCommand missing_command = MissingCommand::kHold;
   /// Spectral radius of E[F ⊗ F]: below 1 the loop is mean-square stable (for arrivals of
-  /// 1, the square of the joint closed loop's spectral radius).
+  /// 1, the square of the joint closed loop's spectral radius). Exact from the Kronecker
+  /// form up to 2n+m = 20, by Arnoldi on X ↦ E[F X Fᵀ] (relative residual 1e-10) above.
   double mean_square_radius = 0.0;
   bool exists = false;  ///< mean-square stable: `joint` is the stationary second moment
   Matrix joint;         ///< (2n+m)² E[z zᵀ] in (x, e, u_{k−1}), model units²
@@ -93,8 +98,11 @@ struct SeparationCheck {
   ComplexVector eig_union;  ///< eig(A − BK) ∪ eig(A − LC)
   double error = 0.0;       ///< largest matched distance between the two sets
 };
+/// `eig_controller`, when given, is eig(A − BK) already computed; observer.eig is used as
+/// eig(A − LC).
 SeparationCheck check_separation(const StateSpace& discrete_model, const Matrix& K,
-                                 const ObserverDesign& observer);
+                                 const ObserverDesign& observer,
+                                 const ComplexVector* eig_controller = nullptr);
 
 /// Map continuous poles s to z = e^{s Ts}.
 ComplexVector poles_s_to_z(const ComplexVector& s, double Ts);

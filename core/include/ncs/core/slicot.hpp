@@ -38,4 +38,39 @@ ComplexVector invariant_zeros(const Matrix& A, const Matrix& B, const Matrix& C,
 /// e^{A t} via SLICOT MB05OD (Padé with scaling and squaring, with accuracy estimate).
 Matrix matrix_exponential(const Matrix& A, double t);
 
+/// The controllable part of (A, B) by the orthogonal staircase form (AB01ND, backward
+/// stable, O(n³)): Zᵀ A Z = [A_c  *; 0  A_u], Zᵀ B = [B_c; 0] with (A_c, B_c) controllable.
+/// `tol` bounds the reciprocal condition number below which a block counts as rank
+/// deficient, relative to ‖[B, A]‖_F; 0 means AB01ND's default n²·ε.
+struct ControllableSplit {
+  int controllable_order = 0;  ///< NCONT, the dimension of the controllable subspace
+  Matrix uncontrollable_block;  ///< A_u, (n − NCONT)²: its eigenvalues are the uncontrollable modes
+};
+ControllableSplit controllable_split(const Matrix& A, const Matrix& B, double tol = 0.0);
+
+/// Solves the Stein (discrete Lyapunov) equation X = F X Fᵀ + Q for many Q with one real
+/// Schur factorisation of F (SB03MD, Bartels–Stewart/Barraud, O(n³) per solve). F must be
+/// Schur stable for X to be the stationary solution; Q symmetric. Throws NumericalError
+/// when F has (almost) reciprocal eigenvalues.
+class SteinSolver {
+ public:
+  explicit SteinSolver(const Matrix& F);
+  Matrix solve(const Matrix& Q) const;  ///< symmetric X
+  /// X = F X Gᵀ + R (discrete Sylvester, SB04PD) with G the matrix of `right`, on the
+  /// Schur factors both solvers keep; R is rows(F)×rows(G).
+  Matrix solve_sylvester(const SteinSolver& right, const Matrix& R) const;
+  /// F's eigenvalues and spectral radius, from the Schur form the solver keeps.
+  const ComplexVector& eigenvalues() const { return eigenvalues_; }
+  double spectral_radius() const { return spectral_radius_; }
+
+ private:
+  Matrix schur_;  ///< S = Uᵀ F U, quasi-triangular
+  Matrix basis_;  ///< U, orthogonal
+  ComplexVector eigenvalues_;
+  double spectral_radius_ = 0.0;
+};
+
+/// X = F X Fᵀ + Q by SteinSolver, for one right-hand side.
+Matrix solve_stein(const Matrix& F, const Matrix& Q);
+
 }  // namespace ncs::slicot
