@@ -13,6 +13,8 @@ endif()
 option(NCS_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(NCS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(NCS_FUZZ "Build the libFuzzer targets of tests/fuzz and the fuzz label (Clang)" OFF)
+option(NCS_SPLIT_DWARF "Keep debug info in a .dwo beside each object, not in every executable"
+       ON)
 option(BUILD_TESTING "Build the tests" ON)
 option(NCS_BUILD_BENCH "Build the benchmarks in bench/" ON)
 
@@ -20,6 +22,15 @@ include(GNUInstallDirs)
 # All executables side by side: `ncs run` starts ncs-plant & co. from its own folder.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+# About 60 executables link the same static libraries: with -g each carried its own copy of
+# their debug information (11 GB for the tree). Split DWARF leaves it once, in the objects'
+# .dwo files, where gdb finds it; what stays in the executables (line tables and the name
+# index split DWARF adds) is compressed. The sanitizer tree keeps its line tables in the
+# binaries for the sanitizers' stack traces.
+if(NCS_SPLIT_DWARF AND NOT NCS_SANITIZE)
+  add_compile_options($<$<COMPILE_LANGUAGE:C,CXX>:-gsplit-dwarf>)
+  add_link_options(-Wl,--compress-debug-sections=zlib)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED)            # Boost.Math is header-only
