@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <boost/math/distributions/binomial.hpp>
+#include <boost/math/distributions/chi_squared.hpp>
 #include <cmath>
 
 #include "ncs/attacker/stealthy_plan.hpp"
@@ -11,6 +12,17 @@
 namespace ncs {
 
 namespace {
+
+// `divergence_sigmas` = k names a k-σ event's probability p = P(|N(0,1)| > k); in dim z
+// dimensions the same per-sample chance is the radius r with P(χ²(dim z) > r²) = p. In one
+// dimension r = k. A fixed k = 10 in the Σ⁻¹ norm of a 64-state loop (dim z = 129) is
+// crossed by chance in 3 % of samples: stable loops were called divergent.
+double chi_square_radius(double sigmas, Eigen::Index dim) {
+  const double p = std::erfc(sigmas / std::sqrt(2.0));
+  if (!(p > 0.0)) return sigmas * std::sqrt(static_cast<double>(dim));  // k ≳ 38: no double p
+  const boost::math::chi_squared law(static_cast<double>(dim));
+  return std::max(sigmas, std::sqrt(boost::math::quantile(boost::math::complement(law, p))));
+}
 // Without a stationary covariance (no noise, or a loop that is not stable even with every
 // sample), and inside an attack window, a loop is called divergent when a state deviation
 // grows past this multiple of where it started (or of 1 when it starts at the set-point).
@@ -103,7 +115,7 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
     // and a union bound over the run's N samples keep chance below 1 % per run with
     // k = √(100 · dim z · N), whatever the law; a divergent loop still crosses it (it
     // grows geometrically).
-    sigma_multiple_ = s.expect.divergence_sigmas;
+    sigma_multiple_ = chi_square_radius(s.expect.divergence_sigmas, basis->joint.rows());
     if (basis->arrival < 1.0 || basis->command_arrival < 1.0)
       sigma_multiple_ = std::max(
           sigma_multiple_, std::sqrt(100.0 * static_cast<double>(basis->joint.rows()) *
@@ -181,8 +193,8 @@ void RunEvaluator::check_stability(std::uint64_t k, const Vector& x) {
     const double dist = mahalanobis(Sxx_inv_, dx_);
     if (dist > sigma_bound_)
       return fail(fmt::format(
-          "the state is {:.3g} standard deviations from the set-point, past 2·{:.3g} + {:.4g} of "
-          "the stationary closed-loop covariance",
+          "the state is {:.3g} standard deviations from the set-point, past 2·{:.3g} + {:.4g} "
+          "(the divergence_sigmas radius in dim z) of the stationary closed-loop covariance",
           dist, d0_, sigma_multiple_));
     return;
   }

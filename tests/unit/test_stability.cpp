@@ -106,6 +106,39 @@ TEST(StabilityVerdict, StableLoopsOfGeneratedSystemsPassOverSeedsAndAPushedPoleF
   EXPECT_EQ(cases, 6);
 }
 
+TEST(StabilityVerdict, AStableLoopOfEightyStatesIsNotCalledDivergentByChance) {
+  // The state's squared distance in the Σ_xx⁻¹ norm is about χ²(80) here: a fixed radius
+  // of 10 is crossed in about 6 % of samples, so every run of 300 samples was "UNSTABLE".
+  // The 10-σ radius in dim z = 162 is crossed with a 10-σ event's probability per sample
+  // (union bound over the 10 × 300 samples: below 1e-19).
+  std::mt19937_64 rng(40);
+  std::normal_distribution<double> g;
+  const int n = 80, m = 2, p = 4;
+  const auto matrix = [&](int rows, int cols, double scale) {
+    std::string out = "[";
+    for (int i = 0; i < rows; ++i) {
+      out += i ? ", [" : "[";
+      for (int j = 0; j < cols; ++j) out += (j ? ", " : "") + std::to_string(scale * g(rng));
+      out += "]";
+    }
+    return out + "]";
+  };
+  std::string w;
+  for (int i = 0; i < n; ++i) w += (i ? ", " : "") + std::string("1e-4");
+  const std::string scenario =
+      "duration_s = 3\n[plant]\nmodel = \"linear\"\ndiscrete = true\nTs = 0.01\nA = " +
+      matrix(n, n, 1.05 / (2.0 * std::sqrt(n))) + "\nB = " + matrix(n, m, 1.0) +
+      "\nC = " + matrix(p, n, 1.0) + "\nW = [" + w +
+      "]\nV = [1e-3, 1e-3, 1e-3, 1e-3]\n[controller]\nkind = \"lqr\"\n[monitor]\n"
+      "detectors = [\"chi2\"]\n";
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const auto r = simulate_text(scenario, seed);
+    EXPECT_TRUE(r.score.stable) << "seed " << seed << ": " << r.score.unstable_reason;
+    EXPECT_FALSE(r.score.estimate_diverged)
+        << "seed " << seed << ": " << r.score.estimate_diverged_reason;
+  }
+}
+
 TEST(StabilityVerdict, AnOverflowedRunReportsNoFiniteStatistic) {
   // A pole at z = 1e3: the state passes 1e308 within ~103 samples and becomes inf.
   const auto dir = temp_path("overflow");
