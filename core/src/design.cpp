@@ -179,21 +179,47 @@ struct JumpOperator {
   }
 };
 
-// ρ(𝓛) by restarted Arnoldi on the symmetric matrices (𝓛 maps them to themselves, and its
-// Perron eigenvalue ρ has a positive semidefinite eigenvector, so the Krylov space of I holds
-// it). Converged when the dominant Ritz pair's residual is below 1e-10·ρ.
+// Collatz–Wielandt bracket of ρ(𝓛) from a positive definite X: 𝓛 maps the PSD cone into
+// itself, so αX ≤ 𝓛(X) ≤ βX (Loewner order) gives α ≤ ρ ≤ β, with α and β the extreme
+// eigenvalues of X^{-1/2} 𝓛(X) X^{-1/2}. False when X is not positive definite.
+bool perron_bracket(const JumpOperator& L, Matrix X, double& lower, double& upper) {
+  X = 0.5 * (X + X.transpose());
+  if (X.trace() < 0.0) X = -X;
+  const Eigen::LLT<Matrix> chol(X);
+  if (chol.info() != Eigen::Success) return false;
+  const Matrix Y = L(X);
+  const Matrix left = chol.matrixL().solve(Y);
+  const Matrix M = chol.matrixL().solve(left.transpose());  // L⁻¹ 𝓛(X) L⁻ᵀ
+  const Eigen::SelfAdjointEigenSolver<Matrix> es(0.5 * (M + M.transpose()), Eigen::EigenvaluesOnly);
+  if (es.info() != Eigen::Success) return false;
+  lower = es.eigenvalues()(0);
+  upper = es.eigenvalues()(es.eigenvalues().size() - 1);
+  return true;
+}
+
+// ρ(𝓛) by Arnoldi on the symmetric matrices (𝓛 maps them to themselves, and its Perron
+// eigenvalue ρ has a positive semidefinite eigenvector, so the Krylov space of I holds it).
+// The dominant Ritz pair is accepted once its residual is below 1e-10·ρ and, where its
+// vector is positive definite, the Collatz–Wielandt bracket it gives is within 1e-6·ρ: the
+// operator is far from normal, and a small residual alone once accepted a value 2e-6 off.
+// The basis grows to 300 vectors (or 512 MiB) before a restart from the best Ritz vector.
 double jump_spectral_radius(const JumpOperator& L, Eigen::Index q) {
   const Eigen::Index dim = q * q;
-  const Eigen::Index k = std::min<Eigen::Index>(dim, 60);
-  constexpr int kRestarts = 40;
-  constexpr double kTol = 1e-10;
+  constexpr Eigen::Index kMaxBytes = Eigen::Index{512} << 20;
+  const Eigen::Index k =
+      std::min<Eigen::Index>({dim, 300, std::max<Eigen::Index>(20, kMaxBytes / (8 * dim))});
+  constexpr Eigen::Index kCheckEvery = 20;
+  constexpr int kRestarts = 10;
+  constexpr double kResidualTol = 1e-10, kBracketTol = 1e-6;
   Vector start = Eigen::Map<const Vector>(Matrix::Identity(q, q).eval().data(), dim);
   double estimate = 0.0;
+  Matrix V(dim, k + 1);
+  Matrix H(k + 1, k);
   for (int restart = 0; restart < kRestarts; ++restart) {
-    Matrix V = Matrix::Zero(dim, k + 1);
-    Matrix H = Matrix::Zero(k + 1, k);
+    V.setZero();
+    H.setZero();
     V.col(0) = start.normalized();
-    Eigen::Index steps = k;
+    Eigen::VectorXcd y;
     for (Eigen::Index j = 0; j < k; ++j) {
       const Matrix X = Eigen::Map<const Matrix>(V.col(j).data(), q, q);
       const Matrix Y = L(X);
@@ -204,25 +230,31 @@ double jump_spectral_radius(const JumpOperator& L, Eigen::Index q) {
         H.col(j).head(j + 1) += h;
       }
       H(j + 1, j) = w.norm();
-      if (H(j + 1, j) <= 1e-14 * H.col(j).head(j + 1).norm()) {  // invariant subspace found
-        steps = j + 1;
-        break;
+      const bool invariant = H(j + 1, j) <= 1e-14 * H.col(j).head(j + 1).norm();
+      if (!invariant) V.col(j + 1) = w / H(j + 1, j);
+      const Eigen::Index steps = j + 1;
+      if (!invariant && steps % kCheckEvery != 0 && steps != k) continue;
+      const Eigen::EigenSolver<Matrix> es(H.topLeftCorner(steps, steps), true);
+      if (es.info() != Eigen::Success)
+        throw NumericalError("mean-square radius: Hessenberg QR failed");
+      Eigen::Index best = 0;
+      for (Eigen::Index i = 1; i < steps; ++i)
+        if (std::abs(es.eigenvalues()(i)) > std::abs(es.eigenvalues()(best))) best = i;
+      estimate = std::abs(es.eigenvalues()(best));
+      y = es.eigenvectors().col(best);
+      const double residual = invariant ? 0.0 : H(steps, j) * std::abs(y(j)) / y.norm();
+      const Vector x = V.leftCols(steps) * y.real();
+      start = x.norm() > 0.0 ? x : Vector(V.leftCols(steps) * y.imag());
+      if (residual > kResidualTol * std::max(estimate, 1e-300)) {
+        if (invariant) break;
+        continue;
       }
-      V.col(j + 1) = w / H(j + 1, j);
+      double lower = 0.0, upper = 0.0;
+      if (!perron_bracket(L, Eigen::Map<const Matrix>(start.data(), q, q), lower, upper))
+        return estimate;  // a singular Perron vector: no bracket, the residual decides
+      if (upper - lower <= kBracketTol * upper) return std::clamp(estimate, lower, upper);
+      if (invariant) break;
     }
-    const Eigen::EigenSolver<Matrix> es(H.topLeftCorner(steps, steps), true);
-    if (es.info() != Eigen::Success)
-      throw NumericalError("mean-square radius: Hessenberg QR failed");
-    Eigen::Index best = 0;
-    for (Eigen::Index i = 1; i < steps; ++i)
-      if (std::abs(es.eigenvalues()(i)) > std::abs(es.eigenvalues()(best))) best = i;
-    estimate = std::abs(es.eigenvalues()(best));
-    const Eigen::VectorXcd y = es.eigenvectors().col(best);
-    const double residual =
-        steps < k || steps == dim ? 0.0 : H(steps, steps - 1) * std::abs(y(steps - 1)) / y.norm();
-    if (residual <= kTol * std::max(estimate, 1e-300)) return estimate;
-    start = V.leftCols(steps) * y.real();
-    if (start.norm() == 0.0) start = V.leftCols(steps) * y.imag();
   }
   throw NumericalError(fmt::format(
       "mean-square radius: Arnoldi on the {}-dimensional jump operator did not converge in {} "

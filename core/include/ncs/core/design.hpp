@@ -81,7 +81,8 @@ struct StationaryCovariance {
   MissingCommand missing_command = MissingCommand::kHold;
   /// Spectral radius of E[F ⊗ F]: below 1 the loop is mean-square stable (for arrivals of
   /// 1, the square of the joint closed loop's spectral radius). Exact from the Kronecker
-  /// form up to 2n+m = 20, by Arnoldi on X ↦ E[F X Fᵀ] (relative residual 1e-10) above.
+  /// form up to 2n+m = 20, by Arnoldi on X ↦ E[F X Fᵀ] above (residual 1e-10, and a
+  /// Collatz–Wielandt bracket within 1e-6 where the Perron vector is positive definite).
   double mean_square_radius = 0.0;
   bool exists = false;  ///< mean-square stable: `joint` is the stationary second moment
   Matrix joint;         ///< (2n+m)² E[z zᵀ] in (x, e, u_{k−1}), model units²
