@@ -270,7 +270,9 @@ Matrix jump_second_moment(const JumpOperator& L, const Matrix& Q) {
   rest.p.erase(rest.p.begin());
   rest.F.erase(rest.F.begin());
   Matrix X = stein.solve(Q);
-  constexpr int kMaxSteps = 100000;
+  // ρ(E[F⊗F]) < 1 was established first, so this converges; a budget keeps a loop at the
+  // very edge of mean-square stability from running unbounded.
+  constexpr int kMaxSteps = 5000;
   for (int step = 0; step < kMaxSteps; ++step) {
     const Matrix R = rest(X) + Q;
     Matrix next = stein.solve(0.5 * (R + R.transpose()));
