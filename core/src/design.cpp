@@ -291,8 +291,8 @@ Matrix jump_second_moment(const JumpOperator& L, const Matrix& Q) {
 // (x, e) on the Schur forms of A − BK and A(I − MC), instead of one Stein equation of order
 // 2n + m; the u blocks follow from u_k = H (x, e)_k + G_u w_k. Its radius is
 // max(ρ(A − BK), ρ(A(I − MC)))².
-StationaryCovariance every_sample_arrives(const StateSpace& d, const Matrix& noise,
-                                          const Matrix& GNG, StationaryCovariance out) {
+StationaryCovariance every_sample_arrives(const StateSpace& d, const Matrix& GNG,
+                                          StationaryCovariance out) {
   const auto n = d.A.rows(), m = d.B.cols();
   const Matrix& F = out.F_arrived;
   const Matrix A_cl = F.topLeftCorner(n, n);    // A − BK
@@ -312,14 +312,13 @@ StationaryCovariance every_sample_arrives(const StateSpace& d, const Matrix& noi
   Matrix S_z(2 * n, 2 * n);
   S_z << S_xx, S_xe, S_xe.transpose(), S_ee;
   const Matrix H = F.bottomLeftCorner(m, 2 * n);  // u_k = H (x, e)_k − KM v_k
-  const Matrix G_u = out.G_arrived.bottomRows(m);
-  const Matrix G_z = out.G_arrived.topRows(2 * n);
+  // GNG = G N Gᵀ holds the noise's (x, e)–u and u–u blocks already.
   out.joint.resize(2 * n + m, 2 * n + m);
   out.joint.topLeftCorner(2 * n, 2 * n) = S_z;
   out.joint.topRightCorner(2 * n, m) =
-      F.topLeftCorner(2 * n, 2 * n) * S_z * H.transpose() + G_z * noise * G_u.transpose();
+      F.topLeftCorner(2 * n, 2 * n) * S_z * H.transpose() + GNG.topRightCorner(2 * n, m);
   out.joint.bottomLeftCorner(m, 2 * n) = out.joint.topRightCorner(2 * n, m).transpose();
-  out.joint.bottomRightCorner(m, m) = H * S_z * H.transpose() + G_u * noise * G_u.transpose();
+  out.joint.bottomRightCorner(m, m) = H * S_z * H.transpose() + GNG.bottomRightCorner(m, m);
   out.joint = 0.5 * (out.joint + out.joint.transpose());
   return out;
 }
@@ -392,7 +391,7 @@ StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, cons
   const auto lead = std::max_element(L.p.begin(), L.p.end()) - L.p.begin();
   std::swap(L.p[0], L.p[static_cast<std::size_t>(lead)]);
   std::swap(L.F[0], L.F[static_cast<std::size_t>(lead)]);
-  if (pr[0] == 1.0) return every_sample_arrives(d, noise, GNG, std::move(out));
+  if (pr[0] == 1.0) return every_sample_arrives(d, GNG, std::move(out));
   if (L.p.size() == 1) {
     // One mode: E[F ⊗ F] = p F ⊗ F has eigenvalues p λᵢλⱼ, so the radius is p ρ(F)², and
     // Σ solves one Stein equation.

@@ -255,17 +255,13 @@ RC_GTEST_PROP(Separation, JointEigenvaluesAreTheUnion, ()) {
 
 namespace {
 
-// The PBH test as the structure analysis used to run it, kept as the oracle: a complex SVD
-// of [A − λI, B] per eigenvalue, singular values above 1e-9·σ_max counting.
+// The PBH test as the structure analysis used to run it, kept as the oracle: the rank of
+// [A − λI, B] by a complex SVD (numerical_rank) per eigenvalue.
 int pbh_rank_by_svd(const Matrix& A, const Matrix& B, Complex lambda) {
   const auto n = A.rows();
   Eigen::MatrixXcd M(n, n + B.cols());
   M << A.cast<Complex>() - lambda * Eigen::MatrixXcd::Identity(n, n), B.cast<Complex>();
-  const Eigen::JacobiSVD<Eigen::MatrixXcd> svd(M);
-  const auto& s = svd.singularValues();
-  int r = 0;
-  for (Eigen::Index i = 0; i < s.size(); ++i) r += s(i) > kPbhRelativeTolerance * s(0) ? 1 : 0;
-  return r;
+  return numerical_rank(M, kPbhRelativeTolerance);
 }
 
 Matrix random_orthogonal(int n, std::mt19937& rng) {
