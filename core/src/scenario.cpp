@@ -297,6 +297,12 @@ void read_attack(TableReader& r, Scenario& s) {
   if (kind.check) kind.check(r, a, s);
   if (a.position == AttackPosition::kActuator && !kind.may_sit_on_actuator)
     r.fail(r.find("position"), "position", a.kind + " alters sensor values, not the actuator");
+  // scale = f: the attack as the factor f of its sweep runs it (what `--set attack.scale`
+  // varies in a campaign).
+  if (const auto f = r.opt_double("scale")) {
+    if (!(*f >= 0.0)) r.fail(r.find("scale"), "scale", fmt::format("must be >= 0, got {}", *f));
+    a = a.scaled(*f);
+  }
   s.attack = a;
 }
 
@@ -746,14 +752,126 @@ std::pair<std::uint64_t, std::uint64_t> Scenario::attack_window() const {
   return {first, std::min(last, samples())};
 }
 
-Scenario load_scenario_string(const std::string& text, const std::string& source) {
-  toml::table root;
+namespace {
+
+toml::table parse_toml(const std::string& text, const std::string& source) {
   try {
-    root = toml::parse(text, source);
+    return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     throw ScenarioError(fmt::format("{}:{}: TOML syntax error: {}", source, e.source().begin.line,
                                     e.description()));
   }
+}
+
+// Bare TOML keys only: a dotted path never needs quoting in a scenario.
+bool valid_key_part(std::string_view part) {
+  return !part.empty() && part.find_first_not_of(
+                              "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRS"
+                              "TUVWXYZ0123456789_-") == std::string_view::npos;
+}
+
+std::vector<std::string> key_parts(const std::string& key, const std::string& origin) {
+  std::vector<std::string> parts;
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t dot = key.find('.', begin);
+    parts.push_back(key.substr(begin, dot == std::string::npos ? dot : dot - begin));
+    if (!valid_key_part(parts.back()))
+      throw ScenarioError(fmt::format(
+          "{}: '{}' is not a scenario key (dotted bare keys, e.g. links.sensor.impair.loss)",
+          origin, key));
+    if (dot == std::string::npos) return parts;
+    begin = dot + 1;
+  }
+}
+
+// "v = TEXT" parsed as a document of exactly that one key: a value cannot smuggle in a
+// second key or table (a newline is refused before TOML sees it).
+toml::table parse_value_document(const std::string& prefix, const std::string& value,
+                                 const std::string& suffix, const std::string& origin) {
+  if (value.find_first_of("\n\r") != std::string::npos)
+    throw ScenarioError(fmt::format("{}: a value is one line of TOML", origin));
+  toml::table doc;
+  try {
+    doc = toml::parse("v = " + prefix + value + suffix, origin);
+  } catch (const toml::parse_error& e) {
+    throw ScenarioError(
+        fmt::format("{}: '{}' is not a TOML value: {}", origin, value, e.description()));
+  }
+  if (doc.size() != 1 || !doc.contains("v"))
+    throw ScenarioError(fmt::format("{}: '{}' is not one TOML value", origin, value));
+  return doc;
+}
+
+void apply_override(toml::table& root, const ScenarioOverride& o) {
+  const std::string origin = "--set " + o.text();
+  const auto parts = key_parts(o.key, origin);
+  toml::table doc = parse_value_document("", o.value, "", origin);
+  toml::table* table = &root;
+  std::string path;
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    path += (i ? "." : "") + parts[i];
+    toml::node* next = table->get(parts[i]);
+    if (next == nullptr) {
+      next =
+          &table->insert_or_assign(toml::key(parts[i], doc.source()), toml::table{}).first->second;
+    }
+    table = next->as_table();
+    if (table == nullptr)
+      throw ScenarioError(fmt::format("{}: {} is a value, not a table", origin, path));
+  }
+  table->insert_or_assign(toml::key(parts.back(), doc.source()), std::move(*doc.get("v")));
+}
+
+}  // namespace
+
+ScenarioOverride parse_override(const std::string& text) {
+  const std::size_t eq = text.find('=');
+  const std::string origin = "--set " + text;
+  if (eq == std::string::npos || eq + 1 == text.size())
+    throw ScenarioError(fmt::format("{}: expected KEY=VALUE", origin));
+  ScenarioOverride o{text.substr(0, eq), text.substr(eq + 1)};
+  key_parts(o.key, origin);
+  parse_value_document("", o.value, "", origin);
+  return o;
+}
+
+std::vector<ScenarioOverride> parse_override_list(const std::string& text) {
+  const ScenarioOverride whole = [&] {
+    const std::size_t eq = text.find('=');
+    if (eq == std::string::npos || eq + 1 == text.size())
+      throw ScenarioError(fmt::format("--set {}: expected KEY=V1,V2,...", text));
+    return ScenarioOverride{text.substr(0, eq), text.substr(eq + 1)};
+  }();
+  const std::string origin = "--set " + text;
+  key_parts(whole.key, origin);
+  // The values as the elements of one array; each keeps the text it was written as.
+  const toml::table doc = parse_value_document("[", whole.value, "]", origin);
+  const std::string line = "v = [" + whole.value + "]";
+  std::vector<ScenarioOverride> out;
+  for (const auto& e : *doc.get("v")->as_array()) {
+    const auto b = e.source().begin.column, end = e.source().end.column;
+    if (b < 1 || end <= b || end - 1 > line.size())
+      throw std::logic_error("toml++ gave an element without its source columns");
+    out.push_back({whole.key, line.substr(b - 1, end - b)});
+  }
+  if (out.empty()) throw ScenarioError(fmt::format("{}: no values", origin));
+  return out;
+}
+
+std::string apply_overrides(const std::string& text, const std::string& source,
+                            const std::vector<ScenarioOverride>& overrides) {
+  toml::table root = parse_toml(text, source);
+  for (const auto& o : overrides) apply_override(root, o);
+  std::ostringstream out;
+  out << root << '\n';
+  return out.str();
+}
+
+Scenario load_scenario_string(const std::string& text, const std::string& source,
+                              const std::vector<ScenarioOverride>& overrides) {
+  toml::table root = parse_toml(text, source);
+  for (const auto& o : overrides) apply_override(root, o);
   try {
     return parse(root, source);
   } catch (const std::invalid_argument& e) {
@@ -762,8 +880,9 @@ Scenario load_scenario_string(const std::string& text, const std::string& source
   }
 }
 
-Scenario load_scenario_file(const std::string& path) {
-  return load_scenario_string(read_scenario_text(path), path);
+Scenario load_scenario_file(const std::string& path,
+                            const std::vector<ScenarioOverride>& overrides) {
+  return load_scenario_string(read_scenario_text(path), path, overrides);
 }
 
 std::string read_scenario_text(const std::string& path) {
@@ -815,8 +934,10 @@ const std::string& default_scenario_text() {
   return text;
 }
 
-Scenario default_scenario() {
-  return load_scenario_string(default_scenario_text(), "<built-in default: cart_pole>");
+const char* const kDefaultScenarioSource = "<built-in default: cart_pole>";
+
+Scenario default_scenario(const std::vector<ScenarioOverride>& overrides) {
+  return load_scenario_string(default_scenario_text(), kDefaultScenarioSource, overrides);
 }
 
 }  // namespace ncs

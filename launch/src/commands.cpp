@@ -47,10 +47,13 @@ void warn_if_unstable(const SystemDesign& d, const char* command, std::ostream& 
 
 // Loads and designs; a refusal is printed as "ncs <command>: ..." and gives nothing, so no
 // command starts on input it would reject.
-std::optional<Prepared> prepare(const std::string& path, const char* command, std::ostream& err) {
+std::optional<Prepared> prepare(const std::string& path, const std::vector<std::string>& set,
+                                const char* command, std::ostream& err) {
   try {
     Prepared p;
-    p.scenario = path.empty() ? default_scenario() : load_scenario_file(path);
+    std::vector<ScenarioOverride> overrides;
+    for (const auto& text : set) overrides.push_back(parse_override(text));
+    p.scenario = path.empty() ? default_scenario(overrides) : load_scenario_file(path, overrides);
     p.design = design_system(p.scenario);
     warn_if_unstable(p.design, command, err);
     return p;
@@ -65,12 +68,14 @@ std::optional<Prepared> prepare(const std::string& path, const char* command, st
 }
 
 // The summary.json keys both modes share, then the mode's own; written in one place.
-nlohmann::json summary_json(const Scenario& s, std::uint64_t seed, const char* mode,
-                            const RunEvaluator::Result& score, const nlohmann::json& links,
-                            const nlohmann::json& end_to_end, const nlohmann::json& counters) {
+nlohmann::json summary_json(const Scenario& s, const std::vector<std::string>& set,
+                            std::uint64_t seed, const char* mode, const RunEvaluator::Result& score,
+                            const nlohmann::json& links, const nlohmann::json& end_to_end,
+                            const nlohmann::json& counters) {
   nlohmann::json j = RunEvaluator::to_json(score);
   j["scenario"] = s.name;
   j["source"] = s.source;
+  j["overrides"] = set;
   j["seed"] = seed;
   j["mode"] = mode;
   j["duration_s"] = s.duration_s;
@@ -154,7 +159,7 @@ void print_score(std::ostream& out, const Scenario& s, const RunEvaluator::Resul
 }  // namespace
 
 int run_design(const DesignCommand& cmd, std::ostream& out, std::ostream& err) {
-  const auto p = prepare(cmd.scenario, "design", err);
+  const auto p = prepare(cmd.scenario, cmd.set, "design", err);
   if (!p) return kExitBadInput;
   if (cmd.json) {
     out << design_to_json(p->scenario, p->design).dump(2) << '\n';
@@ -165,7 +170,7 @@ int run_design(const DesignCommand& cmd, std::ostream& out, std::ostream& err) {
 }
 
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
-  const auto p = prepare(cmd.scenario, "sim", err);
+  const auto p = prepare(cmd.scenario, cmd.set, "sim", err);
   if (!p) return kExitBadInput;
   const Scenario& s = p->scenario;
   const SystemDesign& d = p->design;
@@ -179,8 +184,8 @@ int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err) {
     const SimulationResult r = simulate(s, d, opt);
     if (csv) csv->close();
 
-    nlohmann::json summary =
-        summary_json(s, seed, "sim", r.score, r.links, r.end_to_end_latency_us, r.counters);
+    nlohmann::json summary = summary_json(s, cmd.set, seed, "sim", r.score, r.links,
+                                          r.end_to_end_latency_us, r.counters);
     summary["wall_time_s"] = r.wall_time_s;
     write_summary(dir, summary);
     dir.commit();
@@ -200,7 +205,7 @@ int run_sim_seeds(const SimSeedsCommand& cmd, std::ostream& out, std::ostream& e
     fmt::print(err, "ncs sim: --seeds must be at least 1\n");
     return kExitBadInput;
   }
-  const auto p = prepare(cmd.scenario, "sim", err);
+  const auto p = prepare(cmd.scenario, cmd.set, "sim", err);
   if (!p) return kExitBadInput;
   try {
     const SeedSweep sweep =
@@ -214,7 +219,7 @@ int run_sim_seeds(const SimSeedsCommand& cmd, std::ostream& out, std::ostream& e
 }
 
 int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
-  const auto p = prepare(cmd.scenario, "run", err);
+  const auto p = prepare(cmd.scenario, cmd.set, "run", err);
   if (!p) return kExitBadInput;
   const Scenario& s = p->scenario;
   const SystemDesign& d = p->design;
@@ -255,17 +260,23 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
       if (link->transport == "can") buses[link->can.iface] = buses[link->can.iface] || link->can.fd;
     for (const auto& [iface, fd] : buses) vcan_up(iface, fd);
 
+    // The scenario as it runs: with --set applied, that is the copy the children read.
     const std::string scenario_copy = (fs::path(dir) / "scenario.toml").string();
     {
+      const std::string text =
+          cmd.scenario.empty() ? default_scenario_text() : read_scenario_text(cmd.scenario);
+      std::vector<ScenarioOverride> overrides;
+      for (const auto& o : cmd.set) overrides.push_back(parse_override(o));
       const auto copy = run_dir.create("scenario.toml");
-      copy->write(cmd.scenario.empty() ? default_scenario_text()
-                                       : read_scenario_text(cmd.scenario));
+      copy->write(overrides.empty() ? text : apply_overrides(text, s.source, overrides));
       copy->close();
     }
 
     const auto csv = cmd.timeseries ? run_dir.create("timeseries.csv") : nullptr;
     // The children read the launcher's own copy (or the default), by absolute path.
-    opt.scenario_path = cmd.scenario.empty() ? scenario_copy : fs::absolute(cmd.scenario).string();
+    opt.scenario_path = cmd.scenario.empty() || !cmd.set.empty()
+                            ? scenario_copy
+                            : fs::absolute(cmd.scenario).string();
     opt.bin_dir = cmd.bin_dir;
     opt.lcm_url = cmd.lcm_url;
     opt.event_log = dir + "/events.lcmlog";
@@ -282,8 +293,8 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
     }
     if (csv) csv->close();
 
-    nlohmann::json summary =
-        summary_json(s, s.seed, "run", r.score, r.links, r.end_to_end_latency_us, r.counters);
+    nlohmann::json summary = summary_json(s, cmd.set, s.seed, "run", r.score, r.links,
+                                          r.end_to_end_latency_us, r.counters);
     summary["deadline_misses"] = r.deadline_misses;
     summary["processes"] = r.processes;
     summary["network_isolation"] = describe(isolation);

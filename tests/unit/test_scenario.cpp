@@ -305,3 +305,97 @@ TEST(ScenarioBounds, EveryModelsDefaultsLieInTheirOwnRanges) {
   }
   EXPECT_GE(bounded, 20);  // every physical parameter of the shipped models carries one
 }
+
+// `--set KEY=VALUE`: a scenario key by its path, as if the file said so.
+TEST(ScenarioOverride, SetsAKeyAndCreatesTheTablesItsPathNeeds) {
+  const Scenario base = load_scenario_string(kGood, "s.toml");
+  EXPECT_DOUBLE_EQ(base.links.sensor.impair.loss, 0.0);
+  const Scenario s = load_scenario_string(
+      kGood, "s.toml",
+      {parse_override("links.sensor.impair.loss=0.25"), parse_override("plant.Ts=0.05"),
+       parse_override("name=\"t2\""), parse_override("plant.Ts=0.02")});
+  EXPECT_DOUBLE_EQ(s.links.sensor.impair.loss, 0.25);
+  EXPECT_DOUBLE_EQ(s.plant.Ts, 0.02);  // in order: the last one wins
+  EXPECT_EQ(s.name, "t2");
+}
+
+TEST(ScenarioOverride, ARefusedValueNamesItsSetOption) {
+  const auto error = [](const std::string& set) {
+    try {
+      load_scenario_string(kGood, "s.toml", {parse_override(set)});
+    } catch (const ScenarioError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(error("plant.Ts=-1"), "--set plant.Ts=-1: plant.Ts: must be > 0, got -1");
+  EXPECT_EQ(error("plant.Tss=0.1"), "--set plant.Tss=0.1: unknown key 'plant.Tss'");
+  EXPECT_EQ(error("plant.x0=[1.0]"), "--set plant.x0=[1.0]: plant.x0: expected 2 numbers, got 1");
+  EXPECT_EQ(error("plant.Ts.x=1"), "--set plant.Ts.x=1: plant.Ts is a value, not a table");
+  // The file's own errors still name the file and line.
+  try {
+    load_scenario_string(std::string(kGood) + "bogus = 1\n", "s.toml",
+                         {parse_override("plant.Ts=0.05")});
+    FAIL();
+  } catch (const ScenarioError& e) {
+    EXPECT_STREQ(e.what(), "s.toml:13: unknown key 'controller.bogus'");
+  }
+}
+
+TEST(ScenarioOverride, TheTextIsOneKeyAndOneValue) {
+  const auto refused = [](const std::string& text) {
+    try {
+      parse_override(text);
+    } catch (const ScenarioError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(refused("plant.Ts"), "");
+  EXPECT_NE(refused("plant.Ts="), "");
+  EXPECT_NE(refused("=1"), "");
+  EXPECT_NE(refused("plant..Ts=1"), "");
+  EXPECT_NE(refused("plant.T s=1"), "");
+  EXPECT_NE(refused("plant.Ts=0.1 x = 2"), "");          // a second key
+  EXPECT_NE(refused("plant.Ts=0.1\n[controller]"), "");  // a second table
+  EXPECT_NE(refused("plant.Ts=nope"), "");               // not TOML
+  EXPECT_EQ(refused("attack.bias=[0.01, 0.0]"), "");
+}
+
+TEST(ScenarioOverride, AListSplitsAsTomlSplitsAnArray) {
+  const auto list = parse_override_list("attack.bias=[0.01, 0.0],[0.02,0], [0.5 , 1]");
+  ASSERT_EQ(list.size(), 3u);
+  EXPECT_EQ(list[0].value, "[0.01, 0.0]");
+  EXPECT_EQ(list[1].value, "[0.02,0]");
+  EXPECT_EQ(list[2].value, "[0.5 , 1]");
+  const auto names = parse_override_list("monitor.detectors=[\"chi2\", \"cusum\"],[\"a,b\"]");
+  ASSERT_EQ(names.size(), 2u);
+  EXPECT_EQ(names[1].value, "[\"a,b\"]");
+  EXPECT_EQ(parse_override_list("plant.Ts=0.1").size(), 1u);
+  EXPECT_EQ(parse_override_list("plant.Ts=0.1,").size(), 1u);  // TOML allows the comma
+  EXPECT_THROW(parse_override_list("plant.Ts=,0.1"), ScenarioError);
+  EXPECT_THROW(parse_override_list("plant.Ts=0.1]"), ScenarioError);
+}
+
+TEST(ScenarioOverride, TheAppliedTextLoadsAsTheSameScenario) {
+  const std::vector<ScenarioOverride> set = {parse_override("links.sensor.impair.loss=0.1"),
+                                             parse_override("plant.V=[0.0123456789]")};
+  const Scenario direct = load_scenario_string(kGood, "s.toml", set);
+  const Scenario via_text = load_scenario_string(apply_overrides(kGood, "s.toml", set), "c.toml");
+  EXPECT_EQ(via_text.links.sensor.impair.loss, direct.links.sensor.impair.loss);
+  EXPECT_EQ(via_text.plant.V, direct.plant.V);  // bit for bit: toml++ writes 17 digits
+  EXPECT_EQ(via_text.plant.W, direct.plant.W);
+}
+
+TEST(ScenarioOverride, AttackScaleRunsTheAttackAsItsSweepFactor) {
+  const std::string attacked =
+      std::string(kGood) + "[attack]\nkind = \"bias\"\nstart_s = 0.5\nbias = [0.4]\n";
+  const Scenario s =
+      load_scenario_string(attacked, "s.toml", {parse_override("attack.scale=0.25")});
+  ASSERT_TRUE(s.attack);
+  const Scenario base = load_scenario_string(attacked, "s.toml");
+  EXPECT_EQ(s.attack->bias, base.attack->scaled(0.25).bias);
+  EXPECT_DOUBLE_EQ(s.attack->bias(0), 0.1);
+  EXPECT_THROW(load_scenario_string(attacked, "s.toml", {parse_override("attack.scale=-1")}),
+               ScenarioError);
+}

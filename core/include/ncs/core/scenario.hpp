@@ -340,13 +340,36 @@ struct Scenario {
   std::pair<std::uint64_t, std::uint64_t> attack_window() const;
 };
 
-Scenario load_scenario_file(const std::string& path);
+/// One `--set KEY=VALUE`: a scenario key by its dotted path (e.g. `links.sensor.impair.loss`,
+/// `attack.scale`) and the TOML text of its value (`0.1`, `[0.02, 0.0]`, `"cusum"`).
+struct ScenarioOverride {
+  std::string key;
+  std::string value;
+  std::string text() const { return key + "=" + value; }
+};
+/// Parses "KEY=VALUE"; throws ScenarioError naming what is wrong (the key's syntax, a value
+/// that is not one TOML value).
+ScenarioOverride parse_override(const std::string& text);
+/// Parses "KEY=V1,V2,...": one override per value, split as TOML splits an array's elements
+/// (so `attack.bias=[0.01, 0],[0.02, 0]` gives two), each value's text as written.
+std::vector<ScenarioOverride> parse_override_list(const std::string& text);
+/// The scenario's TOML text with the overrides applied, in order (tables are created where
+/// the path needs them), as toml++ writes it; what `ncs run` hands its processes. Each
+/// override's value keeps its origin, so a refusal names `--set KEY=VALUE`.
+std::string apply_overrides(const std::string& toml_text, const std::string& source_name,
+                            const std::vector<ScenarioOverride>& overrides);
+
+Scenario load_scenario_file(const std::string& path,
+                            const std::vector<ScenarioOverride>& overrides = {});
 /// The text of a scenario file: a regular file of at most 1 MiB (a directory, a device or
 /// a FIFO is refused, without blocking); throws ScenarioError naming the path.
 std::string read_scenario_text(const std::string& path);
-Scenario load_scenario_string(const std::string& toml_text, const std::string& source_name);
+Scenario load_scenario_string(const std::string& toml_text, const std::string& source_name,
+                              const std::vector<ScenarioOverride>& overrides = {});
 /// The built-in default (the cart-pole scenario shipped in scenarios/cart_pole.toml).
-Scenario default_scenario();
+Scenario default_scenario(const std::vector<ScenarioOverride>& overrides = {});
+/// The source name of the built-in default in messages.
+extern const char* const kDefaultScenarioSource;
 const std::string& default_scenario_text();
 
 }  // namespace ncs

@@ -28,8 +28,8 @@ class TableReader {
 
   [[noreturn]] void fail(const toml::node* n, const std::string& key,
                          const std::string& msg) const {
-    const auto line = n ? n->source().begin.line : table_.source().begin.line;
-    throw ScenarioError(fmt::format("{}:{}: {}: {}", file_, line, full(key), msg));
+    throw ScenarioError(
+        fmt::format("{}: {}: {}", where(n ? n->source() : table_.source()), full(key), msg));
   }
   std::string full(const std::string& key) const {
     if (key.empty()) return path_;
@@ -304,12 +304,16 @@ class TableReader {
     for (auto&& [k, v] : table_) {
       const std::string key(k.str());
       if (!used_.count(key)) {
-        throw ScenarioError(
-            fmt::format("{}:{}: unknown key '{}'", file_, k.source().begin.line, full(key)));
+        throw ScenarioError(fmt::format("{}: unknown key '{}'", where(k.source()), full(key)));
       }
     }
   }
   const std::string& file() const { return file_; }
+  /// "FILE:LINE" of a node; a value set on the command line names its `--set KEY=VALUE`.
+  std::string where(const toml::source_region& src) const {
+    if (src.path && !src.path->empty() && *src.path != file_) return *src.path;
+    return fmt::format("{}:{}", file_, src.begin.line);
+  }
 
  private:
   static std::string type_name(const toml::node& n) {

@@ -23,6 +23,7 @@ enum ExitCode : int {
 struct DesignCommand {
   std::string scenario;  ///< empty: the built-in default
   bool json = false;
+  std::vector<std::string> set = {};  ///< "KEY=VALUE" overrides of scenario keys, in order
 };
 int run_design(const DesignCommand& cmd, std::ostream& out, std::ostream& err);
 
@@ -31,8 +32,9 @@ struct SimCommand {
   std::optional<std::uint64_t> seed;
   std::string out_dir;  ///< empty: runs/<scenario name>
   bool quiet = false;
-  bool force = false;  ///< replace an earlier run in out_dir (see RunDirectory)
+  bool force = false;      ///< replace an earlier run in out_dir (see RunDirectory)
   bool timeseries = true;  ///< false: no timeseries.csv (campaigns need only the summary)
+  std::vector<std::string> set = {};  ///< "KEY=VALUE" overrides of scenario keys, in order
 };
 int run_sim(const SimCommand& cmd, std::ostream& out, std::ostream& err);
 
@@ -43,8 +45,9 @@ struct SimSeedsCommand {
   std::string scenario;  ///< empty: the built-in default
   std::uint64_t first_seed = 1;
   std::uint64_t seeds = 0;
-  unsigned jobs = 1;   ///< threads
-  bool quiet = false;  ///< print only when the claims do not hold
+  unsigned jobs = 1;                  ///< threads
+  bool quiet = false;                 ///< print only when the claims do not hold
+  std::vector<std::string> set = {};  ///< "KEY=VALUE" overrides of scenario keys, in order
 };
 int run_sim_seeds(const SimSeedsCommand& cmd, std::ostream& out, std::ostream& err);
 
@@ -55,8 +58,9 @@ struct RunCommand {
   std::string bin_dir;   ///< where the ncs-* executables are (empty: next to this executable)
   bool quiet = false;    ///< no score and no progress line
   bool force = false;    ///< replace an earlier run in out_dir (see RunDirectory)
-  std::vector<std::string> kill;  ///< fault injection, each "NAME@SECONDS"
-  bool timeseries = true;         ///< false: no timeseries.csv
+  std::vector<std::string> kill;      ///< fault injection, each "NAME@SECONDS"
+  bool timeseries = true;             ///< false: no timeseries.csv
+  std::vector<std::string> set = {};  ///< "KEY=VALUE" overrides of scenario keys, in order
 };
 /// Separate processes over LCM in real time, in a private network namespace; writes
 /// summary.json, timeseries.csv, events.lcmlog and scenario.toml into the run directory.
