@@ -52,6 +52,8 @@ void EstimatorNodeCore::report(const SampleHeader& h, const Innovation* innovati
   const auto& dets = estimator_.monitor().detectors();
   for (std::size_t i = 0; i < dets.size(); ++i) {
     report_.detectors[i].statistic = dets[i]->statistic();
+    // Per sample: window_chi2's threshold depends on how full its window is.
+    report_.detectors[i].threshold = dets[i]->threshold();
     report_.detectors[i].alarm = estimator_.monitor().alarms()[i];
   }
   report_.header = h;
