@@ -21,6 +21,8 @@ add_library(ncs_launch
   src/event_log.cpp
   src/run_hosts.cpp
   src/progress_line.cpp
+  src/roc.cpp
+  src/sweep.cpp
   src/experiments.cpp
 )
 add_library(ncs::launch ALIAS ncs_launch)

@@ -136,6 +136,9 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
   pre_monitored_.assign(names_.size(), 0);
   first_alarm_.assign(names_.size(), std::nullopt);
   window_alarm_list_.assign(names_.size(), {});
+  null_statistics_.assign(names_.size(), {});
+  window_statistics_.assign(names_.size(), {});
+  threshold_disagreements_.assign(names_.size(), 0);
   std::tie(attack_first_, attack_last_) = s.attack_window();
   max_deviation_ = Vector::Zero(n);
   max_bias_ = Vector::Zero(n);
@@ -277,6 +280,25 @@ void RunEvaluator::on_alarms(std::uint64_t k, const std::vector<bool>& alarms) {
   }
 }
 
+void RunEvaluator::on_statistics(std::uint64_t k, const std::vector<double>& statistic,
+                                 const std::vector<double>& threshold,
+                                 const std::vector<bool>& alarms) {
+  const bool attacked = scenario_.attack.has_value();
+  const bool in_window = attacked && k >= attack_first_ && k < attack_last_;
+  const bool null = !attacked || k < attack_first_;
+  if (!in_window && !null) return;  // after the window: neither nominal nor attacked
+  const std::size_t n =
+      std::min({statistic.size(), threshold.size(), alarms.size(), names_.size()});
+  for (std::size_t i = 0; i < n; ++i) {
+    const double ratio = statistic[i] / threshold[i];
+    if (!(threshold[i] > 0.0) || !std::isfinite(ratio) || (ratio > 1.0) != alarms[i]) {
+      ++threshold_disagreements_[i];
+      continue;
+    }
+    (in_window ? window_statistics_ : null_statistics_)[i].add(ratio);
+  }
+}
+
 RunEvaluator::Result RunEvaluator::finish() const {
   Result r;
   r.samples = truth_samples_;
@@ -329,6 +351,9 @@ RunEvaluator::Result RunEvaluator::finish() const {
     d.false_alarm_rate =
         monitored_[i] ? static_cast<double>(alarms_[i]) / static_cast<double>(monitored_[i]) : 0.0;
     d.first_alarm_s = first_alarm_[i];
+    d.null_statistics = null_statistics_[i];
+    d.window_statistics = window_statistics_[i];
+    d.threshold_disagreements = threshold_disagreements_[i];
     d.window_alarms = window_alarms_[i];
     d.window_monitored = window_monitored_[i];
     d.pre_attack_alarms = pre_alarms_[i];

@@ -6,6 +6,7 @@
 #include "ncs/launch/commands.hpp"
 #include "ncs/launch/experiments.hpp"
 #include "ncs/launch/parallel_for.hpp"
+#include "ncs/launch/sweep.hpp"
 #include "ncs/launch/vcan.hpp"
 #include "ncs/launch/version.hpp"
 
@@ -20,6 +21,10 @@ int main(int argc, char** argv) {
       app.add_subcommand("design", "Model, structure, zeros, gains and thresholds of a scenario");
   d->add_option("scenario", design.scenario, "Scenario TOML file (default: built-in cart-pole)");
   d->add_flag("--json", design.json, "Print JSON instead of text");
+  const char* set_help =
+      "Set a scenario key by its path, as if the file said so (VALUE in TOML; repeatable), "
+      "e.g. links.sensor.impair.loss=0.1 or attack.scale=0.5";
+  d->add_option("--set", design.set, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
 
   ncs::SimCommand sim;
   std::uint64_t seed = 0;
@@ -36,6 +41,7 @@ int main(int argc, char** argv) {
   sim_seeds.jobs = ncs::default_jobs();
   s->add_option("--jobs,-j", sim_seeds.jobs, "Threads for --seeds (default: every core)")
       ->capture_default_str();
+  s->add_option("--set", sim.set, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
   s->add_flag("--force", sim.force, "Replace an earlier run in the run directory");
   s->add_flag("!--no-timeseries", sim.timeseries,
               "Write no timeseries.csv (the summary only; scoring is the same)");
@@ -49,6 +55,7 @@ int main(int argc, char** argv) {
   r->add_option("--bin-dir", run.bin_dir,
                 "Directory of ncs-plant, ncs-estimator, ncs-controller (default: next to ncs)");
   r->add_flag("--quiet,-q", run.quiet, "Print nothing on success, no progress line");
+  r->add_option("--set", run.set, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
   r->add_flag("--force", run.force, "Replace an earlier run in the run directory");
   r->add_flag("!--no-timeseries", run.timeseries,
               "Write no timeseries.csv (the summary only; scoring is the same)");
@@ -80,6 +87,32 @@ int main(int argc, char** argv) {
                 "Threads for the scenarios, their sweeps and seeds (default: every core)")
       ->capture_default_str();
 
+  ncs::SweepCommand sweep;
+  auto* w = app.add_subcommand(
+      "sweep",
+      "Monte Carlo campaign: a grid of scenario keys crossed with seeds, in virtual time on "
+      "every core; resumable; per-cell statistics with confidence intervals and ROC curves");
+  w->add_option("scenario", sweep.scenario, "Scenario TOML file (default: built-in cart-pole)");
+  auto* sweep_seeds = w->add_option("--seeds", sweep.seeds, "Seeds per cell");
+  w->add_option("--first-seed", sweep.first_seed, "The first seed of every cell")
+      ->capture_default_str();
+  w->add_option("--set", sweep.set,
+                "A key of the grid and its values, e.g. attack.scale=0.1,0.5,1 or "
+                "'attack.bias=[0.01,0],[0.02,0]' (repeatable; cells are the cross product)")
+      ->type_name("KEY=V1,V2,...")
+      ->allow_extra_args(false);
+  w->add_option("--out", sweep.out_dir, "Campaign directory (default: sweeps/<scenario name>)");
+  sweep.jobs = ncs::default_jobs();
+  w->add_option("--jobs,-j", sweep.jobs, "Threads (default: every core)")->capture_default_str();
+  w->add_option("--shard", sweep.shard,
+                "Run slice K of N (runs i with i mod N = K - 1); join with `ncs sweep merge`")
+      ->type_name("K/N");
+  w->add_flag("--quiet,-q", sweep.quiet, "No progress line and no table");
+  ncs::SweepMergeCommand sweep_merge;
+  auto* wm = w->add_subcommand("merge", "Join the shards of one campaign into one directory");
+  wm->add_option("shards", sweep_merge.shard_dirs, "The shards' campaign directories")->required();
+  wm->add_option("--out", sweep_merge.out_dir, "Directory of the joined campaign")->required();
+
   ncs::DbcCommand dbc;
   ncs::add_dbc_command(app, dbc);
 
@@ -89,6 +122,14 @@ int main(int argc, char** argv) {
     if (*d) return ncs::run_design(design, std::cout, std::cerr);
     if (*r) return ncs::run_run(run, std::cout, std::cerr);
     if (*x) return ncs::run_experiments(experiments, std::cout, std::cerr);
+    if (*wm) return ncs::run_sweep_merge(sweep_merge, std::cout, std::cerr);
+    if (*w) {
+      if (!*sweep_seeds) {
+        std::cerr << "ncs sweep: --seeds N is required\n";
+        return ncs::kExitBadInput;
+      }
+      return ncs::run_sweep(sweep, std::cout, std::cerr);
+    }
     if (dbc.parsed()) return ncs::run_dbc(dbc, std::cout, std::cerr);
     if (*v) {
       vcan.up = vcan_action == "up";
@@ -96,6 +137,7 @@ int main(int argc, char** argv) {
     }
     if (*seeds_opt) {
       sim_seeds.scenario = sim.scenario;
+      sim_seeds.set = sim.set;
       sim_seeds.first_seed = sim.seed.value_or(1);
       sim_seeds.quiet = sim.quiet;
       return ncs::run_sim_seeds(sim_seeds, std::cout, std::cerr);

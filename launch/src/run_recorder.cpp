@@ -204,7 +204,10 @@ void RunRecorder::score_through(std::uint64_t last) {
 }
 
 void RunRecorder::score(const Row& r, const Row* next) {
-  if (r.residual) eval_.on_alarms(r.k, r.alarm);
+  if (r.residual) {
+    eval_.on_alarms(r.k, r.alarm);
+    eval_.on_statistics(r.k, r.stat, r.threshold, r.alarm);
+  }
   if (r.truth && r.stepped) eval_.on_filter_step(r.k, r.x, r.step);
   // Sample k is scored with the input applied over [t_k, t_{k+1}), which truth k+1 reports.
   if (!r.truth || next == nullptr) {

@@ -12,6 +12,7 @@
 #include "ncs/core/system_design.hpp"
 #include "ncs/estimator/estimator.hpp"
 #include "ncs/launch/detection_verdict.hpp"
+#include "ncs/launch/roc.hpp"
 
 namespace ncs {
 
@@ -28,6 +29,10 @@ class RunEvaluator {
   void on_filter_step(std::uint64_t k, const Vector& x, const FilterStep& step);
   /// Detector alarms at sample k (one flag per detector, in the constructor's order).
   void on_alarms(std::uint64_t k, const std::vector<bool>& alarms);
+  /// Each detector's statistic and threshold at sample k beside its alarm, for the ROC
+  /// (roc.hpp): counted where alarm ⇔ statistic > threshold > 0, else a disagreement.
+  void on_statistics(std::uint64_t k, const std::vector<double>& statistic,
+                     const std::vector<double>& threshold, const std::vector<bool>& alarms);
 
   struct Result {
     std::uint64_t samples = 0;
@@ -71,6 +76,11 @@ class RunEvaluator {
       AlarmNullModel null_model;
       DetectionVerdict verdict;
       std::optional<double> detection_delay_s;
+      /// statistic / threshold per sample: before the attack (every sample without one) and
+      /// inside its window. A detector whose alarm is not "statistic > threshold > 0"
+      /// (watermark, auth) counts disagreements instead and has no ROC.
+      StatisticHistogram null_statistics, window_statistics;
+      std::uint64_t threshold_disagreements = 0;
     };
     std::vector<DetectorResult> detectors;
     bool attacked = false;
@@ -140,6 +150,8 @@ class RunEvaluator {
   Vector max_deviation_, max_bias_;
   Vector reachable_bound_;  // stealthy: the plan's bound per state
   std::vector<std::optional<double>> first_alarm_;
+  std::vector<StatisticHistogram> null_statistics_, window_statistics_;
+  std::vector<std::uint64_t> threshold_disagreements_;
   Vector dx_, du_, Qdx_, Rdu_;
 };
 
