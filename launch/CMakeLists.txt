@@ -32,7 +32,9 @@ target_link_libraries(ncs_launch
   PUBLIC ncs::core ncs::plant ncs::estimator ncs::controller ncs::attacker nlohmann_json::nlohmann_json
   PRIVATE ncs::links ncs::vcan ncs::warnings fmt::fmt Boost::headers)
 
-add_executable(ncs src/main.cpp src/dbc_command.cpp)
+add_executable(ncs src/main.cpp src/dbc_command.cpp src/report_command.cpp)
+# `ncs report` runs this script from share/ncs beside bin/ (copied again when it changes).
+configure_file(report/ncs_report.py ${PROJECT_BINARY_DIR}/share/ncs/ncs_report.py COPYONLY)
 target_link_libraries(ncs PRIVATE ncs::launch ncs::can ncs::warnings CLI11::CLI11 fmt::fmt)
 
 # `ncs vcan up|down`: a library of its own so the vcan tests create interfaces the same way.

@@ -161,6 +161,28 @@ foreach(candidate ${NCS_PYTHON3} /usr/bin/python3)
   endif()
 endforeach()
 
+# `ncs report` draws with Debian's matplotlib (python3-matplotlib).
+set(NCS_PYTHON3_MATPLOTLIB "")
+foreach(candidate /usr/bin/python3 ${NCS_PYTHON3})
+  if(NOT NCS_PYTHON3_MATPLOTLIB AND EXISTS "${candidate}")
+    execute_process(COMMAND "${candidate}" -c "import matplotlib, numpy"
+                    RESULT_VARIABLE ncs_mpl_rc OUTPUT_QUIET ERROR_QUIET)
+    if(ncs_mpl_rc EQUAL 0)
+      set(NCS_PYTHON3_MATPLOTLIB "${candidate}")
+    endif()
+  endif()
+endforeach()
+if(NCS_PYTHON3_MATPLOTLIB)
+  add_test(NAME report.run_and_sweep
+           COMMAND ${NCS_PYTHON3_MATPLOTLIB} ${PROJECT_SOURCE_DIR}/tests/support/report_check.py
+                   $<TARGET_FILE:ncs> ${CMAKE_CURRENT_BINARY_DIR}/runs/report
+                   ${PROJECT_SOURCE_DIR}/scenarios/attacks/cart_pole_bias.toml)
+  set_tests_properties(report.run_and_sweep PROPERTIES LABELS unit TIMEOUT 600)
+else()
+  message(WARNING "no python3 with matplotlib (Debian: python3-matplotlib): the ncs report "
+                  "test is not registered")
+endif()
+
 # ncs_oracle_test(NAME SCRIPT LABEL label [TIMEOUT seconds] ARGS args...): runs
 # tests/support/SCRIPT with ARGS under that python3.
 function(ncs_oracle_test name script)

@@ -44,8 +44,35 @@ Matrix floored_inverse(const Matrix& S) {
 double fraction(double num, double den) { return den > 0.0 ? num / den : std::nan(""); }
 }  // namespace
 
+namespace {
+// The latency histogram's bins: 10 per decade from 1 µs to 10 s (71 edges).
+constexpr int kLatencyBinsPerDecade = 10, kLatencyDecades = 7;
+
+nlohmann::json latency_histogram(const std::vector<std::int64_t>& ns) {
+  constexpr int edges = kLatencyBinsPerDecade * kLatencyDecades + 1;
+  nlohmann::json edge_us = nlohmann::json::array();
+  std::vector<double> e(edges);
+  for (int i = 0; i < edges; ++i) {
+    e[static_cast<std::size_t>(i)] = std::pow(10.0, static_cast<double>(i) / kLatencyBinsPerDecade);
+    edge_us.push_back(e[static_cast<std::size_t>(i)]);
+  }
+  std::vector<std::uint64_t> counts(edges - 1, 0);
+  for (const auto v : ns) {
+    const double us = static_cast<double>(v) * 1e-3;
+    const auto it = std::upper_bound(e.begin(), e.end(), us);
+    const auto bin = std::clamp<std::ptrdiff_t>(it - e.begin() - 1, 0, edges - 2);
+    ++counts[static_cast<std::size_t>(bin)];
+  }
+  return {{"edges_us", edge_us}, {"counts", counts}};
+}
+}  // namespace
+
 nlohmann::json LatencyRecorder::summary_us() const {
-  if (ns_.empty()) return {{"p50", nullptr}, {"p99", nullptr}, {"max", nullptr}};
+  if (ns_.empty())
+    return {{"p50", nullptr},
+            {"p99", nullptr},
+            {"max", nullptr},
+            {"histogram", latency_histogram(ns_)}};
   std::vector<std::int64_t> v = ns_;
   // Nearest-rank percentiles: the value below which that share of samples falls.
   auto rank = [&](double q) {
@@ -55,7 +82,7 @@ nlohmann::json LatencyRecorder::summary_us() const {
   };
   const double p50 = rank(0.50), p99 = rank(0.99);
   const double mx = static_cast<double>(*std::max_element(v.begin(), v.end())) * 1e-3;
-  return {{"p50", p50}, {"p99", p99}, {"max", mx}};
+  return {{"p50", p50}, {"p99", p99}, {"max", mx}, {"histogram", latency_histogram(ns_)}};
 }
 
 nlohmann::json link_json(const LinkCounters& c, const LatencyRecorder& latency) {

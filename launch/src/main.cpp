@@ -9,6 +9,7 @@
 #include "ncs/launch/sweep.hpp"
 #include "ncs/launch/vcan.hpp"
 #include "ncs/launch/version.hpp"
+#include "report_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"ncs: networked-control and cyber-physical security testbed"};
@@ -115,6 +116,8 @@ int main(int argc, char** argv) {
 
   ncs::DbcCommand dbc;
   ncs::add_dbc_command(app, dbc);
+  ncs::ReportCommand report;
+  ncs::add_report_command(app, report);
 
   CLI11_PARSE(app, argc, argv);
   if (*seed_opt) sim.seed = seed;
@@ -131,6 +134,7 @@ int main(int argc, char** argv) {
       return ncs::run_sweep(sweep, std::cout, std::cerr);
     }
     if (dbc.parsed()) return ncs::run_dbc(dbc, std::cout, std::cerr);
+    if (report.parsed()) return ncs::run_report(report, std::cerr);
     if (*v) {
       vcan.up = vcan_action == "up";
       return ncs::run_vcan(vcan, std::cout, std::cerr);

@@ -78,6 +78,7 @@ struct RunRow {
   std::uint64_t run = 0, cell = 0, seed = 0;
   bool passed = false, stable = false, attacked = false;
   double cost = 0.0;
+  double mean_trace_P_prior = 0.0;          // nan where null
   std::vector<double> max_state_deviation;  // nan where null
   struct Detector {
     std::string name;
@@ -103,6 +104,7 @@ nlohmann::json row_json(std::uint64_t run, std::uint64_t cell, std::uint64_t see
   j["stable"] = r.stable;
   j["cost"] = number_or_null(r.cost);
   j["attacked"] = r.attacked;
+  j["mean_trace_P_prior"] = number_or_null(r.estimation.all.mean_trace_P_prior);
   nlohmann::json dev = nlohmann::json::array();
   for (Eigen::Index i = 0; i < r.max_state_deviation.size(); ++i)
     dev.push_back(number_or_null(r.max_state_deviation(i)));
@@ -136,6 +138,7 @@ RunRow parse_row(nlohmann::json j, const std::string& where) {
   r.stable = field<bool>(j, "stable", where);
   r.attacked = field<bool>(j, "attacked", where);
   r.cost = number_field(j, "cost", where);
+  r.mean_trace_P_prior = number_field(j, "mean_trace_P_prior", where);
   const auto dev = field<nlohmann::json>(j, "max_state_deviation", where);
   if (!dev.is_array())
     throw std::invalid_argument(where + ": 'max_state_deviation' is not an array");
@@ -207,16 +210,19 @@ nlohmann::json aggregate_cell(const SweepPlan& plan, std::uint64_t cell,
   for (const auto& o : plan.cell_overrides(cell)) set[o.key] = o.value;
   c["set"] = set;
   std::uint64_t passed = 0, stable = 0;
-  std::vector<double> cost;
+  std::vector<double> cost, trace;
   for (const auto* r : rows) {
     passed += r->passed ? 1 : 0;
     stable += r->stable ? 1 : 0;
     if (std::isfinite(r->cost)) cost.push_back(r->cost);
+    if (std::isfinite(r->mean_trace_P_prior)) trace.push_back(r->mean_trace_P_prior);
   }
   c["runs"] = rows.size();
   c["expectations_held"] = share_json(passed, rows.size());
   c["stable"] = share_json(stable, rows.size());
   c["cost"] = interval_json(mean_interval(cost, kConfidence));
+  // The filter's mean tr P_{k|k−1} per run: Sinopoli's quantity under sensor loss.
+  c["mean_trace_P_prior"] = interval_json(mean_interval(trace, kConfidence));
   c["alpha"] = alpha;
   if (rows.empty()) return c;
   const bool attacked = rows.front()->attacked;

@@ -160,7 +160,8 @@ class LatencyRecorder {
  public:
   void add(std::int64_t ns) { ns_.push_back(ns); }
   std::size_t count() const { return ns_.size(); }
-  /// {"p50", "p99", "max"} in µs (nulls when empty).
+  /// {"p50", "p99", "max"} in µs (nulls when empty) and "histogram": {"edges_us", "counts"},
+  /// 10 bins per decade from 1 µs to 10 s.
   nlohmann::json summary_us() const;
 
  private:
