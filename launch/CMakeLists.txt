@@ -30,7 +30,7 @@ add_dependencies(ncs_launch ncs_version)
 target_include_directories(ncs_launch PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_launch
   PUBLIC ncs::core ncs::plant ncs::estimator ncs::controller ncs::attacker nlohmann_json::nlohmann_json
-  PRIVATE ncs::links ncs::vcan ncs::warnings fmt::fmt Boost::headers)
+  PRIVATE ncs::links ncs::transport ncs::vcan ncs::warnings fmt::fmt Boost::headers)
 
 add_executable(ncs src/main.cpp src/dbc_command.cpp src/report_command.cpp)
 # `ncs report` runs this script from share/ncs beside bin/ (copied again when it changes).

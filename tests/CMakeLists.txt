@@ -183,6 +183,15 @@ else()
                   "test is not registered")
 endif()
 
+# ncs sweep --slurm against a real single-node Slurm (munged, slurmctld, slurmd started by
+# the test as root in a private network namespace); skipped (77) without root or Slurm.
+add_test(NAME slurm.sweep_equals_local
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/support/slurm_sweep_check.sh $<TARGET_FILE:ncs>
+                 ${CMAKE_CURRENT_BINARY_DIR}/runs/slurm
+                 ${PROJECT_SOURCE_DIR}/scenarios/attacks/cart_pole_bias.toml)
+set_tests_properties(slurm.sweep_equals_local PROPERTIES LABELS unit TIMEOUT 600
+                     SKIP_RETURN_CODE 77)
+
 # ncs_oracle_test(NAME SCRIPT LABEL label [TIMEOUT seconds] ARGS args...): runs
 # tests/support/SCRIPT with ARGS under that python3.
 function(ncs_oracle_test name script)

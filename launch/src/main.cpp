@@ -109,6 +109,14 @@ int main(int argc, char** argv) {
                 "Run slice K of N (runs i with i mod N = K - 1); join with `ncs sweep merge`")
       ->type_name("K/N");
   w->add_flag("--quiet,-q", sweep.quiet, "No progress line and no table");
+  w->add_flag("--slurm", sweep.slurm,
+              "Submit as a Slurm array job (sbatch --wait), then merge the shards into --out; "
+              "every node must see --out and ncs under the same paths");
+  w->add_option("--slurm-tasks", sweep.slurm_tasks,
+                "Array tasks (shards) for --slurm (default: min(runs, 32))");
+  w->add_option("--sbatch", sweep.sbatch_args,
+                "An argument for sbatch with --slurm (repeatable), e.g. --sbatch=--partition=long")
+      ->allow_extra_args(false);
   ncs::SweepMergeCommand sweep_merge;
   auto* wm = w->add_subcommand("merge", "Join the shards of one campaign into one directory");
   wm->add_option("shards", sweep_merge.shard_dirs, "The shards' campaign directories")->required();

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -23,8 +24,10 @@
 #include "ncs/launch/detection_verdict.hpp"
 #include "ncs/launch/parallel_for.hpp"
 #include "ncs/launch/roc.hpp"
+#include "ncs/launch/run.hpp"
 #include "ncs/launch/simulation.hpp"
 #include "ncs/launch/version.hpp"
+#include "ncs/transport/child_process.hpp"
 #include "progress_line.hpp"
 
 namespace ncs {
@@ -41,6 +44,8 @@ constexpr const char* kCellsCsv = "cells.csv";
 // A runs.jsonl line is a few kB; anything far beyond is not one of ours.
 constexpr std::size_t kMaxRowBytes = 1 << 20;
 constexpr double kConfidence = 0.95;
+// Cells of one campaign: each is a scenario loaded up front.
+constexpr std::uint64_t kMaxCells = 100000;
 // Progress lines at most this often (the last one always).
 constexpr auto kProgressInterval = std::chrono::milliseconds(500);
 
@@ -683,6 +688,105 @@ SweepShard SweepShard::parse(const std::string& text) {
   return s;
 }
 
+namespace {
+
+// A word for sh: single-quoted, each ' written as '\''.
+std::string shell_quote(const std::string& word) {
+  std::string q = "'";
+  for (const char ch : word) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return q + "'";
+}
+
+// The campaign as a Slurm array job: task K runs shard K/T into shards/K; sbatch --wait
+// returns when every task has ended, then the shards merge into `dir`. A rerun resubmits
+// and each task resumes its shard.
+int run_sweep_on_slurm(const SweepCommand& cmd, const SweepPlan& plan, const fs::path& dir,
+                       std::ostream& out, std::ostream& err) {
+  const std::uint64_t tasks = cmd.slurm_tasks > 0
+                                  ? cmd.slurm_tasks
+                                  : std::min<std::uint64_t>(plan.runs(), kDefaultSlurmTasks);
+  if (tasks > plan.runs())
+    throw SweepRefusal(
+        fmt::format("--slurm-tasks {} is more than the campaign's {} runs", tasks, plan.runs()));
+  prepare_directory(dir);
+  if (fs::exists(dir / kPlanFile) || fs::exists(dir / kRunsFile))
+    throw SweepRefusal(dir.string() + ": already holds a merged campaign");
+  const fs::path shards = fs::absolute(dir / "shards");
+  prepare_directory(shards);
+  // The tasks read this copy: the campaign is the text it was started with.
+  const fs::path scenario = shards / "scenario.toml";
+  if (!fs::exists(scenario)) {
+    write_file_atomically(scenario, plan.scenario_text);
+  } else {
+    std::ifstream f(scenario, std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    if (text != plan.scenario_text)
+      throw SweepRefusal(scenario.string() + " holds another scenario; choose another --out");
+  }
+  std::vector<std::string> words = {(fs::path(executable_directory()) / "ncs").string(),
+                                    "sweep",
+                                    scenario.string(),
+                                    "--seeds",
+                                    std::to_string(plan.seeds),
+                                    "--first-seed",
+                                    std::to_string(plan.first_seed)};
+  for (const auto& text : cmd.set) {
+    words.emplace_back("--set");
+    words.push_back(text);
+  }
+  std::string command;
+  for (const auto& w : words) command += shell_quote(w) + " ";
+  const std::string script = fmt::format(
+      "#!/bin/sh\n"
+      "# ncs sweep --slurm: task K of {0} runs shard K/{0} of the campaign.\n"
+      "#SBATCH --array=1-{0}\n"
+      "#SBATCH --job-name=ncs-sweep\n"
+      "#SBATCH --output={1}/slurm-%A_%a.out\n"
+      "exec {2}--shard \"$SLURM_ARRAY_TASK_ID/{0}\" --out \"{1}/$SLURM_ARRAY_TASK_ID\" "
+      "--quiet --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\"\n",
+      tasks, shards.string(), command);
+  write_file_atomically(shards / "job.sh", script);
+  // Without a configuration file sbatch falls back to DNS SRV lookups for a controller
+  // ("configless" Slurm); a campaign names its cluster explicitly instead.
+  const char* conf = std::getenv("SLURM_CONF");
+  if ((conf == nullptr || !fs::is_regular_file(conf)) &&
+      !fs::is_regular_file("/etc/slurm/slurm.conf"))
+    throw SweepRefusal(
+        "--slurm: no Slurm configuration (SLURM_CONF or /etc/slurm/slurm.conf); on a cluster "
+        "run it where sbatch works");
+  std::vector<std::string> argv = {"sbatch", "--wait"};
+  argv.insert(argv.end(), cmd.sbatch_args.begin(), cmd.sbatch_args.end());
+  argv.push_back((shards / "job.sh").string());
+  fmt::print(err, "ncs sweep: submitting {} tasks: {}\n", tasks, fmt::join(argv, " "));
+  transport::ExitStatus status;
+  try {
+    transport::ChildOptions opt;
+    opt.argv = argv;
+    opt.search_path = true;
+    transport::ChildProcess sbatch(opt);
+    status = sbatch.wait();
+  } catch (const transport::SpawnError& e) {
+    throw std::runtime_error(fmt::format("cannot run sbatch: {} (is Slurm installed?)", e.what()));
+  }
+  if (!status.success())
+    throw std::runtime_error(fmt::format(
+        "sbatch --wait ended with {}: some task failed (logs: {}/slurm-*.out); rerun the same "
+        "command to resume",
+        status.describe(), shards.string()));
+  SweepMergeCommand merge;
+  for (std::uint64_t k = 1; k <= tasks; ++k)
+    merge.shard_dirs.push_back((shards / std::to_string(k)).string());
+  merge.out_dir = dir.string();
+  const int rc = run_sweep_merge(merge, out, err);
+  if (rc == kExitOk && !cmd.quiet) {
+    std::ifstream f(dir / kCellsFile);
+    print_cells(out, nlohmann::json::parse(f)["cells"]);
+  }
+  return rc;
+}
+
+}  // namespace
+
 int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
   SweepPlan plan;
   SweepShard shard;
@@ -704,6 +808,13 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
           throw std::invalid_argument(fmt::format("--set {}: the key is set twice", axis.key));
       plan.axes.push_back(std::move(axis));
     }
+    std::uint64_t cells = 1, runs = 0;
+    for (const auto& a : plan.axes)
+      if (__builtin_mul_overflow(cells, a.values.size(), &cells)) cells = ~0ull;
+    if (__builtin_mul_overflow(cells, plan.seeds, &runs) || cells > kMaxCells)
+      throw std::invalid_argument(fmt::format(
+          "the grid has {} cells of {} seeds: more than a campaign holds (at most {} cells)", cells,
+          plan.seeds, kMaxCells));
     // Every cell's scenario loads before anything runs: a bad value refuses the campaign.
     for (std::uint64_t c = 0; c < plan.cells(); ++c)
       scenarios.push_back(
@@ -718,6 +829,10 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
   const fs::path dir =
       cmd.out_dir.empty() ? fs::path("sweeps") / scenarios.front().name : fs::path(cmd.out_dir);
   try {
+    if (cmd.slurm) {
+      if (cmd.shard) throw SweepRefusal("--slurm makes its own shards; drop --shard");
+      return run_sweep_on_slurm(cmd, plan, dir, out, err);
+    }
     prepare_directory(dir);
     DirectoryLock lock(dir);
     if (const auto existing = read_plan_file(dir)) {
@@ -810,6 +925,9 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
     return kExitOk;
   } catch (const SweepRefusal& e) {
     fmt::print(err, "ncs sweep: {}\n", e.what());
+    return kExitBadInput;
+  } catch (const DesignError& e) {
+    fmt::print(err, "ncs sweep: design refused: {}\n", e.what());
     return kExitBadInput;
   } catch (const std::exception& e) {
     fmt::print(err, "ncs sweep: {}\n", e.what());

@@ -56,7 +56,14 @@ struct SweepCommand {
   unsigned jobs = 1;
   std::optional<std::string> shard;  ///< "K/N"
   bool quiet = false;                ///< no progress line
+  /// Submit as a Slurm array job of slurm_tasks shards (sbatch --wait with sbatch_args),
+  /// each task running its shard into out_dir/shards/K, then merge them into out_dir.
+  /// Every node must see out_dir and this executable under the same paths.
+  bool slurm = false;
+  std::uint64_t slurm_tasks = 0;  ///< 0: min(runs, kDefaultSlurmTasks)
+  std::vector<std::string> sbatch_args = {};
 };
+inline constexpr std::uint64_t kDefaultSlurmTasks = 32;
 /// Runs what runs.jsonl of out_dir lacks, then writes cells.json and cells.csv (for a
 /// shard: runs.jsonl only; `ncs sweep merge` aggregates). Refuses an out_dir that holds a
 /// different campaign.
