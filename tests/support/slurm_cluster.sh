@@ -25,10 +25,15 @@ if [[ -z ${_SLURM_CLUSTER_INNER:-} ]]; then
     done
     unshare --net --mount --pid --fork --mount-proc true 2>/dev/null ||
         skip "cannot create private network/pid namespace (needs root/CAP_SYS_ADMIN)"
-    # --kill-child: if we are killed (e.g. ctest timeout) the namespace's init
-    # gets SIGKILL, which kills every process inside it.
-    _SLURM_CLUSTER_INNER=1 exec unshare --net --mount --pid --kill-child --mount-proc \
-        bash "$0" "$@"
+    # --kill-child: when unshare dies the namespace's init (and so every process
+    # in the namespace) gets SIGKILL. unshare itself ignores SIGTERM/SIGINT, so
+    # we stay around to turn those into SIGKILL.
+    _SLURM_CLUSTER_INNER=1 unshare --net --mount --pid --kill-child --mount-proc \
+        bash "$0" "$@" &
+    ns=$!
+    trap 'kill -KILL "$ns"; wait "$ns" || :; exit 143' TERM INT HUP
+    rc=0; wait "$ns" || rc=$?
+    exit "$rc"
 fi
 
 # ---- inside the namespaces (we are PID 1 here) ----
@@ -66,7 +71,6 @@ cleanup() {
     exit "$rc"
 }
 trap cleanup EXIT
-trap 'exit 143' TERM INT   # PID 1 ignores unhandled signals; make them exit
 
 # wait_for DESCRIPTION CMD...: poll CMD until it succeeds; fail if a daemon
 # died or TIMEOUT passed.
