@@ -34,6 +34,8 @@ constexpr double kDefaultActuationTimeoutPeriods = 5.0;
 constexpr std::uint64_t kDefaultMaxSamples = 1'000'000;  // 300 MB of CSV, a few h at 100 Hz
 constexpr std::uint64_t kMaxMaxSamples = 1'000'000'000;
 constexpr std::size_t kMaxNameLength = 100;
+// attack.scale: far beyond any sweep, short of overflowing what it multiplies.
+constexpr double kMaxAttackScale = 1e6;
 // LCM refuses channels over 63 characters; an intercepted link's sender adds the suffix.
 constexpr const char* kUpstreamSuffix = "_UPSTREAM";
 constexpr std::size_t kMaxChannelLength = 63 - 9;
@@ -300,8 +302,12 @@ void read_attack(TableReader& r, Scenario& s) {
   // scale = f: the attack as the factor f of its sweep runs it (what `--set attack.scale`
   // varies in a campaign).
   if (const auto f = r.opt_double("scale")) {
-    if (!(*f >= 0.0)) r.fail(r.find("scale"), "scale", fmt::format("must be >= 0, got {}", *f));
+    if (!(*f >= 0.0 && *f <= kMaxAttackScale))
+      r.fail(r.find("scale"), "scale",
+             fmt::format("must be in [0, {:g}], got {}", kMaxAttackScale, *f));
     a = a.scaled(*f);
+    // The scaled attack meets its kind's rules too (a delay scaled to 0 is no delay).
+    if (kind.check) kind.check(r, a, s);
   }
   s.attack = a;
 }
@@ -849,11 +855,24 @@ std::vector<ScenarioOverride> parse_override_list(const std::string& text) {
   const toml::table doc = parse_value_document("[", whole.value, "]", origin);
   const std::string line = "v = [" + whole.value + "]";
   std::vector<ScenarioOverride> out;
+  // toml++ counts columns in code points; the text is sliced in bytes.
+  const auto byte_offset = [&](std::size_t column) {
+    std::size_t point = 1;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      if ((static_cast<unsigned char>(line[i]) & 0xC0) == 0x80) continue;  // continuation
+      if (point == column) return i;
+      ++point;
+    }
+    return line.size();  // the column one past the last code point
+  };
   for (const auto& e : *doc.get("v")->as_array()) {
     const auto b = e.source().begin.column, end = e.source().end.column;
-    if (b < 1 || end <= b || end - 1 > line.size())
+    if (b < 1 || end <= b)
       throw std::logic_error("toml++ gave an element without its source columns");
-    out.push_back({whole.key, line.substr(b - 1, end - b)});
+    const std::size_t from = byte_offset(b), to = byte_offset(end);
+    if (to > line.size() || to <= from)
+      throw std::logic_error("toml++ gave an element outside its line");
+    out.push_back({whole.key, line.substr(from, to - from)});
   }
   if (out.empty()) throw ScenarioError(fmt::format("{}: no values", origin));
   return out;

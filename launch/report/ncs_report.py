@@ -257,8 +257,9 @@ def report_sweep(directory, out_html, ncs_binary):
             continue
         fig, ax = plt.subplots(figsize=(5.5, 5))
         for c, roc in curves:
-            pfa = [0.0] + list(roc["p_false_alarm"])[::-1] + [1.0]
-            pd = [0.0] + list(roc["p_detection"])[::-1] + [1.0]
+            # The points run from the highest threshold (0, 0) towards the lowest (1, 1).
+            pfa = [0.0] + list(roc["p_false_alarm"]) + [1.0]
+            pd = [0.0] + list(roc["p_detection"]) + [1.0]
             line, = ax.plot(pfa, pd, lw=1.2, label=f"{cell_label(c)} (AUC {roc['auc']:.3f})")
             op = roc["operating_point"]
             ax.plot([op["p_false_alarm"]], [op["p_detection"]], "o", color=line.get_color(), ms=5)

@@ -166,6 +166,7 @@ RunEvaluator::RunEvaluator(const Scenario& s, const SystemDesign& d,
   null_statistics_.assign(names_.size(), {});
   window_statistics_.assign(names_.size(), {});
   threshold_disagreements_.assign(names_.size(), 0);
+  statistics_excluded_.assign(names_.size(), 0);
   std::tie(attack_first_, attack_last_) = s.attack_window();
   max_deviation_ = Vector::Zero(n);
   max_bias_ = Vector::Zero(n);
@@ -317,8 +318,12 @@ void RunEvaluator::on_statistics(std::uint64_t k, const std::vector<double>& sta
   const std::size_t n =
       std::min({statistic.size(), threshold.size(), alarms.size(), names_.size()});
   for (std::size_t i = 0; i < n; ++i) {
-    const double ratio = statistic[i] / threshold[i];
-    if (!(threshold[i] > 0.0) || !std::isfinite(ratio) || (ratio > 1.0) != alarms[i]) {
+    if (std::isnan(statistic[i])) {  // no statistic this sample (e.g. none reported)
+      ++statistics_excluded_[i];
+      continue;
+    }
+    const double ratio = statistic[i] / threshold[i];  // +inf for a runaway statistic
+    if (!(threshold[i] > 0.0) || std::isnan(ratio) || (ratio > 1.0) != alarms[i]) {
       ++threshold_disagreements_[i];
       continue;
     }
@@ -381,6 +386,7 @@ RunEvaluator::Result RunEvaluator::finish() const {
     d.null_statistics = null_statistics_[i];
     d.window_statistics = window_statistics_[i];
     d.threshold_disagreements = threshold_disagreements_[i];
+    d.statistics_excluded = statistics_excluded_[i];
     d.window_alarms = window_alarms_[i];
     d.window_monitored = window_monitored_[i];
     d.pre_attack_alarms = pre_alarms_[i];

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 
 #include "ncs/core/system_design.hpp"
@@ -89,7 +91,7 @@ struct RunRow {
     std::string name;
     std::uint64_t monitored = 0, alarms = 0, window_monitored = 0, window_alarms = 0;
     std::uint64_t pre_attack_monitored = 0, pre_attack_alarms = 0;
-    std::uint64_t threshold_disagreements = 0;
+    std::uint64_t threshold_disagreements = 0, statistics_excluded = 0;
     bool detected = false;
     double delay_s = std::nan("");
     StatisticHistogram null_statistics, window_statistics;
@@ -127,6 +129,7 @@ nlohmann::json row_json(std::uint64_t run, std::uint64_t cell, std::uint64_t see
          {"detected", d.verdict.detected},
          {"delay_s", d.detection_delay_s ? number_or_null(*d.detection_delay_s) : nlohmann::json()},
          {"threshold_disagreements", d.threshold_disagreements},
+         {"statistics_excluded", d.statistics_excluded},
          {"null_statistics", d.null_statistics.to_json()},
          {"window_statistics", d.window_statistics.to_json()}});
   }
@@ -134,7 +137,51 @@ nlohmann::json row_json(std::uint64_t run, std::uint64_t cell, std::uint64_t see
   return j;
 }
 
+// The keys a row and its detectors have; anything else is refused.
+const std::set<std::string> kRowKeys = {"run",
+                                        "cell",
+                                        "seed",
+                                        "passed",
+                                        "failures",
+                                        "stable",
+                                        "cost",
+                                        "attacked",
+                                        "mean_trace_P_prior",
+                                        "max_state_deviation",
+                                        "detectors"};
+const std::set<std::string> kDetectorKeys = {"name",
+                                             "monitored",
+                                             "alarms",
+                                             "window_monitored",
+                                             "window_alarms",
+                                             "pre_attack_monitored",
+                                             "pre_attack_alarms",
+                                             "detected",
+                                             "delay_s",
+                                             "threshold_disagreements",
+                                             "statistics_excluded",
+                                             "null_statistics",
+                                             "window_statistics"};
+// Rows nest four deep ({row: {detectors: [{histogram: {bins: [[i, n]]}}]}}); deeper is not
+// ours, and recursive copies of a deeply nested value would exhaust the stack.
+constexpr int kMaxRowDepth = 8;
+
+void refuse_unknown_keys(const nlohmann::json& j, const std::set<std::string>& keys,
+                         const std::string& where) {
+  if (!j.is_object()) throw std::invalid_argument(where + ": not an object");
+  for (const auto& [k, v] : j.items())
+    if (!keys.count(k)) throw std::invalid_argument(fmt::format("{}: unknown key '{}'", where, k));
+}
+
+nlohmann::json parse_row_text(std::string_view line) {
+  return nlohmann::json::parse(line, [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+    if (depth > kMaxRowDepth) throw std::invalid_argument("nested deeper than a row");
+    return true;
+  });
+}
+
 RunRow parse_row(nlohmann::json j, const std::string& where) {
+  refuse_unknown_keys(j, kRowKeys, where);
   RunRow r;
   r.run = field<std::uint64_t>(j, "run", where);
   r.cell = field<std::uint64_t>(j, "cell", where);
@@ -143,6 +190,12 @@ RunRow parse_row(nlohmann::json j, const std::string& where) {
   r.stable = field<bool>(j, "stable", where);
   r.attacked = field<bool>(j, "attacked", where);
   r.cost = number_field(j, "cost", where);
+  {
+    const auto failures = field<nlohmann::json>(j, "failures", where);
+    if (!failures.is_array()) throw std::invalid_argument(where + ": 'failures' is not an array");
+    for (const auto& f : failures)
+      if (!f.is_string()) throw std::invalid_argument(where + ": 'failures' holds a non-string");
+  }
   r.mean_trace_P_prior = number_field(j, "mean_trace_P_prior", where);
   const auto dev = field<nlohmann::json>(j, "max_state_deviation", where);
   if (!dev.is_array())
@@ -157,6 +210,7 @@ RunRow parse_row(nlohmann::json j, const std::string& where) {
   for (const auto& d : dets) {
     RunRow::Detector x;
     const std::string w = where + ": detector";
+    refuse_unknown_keys(d, kDetectorKeys, w);
     x.name = field<std::string>(d, "name", w);
     x.monitored = field<std::uint64_t>(d, "monitored", w);
     x.alarms = field<std::uint64_t>(d, "alarms", w);
@@ -170,6 +224,7 @@ RunRow parse_row(nlohmann::json j, const std::string& where) {
     x.detected = field<bool>(d, "detected", w);
     x.delay_s = number_field(d, "delay_s", w);
     x.threshold_disagreements = field<std::uint64_t>(d, "threshold_disagreements", w);
+    x.statistics_excluded = field<std::uint64_t>(d, "statistics_excluded", w);
     try {
       x.null_statistics =
           StatisticHistogram::from_json(field<nlohmann::json>(d, "null_statistics", w));
@@ -246,7 +301,7 @@ nlohmann::json aggregate_cell(const SweepPlan& plan, std::uint64_t cell,
   nlohmann::json dets = nlohmann::json::array();
   for (std::size_t i = 0; i < rows.front()->detectors.size(); ++i) {
     const std::string& name = rows.front()->detectors[i].name;
-    std::uint64_t detected = 0, alarms = 0, monitored = 0, disagreements = 0;
+    std::uint64_t detected = 0, alarms = 0, monitored = 0, disagreements = 0, excluded = 0;
     std::vector<double> delays, rates;
     StatisticHistogram null, window;
     for (const auto* r : rows) {
@@ -260,6 +315,7 @@ nlohmann::json aggregate_cell(const SweepPlan& plan, std::uint64_t cell,
       monitored += m;
       if (m > 0) rates.push_back(static_cast<double>(a) / static_cast<double>(m));
       disagreements += d.threshold_disagreements;
+      excluded += d.statistics_excluded;
       null += d.null_statistics;
       window += d.window_statistics;
     }
@@ -283,6 +339,7 @@ nlohmann::json aggregate_cell(const SweepPlan& plan, std::uint64_t cell,
                                 {"mean", interval_json(mean_interval(delays, kConfidence))}};
     }
     d["threshold_disagreements"] = disagreements;
+    d["statistics_excluded"] = excluded;  // samples without a statistic (not in the ROC)
     if (disagreements == 0) {
       if (const auto roc = roc_curve(null, window)) d["roc"] = to_json(*roc);
     }
@@ -295,13 +352,38 @@ nlohmann::json aggregate_cell(const SweepPlan& plan, std::uint64_t cell,
 // Files of a campaign are written whole or not at all: a temporary beside, then rename.
 void write_file_atomically(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.flush();
-    if (!f) throw std::runtime_error(fmt::format("cannot write {}", tmp.string()));
+  const auto fail = [&](const char* what) {
+    throw std::runtime_error(fmt::format("{} {}: {}", what, tmp.string(), std::strerror(errno)));
+  };
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0644);
+  if (fd < 0) fail("cannot create");
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int e = errno;
+      ::close(fd);
+      errno = e;
+      fail("write");
+    }
+    done += static_cast<std::size_t>(n);
   }
+  // On disk before it replaces the old file, and the rename on disk before we go on.
+  if (::fsync(fd) != 0) {
+    const int e = errno;
+    ::close(fd);
+    errno = e;
+    fail("fsync");
+  }
+  ::close(fd);
   fs::rename(tmp, path);
+  const fs::path parent = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  const int dir = ::open(parent.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir >= 0) {
+    ::fsync(dir);
+    ::close(dir);
+  }
 }
 
 std::string csv_field(const nlohmann::json& v) {
@@ -319,8 +401,8 @@ std::string csv_field(const nlohmann::json& v) {
 std::string cells_csv(const SweepPlan& plan, const nlohmann::json& cells) {
   std::vector<std::string> header = {"cell"};
   for (const auto& a : plan.axes) header.push_back(a.key);
-  for (const char* h :
-       {"runs", "expectations_held", "held_lo", "held_hi", "stable", "cost_mean", "cost_ci95"})
+  for (const char* h : {"runs", "expectations_held", "held_lo", "held_hi", "stable", "cost_mean",
+                        "cost_ci95", "cost_n"})
     header.emplace_back(h);
   std::vector<std::string> detector_names;
   for (const auto& c : cells)
@@ -345,6 +427,7 @@ std::string cells_csv(const SweepPlan& plan, const nlohmann::json& cells) {
     row.push_back(csv_field(c["stable"]["share"]));
     row.push_back(csv_field(c["cost"]["mean"]));
     row.push_back(csv_field(c["cost"]["ci95"]));
+    row.push_back(csv_field(c["cost"]["n"]));  // runs with a finite cost (not the unstable)
     for (const auto& n : detector_names) {
       const nlohmann::json* d = nullptr;
       if (c.contains("detectors"))
@@ -380,7 +463,11 @@ std::map<std::uint64_t, RunRow> read_rows(const fs::path& path, const SweepPlan&
                                           std::ostream& err) {
   std::map<std::uint64_t, RunRow> rows;
   std::error_code ec;
-  if (!fs::exists(path, ec)) return rows;
+  const auto st = fs::symlink_status(path, ec);
+  if (!fs::exists(st)) return rows;
+  if (!fs::is_regular_file(st)) throw SweepRefusal(path.string() + ": not a regular file");
+  if (fs::file_size(path) / kMaxRowBytes > plan.runs())
+    throw SweepRefusal(path.string() + ": larger than its campaign's rows can be");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw SweepRefusal(fmt::format("cannot read {}", path.string()));
   std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -402,7 +489,7 @@ std::map<std::uint64_t, RunRow> read_rows(const fs::path& path, const SweepPlan&
     if (line.size() > kMaxRowBytes) throw SweepRefusal(where + ": line longer than 1 MiB");
     RunRow row;
     try {
-      row = parse_row(nlohmann::json::parse(line), where);
+      row = parse_row(parse_row_text(line), where);
     } catch (const nlohmann::json::exception& e) {
       throw SweepRefusal(fmt::format("{}: not JSON: {}", where, e.what()));
     } catch (const std::invalid_argument& e) {
@@ -423,10 +510,29 @@ std::map<std::uint64_t, RunRow> read_rows(const fs::path& path, const SweepPlan&
   return rows;
 }
 
-// The designs' α of each cell, read from its scenario (it may be a swept key).
-double cell_alpha(const SweepPlan& plan, std::uint64_t cell) {
-  return load_scenario_string(plan.scenario_text, plan.scenario_source, plan.cell_overrides(cell))
-      .monitor.alpha;
+// A row is what a run of its cell's scenario can score: its attack, its detectors in order,
+// its states, and no count above the run's samples (so no sum over rows can wrap).
+void check_row_against(const RunRow& r, const Scenario& s) {
+  const auto refuse = [&](const std::string& what) {
+    throw SweepRefusal(
+        fmt::format("run {}: {} (not a run of cell {}'s scenario)", r.run, what, r.cell));
+  };
+  if (r.attacked != s.attack.has_value()) refuse("'attacked' is wrong");
+  if (r.detectors.size() != s.monitor.detectors.size()) refuse("its detectors differ");
+  const auto n = static_cast<std::size_t>(s.model->n());
+  if (!r.max_state_deviation.empty() && r.max_state_deviation.size() != n)
+    refuse("'max_state_deviation' has the wrong size");
+  const std::uint64_t samples = s.samples();
+  for (std::size_t i = 0; i < r.detectors.size(); ++i) {
+    const auto& d = r.detectors[i];
+    if (d.name != s.monitor.detectors[i]) refuse("detector " + d.name + " is not the scenario's");
+    const std::uint64_t nominal = r.attacked ? d.pre_attack_monitored : d.monitored;
+    if (d.monitored > samples || d.window_monitored > samples - d.monitored ||
+        d.pre_attack_monitored > d.monitored || d.threshold_disagreements > samples ||
+        d.statistics_excluded > samples || d.null_statistics.total() > nominal ||
+        d.window_statistics.total() > d.window_monitored)
+      refuse("detector " + d.name + ": counts above the run's samples");
+  }
 }
 
 nlohmann::json aggregate(const SweepPlan& plan, const std::map<std::uint64_t, RunRow>& rows) {
@@ -434,11 +540,11 @@ nlohmann::json aggregate(const SweepPlan& plan, const std::map<std::uint64_t, Ru
   for (const auto& [run, row] : rows) by_cell[static_cast<std::size_t>(row.cell)].push_back(&row);
   nlohmann::json cells = nlohmann::json::array();
   for (std::uint64_t c = 0; c < plan.cells(); ++c) {
+    const Scenario s =
+        load_scenario_string(plan.scenario_text, plan.scenario_source, plan.cell_overrides(c));
     const auto& rs = by_cell[static_cast<std::size_t>(c)];
-    for (const auto* r : rs)
-      if (r->detectors.size() != rs.front()->detectors.size())
-        throw SweepRefusal(fmt::format("run {}: its detectors differ from its cell's", r->run));
-    cells.push_back(aggregate_cell(plan, c, rs, cell_alpha(plan, c)));
+    for (const auto* r : rs) check_row_against(*r, s);
+    cells.push_back(aggregate_cell(plan, c, rs, s.monitor.alpha));
   }
   return cells;
 }
@@ -529,17 +635,20 @@ struct PlanFile {
 std::optional<PlanFile> read_plan_file(const fs::path& dir) {
   const fs::path path = dir / kPlanFile;
   std::error_code ec;
-  if (!fs::exists(path, ec)) return std::nullopt;
+  const auto st = fs::symlink_status(path, ec);
+  if (!fs::exists(st)) return std::nullopt;
+  if (!fs::is_regular_file(st)) throw SweepRefusal(path.string() + ": not a regular file");
+  if (fs::file_size(path) > (8u << 20)) throw SweepRefusal(path.string() + ": larger than 8 MiB");
   std::ifstream f(path, std::ios::binary);
   std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (text.size() > (8u << 20)) throw SweepRefusal(path.string() + ": larger than 8 MiB");
   try {
     const auto j = nlohmann::json::parse(text);
     PlanFile p{SweepPlan::from_json(field<nlohmann::json>(j, "plan", path.string())), {}};
     const auto shard = field<nlohmann::json>(j, "shard", path.string());
     p.shard.index = field<std::uint64_t>(shard, "index", path.string() + ": shard");
     p.shard.count = field<std::uint64_t>(shard, "count", path.string() + ": shard");
-    if (p.shard.count == 0 || p.shard.index == 0 || p.shard.index > p.shard.count)
+    if (p.shard.count == 0 || p.shard.index == 0 || p.shard.index > p.shard.count ||
+        p.shard.count > p.plan.runs())
       throw std::invalid_argument("shard index and count out of range");
     return p;
   } catch (const nlohmann::json::exception& e) {
@@ -575,13 +684,24 @@ class RowAppender {
   }
   ~RowAppender() { ::close(fd_); }
   RowAppender(const RowAppender&) = delete;
-  RowAppender& operator=(const RowAppender&) = delete;
+  RowAppender& operator=(const RowAppender&) =
+      delete;  /// A failed write is cut off again (the file ends with a whole row) and ends
+               /// appending.
   void append(const std::string& line) {
+    if (failed_) throw std::runtime_error(fmt::format("{}: an earlier write failed", path_));
+    const off_t start = ::lseek(fd_, 0, SEEK_END);
     std::size_t done = 0;
     while (done < line.size()) {
       const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
       if (n < 0 && errno == EINTR) continue;
-      if (n < 0) throw std::runtime_error(fmt::format("write {}: {}", path_, std::strerror(errno)));
+      if (n < 0) {
+        const int e = errno;
+        failed_ = true;
+        if (start >= 0 && ::ftruncate(fd_, start) != 0) {
+          // The next run cuts a partial last line off anyway.
+        }
+        throw std::runtime_error(fmt::format("write {}: {}", path_, std::strerror(e)));
+      }
       done += static_cast<std::size_t>(n);
     }
   }
@@ -593,6 +713,7 @@ class RowAppender {
  private:
   std::string path_;
   int fd_ = -1;
+  bool failed_ = false;
 };
 
 std::string plan_difference(const SweepPlan& a, const SweepPlan& b) {
@@ -662,9 +783,15 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& j) {
         throw std::invalid_argument(std::string("plan: ") + e.what());
       }
     }
+    for (const auto& other : p.axes)
+      if (other.key == axis.key) throw std::invalid_argument("plan: axis " + axis.key + " twice");
     p.axes.push_back(std::move(axis));
   }
-  if (p.runs() / p.seeds != p.cells()) throw std::invalid_argument("plan: too many runs");
+  std::uint64_t cells = 1, runs = 0;
+  for (const auto& a : p.axes)
+    if (__builtin_mul_overflow(cells, a.values.size(), &cells)) cells = ~0ull;
+  if (cells > kMaxCells || __builtin_mul_overflow(cells, p.seeds, &runs))
+    throw std::invalid_argument("plan: too many cells or runs");
   return p;
 }
 
@@ -674,7 +801,8 @@ SweepShard SweepShard::parse(const std::string& text) {
   const auto slash = text.find('/');
   SweepShard s;
   try {
-    if (slash == std::string::npos) throw std::invalid_argument("");
+    if (slash == std::string::npos || text.find_first_not_of("0123456789/") != std::string::npos)
+      throw std::invalid_argument("");
     std::size_t used = 0;
     s.index = std::stoull(text.substr(0, slash), &used);
     if (used != slash) throw std::invalid_argument("");
@@ -709,9 +837,15 @@ int run_sweep_on_slurm(const SweepCommand& cmd, const SweepPlan& plan, const fs:
     throw SweepRefusal(
         fmt::format("--slurm-tasks {} is more than the campaign's {} runs", tasks, plan.runs()));
   prepare_directory(dir);
-  if (fs::exists(dir / kPlanFile) || fs::exists(dir / kRunsFile))
+  if (fs::exists(dir / kPlanFile))
     throw SweepRefusal(dir.string() + ": already holds a merged campaign");
   const fs::path shards = fs::absolute(dir / "shards");
+  // Paths go into a shell script and an sbatch filename pattern.
+  if (shards.string().find_first_of("\n\r\t\"'$`\\%") != std::string::npos)
+    throw SweepRefusal(fmt::format(
+        "--slurm: {} holds a character the job script would have to escape (quote, $, `, \\, "
+        "%, or a control character); choose another --out",
+        shards.string()));
   prepare_directory(shards);
   // The tasks read this copy: the campaign is the text it was started with.
   const fs::path scenario = shards / "scenario.toml";
@@ -741,10 +875,9 @@ int run_sweep_on_slurm(const SweepCommand& cmd, const SweepPlan& plan, const fs:
       "# ncs sweep --slurm: task K of {0} runs shard K/{0} of the campaign.\n"
       "#SBATCH --array=1-{0}\n"
       "#SBATCH --job-name=ncs-sweep\n"
-      "#SBATCH --output={1}/slurm-%A_%a.out\n"
-      "exec {2}--shard \"$SLURM_ARRAY_TASK_ID/{0}\" --out \"{1}/$SLURM_ARRAY_TASK_ID\" "
+      "exec {2}--shard \"$SLURM_ARRAY_TASK_ID/{0}\" --out {1}/\"$SLURM_ARRAY_TASK_ID\" "
       "--quiet --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\"\n",
-      tasks, shards.string(), command);
+      tasks, shell_quote(shards.string()), command);
   write_file_atomically(shards / "job.sh", script);
   // Without a configuration file sbatch falls back to DNS SRV lookups for a controller
   // ("configless" Slurm); a campaign names its cluster explicitly instead.
@@ -754,7 +887,8 @@ int run_sweep_on_slurm(const SweepCommand& cmd, const SweepPlan& plan, const fs:
     throw SweepRefusal(
         "--slurm: no Slurm configuration (SLURM_CONF or /etc/slurm/slurm.conf); on a cluster "
         "run it where sbatch works");
-  std::vector<std::string> argv = {"sbatch", "--wait"};
+  std::vector<std::string> argv = {"sbatch", "--wait",
+                                   "--output=" + (shards / "slurm-%A_%a.out").string()};
   argv.insert(argv.end(), cmd.sbatch_args.begin(), cmd.sbatch_args.end());
   argv.push_back((shards / "job.sh").string());
   fmt::print(err, "ncs sweep: submitting {} tasks: {}\n", tasks, fmt::join(argv, " "));
@@ -777,6 +911,7 @@ int run_sweep_on_slurm(const SweepCommand& cmd, const SweepPlan& plan, const fs:
   for (std::uint64_t k = 1; k <= tasks; ++k)
     merge.shard_dirs.push_back((shards / std::to_string(k)).string());
   merge.out_dir = dir.string();
+  merge.source_name = plan.scenario_source;
   const int rc = run_sweep_merge(merge, out, err);
   if (rc == kExitOk && !cmd.quiet) {
     std::ifstream f(dir / kCellsFile);
@@ -845,9 +980,8 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
         throw SweepRefusal(fmt::format("{} holds shard {}/{} of this campaign, not {}/{}",
                                        dir.string(), existing->shard.index, existing->shard.count,
                                        shard.index, shard.count));
-    } else {
-      write_plan_file(dir, plan, shard);
     }
+    const bool new_campaign = !fs::exists(dir / kPlanFile);
     auto rows = read_rows(dir / kRunsFile, plan, shard, true, err);
     std::vector<std::uint64_t> pending;
     std::uint64_t in_shard = 0;
@@ -870,7 +1004,8 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
     parallel_for(cells_needed.size(), std::max(1u, cmd.jobs), [&](std::size_t i) {
       designs[cells_needed[i]] = design_system(scenarios[cells_needed[i]]);
     });
-
+    // The directory is bound to the plan only once every cell's design stood.
+    if (new_campaign) write_plan_file(dir, plan, shard);
     RowAppender appender(dir / kRunsFile);
     std::mutex mutex;
     std::uint64_t done = 0;
@@ -878,7 +1013,9 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
     auto last_shown = start - kProgressInterval;
     ProgressLine progress(err, &err == &std::cerr && ::isatty(STDERR_FILENO) == 1);
     std::map<std::uint64_t, RunRow> fresh;
+    std::atomic<bool> stopped{false};
     parallel_for(pending.size(), std::max(1u, cmd.jobs), [&](std::size_t p) {
+      if (stopped) return;  // after a failed write: the campaign resumes from the file
       const std::uint64_t run = pending[p];
       const auto cell = static_cast<std::size_t>(run / plan.seeds);
       SimulationOptions opt;
@@ -888,7 +1025,12 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
       const std::string line = j.dump() + "\n";
       RunRow row = parse_row(std::move(j), "run " + std::to_string(run));
       std::lock_guard guard(mutex);
-      appender.append(line);
+      try {
+        appender.append(line);
+      } catch (...) {
+        stopped = true;
+        throw;
+      }
       fresh.emplace(run, std::move(row));
       ++done;
       const auto now = std::chrono::steady_clock::now();
@@ -976,13 +1118,16 @@ int run_sweep_merge(const SweepMergeCommand& cmd, std::ostream& out, std::ostrea
     const fs::path dir(cmd.out_dir);
     prepare_directory(dir);
     DirectoryLock lock(dir);
-    if (fs::exists(dir / kPlanFile) || fs::exists(dir / kRunsFile))
+    if (fs::exists(dir / kPlanFile))
       throw SweepRefusal(dir.string() + ": already holds a campaign");
-    write_plan_file(dir, *plan, SweepShard{});
+    if (!cmd.source_name.empty()) plan->scenario_source = cmd.source_name;
+    // Aggregates first (they may refuse a row); the plan last: a directory without it is
+    // no campaign yet, so a failed merge can be repeated.
     std::string text;
     for (const auto& [run, row] : rows) text += row.json.dump() + "\n";
     write_file_atomically(dir / kRunsFile, text);
     write_aggregates(dir, *plan, rows);
+    write_plan_file(dir, *plan, SweepShard{});
     fmt::print(out, "ncs sweep merge: {} runs of {} shards in {}/\n", rows.size(), count,
                dir.string());
     return kExitOk;

@@ -5,7 +5,8 @@
 #   slurm_cluster.sh WORKDIR -- COMMAND [ARGS...]
 #
 # Everything (key, sockets, state, spool, logs, slurm.conf) lives under
-# WORKDIR/{munge,state,spool,run,log}; those are wiped at start, kept after.
+# WORKDIR/{state,spool,run,log} (wiped at start, kept after), except munge's key and
+# socket, which live in a directory of their own under /tmp, removed at the end.
 # The cluster runs in private net+mount+pid namespaces: no traffic can leave
 # loopback, fixed ports cannot clash with anything else, and every daemon or
 # job process left over dies with the namespace.
@@ -47,9 +48,12 @@ W=$(cd "$1" && pwd)
 shift 2
 rm -rf "$W"/{munge,state,spool,run,log}
 mkdir -p "$W"/{state,spool,run,log}
-mkdir -m 711 "$W/munge"   # munged insists the socket dir is o+x
+# munged insists every directory above its socket is o+x, which a WORKDIR under a 0700
+# mktemp directory is not: its key and socket live in their own directory under /tmp.
+MUNGE_DIR=$(mktemp -d /tmp/ncs-munge.XXXXXX)
+chmod 711 "$MUNGE_DIR"
 TIMEOUT=${SLURM_CLUSTER_TIMEOUT:-60}
-SOCK=$W/munge/munge.socket
+SOCK=$MUNGE_DIR/munge.socket
 export SLURM_CONF=$W/slurm.conf
 PIDS=()
 
@@ -67,6 +71,7 @@ cleanup() {
         kill -KILL "$p" 2>/dev/null || true
         wait "$p" 2>/dev/null || true
     done
+    rm -rf "$MUNGE_DIR"
     [[ $rc -eq 0 ]] || dump_logs
     exit "$rc"
 }
@@ -87,10 +92,10 @@ wait_for() {
 }
 
 # munge: own key, socket, pid/seed/log files (munged's defaults are in /run, /etc, /var).
-head -c 1024 /dev/urandom >"$W/munge/munge.key"
-chmod 400 "$W/munge/munge.key"
-munged --foreground --socket="$SOCK" --key-file="$W/munge/munge.key" \
-    --pid-file="$W/munge/munged.pid" --seed-file="$W/munge/munged.seed" \
+head -c 1024 /dev/urandom >"$MUNGE_DIR/munge.key"
+chmod 400 "$MUNGE_DIR/munge.key"
+munged --foreground --socket="$SOCK" --key-file="$MUNGE_DIR/munge.key" \
+    --pid-file="$MUNGE_DIR/munged.pid" --seed-file="$MUNGE_DIR/munged.seed" \
     --log-file="$W/log/munged.log" 2>>"$W/log/munged.log" &
 PIDS=($!)
 wait_for "munged" bash -c "munge -n -S '$SOCK' | unmunge -S '$SOCK'"

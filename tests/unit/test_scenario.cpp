@@ -372,6 +372,12 @@ TEST(ScenarioOverride, AListSplitsAsTomlSplitsAnArray) {
   ASSERT_EQ(names.size(), 2u);
   EXPECT_EQ(names[1].value, "[\"a,b\"]");
   EXPECT_EQ(parse_override_list("plant.Ts=0.1").size(), 1u);
+  // Columns are code points, the text is bytes.
+  const auto utf8 = parse_override_list("name=\"é\",\"x\",\"ü€\"");
+  ASSERT_EQ(utf8.size(), 3u);
+  EXPECT_EQ(utf8[0].value, "\"é\"");
+  EXPECT_EQ(utf8[1].value, "\"x\"");
+  EXPECT_EQ(utf8[2].value, "\"ü€\"");
   EXPECT_EQ(parse_override_list("plant.Ts=0.1,").size(), 1u);  // TOML allows the comma
   EXPECT_THROW(parse_override_list("plant.Ts=,0.1"), ScenarioError);
   EXPECT_THROW(parse_override_list("plant.Ts=0.1]"), ScenarioError);
@@ -397,5 +403,9 @@ TEST(ScenarioOverride, AttackScaleRunsTheAttackAsItsSweepFactor) {
   EXPECT_EQ(s.attack->bias, base.attack->scaled(0.25).bias);
   EXPECT_DOUBLE_EQ(s.attack->bias(0), 0.1);
   EXPECT_THROW(load_scenario_string(attacked, "s.toml", {parse_override("attack.scale=-1")}),
+               ScenarioError);
+  EXPECT_THROW(load_scenario_string(attacked, "s.toml", {parse_override("attack.scale=inf")}),
+               ScenarioError);
+  EXPECT_THROW(load_scenario_string(attacked, "s.toml", {parse_override("attack.scale=1e300")}),
                ScenarioError);
 }

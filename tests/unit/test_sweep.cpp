@@ -10,6 +10,7 @@
 #include <boost/math/distributions/normal.hpp>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -192,6 +193,15 @@ TEST(Sweep, ACampaignDirectoryRefusesAnotherCampaignAndHostileRows) {
     EXPECT_NE(at, std::string::npos) << from;
     return row.replace(at, from.size(), to) + "\n";
   };
+  const auto mutated = [&](const std::function<void(nlohmann::json&)>& change) {
+    nlohmann::json j = nlohmann::json::parse(first_row);
+    change(j);
+    return j.dump() + "\n";
+  };
+  std::string deep = first_row;
+  deep.insert(deep.find("\"failures\":[") + 12,
+              std::string(100000, '[') + std::string(100000, ']') + ",");
+  deep += "\n";
   struct Case {
     const char* name;
     std::string rows, message;
@@ -202,9 +212,23 @@ TEST(Sweep, ACampaignDirectoryRefusesAnotherCampaignAndHostileRows) {
       {"range", replaced("\"run\":0", "\"run\":99"), "is not a run of this campaign's plan"},
       {"seed", replaced("\"seed\":1", "\"seed\":2"), "is not a run of this campaign's plan"},
       {"bins", replaced("\"bins\":[[", "\"bins\":[[100000,1],["), "outside 0.."},
-      {"alarms", replaced("\"alarms\":", "\"alarms\":100000000,\"x\":"),
+      {"alarms", mutated([](auto& j) { j["detectors"][0]["alarms"] = 100000000; }),
        "more alarms than samples"},
-      {"type", replaced("\"passed\":", "\"passed\":\"yes\",\"x\":"), "'passed' has the wrong type"},
+      {"type", mutated([](auto& j) { j["passed"] = "yes"; }), "'passed' has the wrong type"},
+      {"unknown", mutated([](auto& j) { j["extra"] = 1; }), "unknown key 'extra'"},
+      {"deep", deep, "nested deeper than a row"},
+      {"attacked", mutated([](auto& j) { j["attacked"] = false; }), "'attacked' is wrong"},
+      {"order", mutated([](auto& j) { std::swap(j["detectors"][0], j["detectors"][1]); }),
+       "is not the scenario's"},
+      {"counts", mutated([](auto& j) {
+         j["detectors"][0]["monitored"] = 1000000;
+         j["detectors"][0]["pre_attack_monitored"] = 1000000;
+       }),
+       "counts above the run's samples"},
+      {"histogram", mutated([](auto& j) {
+         j["detectors"][0]["null_statistics"] = {{"bins", {{5, 999}}}};
+       }),
+       "counts above the run's samples"},
   };
   for (const auto& c : cases) {
     const auto res = with_rows(c.name, c.rows);
@@ -221,7 +245,8 @@ TEST(Sweep, ACampaignDirectoryRefusesAnotherCampaignAndHostileRows) {
   // A bad value refuses the campaign before anything runs, naming its --set.
   r = sweep(file, root / "badvalue", 3, {"attack.scale=0.5,-1"});
   EXPECT_EQ(r.rc, kExitBadInput);
-  EXPECT_NE(r.err.find("--set attack.scale=-1: attack.scale: must be >= 0"), std::string::npos)
+  EXPECT_NE(r.err.find("--set attack.scale=-1: attack.scale: must be in [0, 1e+06], got -1"),
+            std::string::npos)
       << r.err;
   EXPECT_FALSE(fs::exists(root / "badvalue"));
   fs::remove_all(root);

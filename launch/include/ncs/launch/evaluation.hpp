@@ -81,6 +81,7 @@ class RunEvaluator {
       /// (watermark, auth) counts disagreements instead and has no ROC.
       StatisticHistogram null_statistics, window_statistics;
       std::uint64_t threshold_disagreements = 0;
+      std::uint64_t statistics_excluded = 0;  ///< samples without a statistic (not counted)
     };
     std::vector<DetectorResult> detectors;
     bool attacked = false;
@@ -151,7 +152,7 @@ class RunEvaluator {
   Vector reachable_bound_;  // stealthy: the plan's bound per state
   std::vector<std::optional<double>> first_alarm_;
   std::vector<StatisticHistogram> null_statistics_, window_statistics_;
-  std::vector<std::uint64_t> threshold_disagreements_;
+  std::vector<std::uint64_t> threshold_disagreements_, statistics_excluded_;
   Vector dx_, du_, Qdx_, Rdu_;
 };
 

@@ -72,6 +72,7 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err);
 struct SweepMergeCommand {
   std::vector<std::string> shard_dirs;
   std::string out_dir;
+  std::string source_name = {};  ///< the merged plan's scenario_source (empty: the shards')
 };
 /// Joins the shards of one campaign (equal plans, every run exactly once) into out_dir.
 int run_sweep_merge(const SweepMergeCommand& cmd, std::ostream& out, std::ostream& err);
