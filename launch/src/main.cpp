@@ -94,7 +94,7 @@ int main(int argc, char** argv) {
       "Monte Carlo campaign: a grid of scenario keys crossed with seeds, in virtual time on "
       "every core; resumable; per-cell statistics with confidence intervals and ROC curves");
   w->add_option("scenario", sweep.scenario, "Scenario TOML file (default: built-in cart-pole)");
-  auto* sweep_seeds = w->add_option("--seeds", sweep.seeds, "Seeds per cell");
+  w->add_option("--seeds", sweep.seeds, "Seeds per cell (required)");
   w->add_option("--first-seed", sweep.first_seed, "The first seed of every cell")
       ->capture_default_str();
   w->add_option("--set", sweep.set,
@@ -134,13 +134,7 @@ int main(int argc, char** argv) {
     if (*r) return ncs::run_run(run, std::cout, std::cerr);
     if (*x) return ncs::run_experiments(experiments, std::cout, std::cerr);
     if (*wm) return ncs::run_sweep_merge(sweep_merge, std::cout, std::cerr);
-    if (*w) {
-      if (!*sweep_seeds) {
-        std::cerr << "ncs sweep: --seeds N is required\n";
-        return ncs::kExitBadInput;
-      }
-      return ncs::run_sweep(sweep, std::cout, std::cerr);
-    }
+    if (*w) return ncs::run_sweep(sweep, std::cout, std::cerr);
     if (dbc.parsed()) return ncs::run_dbc(dbc, std::cout, std::cerr);
     if (report.parsed()) return ncs::run_report(report, std::cerr);
     if (*v) {

@@ -535,13 +535,22 @@ void check_row_against(const RunRow& r, const Scenario& s) {
   }
 }
 
-nlohmann::json aggregate(const SweepPlan& plan, const std::map<std::uint64_t, RunRow>& rows) {
+// Every cell's scenario, in cell order; a bad value throws ScenarioError naming its --set.
+std::vector<Scenario> load_cells(const SweepPlan& plan) {
+  std::vector<Scenario> scenarios;
+  for (std::uint64_t c = 0; c < plan.cells(); ++c)
+    scenarios.push_back(
+        load_scenario_string(plan.scenario_text, plan.scenario_source, plan.cell_overrides(c)));
+  return scenarios;
+}
+
+nlohmann::json aggregate(const SweepPlan& plan, const std::vector<Scenario>& scenarios,
+                         const std::map<std::uint64_t, RunRow>& rows) {
   std::vector<std::vector<const RunRow*>> by_cell(static_cast<std::size_t>(plan.cells()));
   for (const auto& [run, row] : rows) by_cell[static_cast<std::size_t>(row.cell)].push_back(&row);
   nlohmann::json cells = nlohmann::json::array();
   for (std::uint64_t c = 0; c < plan.cells(); ++c) {
-    const Scenario s =
-        load_scenario_string(plan.scenario_text, plan.scenario_source, plan.cell_overrides(c));
+    const Scenario& s = scenarios[static_cast<std::size_t>(c)];
     const auto& rs = by_cell[static_cast<std::size_t>(c)];
     for (const auto* r : rs) check_row_against(*r, s);
     cells.push_back(aggregate_cell(plan, c, rs, s.monitor.alpha));
@@ -549,14 +558,17 @@ nlohmann::json aggregate(const SweepPlan& plan, const std::map<std::uint64_t, Ru
   return cells;
 }
 
-void write_aggregates(const fs::path& dir, const SweepPlan& plan,
-                      const std::map<std::uint64_t, RunRow>& rows) {
-  const nlohmann::json cells = aggregate(plan, rows);
+// Writes cells.json and cells.csv; returns the cells.
+nlohmann::json write_aggregates(const fs::path& dir, const SweepPlan& plan,
+                                const std::vector<Scenario>& scenarios,
+                                const std::map<std::uint64_t, RunRow>& rows) {
+  nlohmann::json cells = aggregate(plan, scenarios, rows);
   nlohmann::json doc = {{"plan", plan.to_json()},    {"runs", rows.size()},
                         {"confidence", kConfidence}, {"version", kVersion},
                         {"git_commit", kGitCommit},  {"cells", cells}};
   write_file_atomically(dir / kCellsFile, doc.dump(1) + "\n");
   write_file_atomically(dir / kCellsCsv, cells_csv(plan, cells));
+  return cells;
 }
 
 void print_cells(std::ostream& out, const nlohmann::json& cells) {
@@ -818,6 +830,62 @@ SweepShard SweepShard::parse(const std::string& text) {
 
 namespace {
 
+// Joins the shards into cmd.out_dir and returns its cells; throws SweepRefusal on input
+// refused.
+nlohmann::json merge_into(const SweepMergeCommand& cmd, std::ostream& out, std::ostream& err) {
+  if (cmd.shard_dirs.empty()) throw SweepRefusal("merge needs the shards' directories");
+  if (cmd.out_dir.empty()) throw SweepRefusal("merge needs --out");
+  std::optional<SweepPlan> plan;
+  std::map<std::uint64_t, RunRow> rows;
+  std::uint64_t count = 0;
+  std::vector<bool> have_shard;
+  for (const auto& d : cmd.shard_dirs) {
+    const auto p = read_plan_file(d);
+    if (!p) throw SweepRefusal(fmt::format("{}: no {} (not a campaign directory)", d, kPlanFile));
+    if (!plan) {
+      plan = p->plan;
+      count = p->shard.count;
+      have_shard.assign(static_cast<std::size_t>(count), false);
+    } else if (const auto diff = plan_difference(*plan, p->plan); !diff.empty()) {
+      throw SweepRefusal(fmt::format("{}: another campaign (it differs in {})", d, diff));
+    } else if (p->shard.count != count) {
+      throw SweepRefusal(
+          fmt::format("{}: shard of {}, the others of {}", d, p->shard.count, count));
+    }
+    if (have_shard[static_cast<std::size_t>(p->shard.index - 1)])
+      throw SweepRefusal(fmt::format("{}: shard {}/{} given twice", d, p->shard.index, count));
+    have_shard[static_cast<std::size_t>(p->shard.index - 1)] = true;
+    auto shard_rows = read_rows(fs::path(d) / kRunsFile, *plan, p->shard, false, err);
+    rows.merge(shard_rows);
+  }
+  std::vector<std::uint64_t> missing_shards;
+  for (std::size_t i = 0; i < have_shard.size(); ++i)
+    if (!have_shard[i]) missing_shards.push_back(i + 1);
+  if (!missing_shards.empty())
+    throw SweepRefusal(
+        fmt::format("shards {} of {} are missing", fmt::join(missing_shards, ", "), count));
+  if (rows.size() != plan->runs())
+    throw SweepRefusal(
+        fmt::format("the shards hold {} of the campaign's {} runs (finish them: "
+                    "rerun `ncs sweep --shard K/N` on the short ones)",
+                    rows.size(), plan->runs()));
+  const fs::path dir(cmd.out_dir);
+  prepare_directory(dir);
+  DirectoryLock lock(dir);
+  if (fs::exists(dir / kPlanFile)) throw SweepRefusal(dir.string() + ": already holds a campaign");
+  if (!cmd.source_name.empty()) plan->scenario_source = cmd.source_name;
+  // Aggregates first (they may refuse a row); the plan last: a directory without it is
+  // no campaign yet, so a failed merge can be repeated.
+  std::string text;
+  for (const auto& [run, row] : rows) text += row.json.dump() + "\n";
+  write_file_atomically(dir / kRunsFile, text);
+  const nlohmann::json cells = write_aggregates(dir, *plan, load_cells(*plan), rows);
+  write_plan_file(dir, *plan, SweepShard{});
+  fmt::print(out, "ncs sweep merge: {} runs of {} shards in {}/\n", rows.size(), count,
+             dir.string());
+  return cells;
+}
+
 // A word for sh: single-quoted, each ' written as '\''.
 std::string shell_quote(const std::string& word) {
   std::string q = "'";
@@ -912,12 +980,9 @@ int run_sweep_on_slurm(const SweepCommand& cmd, const SweepPlan& plan, const fs:
     merge.shard_dirs.push_back((shards / std::to_string(k)).string());
   merge.out_dir = dir.string();
   merge.source_name = plan.scenario_source;
-  const int rc = run_sweep_merge(merge, out, err);
-  if (rc == kExitOk && !cmd.quiet) {
-    std::ifstream f(dir / kCellsFile);
-    print_cells(out, nlohmann::json::parse(f)["cells"]);
-  }
-  return rc;
+  const nlohmann::json cells = merge_into(merge, out, err);
+  if (!cmd.quiet) print_cells(out, cells);
+  return kExitOk;
 }
 
 }  // namespace
@@ -927,7 +992,7 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
   SweepShard shard;
   std::vector<Scenario> scenarios;
   try {
-    if (cmd.seeds == 0) throw std::invalid_argument("--seeds must be at least 1");
+    if (cmd.seeds == 0) throw std::invalid_argument("--seeds N (at least 1) is required");
     if (cmd.shard) shard = SweepShard::parse(*cmd.shard);
     plan.scenario_source = cmd.scenario.empty() ? kDefaultScenarioSource : cmd.scenario;
     plan.scenario_text =
@@ -949,11 +1014,9 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
     if (__builtin_mul_overflow(cells, plan.seeds, &runs) || cells > kMaxCells)
       throw std::invalid_argument(fmt::format(
           "the grid has {} cells of {} seeds: more than a campaign holds (at most {} cells)", cells,
-          plan.seeds, kMaxCells));
-    // Every cell's scenario loads before anything runs: a bad value refuses the campaign.
-    for (std::uint64_t c = 0; c < plan.cells(); ++c)
-      scenarios.push_back(
-          load_scenario_string(plan.scenario_text, plan.scenario_source, plan.cell_overrides(c)));
+          plan.seeds, kMaxCells));  // Every cell's scenario loads before anything runs: a bad value
+                                    // refuses the campaign.
+    scenarios = load_cells(plan);
   } catch (const ScenarioError& e) {
     fmt::print(err, "ncs sweep: {}\n", e.what());
     return kExitBadInput;
@@ -1057,11 +1120,8 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
                  shard.index, shard.count, rows.size(), (dir / kRunsFile).string());
       return kExitOk;
     }
-    write_aggregates(dir, plan, rows);
-    if (!cmd.quiet) {
-      std::ifstream f(dir / kCellsFile);
-      print_cells(out, nlohmann::json::parse(f)["cells"]);
-    }
+    const nlohmann::json cells = write_aggregates(dir, plan, scenarios, rows);
+    if (!cmd.quiet) print_cells(out, cells);
     fmt::print(out, "ncs sweep: {} runs of {} cells in {}/ (runs.jsonl, cells.json, cells.csv)\n",
                rows.size(), plan.cells(), dir.string());
     return kExitOk;
@@ -1079,57 +1139,7 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
 
 int run_sweep_merge(const SweepMergeCommand& cmd, std::ostream& out, std::ostream& err) {
   try {
-    if (cmd.shard_dirs.empty()) throw SweepRefusal("merge needs the shards' directories");
-    if (cmd.out_dir.empty()) throw SweepRefusal("merge needs --out");
-    std::optional<SweepPlan> plan;
-    std::map<std::uint64_t, RunRow> rows;
-    std::uint64_t count = 0;
-    std::vector<bool> have_shard;
-    for (const auto& d : cmd.shard_dirs) {
-      const auto p = read_plan_file(d);
-      if (!p) throw SweepRefusal(fmt::format("{}: no {} (not a campaign directory)", d, kPlanFile));
-      if (!plan) {
-        plan = p->plan;
-        count = p->shard.count;
-        have_shard.assign(static_cast<std::size_t>(count), false);
-      } else if (const auto diff = plan_difference(*plan, p->plan); !diff.empty()) {
-        throw SweepRefusal(fmt::format("{}: another campaign (it differs in {})", d, diff));
-      } else if (p->shard.count != count) {
-        throw SweepRefusal(
-            fmt::format("{}: shard of {}, the others of {}", d, p->shard.count, count));
-      }
-      if (have_shard[static_cast<std::size_t>(p->shard.index - 1)])
-        throw SweepRefusal(fmt::format("{}: shard {}/{} given twice", d, p->shard.index, count));
-      have_shard[static_cast<std::size_t>(p->shard.index - 1)] = true;
-      auto shard_rows = read_rows(fs::path(d) / kRunsFile, *plan, p->shard, false, err);
-      rows.merge(shard_rows);
-    }
-    std::vector<std::uint64_t> missing_shards;
-    for (std::size_t i = 0; i < have_shard.size(); ++i)
-      if (!have_shard[i]) missing_shards.push_back(i + 1);
-    if (!missing_shards.empty())
-      throw SweepRefusal(
-          fmt::format("shards {} of {} are missing", fmt::join(missing_shards, ", "), count));
-    if (rows.size() != plan->runs())
-      throw SweepRefusal(
-          fmt::format("the shards hold {} of the campaign's {} runs (finish them: "
-                      "rerun `ncs sweep --shard K/N` on the short ones)",
-                      rows.size(), plan->runs()));
-    const fs::path dir(cmd.out_dir);
-    prepare_directory(dir);
-    DirectoryLock lock(dir);
-    if (fs::exists(dir / kPlanFile))
-      throw SweepRefusal(dir.string() + ": already holds a campaign");
-    if (!cmd.source_name.empty()) plan->scenario_source = cmd.source_name;
-    // Aggregates first (they may refuse a row); the plan last: a directory without it is
-    // no campaign yet, so a failed merge can be repeated.
-    std::string text;
-    for (const auto& [run, row] : rows) text += row.json.dump() + "\n";
-    write_file_atomically(dir / kRunsFile, text);
-    write_aggregates(dir, *plan, rows);
-    write_plan_file(dir, *plan, SweepShard{});
-    fmt::print(out, "ncs sweep merge: {} runs of {} shards in {}/\n", rows.size(), count,
-               dir.string());
+    merge_into(cmd, out, err);
     return kExitOk;
   } catch (const SweepRefusal& e) {
     fmt::print(err, "ncs sweep merge: {}\n", e.what());

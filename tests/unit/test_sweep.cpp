@@ -263,10 +263,8 @@ TEST(Sweep, RecordedChiSquareStatisticsFollowTheChiSquareLaw) {
   ASSERT_EQ(sweep(file, root / "c", 20, {}).rc, kExitOk);
   const auto cell = cells(root / "c").at(0);
   const auto& chi2 = cell["detectors"][0];
-  ASSERT_EQ(chi2["name"], "chi2");
-  const auto& roc = nlohmann::json::parse(slurp(root / "c" / "cells.json"));
-  (void)roc;
-  // No attack: no ROC, but the null histogram is in every row; sum them.
+  ASSERT_EQ(chi2["name"],
+            "chi2");  // No attack: no ROC, but the null histogram is in every row; sum them.
   StatisticHistogram null;
   std::istringstream in(slurp(root / "c" / "runs.jsonl"));
   for (std::string l; std::getline(in, l);)
