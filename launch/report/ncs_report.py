@@ -135,6 +135,20 @@ def columns(header, prefix):
     return [(i, h[len(prefix):]) for i, h in enumerate(header) if h.startswith(prefix)]
 
 
+def stacked(figures, summary, items, draw, name, title, caption):
+    """One panel per item over time, drawn by draw(ax, item) (which returns its label), the
+    attack window shaded; nothing when there are no items."""
+    if not items:
+        return
+    fig, axes = plt.subplots(len(items), 1, figsize=(9, 2.2 * len(items)), sharex=True, squeeze=False)
+    for ax, item in zip(axes[:, 0], items):
+        ax.set_ylabel(draw(ax, item))
+        shade_attack(ax, summary)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    figures.add(fig, name, title, caption)
+
+
 def report_run(directory, out_html):
     summary = load_json(os.path.join(directory, "summary.json"))
     if not isinstance(summary, dict):
@@ -144,51 +158,35 @@ def report_run(directory, out_html):
     if os.path.exists(ts):
         header, data = read_timeseries(ts)
         t = data[:, 0]
-        states = columns(header, "x.")
-        if states:
-            fig, axes = plt.subplots(len(states), 1, figsize=(9, 2.2 * len(states)), sharex=True, squeeze=False)
-            for ax, (i, name) in zip(axes[:, 0], states):
-                ax.plot(t, data[:, i], lw=1, label="x (truth)")
-                j = header.index("xhat." + name) if "xhat." + name in header else None
-                if j is not None:
-                    ax.plot(t, data[:, j], lw=1, ls="--", label="x̂ (estimate)")
-                ax.set_ylabel(name)
-                shade_attack(ax, summary)
-            axes[0, 0].legend(loc="upper right", fontsize=8)
-            axes[-1, 0].set_xlabel("t [s]")
-            figures.add(fig, "states", "States and estimates",
-                        "True state and the estimate the estimator delivered; the attack window shaded.")
-        detectors = [h[: -len(".stat")] for h in header if h.endswith(".stat")]
-        if detectors:
-            fig, axes = plt.subplots(len(detectors), 1, figsize=(9, 2.2 * len(detectors)), sharex=True, squeeze=False)
-            for ax, name in zip(axes[:, 0], detectors):
-                s = data[:, header.index(name + ".stat")]
-                th = data[:, header.index(name + ".threshold")]
-                alarm = data[:, header.index(name + ".alarm")] > 0.5
-                ax.plot(t, s, lw=0.8, label="statistic")
-                ax.plot(t, th, lw=1, color="k", ls=":", label="threshold")
-                ax.plot(t[alarm], s[alarm], "v", color="tab:red", ms=3, label="alarm")
-                if np.nanmin(np.where(np.isfinite(s), s, np.inf)) > 0 and np.nanmin(th) > 0:
-                    ax.set_yscale("log")
-                ax.set_ylabel(name)
-                shade_attack(ax, summary)
-            axes[0, 0].legend(loc="upper right", fontsize=8)
-            axes[-1, 0].set_xlabel("t [s]")
-            figures.add(fig, "detectors", "Detector statistics",
-                        "Each detector's statistic against its threshold, alarms marked.")
-        inputs = columns(header, "u.")
-        if inputs:
-            fig, axes = plt.subplots(len(inputs), 1, figsize=(9, 2.2 * len(inputs)), sharex=True, squeeze=False)
-            for ax, (i, name) in zip(axes[:, 0], inputs):
-                ax.plot(t, data[:, i], lw=1, label="u applied")
-                j = header.index("u_cmd." + name) if "u_cmd." + name in header else None
-                if j is not None:
-                    ax.plot(t, data[:, j], lw=0.8, ls="--", label="u commanded")
-                ax.set_ylabel(name)
-                shade_attack(ax, summary)
-            axes[0, 0].legend(loc="upper right", fontsize=8)
-            axes[-1, 0].set_xlabel("t [s]")
-            figures.add(fig, "inputs", "Inputs", "The command as sent and the input the plant applied.")
+        def overlay(prefix, truth_label, other, other_label):
+            # The series `prefix.NAME` and, where the CSV has it, `other.NAME` dashed.
+            def draw(ax, item):
+                i, name = item
+                ax.plot(t, data[:, i], lw=1, label=truth_label)
+                if other + name in header:
+                    ax.plot(t, data[:, header.index(other + name)], lw=0.9, ls="--", label=other_label)
+                return name
+            return draw
+
+        def detector(ax, name):
+            s = data[:, header.index(name + ".stat")]
+            th = data[:, header.index(name + ".threshold")]
+            alarm = data[:, header.index(name + ".alarm")] > 0.5
+            ax.plot(t, s, lw=0.8, label="statistic")
+            ax.plot(t, th, lw=1, color="k", ls=":", label="threshold")
+            ax.plot(t[alarm], s[alarm], "v", color="tab:red", ms=3, label="alarm")
+            if np.nanmin(np.where(np.isfinite(s), s, np.inf)) > 0 and np.nanmin(th) > 0:
+                ax.set_yscale("log")
+            return name
+
+        stacked(figures, summary, columns(header, "x."), overlay("x.", "x (truth)", "xhat.", "x̂ (estimate)"),
+                "states", "States and estimates",
+                "True state and the estimate the estimator delivered; the attack window shaded.")
+        stacked(figures, summary, [h[: -len(".stat")] for h in header if h.endswith(".stat")], detector,
+                "detectors", "Detector statistics",
+                "Each detector's statistic against its threshold, alarms marked.")
+        stacked(figures, summary, columns(header, "u."), overlay("u.", "u applied", "u_cmd.", "u commanded"),
+                "inputs", "Inputs", "The command as sent and the input the plant applied.")
     hops = []
     for name, link in sorted((summary.get("links") or {}).items()):
         if isinstance(link, dict):
