@@ -8,7 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 
@@ -21,10 +21,12 @@
 #include "ncs/estimator/calibration.hpp"
 #include "ncs/estimator/detectors.hpp"
 #include "ncs/launch/commands.hpp"
+#include "ncs/launch/design_report.hpp"
 #include "ncs/launch/detection_verdict.hpp"
 #include "ncs/launch/parallel_for.hpp"
 #include "ncs/launch/seed_sweep.hpp"
 #include "ncs/launch/simulation.hpp"
+#include "ncs/launch/sweep.hpp"
 
 namespace ncs {
 
@@ -52,31 +54,7 @@ namespace fs = std::filesystem;
 
 // Watermark cost runs are this many times the scenario's duration: the measured increase
 // is a difference of two noisy averages and needs the samples.
-constexpr double kCostRunLengthFactor = 20.0;
-
-std::string vec_text(const Vector& v) {
-  std::string out = "[";
-  for (Eigen::Index i = 0; i < v.size(); ++i) out += fmt::format("{}{:.3g}", i ? ", " : "", v(i));
-  return out + "]";
-}
-
-std::string delay_text(const RunEvaluator::Result::DetectorResult& d) {
-  return d.detection_delay_s ? fmt::format("{:.3g} s", *d.detection_delay_s) : "—";
-}
-
-// The verdict cell: yes / no with the sequential p-value, or why there is none.
-std::string verdict_text(const RunEvaluator::Result::DetectorResult& d) {
-  if (!d.null_model.usable) return "no (no null model)";
-  return fmt::format("{} (p = {:.2g})", d.verdict.detected ? "yes" : "no", d.verdict.p_value);
-}
-
-// Alarms counted by the verdict / samples counted, with the stride when not every sample.
-std::string counted_text(const RunEvaluator::Result::DetectorResult& d) {
-  const auto& v = d.verdict;
-  if (d.null_model.stride == 1) return fmt::format("{} / {}", v.counted_alarms, v.counted_samples);
-  return fmt::format("{} / {} (every {}th)", v.counted_alarms, v.counted_samples,
-                     d.null_model.stride);
-}
+constexpr double kCostRunLengthFactor = 2.0;
 
 std::vector<fs::path> scenario_files(const std::string& dir, std::ostream& err) {
   std::vector<fs::path> files;
@@ -93,26 +71,112 @@ std::vector<fs::path> scenario_files(const std::string& dir, std::ostream& err) 
 }
 
 struct Row {
+  fs::path path;
   std::string file, name;
   Scenario scenario;
-  SystemDesign design;  // of `scenario`; the attack and its size do not enter it
-  RunEvaluator::Result score;
-  std::string sweep_rows, cost_row;  // its lines of the sweep and watermark tables
+  SystemDesign design;      // of `scenario`; the attack and its size do not enter it
+  nlohmann::json campaign;  // the one cell of the scenario's campaign (cells.json)
+  nlohmann::json sweep;     // the cells of its sweep over the attack's size, if any
+  std::string cost_row;     // its line of the watermark table
 };
 
-RunEvaluator::Result simulate_once(const Scenario& s, const SystemDesign& d) {
-  SimulationOptions opt;
-  opt.seed = s.seed;
-  return simulate(s, d, opt).score;
+// A campaign (`ncs sweep`) of one scenario into `dir`, which is replaced: its cells.
+nlohmann::json run_campaign(const Row& row, const std::vector<std::string>& set,
+                            const fs::path& dir, std::uint64_t seeds, unsigned jobs) {
+  if (fs::exists(dir) && !fs::exists(dir / "sweep.json") && !fs::is_empty(dir))
+    throw std::runtime_error(
+        fmt::format("{}: not a campaign directory, refusing to replace it", dir.string()));
+  fs::remove_all(dir);
+  SweepCommand c;
+  c.scenario = row.path.string();
+  c.set = set;
+  c.seeds = seeds;
+  c.out_dir = dir.string();
+  c.jobs = jobs;
+  c.quiet = true;
+  std::ostringstream out, err;
+  if (run_sweep(c, out, err) != kExitOk)
+    throw std::runtime_error(fmt::format("the campaign of {} failed: {}", row.file, err.str()));
+  std::ifstream in(dir / "cells.json", std::ios::binary);
+  return nlohmann::json::parse(in).at("cells");  // written by run_sweep just now
+}
+
+// Campaign figures, each "x" or "x [lo, hi]", and "—" where a cell has none.
+std::string number_text(const nlohmann::json& v, const char* format = "{:.3g}") {
+  return v.is_number() ? fmt::format(fmt::runtime(format), v.get<double>()) : "—";
+}
+
+std::string share_text(const nlohmann::json& share) {
+  const auto& w = share.at("wilson95");
+  return fmt::format("{} / {} [{:.3f}, {:.3f}]", share.at("count").get<std::uint64_t>(),
+                     share.at("of").get<std::uint64_t>(), w.at(0).get<double>(),
+                     w.at(1).get<double>());
+}
+
+std::string mean_text(const nlohmann::json& m) {
+  if (!m.at("mean").is_number()) return "—";
+  return fmt::format("{:.3g} ± {:.2g}", m.at("mean").get<double>(),
+                     m.at("ci95").is_number() ? m.at("ci95").get<double>() : 0.0);
+}
+
+// The runs' mean false-alarm rate, marked where its interval leaves a calibrated α.
+std::string false_alarm_text(const nlohmann::json& detector, const nlohmann::json& threshold,
+                             double alpha) {
+  const auto& m = detector.at("false_alarm_rate").at("per_run");
+  std::string text = mean_text(m);
+  if (!threshold.at("alpha_calibrated").get<bool>()) return text + " (fixed limit)";
+  if (!m.at("mean").is_number() || !m.at("ci95").is_number()) return text;
+  const double mean = m.at("mean").get<double>(), half = m.at("ci95").get<double>();
+  if (mean - half > alpha) return text + " (above α)";
+  if (mean + half < alpha) return text + " (below α)";
+  return text;
+}
+
+std::string delay_quantiles_text(const nlohmann::json& delay) {
+  if (delay.at("n").get<std::uint64_t>() == 0) return "—";
+  return fmt::format("{} s [{}, {}]", number_text(delay.at("p50")), number_text(delay.at("p10")),
+                     number_text(delay.at("p90")));
+}
+
+std::string deviation_text(const nlohmann::json& cell) {
+  if (!cell.contains("max_state_deviation")) return "—";
+  std::vector<std::string> v;
+  for (const auto& m : cell.at("max_state_deviation")) v.push_back(mean_text(m));
+  return fmt::format("[{}]", fmt::join(v, ", "));
+}
+
+// "chi2 0.99 [0.95, 1.00] at 1 s" per detector: P(detect), Wilson 95 %, median delay.
+std::string sweep_cell_text(const nlohmann::json& cell) {
+  std::vector<std::string> parts;
+  for (const auto& d : cell.at("detectors")) {
+    const auto& p = d.at("p_detect");
+    const auto& w = p.at("wilson95");
+    std::string text =
+        fmt::format("{} {:.2f} [{:.2f}, {:.2f}]", d.at("name").get<std::string>(),
+                    p.at("share").get<double>(), w.at(0).get<double>(), w.at(1).get<double>());
+    if (d.at("detection_delay_s").at("n").get<std::uint64_t>() > 0)
+      text += fmt::format(" at {} s", number_text(d.at("detection_delay_s").at("p50")));
+    parts.push_back(std::move(text));
+  }
+  return fmt::format("{}", fmt::join(parts, "; "));
+}
+
+// The campaign's claims hold when its [expect] block held on kRequiredPassShare of seeds.
+bool campaign_holds(const nlohmann::json& cell) {
+  const auto& e = cell.at("expectations_held");
+  const auto of = e.at("of").get<std::uint64_t>();
+  return static_cast<double>(e.at("count").get<std::uint64_t>()) >=
+         std::ceil(kRequiredPassShare * static_cast<double>(of));
 }
 
 // Seeds for the per-seed figures of the sections beside the papers: a Student-t 95 %
 // interval of a few per cent for the ratios, a Wilson interval for detection shares.
 constexpr std::uint64_t kPaperSeeds = 20;
 
-// The row's scenario for seeds 1..kPaperSeeds, with its own design.
-std::vector<RunEvaluator::Result> over_seeds(const Row& row, unsigned jobs) {
-  std::vector<RunEvaluator::Result> out(kPaperSeeds);
+// The row's scenario for seeds 1..seeds, with its own design.
+std::vector<RunEvaluator::Result> over_seeds(const Row& row, unsigned jobs,
+                                             std::uint64_t seeds = kPaperSeeds) {
+  std::vector<RunEvaluator::Result> out(seeds);
   parallel_for(out.size(), jobs, [&](std::size_t i) {
     SimulationOptions opt;
     opt.seed = i + 1;
@@ -163,9 +227,9 @@ std::string tuned_attack_section(const std::vector<Row>& rows, unsigned jobs) {
       for (const double dev : t.by_seed)
         if (std::isfinite(dev / t.bound)) ratios.push_back(dev / t.bound);
       bounds << fmt::format(
-          "| {} | {} | {:g} | {:.4g} | {} | {:.4g} | {:.4g} | {} |\n", s.name, plan->detector,
+          "| {} | {} | {:g} | {:.4g} | {} | {:.4g} | {} | {} |\n", s.name, plan->detector,
           plan->alarm_rate, plan->delta, s.model->state_names()[static_cast<std::size_t>(t.state)],
-          t.bound, row.score.max_state_deviation(t.state), interval_text(mean_interval(ratios)));
+          t.bound, interval_text(mean_interval(t.by_seed)), interval_text(mean_interval(ratios)));
     }
     tuned.push_back(std::move(t));
   }
@@ -178,15 +242,14 @@ std::string tuned_attack_section(const std::vector<Row>& rows, unsigned jobs) {
           "reachable set. `stealthy` keeps ‖S^{-1/2} Δr_k‖ = δ every sample (δ from the alarm "
           "rate it accepts) and the bound is exact: the largest |Δx_i| any such sequence "
           "reaches (docs/design.md, the stealthy plan). Measured: the largest deviation of the "
-          "target state from the set-point, from the attack start on, in this table's run; "
-          "measured / bound is the mean over seeds 1 to "
+          "target state from the set-point, from the attack start on, and measured / bound, "
+          "each the mean over seeds 1 to "
        << kPaperSeeds
        << " with its Student-t 95 % interval. The bound is noise-free and the measured "
           "deviation is not, so the ratio sits near or above 1 (the noise adds to the "
           "planned deviation).\n\n"
-       << "| scenario | detector | alarm rate | δ | target | reachable bound | measured | "
-          "measured / bound ("
-       << kPaperSeeds << " seeds) |\n"
+       << "| scenario | detector | alarm rate | δ | target | reachable bound | measured ("
+       << kPaperSeeds << " seeds) | measured / bound (" << kPaperSeeds << " seeds) |\n"
        << "|---|---|---|---|---|---|---|---|\n"
        << bounds.str();
   }
@@ -232,7 +295,7 @@ std::string tuned_attack_section(const std::vector<Row>& rows, unsigned jobs) {
 
 // Each paper's number beside the testbed's, for the results this page shows; the lossy-link
 // papers' measurements are on estimation.md, generated by their oracle test.
-std::string papers_section(const std::vector<Row>& rows, unsigned jobs) {
+std::string papers_section(const std::vector<Row>& rows, unsigned jobs, std::uint64_t seeds) {
   std::ostringstream md;
   md << "\n## The papers' numbers beside the testbed's\n\n"
      << "Johansson (2000), the quadruple tank's transmission zeros, linearised at the "
@@ -272,36 +335,30 @@ std::string papers_section(const std::vector<Row>& rows, unsigned jobs) {
         if (d.null_model.usable && d.name != "auth" && d.verdict.detected) names.push_back(d.name);
       return names;
     };
-    const auto names = residual_detections(row.score);
     std::uint64_t seeds_detected = 0;
-    for (const auto& r : over_seeds(row, jobs))
+    for (const auto& r : over_seeds(row, jobs, seeds))
       seeds_detected += residual_detections(r).empty() ? 0 : 1;
-    const auto [lo, hi] = wilson_interval(seeds_detected, kPaperSeeds);
-    zd << fmt::format(
-        "| {} | {} | {:.4f} | {} | {:.3g} | {} | {}{} | {} of {} [{:.2f}, {:.2f}] |\n", s.name,
-        to_string(s.attack->position), std::abs(*z),
-        std::abs(*z) > 1.0 ? "grows, unseen" : "decays", s.attack->magnitude,
-        vec_text(row.score.max_state_deviation), names.size(),
-        names.empty() ? "" : fmt::format(" ({})", fmt::join(names, ", ")), seeds_detected,
-        kPaperSeeds, lo, hi);
+    const auto [lo, hi] = wilson_interval(seeds_detected, seeds);
+    zd << fmt::format("| {} | {} | {:.4f} | {} | {:.3g} | {} | {} of {} [{:.3f}, {:.3f}] |\n",
+                      s.name, to_string(s.attack->position), std::abs(*z),
+                      std::abs(*z) > 1.0 ? "grows, unseen" : "decays", s.attack->magnitude,
+                      deviation_text(row.campaign), seeds_detected, seeds, lo, hi);
   }
   if (!zd.str().empty()) {
     md << "\nTeixeira et al. (2015), the zero-dynamics attack: an input along an invariant "
           "zero z leaves the output untouched, so on P+ (|z| > 1) the levels run away with no "
           "residual able to see it, and on P− (|z| < 1) the same construction decays. "
-          "Measured: the zero the attacker follows (discrete, at Ts), and from the run of the "
-          "table above the largest deviation of each state from the set-point from the attack "
-          "start on and the residual detectors (those with a null model; auth sees SecOC's "
-          "refusals, not the residual) that rejected it at 99 %. Over seeds 1 to "
-       << kPaperSeeds
-       << ": how many seeds any residual detector rejected it in, with the Wilson 95 % "
+          "Measured: the zero the attacker follows (discrete, at Ts), the largest deviation "
+          "of each state from the set-point from the attack start on (the mean over the "
+          "campaign's seeds of the table above), and over seeds 1 to "
+       << seeds
+       << " how many seeds any residual detector (those with a null model; auth sees SecOC's "
+          "refusals, not the residual) rejected it in at 99 %, with the Wilson 95 % "
           "interval; with at most four detectors, each at 1 %, chance alone gives at most about 4 "
           "%.\n\n"
        << "| scenario | position | attacker's \\|z\\| | paper: the attack | magnitude at start | "
-          "max state deviation | residual detectors that detected (this run) | seeds any "
-          "detected ("
-       << kPaperSeeds << ", Wilson 95 %) |\n"
-       << "|---|---|---|---|---|---|---|---|\n"
+          "max state deviation | seeds any residual detector detected (Wilson 95 %) |\n"
+       << "|---|---|---|---|---|---|---|\n"
        << zd.str();
   }
 
@@ -310,43 +367,36 @@ std::string papers_section(const std::vector<Row>& rows, unsigned jobs) {
   return md.str();
 }
 
-// The row's own run, its sweep over the attack's size, and the watermark's price.
+// The row's design and the watermark's price; its campaigns run after (on every core each).
 void evaluate_row(Row& row) {
   const Scenario& s = row.scenario;
   row.design = design_system(s);
-  row.score = simulate_once(s, row.design);
-  std::ostringstream sweeps;
-  if (s.attack && !s.attack->sweep.empty()) {
-    for (const double factor : s.attack->sweep) {
-      Scenario scaled = s;
-      scaled.attack = s.attack->scaled(factor);
-      const auto r = simulate_once(scaled, row.design);
-      sweeps << fmt::format("| {} | {:g} |", s.name, factor);
-      sweeps << " ";
-      for (const auto& d : r.detectors)
-        sweeps << fmt::format("{}: {} ({}); ", d.name, delay_text(d), counted_text(d));
-      sweeps << "|";
-      sweeps << fmt::format(" {} |\n", vec_text(r.max_estimation_bias));
-    }
-  }
-  row.sweep_rows = sweeps.str();
   if (s.controller.watermark_sigma > 0.0) {
-    // The price of the watermark: the same loop without attack, with and without it,
-    // same seed (so the same noise), against the LQG prediction.
+    // The price of the watermark: the same loop without attack, with and without it, seed
+    // by seed (the same seed, so the same noise), against the LQG prediction.
     Scenario with = s;
     with.attack.reset();
     with.expect = ExpectConfig{};
     with.duration_s = s.duration_s * kCostRunLengthFactor;
     Scenario without = with;
     without.controller.watermark_sigma = 0.0;
-    // One design for all three: the watermark, like the attack, does not enter it.
+    // One design for all: the watermark, like the attack, does not enter it.
     const SystemDesign design = design_system(with);
-    const double measured = simulate_once(with, design).cost - simulate_once(without, design).cost;
+    std::vector<double> increase(kPaperSeeds);
+    for (std::size_t i = 0; i < increase.size(); ++i) {
+      SimulationOptions opt;
+      opt.seed = i + 1;
+      increase[i] =
+          simulate(with, design, opt).score.cost - simulate(without, design, opt).score.cost;
+    }
+    const MeanInterval measured = mean_interval(increase);
     const double theory = watermark_cost_increase(design, with.controller.Q, with.controller.R,
                                                   with.controller.watermark_sigma);
-    row.cost_row = fmt::format("| {} | {:g} | {:g} s | {:.4g} | {:.4g} | {:+.1f} % |\n", s.name,
-                               s.controller.watermark_sigma, with.duration_s, measured, theory,
-                               100.0 * (measured - theory) / theory);
+    row.cost_row =
+        fmt::format("| {} | {:g} | {:g} s | {:.4g} ± {:.2g} | {:.4g} | {:+.1f} % | {} |\n", s.name,
+                    s.controller.watermark_sigma, with.duration_s, measured.mean, measured.half,
+                    theory, 100.0 * (measured.mean - theory) / theory,
+                    std::abs(measured.mean - theory) <= measured.half ? "yes" : "no");
   }
 }
 
@@ -358,6 +408,7 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
 
   std::vector<Row> rows(files.size());
   for (std::size_t i = 0; i < files.size(); ++i) {
+    rows[i].path = files[i];
     rows[i].file = files[i].filename().string();
     try {
       rows[i].scenario = load_scenario_file(files[i].string());
@@ -367,31 +418,49 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
     }
     rows[i].name = rows[i].scenario.name;
   }
-  // The rows on every core (each run is deterministic, so the file is the same for any
-  // number of jobs); one thread per row, a row's own seeds and sweeps inside it.
-  std::mutex progress_mu;
-  parallel_for(rows.size(), cmd.jobs, [&](std::size_t i) {
-    Row& row = rows[i];
-    if (!cmd.quiet) {
-      const std::lock_guard lock(progress_mu);
-      fmt::print(err, "ncs experiments: {}\n", row.file);
+  // Designs and watermark costs on every core (each run is deterministic, so the file is
+  // the same for any number of jobs), then each campaign on every core.
+  parallel_for(rows.size(), cmd.jobs, [&](std::size_t i) { evaluate_row(rows[i]); });
+  const fs::path campaigns = cmd.campaign_dir;
+  try {
+    for (auto& row : rows) {
+      if (!cmd.quiet)
+        fmt::print(err, "ncs experiments: {} ({} seeds)\n", row.file, cmd.campaign_seeds);
+      const std::string stem = row.path.stem().string();
+      row.campaign = run_campaign(row, {}, campaigns / stem, cmd.campaign_seeds, cmd.jobs).at(0);
+      const auto& attack = row.scenario.attack;
+      if (attack && !attack->sweep.empty()) {
+        std::vector<std::string> factors;
+        for (const double f : attack->sweep) factors.push_back(fmt::format("{:g}", f));
+        row.sweep = run_campaign(row, {fmt::format("attack.scale={}", fmt::join(factors, ","))},
+                                 campaigns / (stem + ".scale"), cmd.campaign_seeds, cmd.jobs);
+      }
     }
-    evaluate_row(row);
-  });
+  } catch (const std::exception& e) {
+    fmt::print(err, "ncs experiments: {}\n", e.what());
+    return kExitRuntimeError;
+  }
   bool all_passed = true;
-  std::ostringstream sweeps, costs;
+  std::ostringstream costs;
   for (const auto& row : rows) {
-    all_passed = all_passed && row.score.passed();
-    sweeps << row.sweep_rows;
+    all_passed = all_passed && campaign_holds(row.campaign);
     costs << row.cost_row;
   }
+  const std::uint64_t n = cmd.campaign_seeds;
 
   std::ostringstream md;
   md << "# Attack and detection results\n\n"
-     << "Generated by `ncs experiments " << cmd.dir << "` from the scenarios in that folder, "
-     << "each run in virtual time (`ncs sim`) with its own seed; nothing here is typed by "
-     << "hand. A test (label `experiment`) regenerates this file and fails when it differs.\n\n"
-     << "A detector has detected an attack when its alarms inside the attack window are more "
+     << fmt::format(
+            "Generated by `ncs experiments {}` from the scenarios in that folder: a campaign "
+            "(`ncs sweep`) of each scenario over seeds 1 to {}, in virtual time, and one of each "
+            "sweep factor; nothing here is typed by hand. Every share carries its Wilson 95 % "
+            "interval and every mean its Student-t 95 % interval over the seeds. A test (label "
+            "`experiment`) regenerates this file and fails when it differs. The campaigns stay "
+            "in the campaign directory (`--campaign-dir`, default `{}/`), one folder per "
+            "scenario and `.scale` for its sweep: `ncs report` on one draws its figures.\n\n",
+            cmd.dir, n, kDefaultCampaignDir)
+     << "A detector has detected an attack in a run when its alarms inside the attack window are "
+        "more "
         "than its false-alarm model explains at 99 % confidence: a one-sided binomial test of "
         "the window's alarms at the detector's calibrated per-sample rate α that looks at every "
         "prefix of the window, with the exact p-value of that sequential test (so chance "
@@ -404,57 +473,91 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
         "tested "
         "against the 99.5 % upper bound of their own rate before the attack, auth against "
         "zero. The delay is from the attack start to the alarm with which the window's prefix "
-        "first rejected the null. False alarms are counted outside the window. "
-     << "For runs without an attack the false alarms are those of the whole run. "
-     << "Impact is the largest deviation from the set-point of each state, and the largest "
-     << "estimation error, from the attack start on (model units: cm for the tanks; m, m/s, "
-     << "rad, rad/s for the cart-pole). This table is one run per scenario, with its own seed; "
-     << "the section \"Claims over seeds\" gives how often each scenario's claims hold.\n\n";
+        "first rejected the null. False alarms are counted before the attack starts; "
+     << "for runs without an attack they are those of the whole run. "
+     << "Impact is the largest deviation from the set-point of each state from the attack start "
+        "on (model units: cm for the tanks; m, m/s, rad, rad/s for the cart-pole). The AUC is "
+        "the per-sample one of the statistic's ROC (samples of the attack window against those "
+        "before it; `ncs report` draws the curve). A scenario's [expect] claims hold when they "
+        "hold on at least 95 % of the seeds.\n\n";
   md << "## Attack × detector\n\n"
-     << "| scenario | attack | detector | detected (99 %) | delay | alarms counted in window | "
-        "expected without attack | false alarms before the attack | max state deviation | max "
-        "estimation error | expectations |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+     << fmt::format(
+            "Over seeds 1 to {} of each scenario. Detected: the runs whose verdict was \"detected "
+            "at 99 %\", with the Wilson 95 % interval of the share. Delay: the median over those "
+            "runs, [10 %, 90 %] quantiles. False-alarm rate: the mean of the runs' rates with its "
+            "t interval, beside the scenario's α.\n\n",
+            n)
+     << "| scenario | attack | α | detector | detected (runs, Wilson 95 %) | delay p50 [p10, p90] "
+        "| false-alarm rate | AUC | max state deviation | expectations held |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& row : rows) {
     const Scenario& s = row.scenario;
-    const auto& r = row.score;
-    const std::string verdict =
-        r.passed() ? "passed" : fmt::format("FAILED: {}", fmt::join(r.failures, "; "));
+    const auto& c = row.campaign;
+    const nlohmann::json thresholds = detector_thresholds(s);
     const std::string attack =
         s.attack ? fmt::format("{} ({})", s.attack->kind, s.attack->position) : "none";
-    for (const auto& d : r.detectors) {
+    const std::string held =
+        share_text(c.at("expectations_held")) + (campaign_holds(c) ? "" : " FAILED");
+    for (const auto& d : c.at("detectors")) {
       md << fmt::format(
-          "| {} | {} | {} | {} | {} | {} | {} | {} / {} | {} | {} | {} |\n", s.name, attack, d.name,
-          s.attack ? verdict_text(d) : "—", delay_text(d), s.attack ? counted_text(d) : "—",
-          s.attack && d.null_model.usable ? fmt::format("{:.3g}", d.verdict.expected_alarms) : "—",
-          s.attack ? d.pre_attack_alarms : d.alarms,
-          s.attack ? d.pre_attack_monitored : d.monitored,
-          s.attack ? vec_text(r.max_state_deviation) : "—",
-          s.attack ? vec_text(r.max_estimation_bias) : "—", verdict);
+          "| {} | {} | {:g} | {} | {} | {} | {} | {} | {} | {} |\n", s.name, attack,
+          s.monitor.alpha, d.at("name").get<std::string>(),
+          d.contains("p_detect") ? share_text(d.at("p_detect")) : "—",
+          d.contains("detection_delay_s") ? delay_quantiles_text(d.at("detection_delay_s")) : "—",
+          false_alarm_text(d, thresholds.at(d.at("name").get<std::string>()), s.monitor.alpha),
+          d.contains("roc") ? number_text(d.at("roc").at("auc"), "{:.3f}") : "—", deviation_text(c),
+          held);
     }
   }
+  std::ostringstream sweeps;
+  for (const auto& row : rows) {
+    for (const auto& cell : row.sweep)
+      sweeps << fmt::format("| {} | {} | {} | {} |\n", row.name,
+                            cell.at("set").at("attack.scale").get<std::string>(),
+                            sweep_cell_text(cell), deviation_text(cell));
+  }
   if (!sweeps.str().empty()) {
-    md << "\n## Sweeps: detection delay against the attack's size\n\n"
-       << "Each row reruns the scenario with the attack's size scaled by the factor: the bias, "
-          "the ramp's slope, the zero-dynamics magnitude, or the covert attacker's model error. "
-          "\"—\": not detected at 99 % (the verdict of the table above).\n\n"
-       << "| scenario | factor | per detector: delay (alarms / samples counted in the window) | "
-          "max estimation error |\n"
+    md << "\n## Sweeps: detection against the attack's size\n\n"
+       << fmt::format(
+              "Each row is a campaign cell of seeds 1 to {} with the attack's size scaled by the "
+              "factor (`--set attack.scale=F`): the bias, the ramp's slope, the zero-dynamics "
+              "magnitude, or the covert attacker's model error. Per detector: the share of runs "
+              "detected at 99 %, its Wilson 95 % interval, and the median delay of those runs. "
+              "Below 0.01 or so a share is what chance gives.\n\n",
+              n)
+       << "| scenario | factor | per detector: detected [Wilson 95 %] at median delay | max "
+          "state deviation |\n"
        << "|---|---|---|---|\n"
        << sweeps.str();
+    md << "\nFigures, detection against the factor with its Wilson band:";
+    for (const auto& row : rows)
+      if (!row.sweep.empty())
+        md << fmt::format(" [{0}](figures/results/{0}_detection.png)", row.path.stem().string());
+    md << fmt::format(
+        ". They are `ncs report`'s figure of each sweep campaign: `for d in {0}/*.scale; do "
+        "ncs report $d && cp $d/report/detection_vs_0.png docs/figures/results/$(basename $d "
+        ".scale)_detection.png; done`.\n",
+        kDefaultCampaignDir);
   }
   if (!costs.str().empty()) {
     md << "\n## The control cost of the watermark\n\n"
-       << "Per-sample cost E[ΔxᵀQΔx + ΔuᵀRΔu] with the watermark minus without it, measured "
-          "over one long run each with the same seed, against the LQG prediction "
-          "tr(QX) + tr(RKXKᵀ) + σ² tr(R) with X = (A−BK) X (A−BK)ᵀ + σ² BBᵀ.\n\n"
-       << "| scenario | σ | run length | measured increase | LQG prediction | difference |\n"
-       << "|---|---|---|---|---|---|\n"
+       << fmt::format(
+              "Per-sample cost E[ΔxᵀQΔx + ΔuᵀRΔu] with the watermark minus without it, per seed "
+              "with the same seed for both (so the same noise), the mean over seeds 1 to {} "
+              "with its Student-t 95 % interval, against the LQG prediction "
+              "tr(QX) + tr(RKXKᵀ) + σ² tr(R) with X = (A−BK) X (A−BK)ᵀ + σ² BBᵀ. The prediction is "
+              "of the loop linearised at the operating point; the plant simulated is the "
+              "nonlinear tank model. Pairing the seeds makes the interval narrow enough to show "
+              "where the two differ.\n\n",
+              kPaperSeeds)
+       << "| scenario | σ | run length | measured increase | LQG prediction | difference | "
+          "prediction inside the interval |\n"
+       << "|---|---|---|---|---|---|---|\n"
        << costs.str();
   }
 
   md << tuned_attack_section(rows, cmd.jobs);
-  md << papers_section(rows, cmd.jobs);
+  md << papers_section(rows, cmd.jobs, n);
   // Before the seed section, which check_results.cmake compares only for being there.
   md << estimation_results_pointer();
   if (cmd.seeds > 0) {

@@ -83,6 +83,13 @@ int main(int argc, char** argv) {
                 "Also run every scenario for seeds 1..N and tabulate how often its claims hold");
   x->add_option("--seed-dir", experiments.seed_dirs,
                 "Further folders whose scenarios join the --seeds table (not the others)");
+  x->add_option("--campaign-seeds", experiments.campaign_seeds,
+                "Seeds of each scenario's campaign and of each sweep factor")
+      ->capture_default_str()
+      ->check(CLI::Range(std::uint64_t{2}, std::uint64_t{1000000}));
+  x->add_option("--campaign-dir", experiments.campaign_dir,
+                "Where the campaigns go (each replaced; `ncs report` draws them)")
+      ->capture_default_str();
   experiments.jobs = ncs::default_jobs();
   x->add_option("--jobs,-j", experiments.jobs,
                 "Threads for the scenarios, their sweeps and seeds (default: every core)")

@@ -27,6 +27,8 @@ add_test(NAME experiment.results_table_is_current
          COMMAND ${CMAKE_COMMAND} -DNCS=$<TARGET_FILE:ncs>
                  -DGENERATED=${CMAKE_CURRENT_BINARY_DIR}/results.md
                  -DCOMMITTED=${PROJECT_SOURCE_DIR}/docs/results.md
+                 -DPROJECT_DOCS=${PROJECT_SOURCE_DIR}/docs
+                 -DCAMPAIGNS=${CMAKE_CURRENT_BINARY_DIR}/campaigns
                  -DPROJECT_README=${PROJECT_SOURCE_DIR}/README.md
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_results.cmake
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

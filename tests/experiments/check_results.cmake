@@ -1,9 +1,11 @@
-# Regenerates the results table and fails, with the command to fix it, when the
-# committed docs/results.md differs from what the scenarios produce. The last section,
-# "Claims over seeds", takes 100 seeds of every scenario (minutes): it is compared only
-# for being there, from a 100-seed run, with every scenario's claims holding; the
+# Regenerates the results page (the campaigns of every attack scenario, 100 seeds each,
+# about 30 s on two cores) and fails, with the command to fix it, when the committed
+# docs/results.md differs from what the scenarios produce. The last section, "Claims over
+# seeds", takes 100 seeds of every shipped scenario (minutes): it is compared only for
+# being there, from a 100-seed run, with every scenario's claims holding; the
 # experiment.seeds.* tests check 20 seeds of each scenario.
 execute_process(COMMAND ${NCS} experiments scenarios/attacks --markdown ${GENERATED} -q
+                        --campaign-dir ${CAMPAIGNS}
                 RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "ncs experiments failed (exit ${rc}): an experiment missed its [expect]")
@@ -22,6 +24,16 @@ if(NOT committed_runs STREQUAL generated)
   message(FATAL_ERROR "docs/results.md is not what the scenarios produce; ${fix}\n"
                       "(generated copy: ${GENERATED})")
 endif()
+# Every figure the page links is in the repository.
+# (Without the link's "]": CMake does not split a list inside square brackets.)
+string(REGEX MATCHALL "\\(figures/[^)]+\\)" links "${committed_runs}")
+foreach(link IN LISTS links)
+  string(REGEX REPLACE "^\\((.*)\\)$" "\\1" figure "${link}")
+  if(NOT EXISTS "${PROJECT_DOCS}/${figure}")
+    message(FATAL_ERROR "docs/results.md links docs/${figure}, which is not there; draw it with "
+                        "the loop the page gives under its sweeps")
+  endif()
+endforeach()
 string(SUBSTRING "${committed}" ${at} -1 seeds)
 if(NOT seeds MATCHES "--seeds 100 ")
   message(FATAL_ERROR "docs/results.md: the seed section is not from 100 seeds; ${fix}")
