@@ -96,10 +96,18 @@ RunRecorder::RunRecorder(const Scenario& s, const SystemDesign& d, std::ostream*
       samples_(s.samples()) {
   // Row N is kept too: its truth closes the interval of row N − 1.
   const std::uint64_t all = samples_ + 1;
+  rows_.swap(spare_rows_);
   rows_.resize(static_cast<std::size_t>(window == 0 ? all : std::min<std::uint64_t>(window, all)));
+  for (auto& r : rows_) r.k = ~0ull;  // a spare row's k is from another run
   attacked_ = s.attack.has_value();
   std::tie(attack_first_, attack_last_) = s.attack_window();
   if (csv_) *csv_ << csv_header(s, names_) << '\n';
+}
+
+thread_local std::vector<RunRecorder::Row> RunRecorder::spare_rows_;
+
+RunRecorder::~RunRecorder() {
+  if (spare_rows_.empty()) spare_rows_.swap(rows_);
 }
 
 RunRecorder::Row* RunRecorder::row(std::uint64_t k) {
@@ -116,9 +124,10 @@ RunRecorder::Row* RunRecorder::row(std::uint64_t k) {
   if (k >= next_ + size) score_through(k - size);
   Row& r = rows_[static_cast<std::size_t>(k % size)];
   if (r.k != k) {
+    // The flags say what the row holds; its vectors keep their buffers for the next values.
     const auto n = static_cast<std::size_t>(names_.size());
-    r = Row{};
     r.k = k;
+    r.truth = r.received = r.estimated = r.residual = r.commanded = r.stepped = false;
     r.stat.assign(n, 0.0);
     r.threshold.assign(n, 0.0);
     r.alarm.assign(n, false);

@@ -20,6 +20,9 @@ class RunRecorder {
   /// still count); 0 keeps the whole run. `csv`: where timeseries.csv goes (null: none).
   RunRecorder(const Scenario& scenario, const SystemDesign& design, std::ostream* csv,
               std::size_t window);
+  ~RunRecorder();
+  RunRecorder(const RunRecorder&) = delete;
+  RunRecorder& operator=(const RunRecorder&) = delete;
 
   /// The estimates reach this recorder over real sockets (`ncs run`), which drop datagrams
   /// the scenario's impairments do not configure: the coverage bound on heard estimates,
@@ -83,6 +86,9 @@ class RunRecorder {
   RunEvaluator eval_;
   std::uint64_t samples_;   // N: rows 0..N−1 are scored; truth N closes row N − 1
   std::vector<Row> rows_;   // ring of rows, indexed k mod size
+  // The rows of the thread's last recorder, buffers and all: a campaign runs thousands of
+  // recorders per thread, and fresh rows cost a dozen allocations a sample.
+  static thread_local std::vector<Row> spare_rows_;
   std::uint64_t next_ = 0;  // the oldest row not yet scored
   std::uint64_t attack_first_ = 0, attack_last_ = 0;
   bool attacked_ = false;
