@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "ncs/core/slicot.hpp"
+
 namespace ncs {
 
 StateFeedbackController::StateFeedbackController(const Scenario& s, const SystemDesign& d)
@@ -71,19 +73,38 @@ double watermark_cost_increase(const SystemDesign& d, const Matrix& Q, const Mat
                                double sigma) {
   const Matrix& A = d.discrete.A;
   const Matrix& B = d.discrete.B;
-  const auto n = A.rows();
-  if (Q.rows() != n || Q.cols() != n || R.rows() != B.cols() || R.cols() != B.cols())
+  const auto n = A.rows(), m = B.cols();
+  if (Q.rows() != n || Q.cols() != n || R.rows() != m || R.cols() != m)
     throw std::invalid_argument("watermark_cost_increase: Q or R has the wrong size");
-  const Matrix F = A - B * d.K;
-  // Discrete Lyapunov equation by its Kronecker form: the loop models are small.
-  const Matrix I = Matrix::Identity(n * n, n * n);
-  Matrix FkF(n * n, n * n);
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = 0; j < n; ++j) FkF.block(i * n, j * n, n, n) = F(i, j) * F;
-  const Matrix BBt = sigma * sigma * B * B.transpose();
-  const Vector x = (I - FkF).partialPivLu().solve(Eigen::Map<const Vector>(BBt.data(), n * n));
-  const Matrix X = Eigen::Map<const Matrix>(x.data(), n, n);
-  return (Q * X).trace() + (R * d.K * X * d.K.transpose()).trace() + sigma * sigma * R.trace();
+  // With a loop delay the e-driven part lives in z_k = (x_k, u_{k−1}, …, u_{k−q}).
+  const DelayedZoh& dz = d.delayed;
+  const bool delayed = dz.whole_periods > 0 || dz.fraction_s > 0.0;
+  Matrix F = A, G = B;
+  if (delayed) {
+    const StateSpace aug = dz.augmented();
+    F = aug.A;
+    G = aug.B;
+  }
+  const auto N = F.rows();
+  Matrix Kz = Matrix::Zero(m, N);
+  Kz.leftCols(n) = d.K;
+  const Matrix Z = slicot::solve_stein(F - G * Kz, sigma * sigma * G * G.transpose());
+  // The cost charges the input applied over [t_k, t_{k+1}): u_{k−d} over its last Ts − τ,
+  // u_{k−d−1} over its first τ; ū_k = H z_k + h₀ e_k, with u_k = −K x_k + e_k.
+  const double share = delayed ? dz.fraction_s / dz.Ts : 0.0;
+  const auto slot = [&](std::int64_t i) { return n + (i - 1) * m; };  // of u_{k−i}, i ≥ 1
+  Matrix H = Matrix::Zero(m, N);
+  double h0 = 0.0;
+  const std::int64_t whole = delayed ? dz.whole_periods : 0;
+  if (whole == 0) {
+    h0 = 1.0 - share;
+    H -= h0 * Kz;
+  } else {
+    H.middleCols(slot(whole), m) += (1.0 - share) * Matrix::Identity(m, m);
+  }
+  if (share > 0.0) H.middleCols(slot(whole + 1), m) += share * Matrix::Identity(m, m);
+  return (Q * Z.topLeftCorner(n, n)).trace() + (R * H * Z * H.transpose()).trace() +
+         h0 * h0 * sigma * sigma * R.trace();
 }
 
 }  // namespace ncs

@@ -182,8 +182,9 @@ void read_controller(TableReader& r, Scenario& s) {
   if (auto seed = r.opt_int("watermark_seed")) {
     if (*seed < 0) r.fail(r.find("watermark_seed"), "watermark_seed", "must be >= 0");
     c.watermark_seed = static_cast<std::uint64_t>(*seed);
+    c.watermark_seed_given = true;
   } else {
-    c.watermark_seed = s.seed ^ 0x5761746572ull;  // private to the loop, not the attacker
+    c.watermark_seed = derived_watermark_seed(s.seed);
   }
   c.on_alarm = r.opt_option<AlarmReaction>("on_alarm").value_or(AlarmReaction::kIgnore);
   if (auto hold = r.opt_seconds("alarm_hold_s")) c.alarm_hold_s = *hold;
@@ -830,6 +831,8 @@ void apply_override(toml::table& root, const ScenarioOverride& o) {
 }
 
 }  // namespace
+
+std::uint64_t derived_watermark_seed(std::uint64_t seed) { return seed ^ 0x5761746572ull; }
 
 ScenarioOverride parse_override(const std::string& text) {
   const std::size_t eq = text.find('=');

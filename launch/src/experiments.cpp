@@ -392,11 +392,15 @@ void evaluate_row(Row& row) {
     const MeanInterval measured = mean_interval(increase);
     const double theory = watermark_cost_increase(design, with.controller.Q, with.controller.R,
                                                   with.controller.watermark_sigma);
+    SystemDesign delay_free = design;
+    delay_free.delayed = DelayedZoh{};
+    const double undelayed = watermark_cost_increase(
+        delay_free, with.controller.Q, with.controller.R, with.controller.watermark_sigma);
     row.cost_row =
-        fmt::format("| {} | {:g} | {:g} s | {:.4g} ± {:.2g} | {:.4g} | {:+.1f} % | {} |\n", s.name,
-                    s.controller.watermark_sigma, with.duration_s, measured.mean, measured.half,
-                    theory, 100.0 * (measured.mean - theory) / theory,
-                    std::abs(measured.mean - theory) <= measured.half ? "yes" : "no");
+        fmt::format("| {} | {:g} | {:g} s | {:.4g} ± {:.2g} | {:.4g} | {:+.1f} % | {} | {:.4g} |\n",
+                    s.name, s.controller.watermark_sigma, with.duration_s, measured.mean,
+                    measured.half, theory, 100.0 * (measured.mean - theory) / theory,
+                    std::abs(measured.mean - theory) <= measured.half ? "yes" : "no", undelayed);
   }
 }
 
@@ -545,14 +549,15 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
               "Per-sample cost E[ΔxᵀQΔx + ΔuᵀRΔu] with the watermark minus without it, per seed "
               "with the same seed for both (so the same noise), the mean over seeds 1 to {} "
               "with its Student-t 95 % interval, against the LQG prediction "
-              "tr(QX) + tr(RKXKᵀ) + σ² tr(R) with X = (A−BK) X (A−BK)ᵀ + σ² BBᵀ. The prediction is "
-              "of the loop linearised at the operating point; the plant simulated is the "
-              "nonlinear tank model. Pairing the seeds makes the interval narrow enough to show "
-              "where the two differ.\n\n",
+              "tr(QX) + tr(RKXKᵀ) + σ² tr(R) with X = (A−BK) X (A−BK)ᵀ + σ² BBᵀ. With the "
+              "scenario's loop delay d·Ts + τ the same on the delayed plant's state (x_k, "
+              "u_{{k−1}}, …), charging the input as the plant applies it over each period, "
+              "u_{{k−d}} after τ and u_{{k−d−1}} before; the delay-free value beside it. Each "
+              "seed has its own excitation.\n\n",
               kPaperSeeds)
        << "| scenario | σ | run length | measured increase | LQG prediction | difference | "
-          "prediction inside the interval |\n"
-       << "|---|---|---|---|---|---|---|\n"
+          "prediction inside the interval | delay-free prediction |\n"
+       << "|---|---|---|---|---|---|---|---|\n"
        << costs.str();
   }
 

@@ -291,6 +291,14 @@ class VirtualLoop final : PlantNodeCore::Outputs,
 }  // namespace
 
 SimulationResult simulate(const Scenario& s, const SystemDesign& d, const SimulationOptions& opt) {
+  // The run's seed drives all of its randomness, the watermark's too unless the scenario
+  // fixes it: runs of a campaign that shared one excitation would not be independent.
+  if (s.controller.watermark_sigma > 0.0 && !s.controller.watermark_seed_given &&
+      s.controller.watermark_seed != derived_watermark_seed(opt.seed)) {
+    Scenario reseeded = s;
+    reseeded.controller.watermark_seed = derived_watermark_seed(opt.seed);
+    return simulate(reseeded, d, opt);
+  }
   const auto wall_start = std::chrono::steady_clock::now();
   VirtualLoop loop(s, d, opt);
   SimulationResult r = loop.run();

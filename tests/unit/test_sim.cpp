@@ -14,9 +14,11 @@
 #include <random>
 #include <sstream>
 
+#include "ncs/controller/state_feedback.hpp"
 #include "ncs/core/system_design.hpp"
 #include "ncs/launch/commands.hpp"
 #include "ncs/launch/csv_number.hpp"
+#include "ncs/launch/detection_verdict.hpp"
 #include "ncs/launch/parallel_for.hpp"
 #include "ncs/launch/seed_sweep.hpp"
 #include "ncs/launch/simulation.hpp"
@@ -364,4 +366,96 @@ TEST(SimSeeds, RefusesZeroSeeds) {
   std::ostringstream out, err;
   EXPECT_EQ(run_sim_seeds({scenario("cart_pole.toml"), 1, 0, 1, true}, out, err), kExitBadInput);
   EXPECT_NE(err.str().find("--seeds"), std::string::npos);
+}
+
+// The watermark's price against paired runs of the loop (same seed with and without it,
+// so the same noise), with a loop delay: the prediction charges the input as the plant
+// applies it, u_{k−d} over the last Ts − τ of a period and u_{k−d−1} over the first τ.
+// Each seed has its own excitation (the run's seed, not the file's, derives it).
+TEST(Watermark, CostIncreaseWithALoopDelayMatchesPairedRuns) {
+  for (const double delay_ms : {300.0, 1400.0}) {
+    const std::string text = fmt::format(R"(
+name = "watermark_delay"
+seed = 1
+duration_s = 4000.0
+[plant]
+model = "quadruple_tank"
+setting = "P-"
+Ts = 1.0
+integrator = "exact"
+W = [1e-4, 1e-4, 1e-4, 1e-4]
+V = [1e-4, 1e-4]
+[controller]
+Q = [1.0, 1.0, 0.1, 0.1]
+R = [1.0, 1.0]
+watermark_sigma = 0.2
+[monitor]
+detectors = ["chi2"]
+[links.sensor.impair]
+delay_ms = {}
+)",
+                                         delay_ms);
+    const Scenario with = load_scenario_string(text, "watermark_delay.toml");
+    Scenario without = with;
+    without.controller.watermark_sigma = 0.0;
+    const SystemDesign d = design_system(with);
+    const double theory = watermark_cost_increase(d, with.controller.Q, with.controller.R, 0.2);
+    SystemDesign undelayed = d;
+    undelayed.delayed = DelayedZoh{};
+    const double delay_free =
+        watermark_cost_increase(undelayed, with.controller.Q, with.controller.R, 0.2);
+    std::vector<double> increase(12);
+    parallel_for(increase.size(), 2, [&](std::size_t i) {
+      SimulationOptions opt;
+      opt.seed = i + 1;
+      increase[i] = simulate(with, d, opt).score.cost - simulate(without, d, opt).score.cost;
+    });
+    const MeanInterval m = mean_interval(increase, 0.9999);
+    RecordProperty(fmt::format("delay_{}ms", delay_ms),
+                   fmt::format("measured {} ± {}, theory {}, delay-free {}", m.mean, m.half, theory,
+                               delay_free));
+    // The delay moves the price well past the interval: the check can tell the two apart.
+    ASSERT_GT(std::abs(delay_free - theory), 3.0 * m.half) << delay_ms;
+    EXPECT_NEAR(m.mean, theory, m.half + 1e-3 * theory)
+        << delay_ms << " ms: delay-free formula " << delay_free;
+  }
+}
+
+// With the noise negligible the watermark is the loop's only randomness: runs of two seeds
+// cost the same when the file fixes its seed, and differ when the run's seed derives it.
+TEST(Watermark, EachRunSeedHasItsOwnExcitationUnlessTheFileFixesIt) {
+  const auto scenario = [](const std::string& extra) {
+    return load_scenario_string(R"(
+name = "watermark_seeds"
+seed = 1
+duration_s = 400.0
+[plant]
+model = "quadruple_tank"
+setting = "P-"
+Ts = 1.0
+integrator = "exact"
+W = [1e-14, 1e-14, 1e-14, 1e-14]
+V = [1e-14, 1e-14]
+[controller]
+Q = [1.0, 1.0, 0.1, 0.1]
+R = [1.0, 1.0]
+watermark_sigma = 0.2
+)" + extra + R"(
+[monitor]
+detectors = ["chi2"]
+)",
+                                "watermark_seeds.toml");
+  };
+  const auto cost = [](const Scenario& s, std::uint64_t seed) {
+    SimulationOptions opt;
+    opt.seed = seed;
+    return simulate(s, design_system(s), opt).score.cost;
+  };
+  const Scenario fixed = scenario("watermark_seed = 7");
+  EXPECT_NEAR(cost(fixed, 1), cost(fixed, 2), 1e-6 * cost(fixed, 1));
+  const Scenario derived = scenario("");
+  EXPECT_GT(std::abs(cost(derived, 1) - cost(derived, 2)), 0.01 * cost(derived, 1));
+  // The scenario's own seed runs with the excitation the file's seed derives, as ncs run's
+  // processes do.
+  EXPECT_EQ(derived.controller.watermark_seed, derived_watermark_seed(1));
 }

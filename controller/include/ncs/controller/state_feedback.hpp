@@ -58,8 +58,9 @@ class StateFeedbackController {
 /// the e-driven part of the state obeys δx_{k+1} = (A − BK) δx_k + B e_k. With
 /// X = F X Fᵀ + σ² B Bᵀ, F = A − BK, the increase is tr(Q X) + tr(R K X Kᵀ) + σ² tr(R)
 /// (for the LQR gain of the same Q, R this equals Mo & Sinopoli's σ² tr(R + Bᵀ P B)).
-/// Assumes a command every sample, applied over the whole period. Input units squared
-/// times the weights.
+/// With the design's known loop delay d·Ts + τ the same on the delayed plant's augmented
+/// state, charging the input as applied over each period (the scorer's ū). Assumes a
+/// command every sample. Input units squared times the weights.
 double watermark_cost_increase(const SystemDesign& design, const Matrix& Q, const Matrix& R,
                                double sigma);
 

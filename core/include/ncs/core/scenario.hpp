@@ -90,6 +90,9 @@ struct ControllerConfig {
   /// command, absolute input units (0: off); e_k is a function of (watermark_seed, k).
   double watermark_sigma = 0.0;
   std::uint64_t watermark_seed = 0;  ///< private; default derived from the scenario seed
+  /// The file gave watermark_seed; otherwise it follows the run's seed (each seed of a
+  /// campaign has its own excitation, as it has its own noise).
+  bool watermark_seed_given = false;
   AlarmReaction on_alarm = AlarmReaction::kIgnore;
   double alarm_hold_s = 0.0;  ///< stay in the reaction this long after the last alarm [s]
 };
@@ -358,6 +361,10 @@ std::vector<ScenarioOverride> parse_override_list(const std::string& text);
 /// override's value keeps its origin, so a refusal names `--set KEY=VALUE`.
 std::string apply_overrides(const std::string& toml_text, const std::string& source_name,
                             const std::vector<ScenarioOverride>& overrides);
+
+/// The watermark seed of a run of seed `seed` when the scenario does not fix one (the
+/// excitation is private to the loop: the attacker's model does not read it).
+std::uint64_t derived_watermark_seed(std::uint64_t seed);
 
 Scenario load_scenario_file(const std::string& path,
                             const std::vector<ScenarioOverride>& overrides = {});
