@@ -17,7 +17,9 @@ void ControllerNodeCore::on_estimate(const EstimateSample& estimate, std::int64_
   ++estimates_;
   const Command& cmd = controller_.on_estimate(estimate.header, estimate.x_hat);
   ++commands_;
-  outputs_.send_command({cmd.header, cmd.u}, now_ns);
+  command_msg_.header = cmd.header;
+  command_msg_.u = cmd.u;  // in place: the message keeps its buffer
+  outputs_.send_command(command_msg_, now_ns);
 }
 
 void ControllerNodeCore::on_residual(const ResidualReport& report, std::int64_t now_ns) {

@@ -187,7 +187,8 @@ void RunEvaluator::on_truth(std::uint64_t k, const Vector& x, const Vector& u) {
 }
 
 double RunEvaluator::mahalanobis(const Matrix& inverse, const Vector& v) const {
-  return std::sqrt(std::max(0.0, v.dot(inverse * v)));
+  weighted_.noalias() = inverse * v;  // into scratch: inside the dot it is a heap temporary
+  return std::sqrt(std::max(0.0, v.dot(weighted_)));
 }
 
 void RunEvaluator::check_stability(std::uint64_t k, const Vector& x) {
@@ -235,7 +236,8 @@ void RunEvaluator::check_stability(std::uint64_t k, const Vector& x) {
 
 void RunEvaluator::on_estimate(std::uint64_t k, const Vector& x, const Vector& x_hat) {
   ++estimate_samples_;
-  const Vector e = x - x_hat;
+  estimate_error_ = x - x_hat;
+  const Vector& e = estimate_error_;
   if (!e.allFinite() && overflow_.empty())
     overflow_ = fmt::format("the estimation error overflowed at t = {:.3f} s",
                             static_cast<double>(k) * scenario_.plant.Ts);

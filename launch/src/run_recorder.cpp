@@ -6,6 +6,7 @@
 #include <cmath>
 #include <iterator>
 
+#include "ncs/estimator/residual_monitor.hpp"
 #include "ncs/launch/csv_number.hpp"
 
 namespace ncs {
@@ -24,8 +25,9 @@ void append(std::string& line, const Vector& v, bool present, Eigen::Index size)
 
 std::vector<std::string> detector_names(const Scenario& s, const SystemDesign& d) {
   std::vector<std::string> names;
-  const Estimator probe(s, d);  // the monitor's detectors, in its order
-  for (const auto& det : probe.monitor().detectors()) names.push_back(det->name());
+  // The estimator's monitor, built as the estimator builds it (without the filter).
+  const ResidualMonitor probe(s.monitor, d.discrete.p(), s.plant.Ts);
+  for (const auto& det : probe.detectors()) names.push_back(det->name());
   return names;
 }
 

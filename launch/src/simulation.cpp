@@ -158,6 +158,7 @@ class VirtualLoop final : PlantNodeCore::Outputs,
  public:
   VirtualLoop(const Scenario& s, const SystemDesign& d, const SimulationOptions& opt)
       : scenario_(s),
+        summaries_(opt.summaries),
         recorder_(s, d, opt.timeseries_csv, kRecorderWindow),
         plant_(s, opt.seed, *this),
         estimator_(s, d, *this),
@@ -220,6 +221,7 @@ class VirtualLoop final : PlantNodeCore::Outputs,
     queue_.run_before(std::numeric_limits<std::int64_t>::max());
     SimulationResult r;
     r.score = recorder_.finish();
+    if (!summaries_) return r;
     r.links = {{"sensor", sensor_tx_.json()},
                {"estimate", estimate_tx_.json()},
                {"actuation", actuation_tx_.json()}};
@@ -272,6 +274,7 @@ class VirtualLoop final : PlantNodeCore::Outputs,
   void report_attack(const AttackEvent&, std::int64_t) override { ++attack_events_; }
 
   const Scenario& scenario_;
+  bool summaries_;
   EventQueue queue_;
   VirtualChannel<SensorSample> sensor_{queue_}, sensor_upstream_{queue_};
   VirtualChannel<EstimateSample> estimate_{queue_};

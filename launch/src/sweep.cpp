@@ -69,6 +69,13 @@ T field(const nlohmann::json& j, const char* key, const std::string& where) {
   }
 }
 
+// A member of an object, by reference: the histograms of a row are not copied to be read.
+const nlohmann::json& member(const nlohmann::json& j, const char* key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key))
+    throw std::invalid_argument(fmt::format("{}: missing '{}'", where, key));
+  return j.at(key);
+}
+
 // A number or null (a statistic of a run that overflowed); nan for null.
 double number_field(const nlohmann::json& j, const char* key, const std::string& where) {
   if (!j.is_object() || !j.contains(key))
@@ -97,7 +104,7 @@ struct RunRow {
     StatisticHistogram null_statistics, window_statistics;
   };
   std::vector<Detector> detectors;
-  nlohmann::json json;  // the line as read or written
+  std::string line;  // its JSON text as runs.jsonl holds it, without the newline
 };
 
 nlohmann::json row_json(std::uint64_t run, std::uint64_t cell, std::uint64_t seed,
@@ -180,7 +187,7 @@ nlohmann::json parse_row_text(std::string_view line) {
   });
 }
 
-RunRow parse_row(nlohmann::json j, const std::string& where) {
+RunRow parse_row(const nlohmann::json& j, const std::string& where) {
   refuse_unknown_keys(j, kRowKeys, where);
   RunRow r;
   r.run = field<std::uint64_t>(j, "run", where);
@@ -191,13 +198,13 @@ RunRow parse_row(nlohmann::json j, const std::string& where) {
   r.attacked = field<bool>(j, "attacked", where);
   r.cost = number_field(j, "cost", where);
   {
-    const auto failures = field<nlohmann::json>(j, "failures", where);
+    const auto& failures = member(j, "failures", where);
     if (!failures.is_array()) throw std::invalid_argument(where + ": 'failures' is not an array");
     for (const auto& f : failures)
       if (!f.is_string()) throw std::invalid_argument(where + ": 'failures' holds a non-string");
   }
   r.mean_trace_P_prior = number_field(j, "mean_trace_P_prior", where);
-  const auto dev = field<nlohmann::json>(j, "max_state_deviation", where);
+  const auto& dev = member(j, "max_state_deviation", where);
   if (!dev.is_array())
     throw std::invalid_argument(where + ": 'max_state_deviation' is not an array");
   for (const auto& v : dev) {
@@ -205,7 +212,7 @@ RunRow parse_row(nlohmann::json j, const std::string& where) {
       throw std::invalid_argument(where + ": 'max_state_deviation' holds a non-number");
     r.max_state_deviation.push_back(v.is_null() ? std::nan("") : v.get<double>());
   }
-  const auto dets = field<nlohmann::json>(j, "detectors", where);
+  const auto& dets = member(j, "detectors", where);
   if (!dets.is_array()) throw std::invalid_argument(where + ": 'detectors' is not an array");
   for (const auto& d : dets) {
     RunRow::Detector x;
@@ -226,16 +233,13 @@ RunRow parse_row(nlohmann::json j, const std::string& where) {
     x.threshold_disagreements = field<std::uint64_t>(d, "threshold_disagreements", w);
     x.statistics_excluded = field<std::uint64_t>(d, "statistics_excluded", w);
     try {
-      x.null_statistics =
-          StatisticHistogram::from_json(field<nlohmann::json>(d, "null_statistics", w));
-      x.window_statistics =
-          StatisticHistogram::from_json(field<nlohmann::json>(d, "window_statistics", w));
+      x.null_statistics = StatisticHistogram::from_json(member(d, "null_statistics", w));
+      x.window_statistics = StatisticHistogram::from_json(member(d, "window_statistics", w));
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(fmt::format("{} {}: {}", w, x.name, e.what()));
     }
     r.detectors.push_back(std::move(x));
   }
-  r.json = std::move(j);
   return r;
 }
 
@@ -489,7 +493,9 @@ std::map<std::uint64_t, RunRow> read_rows(const fs::path& path, const SweepPlan&
     if (line.size() > kMaxRowBytes) throw SweepRefusal(where + ": line longer than 1 MiB");
     RunRow row;
     try {
-      row = parse_row(parse_row_text(line), where);
+      const nlohmann::json j = parse_row_text(line);
+      row = parse_row(j, where);
+      row.line = j.dump();  // rewritten as a fresh row would be
     } catch (const nlohmann::json::exception& e) {
       throw SweepRefusal(fmt::format("{}: not JSON: {}", where, e.what()));
     } catch (const std::invalid_argument& e) {
@@ -877,7 +883,7 @@ nlohmann::json merge_into(const SweepMergeCommand& cmd, std::ostream& out, std::
   // Aggregates first (they may refuse a row); the plan last: a directory without it is
   // no campaign yet, so a failed merge can be repeated.
   std::string text;
-  for (const auto& [run, row] : rows) text += row.json.dump() + "\n";
+  for (const auto& [run, row] : rows) text += row.line + "\n";
   write_file_atomically(dir / kRunsFile, text);
   const nlohmann::json cells = write_aggregates(dir, *plan, load_cells(*plan), rows);
   write_plan_file(dir, *plan, SweepShard{});
@@ -1083,10 +1089,12 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
       const auto cell = static_cast<std::size_t>(run / plan.seeds);
       SimulationOptions opt;
       opt.seed = plan.first_seed + run % plan.seeds;
+      opt.summaries = false;
       const auto result = simulate(scenarios[cell], *designs[cell], opt);
-      nlohmann::json j = row_json(run, cell, opt.seed, result.score);
-      const std::string line = j.dump() + "\n";
-      RunRow row = parse_row(std::move(j), "run " + std::to_string(run));
+      const nlohmann::json j = row_json(run, cell, opt.seed, result.score);
+      RunRow row = parse_row(j, "run " + std::to_string(run));
+      row.line = j.dump();
+      const std::string line = row.line + "\n";
       std::lock_guard guard(mutex);
       try {
         appender.append(line);
@@ -1112,7 +1120,7 @@ int run_sweep(const SweepCommand& cmd, std::ostream& out, std::ostream& err) {
     rows.merge(fresh);
     // In run order, so that equal plans give equal files whatever the threads did.
     std::string sorted;
-    for (const auto& [run, row] : rows) sorted += row.json.dump() + "\n";
+    for (const auto& [run, row] : rows) sorted += row.line + "\n";
     write_file_atomically(dir / kRunsFile, sorted);
     if (shard.count > 1) {
       fmt::print(out,

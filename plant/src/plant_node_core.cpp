@@ -24,11 +24,18 @@ void PlantNodeCore::take_sample() {
   // (a few per cent of Ts natively, most of it on an emulated CPU), and the average taken
   // as the period's input errs only to second order in that latency, where the value at
   // t_k errs to first. In virtual time both are the same. The truth keeps the average.
-  SensorSample sample{meas.header, meas.y, report_input_at_sample_ ? meas.u_end : meas.u_applied};
+  SensorSample& sample = sensor_msg_;
+  sample.header = meas.header;
+  sample.y = meas.y;
+  sample.u_applied = report_input_at_sample_ ? meas.u_end : meas.u_applied;
   if (std::exchange(auth_failure_pending_, false)) sample.header.flags |= kFlagAuthFailure;
   const std::int64_t now = meas.header.t_ns;
   outputs_.send_sensor(sample, now);
-  outputs_.publish_truth({meas.header, sim_.state(), meas.u_applied, meas.y}, now);
+  truth_msg_.header = meas.header;
+  truth_msg_.x = sim_.state();
+  truth_msg_.u_applied = meas.u_applied;
+  truth_msg_.y = meas.y;
+  outputs_.publish_truth(truth_msg_, now);
   ++samples_;
 }
 

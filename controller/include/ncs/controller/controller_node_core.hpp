@@ -33,6 +33,7 @@ class ControllerNodeCore {
   Outputs& outputs_;
   std::int64_t period_ns_;
   std::uint64_t estimates_ = 0, commands_ = 0, reactions_ = 0, estimates_future_ = 0;
+  ActuationSample command_msg_;  // assigned in place: its vector keeps its buffer
 };
 
 }  // namespace ncs

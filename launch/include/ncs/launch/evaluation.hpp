@@ -127,7 +127,8 @@ class RunEvaluator {
     double trace = 0.0;
   };
   StepSums steps_[2];  // first and second half
-  Vector e_;
+  Vector e_, estimate_error_;
+  mutable Vector weighted_;  // mahalanobis()'s product
   std::uint64_t truth_samples_ = 0, estimate_samples_ = 0;
   double cost_sum_ = 0.0;
   Vector sq_err_sum_, max_abs_;

@@ -13,6 +13,8 @@ namespace ncs {
 struct SimulationOptions {
   std::uint64_t seed = 1;
   std::ostream* timeseries_csv = nullptr;  ///< null: no time series (benchmarks)
+  /// The links, latency and counters of the result (a campaign row keeps none of them).
+  bool summaries = true;
 };
 
 struct SimulationResult {

@@ -45,7 +45,11 @@ class PlantNodeCore {
   std::uint64_t last_sample_;
   std::uint64_t samples_ = 0, early_commands_ = 0, future_commands_ = 0;
   bool auth_failure_pending_ = false;
-  bool report_input_at_sample_;  ///< u_applied = the input at t_k (a known delay inside a period), else the average
+  bool report_input_at_sample_;  ///< u_applied = the input at t_k (a known delay inside a period),
+                                 ///< else the average
+  // The messages of each sample, assigned in place: their vectors keep their buffers.
+  SensorSample sensor_msg_;
+  TruthSample truth_msg_;
 };
 
 }  // namespace ncs
