@@ -182,6 +182,27 @@ else()
   message(WARNING "no python3 with matplotlib (Debian: python3-matplotlib): the ncs report "
                   "test is not registered")
 endif()
+# runs.parquet where pyarrow is importable (not a Debian package: pip's, in a venv with the
+# system's matplotlib, passed as -DNCS_PYTHON3_PYARROW=PATH).
+set(NCS_PYTHON3_PYARROW "" CACHE FILEPATH "A python3 with pyarrow and matplotlib (optional)")
+if(NOT NCS_PYTHON3_PYARROW AND NCS_PYTHON3_MATPLOTLIB)
+  execute_process(COMMAND "${NCS_PYTHON3_MATPLOTLIB}" -c "import pyarrow.parquet"
+                  RESULT_VARIABLE ncs_pa_rc OUTPUT_QUIET ERROR_QUIET)
+  if(ncs_pa_rc EQUAL 0)
+    set(NCS_PYTHON3_PYARROW "${NCS_PYTHON3_MATPLOTLIB}")
+  endif()
+endif()
+if(NCS_PYTHON3_PYARROW)
+  add_test(NAME report.parquet
+           COMMAND ${NCS_PYTHON3_PYARROW} ${PROJECT_SOURCE_DIR}/tests/support/parquet_check.py
+                   ${PROJECT_BINARY_DIR}/share/ncs/ncs_report.py $<TARGET_FILE:ncs>
+                   ${CMAKE_CURRENT_BINARY_DIR}/runs/parquet
+                   ${PROJECT_SOURCE_DIR}/scenarios/attacks/cart_pole_bias.toml)
+  set_tests_properties(report.parquet PROPERTIES LABELS unit TIMEOUT 600)
+else()
+  message(STATUS "no python3 with pyarrow: runs.parquet is not tested (ncs report writes "
+                 "it where pyarrow is importable)")
+endif()
 
 # ncs sweep --slurm against a real single-node Slurm (munged, slurmctld, slurmd started by
 # the test as root in a private network namespace); skipped (77) without root or Slurm.

@@ -385,8 +385,56 @@ def report_sweep(directory, out_html, ncs_binary):
              ("grid", "; ".join(f"{a['key']} ∈ {{{', '.join(a['values'])}}}" for a in axes) or "none")]
     if not figures.items:
         raise ReportError(f"{directory}: nothing to plot")
+    parquet = write_parquet(directory, cells)
+    intro.append(("runs.parquet", "written (one row per run)" if parquet else
+                  "not written: no pyarrow in this Python (runs.jsonl has every run)"))
     write_page(out_html, f"Campaign {plan.get('scenario_source')}", intro, figures, "report")
     return figures
+
+
+def write_parquet(directory, cells):
+    """runs.jsonl as DIR/runs.parquet, one row per run (its cell's keys as columns, each
+    detector's counts and verdict as `NAME.field`; the histograms stay in runs.jsonl), where
+    pyarrow is importable; None where it is not."""
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        stale = os.path.join(directory, "runs.parquet")
+        if os.path.exists(stale):
+            os.remove(stale)  # ours, from an earlier report: it would lack the newer runs
+        return None
+    cell_set = {c["cell"]: c.get("set", {}) for c in cells}
+    keys = sorted({k for s in cell_set.values() for k in s})
+    columns = {name: [] for name in ["run", "cell", "seed", "passed", "stable", "attacked", "cost",
+                                     "mean_trace_P_prior", "max_state_deviation"]}
+    for k in keys:
+        columns[k] = []
+    fields = ["detected", "delay_s", "alarms", "monitored", "pre_attack_alarms",
+              "pre_attack_monitored", "window_alarms", "window_monitored"]
+    path = os.path.join(directory, "runs.jsonl")
+    with open(path, encoding="utf-8") as f:
+        for line_no, line in enumerate(f, 1):
+            try:
+                row = json.loads(line)
+                for name in ["run", "cell", "seed", "passed", "stable", "attacked", "cost",
+                             "mean_trace_P_prior", "max_state_deviation"]:
+                    columns[name].append(row[name])
+                for k in keys:
+                    columns[k].append(cell_set.get(row["cell"], {}).get(k))
+                for d in row["detectors"]:
+                    for field in fields:
+                        columns.setdefault(f"{d['name']}.{field}", []).append(d[field])
+            except (ValueError, KeyError, TypeError) as e:
+                raise ReportError(f"{path}:{line_no}: {e}") from e
+    n = len(columns["run"])
+    if any(len(v) != n for v in columns.values()):
+        raise ReportError(f"{path}: rows with different detectors")
+    table = pyarrow.table(columns)
+    out = os.path.join(directory, "runs.parquet")
+    pyarrow.parquet.write_table(table, out + ".tmp")
+    os.replace(out + ".tmp", out)
+    return out
 
 
 def critical_arrival_rate(plan, ncs_binary):
