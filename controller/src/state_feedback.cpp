@@ -1,6 +1,7 @@
 #include "ncs/controller/state_feedback.hpp"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "ncs/core/slicot.hpp"
@@ -88,7 +89,10 @@ double watermark_cost_increase(const SystemDesign& d, const Matrix& Q, const Mat
   const auto N = F.rows();
   Matrix Kz = Matrix::Zero(m, N);
   Kz.leftCols(n) = d.K;
-  const Matrix Z = slicot::solve_stein(F - G * Kz, sigma * sigma * G * G.transpose());
+  const Matrix Fcl = F - G * Kz;
+  // An unstable loop has no stationary price: the Stein solution would be no covariance.
+  if (!is_stable(eigenvalues(Fcl), true)) return std::numeric_limits<double>::infinity();
+  const Matrix Z = slicot::solve_stein(Fcl, sigma * sigma * G * G.transpose());
   // The cost charges the input applied over [t_k, t_{k+1}): u_{k−d} over its last Ts − τ,
   // u_{k−d−1} over its first τ; ū_k = H z_k + h₀ e_k, with u_k = −K x_k + e_k.
   const double share = delayed ? dz.fraction_s / dz.Ts : 0.0;

@@ -834,6 +834,11 @@ void apply_override(toml::table& root, const ScenarioOverride& o) {
 
 std::uint64_t derived_watermark_seed(std::uint64_t seed) { return seed ^ 0x5761746572ull; }
 
+void use_run_seed(Scenario& s, std::uint64_t seed) {
+  if (!s.controller.watermark_seed_given)
+    s.controller.watermark_seed = derived_watermark_seed(seed);
+}
+
 ScenarioOverride parse_override(const std::string& text) {
   const std::size_t eq = text.find('=');
   const std::string origin = "--set " + text;

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "ncs/attacker/attacker.hpp"
@@ -80,13 +81,23 @@ struct Row {
   std::string cost_row;     // its line of the watermark table
 };
 
+// Marks a campaign directory as this command's: only such a directory is replaced (a
+// user's own `ncs sweep` campaign beside it is left alone).
+constexpr const char* kCampaignMarker = "made-by-ncs-experiments";
+
 // A campaign (`ncs sweep`) of one scenario into `dir`, which is replaced: its cells.
 nlohmann::json run_campaign(const Row& row, const std::vector<std::string>& set,
                             const fs::path& dir, std::uint64_t seeds, unsigned jobs) {
-  if (fs::exists(dir) && !fs::exists(dir / "sweep.json") && !fs::is_empty(dir))
-    throw std::runtime_error(
-        fmt::format("{}: not a campaign directory, refusing to replace it", dir.string()));
-  fs::remove_all(dir);
+  if (fs::exists(dir)) {
+    if (!fs::is_directory(dir) || (!fs::is_empty(dir) && !fs::exists(dir / kCampaignMarker)))
+      throw std::runtime_error(fmt::format(
+          "{}: not a campaign of ncs experiments (no {} in it), refusing to replace it; "
+          "give another --campaign-dir",
+          dir.string(), kCampaignMarker));
+    fs::remove_all(dir);
+  }
+  fs::create_directories(dir);
+  std::ofstream(dir / kCampaignMarker) << row.path.string() << '\n';
   SweepCommand c;
   c.scenario = row.path.string();
   c.set = set;
@@ -113,10 +124,17 @@ std::string share_text(const nlohmann::json& share) {
                      w.at(1).get<double>());
 }
 
-std::string mean_text(const nlohmann::json& m) {
+// "mean ± half"; with fewer than two finite runs there is no interval, and the runs a mean
+// is over are named when some gave no finite value.
+std::string mean_text(const nlohmann::json& m, std::uint64_t runs = 0) {
   if (!m.at("mean").is_number()) return "—";
-  return fmt::format("{:.3g} ± {:.2g}", m.at("mean").get<double>(),
-                     m.at("ci95").is_number() ? m.at("ci95").get<double>() : 0.0);
+  const auto n = m.at("n").get<std::uint64_t>();
+  std::string text =
+      m.at("ci95").is_number() && n > 1
+          ? fmt::format("{:.3g} ± {:.2g}", m.at("mean").get<double>(), m.at("ci95").get<double>())
+          : fmt::format("{:.3g} (no interval)", m.at("mean").get<double>());
+  if (runs > 0 && n < runs) text += fmt::format(" ({} of {} runs)", n, runs);
+  return text;
 }
 
 // The runs' mean false-alarm rate, marked where its interval leaves a calibrated α.
@@ -141,7 +159,8 @@ std::string delay_quantiles_text(const nlohmann::json& delay) {
 std::string deviation_text(const nlohmann::json& cell) {
   if (!cell.contains("max_state_deviation")) return "—";
   std::vector<std::string> v;
-  for (const auto& m : cell.at("max_state_deviation")) v.push_back(mean_text(m));
+  const auto runs = cell.at("runs").get<std::uint64_t>();
+  for (const auto& m : cell.at("max_state_deviation")) v.push_back(mean_text(m, runs));
   return fmt::format("[{}]", fmt::join(v, ", "));
 }
 
@@ -426,6 +445,17 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
   // the same for any number of jobs), then each campaign on every core.
   parallel_for(rows.size(), cmd.jobs, [&](std::size_t i) { evaluate_row(rows[i]); });
   const fs::path campaigns = cmd.campaign_dir;
+  {
+    // foo.scale.toml's campaign would be foo.toml's sweep: one directory, two campaigns.
+    std::set<std::string> stems;
+    for (const auto& row : rows) stems.insert(row.path.stem().string());
+    for (const auto& row : rows)
+      if (stems.count(row.path.stem().string() + ".scale")) {
+        fmt::print(err, "ncs experiments: {} and {}.scale.toml would share a campaign directory\n",
+                   row.file, row.path.stem().string());
+        return kExitBadInput;
+      }
+  }
   try {
     for (auto& row : rows) {
       if (!cmd.quiet)
@@ -435,7 +465,7 @@ int run_experiments(const ExperimentsCommand& cmd, std::ostream& out, std::ostre
       const auto& attack = row.scenario.attack;
       if (attack && !attack->sweep.empty()) {
         std::vector<std::string> factors;
-        for (const double f : attack->sweep) factors.push_back(fmt::format("{:g}", f));
+        for (const double f : attack->sweep) factors.push_back(fmt::format("{}", f));
         row.sweep = run_campaign(row, {fmt::format("attack.scale={}", fmt::join(factors, ","))},
                                  campaigns / (stem + ".scale"), cmd.campaign_seeds, cmd.jobs);
       }

@@ -299,8 +299,8 @@ SimulationResult simulate(const Scenario& s, const SystemDesign& d, const Simula
   if (s.controller.watermark_sigma > 0.0 && !s.controller.watermark_seed_given &&
       s.controller.watermark_seed != derived_watermark_seed(opt.seed)) {
     Scenario reseeded = s;
-    reseeded.controller.watermark_seed = derived_watermark_seed(opt.seed);
-    return simulate(reseeded, d, opt);
+    use_run_seed(reseeded, opt.seed);
+    return simulate(reseeded, d, opt);  // once: the seeds now agree
   }
   const auto wall_start = std::chrono::steady_clock::now();
   VirtualLoop loop(s, d, opt);

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include "ncs/controller/state_feedback.hpp"
 #include "ncs/core/system_design.hpp"
@@ -458,4 +459,29 @@ detectors = ["chi2"]
   // The scenario's own seed runs with the excitation the file's seed derives, as ncs run's
   // processes do.
   EXPECT_EQ(derived.controller.watermark_seed, derived_watermark_seed(1));
+}
+
+// The recorder's rows keep their buffers between the runs of a thread: a lossy run after
+// another scenario's (other sizes, other rows heard) writes what it writes on a fresh
+// thread, byte for byte.
+TEST(Sim, ReusedRecorderRowsLeaveNothingOfTheRunBefore) {
+  auto lossy =
+      load_scenario_file(std::string(NCS_SOURCE_DIR) + "/scenarios/cart_pole_sensor_loss.toml");
+  lossy.duration_s = 20.0;
+  const auto other =
+      load_scenario_file(std::string(NCS_SOURCE_DIR) + "/scenarios/attacks/qt_pminus_bias.toml");
+  const auto csv_of = [](const Scenario& s) {
+    std::ostringstream csv;
+    SimulationOptions opt;
+    opt.seed = 4;
+    opt.timeseries_csv = &csv;
+    simulate(s, design_system(s), opt);
+    return csv.str();
+  };
+  std::string fresh;
+  std::thread([&] { fresh = csv_of(lossy); }).join();
+  csv_of(other);
+  const std::string reused = csv_of(lossy);
+  EXPECT_GT(fresh.size(), 1000u);
+  EXPECT_EQ(reused, fresh);
 }

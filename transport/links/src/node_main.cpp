@@ -32,6 +32,7 @@ int node_main(int argc, char** argv, const char* name, const NodeFactory& make) 
   SystemDesign d;
   try {
     s = load_scenario_file(scenario_path);
+    use_run_seed(s, seed.value_or(s.seed));  // as ncs sim --seed runs it
     d = design_system(s);
   } catch (const std::exception& e) {
     std::cerr << prog << ": " << e.what() << '\n';

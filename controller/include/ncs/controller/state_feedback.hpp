@@ -60,7 +60,8 @@ class StateFeedbackController {
 /// (for the LQR gain of the same Q, R this equals Mo & Sinopoli's σ² tr(R + Bᵀ P B)).
 /// With the design's known loop delay d·Ts + τ the same on the delayed plant's augmented
 /// state, charging the input as applied over each period (the scorer's ū). Assumes a
-/// command every sample. Input units squared times the weights.
+/// command every sample. Input units squared times the weights; +inf when the delayed
+/// loop is unstable.
 double watermark_cost_increase(const SystemDesign& design, const Matrix& Q, const Matrix& R,
                                double sigma);
 

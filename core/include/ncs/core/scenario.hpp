@@ -91,7 +91,8 @@ struct ControllerConfig {
   double watermark_sigma = 0.0;
   std::uint64_t watermark_seed = 0;  ///< private; default derived from the scenario seed
   /// The file gave watermark_seed; otherwise it follows the run's seed (each seed of a
-  /// campaign has its own excitation, as it has its own noise).
+  /// campaign has its own excitation, as it has its own noise). Code that sets
+  /// watermark_seed itself sets this too, or use_run_seed() replaces it.
   bool watermark_seed_given = false;
   AlarmReaction on_alarm = AlarmReaction::kIgnore;
   double alarm_hold_s = 0.0;  ///< stay in the reaction this long after the last alarm [s]
@@ -365,6 +366,10 @@ std::string apply_overrides(const std::string& toml_text, const std::string& sou
 /// The watermark seed of a run of seed `seed` when the scenario does not fix one (the
 /// excitation is private to the loop: the attacker's model does not read it).
 std::uint64_t derived_watermark_seed(std::uint64_t seed);
+
+/// Makes `scenario` the scenario of a run of seed `seed`: the watermark follows the run's
+/// seed unless the file fixed it. `ncs sim`, campaigns and each process's --seed use it.
+void use_run_seed(Scenario& scenario, std::uint64_t seed);
 
 Scenario load_scenario_file(const std::string& path,
                             const std::vector<ScenarioOverride>& overrides = {});
