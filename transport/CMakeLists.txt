@@ -9,6 +9,7 @@ add_library(ncs_transport
   src/file_descriptor.cpp
   src/child_process.cpp
   src/event_loop.cpp
+  src/run_clock.cpp
   src/netns.cpp
   src/netlink.cpp
   src/sample_channel.cpp

@@ -30,7 +30,8 @@ AttackerNode::AttackerNode(const transport::NodeContext& c)
       loop_(c.loop),
       bus_(c.bus),
       core_(c.scenario, c.design, *this),
-      node_(transport::kAttacker, c.loop, c.bus) {
+      node_(transport::kAttacker, c.loop, c.bus, c.clock),
+      clock_(c.clock) {
   auto open = [&](Tap& tap, const LinkConfig& link, transport::SampleKind kind) {
     if (scenario_.attack->spoofs()) {
       tap.in = transport::open_sample_channel(link, kind, c.channels());
@@ -58,7 +59,6 @@ AttackerNode::AttackerNode(const transport::NodeContext& c)
           core_.on_actuation(command, plant_time());
         });
   }
-  node_.on_start([this](std::int64_t t0) { t0_ns_ = t0; });
   node_.counters([this] {
     transport::Counters out = core_.counters();
     add_counter(out, "outside_run", outside_run_);
@@ -73,13 +73,13 @@ AttackerNode::AttackerNode(const transport::NodeContext& c)
 
 void AttackerNode::forward(const Tap& tap, transport::LinkMessage message, std::int64_t at_ns) {
   transport::SampleChannel& wire = tap.wire();
-  const std::int64_t delay = at_ns - plant_time();
-  if (delay <= 0) {
+  const std::int64_t at = clock_.monotonic_at(at_ns);  // at_ns is plant time
+  if (at <= transport::monotonic_ns()) {
     wire.send(message);
     return;
   }
   auto copy = std::make_shared<transport::LinkMessage>(std::move(message));
-  loop_.add_timer_at(transport::monotonic_ns() + delay, [&wire, copy] { wire.send(*copy); });
+  loop_.add_timer_at(at, [&wire, copy] { wire.send(*copy); });
 }
 
 // The receiver's own authentication decides about tampered samples on this side.

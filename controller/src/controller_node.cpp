@@ -9,13 +9,14 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
     : scenario_(c.scenario),
       bus_(c.bus),
       core_(c.scenario, c.design, *this),
-      node_(transport::kController, c.loop, c.bus),
+      node_(transport::kController, c.loop, c.bus, c.clock),
       estimate_channel_(transport::open_sample_channel(
           c.scenario.links.estimate, transport::SampleKind::kEstimate, c.channels())),
       actuation_channel_(transport::open_sample_channel(
           c.scenario.links.actuation, transport::SampleKind::kActuation, c.channels(),
           transport::sender_channel(c.scenario, c.scenario.links.actuation))),
-      actuation_(*actuation_channel_, c.loop, c.scenario.links.actuation, c.seed) {
+      actuation_(*actuation_channel_, c.loop, c.scenario.links.actuation, c.seed, c.clock),
+      clock_(c.clock) {
   estimate_channel_->on<EstimateSample>([this](const EstimateSample& estimate, std::int64_t) {
     if (!node_.running()) {
       ++outside_run_;  // before START or after STOP: not part of this run
@@ -27,7 +28,6 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
   bus_.subscribe_authenticated<ncs::residual_t>(
       transport::kResidualChannel, {transport::kEstimator},
       [this](const ncs::residual_t& m, const std::string&) { return on_residual(m); });
-  node_.on_start([this](std::int64_t t0) { t0_ns_ = t0; });
   node_.counters([this] {
     transport::Counters out = core_.counters();
     add_counter(out, "malformed", estimate_channel_->rejected());

@@ -14,7 +14,7 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
       loop_(c.loop),
       bus_(c.bus),
       core_(c.scenario, c.design, *this),
-      node_(transport::kEstimator, c.loop, c.bus),
+      node_(transport::kEstimator, c.loop, c.bus, c.clock),
       sensor_channel_(transport::open_sample_channel(c.scenario.links.sensor,
                                                      transport::SampleKind::kSensor, c.channels())),
       estimate_channel_(transport::open_sample_channel(
@@ -23,7 +23,8 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
       actuation_channel_(transport::open_sample_channel(
           c.scenario.links.actuation, transport::SampleKind::kActuation, c.channels(),
           transport::sender_channel(c.scenario, c.scenario.links.actuation))),
-      estimate_(*estimate_channel_, c.loop, c.scenario.links.estimate, c.seed) {
+      estimate_(*estimate_channel_, c.loop, c.scenario.links.estimate, c.seed, c.clock),
+      clock_(c.clock) {
   sensor_channel_->on<SensorSample>(
       [this](const SensorSample& sample, std::int64_t) { on_sensor(sample); });
   // A DDS deadline on the sensor link: the transport hears the silence first.
@@ -36,12 +37,11 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
             transport::monotonic_ns()));  // malformed ones never get here: the plant counts them
   });
   // The network-level detectors look at the clock once a period: silence is news too.
-  node_.on_start([this](std::int64_t t0) {
-    t0_ns_ = t0;
-    const auto Ts = period_ns_of(scenario_.plant.Ts);
-    loop_.add_periodic(t0 + Ts, Ts, [this](std::uint64_t) {
-      if (node_.running()) core_.on_tick(plant_time(transport::monotonic_ns()));
-    });
+  node_.on_start([this](std::int64_t) {
+    loop_.add_periodic(clock_.monotonic_at(period_ns_of(scenario_.plant.Ts)),
+                       clock_.wall_period_ns(), [this](std::uint64_t) {
+                         if (node_.running()) core_.on_tick(plant_time(transport::monotonic_ns()));
+                       });
   });
   node_.counters([this] {
     transport::Counters out = core_.counters();

@@ -14,6 +14,7 @@
 #include <map>
 #include <optional>
 
+#include "ncs/core/sample_clock.hpp"
 #include "ncs/core/slicot.hpp"
 #include "ncs/launch/design_report.hpp"
 #include "ncs/launch/run.hpp"
@@ -22,6 +23,7 @@
 #include "ncs/launch/simulation.hpp"
 #include "ncs/launch/vcan.hpp"
 #include "ncs/launch/version.hpp"
+#include "ncs/transport/run_clock.hpp"
 
 namespace ncs {
 
@@ -245,6 +247,12 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
     }
     opt.kill_at.emplace_back(name, t);
   }
+  if (const auto problem = transport::run_speed_problem(cmd.speed, period_ns_of(s.plant.Ts));
+      !problem.empty()) {
+    fmt::print(err, "ncs run: --speed: {}\n", problem);
+    return kExitBadInput;
+  }
+  opt.speed = cmd.speed;
   try {
     // The run directory first: a refusal (an earlier run, another writer, a symbolic
     // link) comes before anything starts.
@@ -296,6 +304,7 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
     nlohmann::json summary = summary_json(s, cmd.set, s.seed, "run", r.score, r.links,
                                           r.end_to_end_latency_us, r.counters);
     summary["deadline_misses"] = r.deadline_misses;
+    summary["speed"] = cmd.speed;
     summary["processes"] = r.processes;
     summary["network_isolation"] = describe(isolation);
     summary["events_logged"] = r.events_logged;

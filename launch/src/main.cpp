@@ -62,6 +62,10 @@ int main(int argc, char** argv) {
               "Write no timeseries.csv (the summary only; scoring is the same)");
   r->add_option("--kill", run.kill, "Fault injection: SIGKILL PROCESS at SECONDS into the run")
       ->type_name("PROCESS@SECONDS");
+  r->add_option("--speed", run.speed,
+                "Plant seconds per wall second: delays and deadlines scale with it; the run "
+                "stops if the machine cannot keep up (default 1: real time)")
+      ->type_name("X");
 
   ncs::VcanCommand vcan;
   std::string vcan_action;

@@ -39,8 +39,13 @@ using transport::FileDescriptor;
 using transport::monotonic_ns;
 
 std::vector<std::string> process_argv(const std::string& exe, const std::string& scenario_path,
-                                      const std::string& lcm_url) {
-  return {exe, "--scenario", scenario_path, "--lcm-url", lcm_url};
+                                      const std::string& lcm_url, double speed) {
+  std::vector<std::string> argv{exe, "--scenario", scenario_path, "--lcm-url", lcm_url};
+  if (speed != 1.0) {
+    argv.emplace_back("--speed");
+    argv.push_back(fmt::format("{}", speed));  // shortest round trip: the child's is the same
+  }
+  return argv;
 }
 
 std::string run_lcm_url(const Scenario& scenario, const std::string& requested) {
@@ -49,7 +54,7 @@ std::string run_lcm_url(const Scenario& scenario, const std::string& requested) 
 }
 
 std::string manual_host_commands(const Scenario& scenario, const std::string& scenario_path,
-                                 const std::string& lcm_url) {
+                                 const std::string& lcm_url, double speed) {
   const bool any_dds = scenario.links.sensor.transport == "dds" ||
                        scenario.links.estimate.transport == "dds" ||
                        scenario.links.actuation.transport == "dds";
@@ -71,9 +76,12 @@ std::string manual_host_commands(const Scenario& scenario, const std::string& sc
       if (any_dds) env += "NCS_DDS_INTERFACE=<its interface> ";
       if (scenario.dds.security)
         env += fmt::format("NCS_DDS_SECURITY_DIR=<pki dir> NCS_DDS_IDENTITY={} ", process);
-      const auto argv = process_argv("ncs-" + process, scenario_path, lcm_url);
-      fmt::format_to(std::back_inserter(out), "    {}{} {} '{}' {} '{}'\n", env, argv[0], argv[1],
+      const auto argv = process_argv("ncs-" + process, scenario_path, lcm_url, speed);
+      fmt::format_to(std::back_inserter(out), "    {}{} {} '{}' {} '{}'", env, argv[0], argv[1],
                      argv[2], argv[3], argv[4]);
+      for (std::size_t i = 5; i + 1 < argv.size(); i += 2)
+        fmt::format_to(std::back_inserter(out), " {} {}", argv[i], argv[i + 1]);
+      out += '\n';
     }
   }
   out += fmt::format(
@@ -163,6 +171,7 @@ class Launcher {
         err_(err),
         loop_(transport::EventLoop::Options{true, [this](int signo) { on_signal(signo); }}),
         progress_line_(err, opt.progress_in_place),
+        clock_(period_ns_of(s.plant.Ts), opt.speed),
         N_(s.samples()) {
     url_ = run_lcm_url(s, opt.lcm_url);
     bin_dir_ = opt.bin_dir.empty() ? executable_directory() : opt.bin_dir;
@@ -188,8 +197,9 @@ class Launcher {
     fmt::print(err_, "ncs run: {}\n", message);
     result_.errors.push_back(std::move(message));
   }
+  // Plant time [s] (what the scenario's times are in), 0 before the start.
   double run_time_s(std::int64_t now) const {
-    return t0_ns_ ? static_cast<double>(now - *t0_ns_) * 1e-9 : 0.0;
+    return t0_ns_ ? static_cast<double>(clock_.plant_ns(now)) * 1e-9 : 0.0;
   }
   Child* find(const std::string& name) {
     for (auto& c : children_)
@@ -227,6 +237,7 @@ class Launcher {
   void progress(bool final_line);
   void listen();
   void check_silence();
+  void check_keeping_up(const Child& plant);
   bool early_done(const Child& c, std::int64_t now) const;
 
   const Scenario& scenario_;
@@ -249,6 +260,8 @@ class Launcher {
   std::vector<Child> children_;
   Phase phase_ = Phase::kWaitingReady;
   std::optional<std::int64_t> t0_ns_;
+  transport::RunClock clock_;  // started with t0
+  bool behind_ = false;        // stopped for missing deadlines at --speed (said once)
   std::int64_t wall_start_ns_ = 0;
   transport::TimerId start_timer_ = 0, stop_timer_ = 0, progress_timer_ = 0;
   std::vector<transport::TimerId> phase_timers_;
@@ -274,7 +287,8 @@ bool Launcher::build_hosts() {
   } catch (const std::exception& e) {
     fail(fmt::format("cannot build the scenario's [hosts] as network namespaces{}: {}",
                      ::geteuid() == 0 ? "" : " (this needs root)", e.what()));
-    fmt::print(err_, "{}", manual_host_commands(scenario_, options_.scenario_path, url_));
+    fmt::print(err_, "{}",
+               manual_host_commands(scenario_, options_.scenario_path, url_, options_.speed));
     return false;
   }
   return true;
@@ -321,9 +335,9 @@ void Launcher::listen() {
     fail(message + "; stopping the run");
     begin_stop();
   };
-  listener_ =
-      std::make_unique<RunListener>(scenario_, design_, loop_, *bus_, options_.event_log,
-                                    options_.timeseries_csv, child_names(), std::move(hooks));
+  listener_ = std::make_unique<RunListener>(scenario_, design_, loop_, *bus_, options_.event_log,
+                                            options_.timeseries_csv, child_names(),
+                                            std::move(hooks), options_.speed);
 }
 
 void Launcher::progress(bool final_line) {
@@ -342,7 +356,7 @@ void Launcher::progress(bool final_line) {
 
 void Launcher::spawn(Child& c) {
   transport::ChildOptions o;
-  o.argv = process_argv(c.exe, options_.scenario_path, url_);
+  o.argv = process_argv(c.exe, options_.scenario_path, url_, options_.speed);
   o.environment = child_environment(c.name, hosts_.get(), pki_dir_);
   FileDescriptor key_pipe;  // the read end, open in the child only after exec
   hand_keys(c, o, key_pipe);
@@ -446,7 +460,30 @@ bool Launcher::early_done(const Child& c, std::int64_t now) const {
   if (phase_ >= Phase::kStopping || !t0_ns_) return false;
   if (c.name != transport::kPlant) return true;
   const auto period = period_ns_of(scenario_.plant.Ts);
-  return now < *t0_ns_ + static_cast<std::int64_t>(N_) * period;
+  return now < clock_.monotonic_at(static_cast<std::int64_t>(N_) * period);
+}
+
+// --speed above 1 promises the scenario's timing on a faster clock; a plant that misses
+// deadlines beyond the bound is not running that scenario any more, so the run stops.
+void Launcher::check_keeping_up(const Child& plant) {
+  if (clock_.speed() <= 1.0 || behind_ || phase_ != Phase::kRunning) return;
+  const auto count = [&](const char* key) -> std::uint64_t {
+    const auto it = plant.counters.find(key);
+    return it == plant.counters.end() || it->second < 0 ? 0
+                                                        : static_cast<std::uint64_t>(it->second);
+  };
+  const std::uint64_t missed = count("deadline_misses"), samples = count("samples");
+  if (missed <= kSpeedMissAllowance ||
+      static_cast<double>(missed) <= kMaxSpeedMissShare * static_cast<double>(samples))
+    return;
+  behind_ = true;
+  fail(fmt::format(
+      "this machine cannot keep up with --speed {:g}: the plant missed {} of {} sample deadlines "
+      "(wall period {:.3f} ms) by t = {:.3f} s, more than {:g} %; stopping the run (run it "
+      "slower)",
+      clock_.speed(), missed, samples, static_cast<double>(clock_.wall_period_ns()) * 1e-6,
+      run_time_s(monotonic_ns()), 100.0 * kMaxSpeedMissShare));
+  begin_stop();
 }
 
 void Launcher::check_silence() {
@@ -506,6 +543,7 @@ void Launcher::on_heartbeat(const heartbeat_t& hb) {
           if (missed == 0) check_silence();
         }));
   }
+  if (c->name == transport::kPlant) check_keeping_up(*c);
   if (phase_ == Phase::kRunning && c->name == transport::kPlant && c->done) drain_then_stop();
   if (phase_ == Phase::kStopping) check_finished();
 }
@@ -524,6 +562,7 @@ void Launcher::publish_control(std::int8_t command) {
   control_t msg{};
   msg.command = command;
   msg.t0_ns = t0_ns_.value_or(0);
+  msg.speed = clock_.speed();
   bus_->publish_authenticated(transport::kControlChannel, msg);
   if (command == control_t::STOP) ++stops_sent_;
 }
@@ -531,7 +570,8 @@ void Launcher::publish_control(std::int8_t command) {
 void Launcher::all_ready() {
   phase_ = Phase::kStarting;
   t0_ns_ = monotonic_ns() + transport::kStartLeadNs;
-  listener_->set_t0(*t0_ns_);
+  clock_.start(*t0_ns_);
+  listener_->start(clock_);
   start_timer_ = loop_.add_periodic(monotonic_ns(), transport::kHeartbeatPeriodNs,
                                     [this](std::uint64_t) { publish_control(control_t::START); });
   phase_timers_.push_back(loop_.add_timer_at(*t0_ns_ + options_.ready_timeout_ns, [this] {
@@ -541,8 +581,7 @@ void Launcher::all_ready() {
                      missing(&Child::running)));
     begin_stop();
   }));
-  const auto run_end =
-      *t0_ns_ + static_cast<std::int64_t>(scenario_.duration_s * 1e9) + kRunOverrunNs;
+  const auto run_end = clock_.monotonic_at(nanoseconds_of(scenario_.duration_s)) + kRunOverrunNs;
   phase_timers_.push_back(loop_.add_timer_at(run_end, [this] {
     if (phase_ >= Phase::kStopping) return;
     fail(fmt::format("the plant did not report DONE by t = {:.3f} s", run_time_s(monotonic_ns())));
@@ -551,7 +590,7 @@ void Launcher::all_ready() {
   for (const auto& [name, at_s] : options_.kill_at) {
     // An init-capture: Clang 14 (the sanitized tree) cannot capture a structured binding.
     phase_timers_.push_back(
-        loop_.add_timer_at(*t0_ns_ + static_cast<std::int64_t>(at_s * 1e9), [this, victim = name] {
+        loop_.add_timer_at(clock_.monotonic_at(nanoseconds_of(at_s)), [this, victim = name] {
           Child* c = find(victim);
           if (c == nullptr || c->exited || !alive(*c)) return;
           err_ << fmt::format("ncs run: fault injection: killing {} at t = {:.3f} s\n", victim,
@@ -575,11 +614,12 @@ void Launcher::drain_then_stop() {
     begin_stop();
     return;
   }
-  std::int64_t worst_ns = kDrainMarginNs;
+  double worst_s = 0.0;  // plant time
   for (const auto* l :
        {&scenario_.links.sensor, &scenario_.links.estimate, &scenario_.links.actuation}) {
-    worst_ns += static_cast<std::int64_t>((l->impair.delay_s + 4 * l->impair.jitter_s) * 1e9);
+    worst_s += l->impair.delay_s + 4 * l->impair.jitter_s;
   }
+  const std::int64_t worst_ns = kDrainMarginNs + clock_.wall_ns(nanoseconds_of(worst_s));
   phase_timers_.push_back(loop_.add_timer_at(monotonic_ns() + worst_ns, [this] { begin_stop(); }));
 }
 

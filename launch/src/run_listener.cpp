@@ -21,7 +21,7 @@ using transport::monotonic_ns;
 
 RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::EventLoop& loop,
                          transport::LcmBus& bus, const std::string& event_log, std::ostream* csv,
-                         std::vector<std::string> processes, Hooks hooks)
+                         std::vector<std::string> processes, Hooks hooks, double speed)
     : scenario_(s), hooks_(std::move(hooks)), recorder_(s, d, csv, 0) {
   recorder_.estimates_heard_over_real_transports();
   if (!event_log.empty()) {
@@ -40,7 +40,7 @@ RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::Ev
   }
   // CAN and DDS links are heard through mirrors onto the launcher's LCM bus, so the one
   // scoring path below serves every transport.
-  mirrors_ = transport::mirror_links_to_lcm({s, loop, bus});
+  mirrors_ = transport::mirror_links_to_lcm({s, loop, bus, speed});
   const int n = s.model->n(), m = s.model->m(), p = s.model->p();
   // What the verdict reads beside the loop's own links: signed, by the one process that
   // may send it (control_auth.hpp); anything else is counted by the bus's authenticator.
@@ -126,10 +126,10 @@ RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::Ev
         if (msg.sent_ns > 0) actuation_latency_.add(now - msg.sent_ns);
         if (!intercepted) on_command_sent(msg);
         // The plant applies only a command newer than the last one (no duplicates, no stale).
-        if (t0_ns_ && msg.k >= 0 &&
+        if (clock_ && msg.k >= 0 &&
             (!last_actuation_k_ || static_cast<std::uint64_t>(msg.k) > *last_actuation_k_)) {
           last_actuation_k_ = static_cast<std::uint64_t>(msg.k);
-          end_to_end_.add(now - (*t0_ns_ + msg.t_ns));
+          end_to_end_.add(now - clock_->monotonic_at(msg.t_ns));  // wall time
           if (hooks_.command_heard) hooks_.command_heard(*last_actuation_k_);
         }
       });

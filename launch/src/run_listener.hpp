@@ -18,6 +18,7 @@
 #include "ncs/launch/run_recorder.hpp"
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/lcm_bus.hpp"
+#include "ncs/transport/run_clock.hpp"
 #include "ncs/transport/sample_channel.hpp"
 
 namespace ncs {
@@ -36,18 +37,19 @@ class RunListener {
   /// Subscribes on `bus`, which must authenticate (LcmBus::authenticate_with): heartbeats
   /// are taken from `processes` only, each signed by the process it names. `event_log`
   /// empty: no log, else a new file (never overwritten, no symbolic link followed) flushed
-  /// every kLogFlushPeriodNs. Throws when it cannot be created.
+  /// every kLogFlushPeriodNs. Throws when it cannot be created. `speed`: the run's
+  /// (RunClock), for the mirrors of CAN and DDS links, which time in wall time.
   RunListener(const Scenario& scenario, const SystemDesign& design, transport::EventLoop& loop,
               transport::LcmBus& bus, const std::string& event_log, std::ostream* csv,
-              std::vector<std::string> processes, Hooks hooks);
+              std::vector<std::string> processes, Hooks hooks, double speed);
 
   /// How often the event log is handed to the kernel: what a SIGKILL can lose [ns].
   static constexpr std::int64_t kLogFlushPeriodNs = 100'000'000;
   /// Flushes, syncs and closes the event log; false (after log_failed) when that failed.
   bool close_log();
 
-  /// CLOCK_MONOTONIC of sample 0 [ns], once the run starts.
-  void set_t0(std::int64_t t0_ns) { t0_ns_ = t0_ns; }
+  /// The run's clock, started at sample 0, once the run starts.
+  void start(const transport::RunClock& clock) { clock_ = clock; }
 
   /// Scores what was heard (once, at the end); explains on `err` what it could not score.
   RunEvaluator::Result score(std::ostream& err);
@@ -79,7 +81,7 @@ class RunListener {
   std::uint64_t events_logged_ = 0;
   std::vector<std::unique_ptr<transport::SampleChannel>> mirrors_;  // links not on LCM
   RunRecorder recorder_;
-  std::optional<std::int64_t> t0_ns_;
+  std::optional<transport::RunClock> clock_;
   std::uint64_t truths_ = 0, alarms_ = 0, malformed_ = 0, attack_messages_ = 0;
   // Samples heard per link (sensor, estimate, actuation); a CAN sample has no send time,
   // so these are not the latency recorders' counts.

@@ -11,16 +11,17 @@ PlantNode::PlantNode(const transport::NodeContext& c)
       loop_(c.loop),
       bus_(c.bus),
       core_(c.scenario, c.seed, *this),
-      node_(transport::kPlant, c.loop, c.bus),
+      node_(transport::kPlant, c.loop, c.bus, c.clock),
       sensor_channel_(transport::open_sample_channel(
           c.scenario.links.sensor, transport::SampleKind::kSensor, c.channels(),
           transport::sender_channel(c.scenario, c.scenario.links.sensor))),
       actuation_channel_(transport::open_sample_channel(
           c.scenario.links.actuation, transport::SampleKind::kActuation, c.channels())),
-      sensor_(*sensor_channel_, c.loop, c.scenario.links.sensor, c.seed) {
+      sensor_(*sensor_channel_, c.loop, c.scenario.links.sensor, c.seed, c.clock),
+      clock_(c.clock) {
   actuation_channel_->on<ActuationSample>(
       [this](const ActuationSample& command, std::int64_t) { on_actuation(command); });
-  node_.on_start([this](std::int64_t t0) { start(t0); });
+  node_.on_start([this](std::int64_t) { start(); });
   node_.counters([this] {
     transport::Counters out = core_.counters();
     for (auto& [name, value] : out) {
@@ -38,11 +39,10 @@ PlantNode::PlantNode(const transport::NodeContext& c)
   node_.ready();
 }
 
-void PlantNode::start(std::int64_t t0_ns) {
-  t0_ns_ = t0_ns;
-  // Sample k at t0 + k·Ts on absolute deadlines; a late callback reports the periods it
-  // missed, and those samples are taken at once (late) and counted.
-  loop_.add_periodic(t0_ns, core_.simulator().period_ns(),
+void PlantNode::start() {
+  // Sample k at t0 + k·Ts (wall: Ts/speed) on absolute deadlines; a late callback reports
+  // the periods it missed, and those samples are taken at once (late) and counted.
+  loop_.add_periodic(clock_.t0_ns(), clock_.wall_period_ns(),
                      [this](std::uint64_t missed) { tick(missed); });
 }
 
@@ -73,7 +73,7 @@ void PlantNode::on_actuation(const ActuationSample& command) {
   const bool secoc = authenticates_every_sample(scenario_.links.actuation);
   for (; secoc && rejected_seen_ < actuation_channel_->rejected(); ++rejected_seen_)
     core_.on_auth_failure();
-  core_.on_actuation(command, transport::monotonic_ns() - t0_ns_);
+  core_.on_actuation(command, clock_.plant_ns(transport::monotonic_ns()));
 }
 
 }  // namespace ncs

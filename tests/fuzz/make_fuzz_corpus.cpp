@@ -153,6 +153,7 @@ void lcm_corpus(const fs::path& dir) {
     ncs::control_t c;
     c.command = command;
     c.t0_ns = sent;
+    c.speed = 1.0;
     write(dir, name, encoded(c));
   }
   ncs::attack_t a;

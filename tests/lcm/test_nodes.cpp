@@ -111,6 +111,7 @@ TEST_F(NodeTest, EstimatorCountsAndDropsBadMessagesAndSurvives) {
   ncs::control_t start{};
   start.command = ncs::control_t::START;
   start.t0_ns = monotonic_ns();
+  start.speed = 1.0;
   bus.publish_authenticated(kControlChannel, start);
   wait_for("running");
 
@@ -186,6 +187,7 @@ TEST_F(NodeTest, OnlyTheLaunchersSignedControlIsObeyedAndEveryForgeryIsCounted) 
   ncs::control_t start{};
   start.command = ncs::control_t::START;
   start.t0_ns = monotonic_ns();
+  start.speed = 1.0;
   ncs::control_t stop{};
   stop.command = ncs::control_t::STOP;
   const auto body = [](const ncs::control_t& c) {

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -155,6 +156,92 @@ TEST_F(RunTest, ActuationDelayAgreesWithTheSimulation) {
   EXPECT_NEAR(b["end_to_end_latency_us"]["p50"].get<double>(), 20000.0, 2000.0);
   fs::remove_all(sim_dir);
   fs::remove_all(run);
+}
+
+// `ncs run --speed 20` of a Ts = 1 s plant: 600 s of plant time in 30 s. The plant draws
+// the same noise for a seed in both modes and each link the same losses, so the run at 20×
+// must follow ncs sim's path sample by sample, up to what real time adds: each hop's
+// wall-clock latency (a few hundred µs) is 20× longer in plant time, a few ms of a 1 s
+// period. A clock that did not scale the 1.5 s actuation delay would hold each command for
+// 30 samples instead, and one that did not scale the sample grid would take 600 s.
+TEST_F(RunTest, TwentyTimesFasterFollowsTheSimulation) {
+  const auto sim_dir = run_dir("speed-sim"), run = run_dir("speed-run");
+  const auto file = scenario("tests/lcm/scenarios/qt_pminus_delay_loss_600s.toml");
+  ASSERT_EQ(ncs::test::run_ncs({"sim", file, "--out", sim_dir.string(), "-q"}), 0);
+  ASSERT_EQ(ncs::test::run_ncs({"run", file, "--out", run.string(), "-q", "--speed", "20"}), 0);
+  const json a = summary(sim_dir), b = summary(run);
+  EXPECT_EQ(b["speed"], 20.0);
+  EXPECT_TRUE(b["expect"]["passed"].get<bool>()) << b["expect"].dump();
+  EXPECT_LT(b["wall_time_s"].get<double>(), 60.0);  // 30 s of run, start and stop around it
+  // The machine kept up: within the bound the launcher stops a run at.
+  EXPECT_LE(b["deadline_misses"].get<double>(), 0.01 * 600);
+  // The same losses (the link's draws are the seed's), and the delay scaled to wall time:
+  // 1.5 s / 20 = 75 ms plus the hops.
+  EXPECT_EQ(b["links"]["sensor"]["dropped"], a["links"]["sensor"]["dropped"]);
+  EXPECT_NEAR(b["end_to_end_latency_us"]["p50"].get<double>(), 75'000.0, 7'500.0);
+  EXPECT_NEAR(b["cost"].get<double>(), a["cost"].get<double>(), 0.05 * a["cost"].get<double>());
+  for (std::size_t i = 0; i < 4; ++i) {
+    const double ea = a["rms_estimation_error"][i], eb = b["rms_estimation_error"][i];
+    EXPECT_NEAR(eb, ea, 0.05 * ea) << "state " << i;
+  }
+  // Sample by sample: the true levels, and the χ² statistic the monitor saw.
+  const auto sim_rows = csv_rows(sim_dir / "timeseries.csv"),
+             run_rows = csv_rows(run / "timeseries.csv");
+  ASSERT_EQ(run_rows.size(), sim_rows.size());
+  ASSERT_EQ(run_rows.front(), sim_rows.front());
+  const auto& header = sim_rows.front();
+  for (std::size_t c = 0; c < header.size(); ++c) {
+    const bool level = header[c].rfind("x.", 0) == 0, chi2 = header[c] == "chi2.stat";
+    if (!level && !chi2) continue;
+    double diff2 = 0.0, spread2 = 0.0, mean = 0.0;
+    std::size_t n = 0;
+    for (std::size_t r = 1; r < sim_rows.size(); ++r) {
+      if (sim_rows[r][c].empty() || run_rows[r][c].empty()) continue;
+      mean += std::stod(sim_rows[r][c]);
+      ++n;
+    }
+    ASSERT_GT(n, 500u) << header[c];
+    mean /= static_cast<double>(n);
+    for (std::size_t r = 1; r < sim_rows.size(); ++r) {
+      if (sim_rows[r][c].empty() || run_rows[r][c].empty()) continue;
+      const double x = std::stod(sim_rows[r][c]), y = std::stod(run_rows[r][c]);
+      diff2 += (x - y) * (x - y);
+      spread2 += (x - mean) * (x - mean);
+    }
+    // The paths differ by under 2 % of how much the signal itself moves (measured: under
+    // 0.07 % for every level and for χ²; with the delay left unscaled, far above).
+    EXPECT_LT(std::sqrt(diff2 / spread2), 0.02) << header[c];
+  }
+  fs::remove_all(sim_dir);
+  fs::remove_all(run);
+}
+
+// At 1000× the cart-pole's 10 ms period is 10 µs of wall time, far under a timer wake-up
+// on any machine: the plant misses deadlines, and the run must stop with that reason
+// rather than score a loop that did not run at the scenario's timing.
+TEST_F(RunTest, ARunTheMachineCannotKeepUpWithStopsAndSaysSo) {
+  const auto dir = run_dir("speed-behind");
+  EXPECT_EQ(ncs::test::run_ncs({"run", scenario("scenarios/cart_pole.toml"), "--out", dir.string(),
+                                "-q", "--speed", "1000"}),
+            3);
+  const json j = summary(dir);
+  bool said = false;
+  for (const auto& e : j["errors"])
+    said =
+        said || e.get<std::string>().find("cannot keep up with --speed 1000") != std::string::npos;
+  EXPECT_TRUE(said) << j["errors"].dump();
+  EXPECT_GT(j["deadline_misses"].get<double>(), 5.0);
+  fs::remove_all(dir);
+}
+
+TEST_F(RunTest, ASpeedTheClockCannotDriveIsRefusedBeforeAnythingStarts) {
+  const auto dir = run_dir("speed-refused");
+  for (const char* bad : {"0", "nan", "5000"})
+    EXPECT_EQ(ncs::test::run_ncs({"run", scenario("scenarios/cart_pole.toml"), "--out",
+                                  dir.string(), "-q", "--speed", bad}),
+              2)
+        << bad;
+  EXPECT_FALSE(fs::exists(dir));
 }
 
 TEST_F(RunTest, KilledControllerIsReportedAndThePlantFallsBackToItsSafeInput) {

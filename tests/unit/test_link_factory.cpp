@@ -19,7 +19,7 @@ std::string refusal(const std::string& transport) {
   LinkConfig link = s.links.sensor;
   link.transport = transport;
   try {
-    open_sample_channel(link, SampleKind::kSensor, ChannelContext{s, loop, bus});
+    open_sample_channel(link, SampleKind::kSensor, ChannelContext{s, loop, bus, 1.0});
   } catch (const std::runtime_error& e) {
     return e.what();
   }
@@ -41,6 +41,6 @@ TEST(LinkFactory, LcmOpensByName) {
   EventLoop loop;
   LcmBus bus("memq://");
   const auto channel =
-      open_sample_channel(s.links.sensor, SampleKind::kSensor, ChannelContext{s, loop, bus});
+      open_sample_channel(s.links.sensor, SampleKind::kSensor, ChannelContext{s, loop, bus, 1.0});
   EXPECT_NE(channel, nullptr);
 }

@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -22,7 +23,6 @@
 #include <optional>
 #include <random>
 #include <sstream>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -46,6 +46,8 @@ namespace {
 
 constexpr std::int64_t kMs = 1'000'000;  // [ns]
 constexpr std::int64_t kPeriodNs = 10 * kMs;
+// t0 = 0, speed 1: plant time is CLOCK_MONOTONIC, as these tests stamp it.
+const transport::RunClock kRealTime;
 constexpr std::int64_t kGuardNs = 20'000 * kMs;  // waiting this long for an event is a failure
 const SampleShape kCartPole{4, 1, 2};
 
@@ -417,7 +419,8 @@ TEST_F(Vcan, SecocResyncsAfterATenSecondOutage) {
                                                  kPeriodNs, loop);
     side.rx = std::make_unique<CanSampleChannel>(side.link, SampleKind::kSensor, kCartPole,
                                                  kPeriodNs, loop);
-    side.publisher = std::make_unique<transport::ImpairedPublisher>(*side.tx, loop, side.link, 1);
+    side.publisher =
+        std::make_unique<transport::ImpairedPublisher>(*side.tx, loop, side.link, 1, kRealTime);
     std::vector<std::uint32_t> ids;
     for (int f = 0; f < LinkLayout(side.link.can, SampleKind::kSensor, kCartPole).frames(); ++f)
       ids.push_back(side.link.can.base_id + static_cast<std::uint32_t>(f));
@@ -582,7 +585,7 @@ TEST_F(Vcan, BusLoadAt500kbitMatchesReference) {
   std::vector<std::int64_t> stamps;
   rx.subscribe(
       [&](const transport::LinkMessage&) { stamps.push_back(rx.last_sample_timestamp_ns()); });
-  transport::ImpairedPublisher publisher(tx, loop, link, 1);
+  transport::ImpairedPublisher publisher(tx, loop, link, 1, kRealTime);
   const int frames = 2000;  // about 0.54 s of bus time
   // Offered all at once, a little ahead, so the first frame is not late behind the setup.
   const std::int64_t t0 = transport::monotonic_ns() + 200 * kMs;
@@ -741,7 +744,6 @@ TEST_F(Vcan, ErrorFramesAreCounted) {
   EXPECT_EQ(counter(rx, "frames_received"), 2);  // the sample's two frames only
   EXPECT_EQ(rx.rejected(), 0u);
 }
-
 
 // QEMU's TCG (no usable KVM on the host) emulates the CPU tens of times slower: measured
 // there, the launcher alone took 6.5 s of CPU in 9 s of a 100 Hz run, and the loop's

@@ -54,13 +54,14 @@ std::size_t can_wire_bytes(const LinkConfig& link, SampleKind kind, transport::S
 
 CanSampleChannel::CanSampleChannel(const LinkConfig& link, SampleKind kind,
                                    transport::SampleShape shape, std::int64_t period_ns,
-                                   transport::EventLoop& loop)
+                                   transport::EventLoop& loop, double speed)
     : link_name_(link.name),
       loop_(loop),
       socket_(open_socket(link)),
       encoder_(layout_for(link, kind, shape), key_for(link)),
       decoder_(encoder_.layout(), period_ns, key_for(link)),
-      opened_ns_(transport::monotonic_ns()) {
+      opened_ns_(transport::monotonic_ns()),
+      speed_(speed) {
   // Until someone subscribes the filter passes error frames only, which are counted.
   loop_.add_reader(socket_.fd(), [this] { drain(); });
 }
@@ -101,7 +102,9 @@ void CanSampleChannel::drain() {
   for (int i = 0; i < 256; ++i) {
     auto received = socket_.receive();
     if (!received) return;
-    const FrameVerdict v = decoder_.accept(received->frame, transport::monotonic_ns() - opened_ns_);
+    const auto since_opened = static_cast<double>(transport::monotonic_ns() - opened_ns_);
+    const FrameVerdict v = decoder_.accept(
+        received->frame, static_cast<std::int64_t>(std::ceil(since_opened * speed_)));
     ++verdicts_[static_cast<std::size_t>(v)];
     if (v != FrameVerdict::kSample) continue;
     last_timestamp_ns_ = received->timestamp_ns;
@@ -137,7 +140,7 @@ std::unique_ptr<transport::SampleChannel> open_can_sample_channel(
   // Senders always name their LCM channel; only another one (the attacker's upstream
   // channel) moves the link.
   if (channel_override.empty() || channel_override == link.channel)
-    return std::make_unique<CanSampleChannel>(link, kind, shape, period_ns, ctx.loop);
+    return std::make_unique<CanSampleChannel>(link, kind, shape, period_ns, ctx.loop, ctx.speed);
   LinkConfig upstream = link;
   upstream.can.base_id += kUpstreamIdOffset;
   if (upstream.can.base_id + kIdsPerLink - 1 > kMaxStandardId)
@@ -146,7 +149,7 @@ std::unique_ptr<transport::SampleChannel> open_can_sample_channel(
         "of at most 0x{:03X}",
         link.name, upstream.can.base_id, kUpstreamIdOffset,
         kMaxStandardId + 1 - kUpstreamIdOffset - kIdsPerLink));
-  return std::make_unique<CanSampleChannel>(upstream, kind, shape, period_ns, ctx.loop);
+  return std::make_unique<CanSampleChannel>(upstream, kind, shape, period_ns, ctx.loop, ctx.speed);
 }
 
 }  // namespace ncs::can

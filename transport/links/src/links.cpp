@@ -54,8 +54,12 @@ const Registry<TransportKind>& transports() {
                     // The channel override names the DDS topic (the attacker's
                     // man-in-the-middle position).
                     const auto& model = *ctx.scenario.model;
+                    // The deadline QoS is the scenario's plant time; DDS times it in wall
+                    // time (the channel copies what it needs, so the copy may go).
+                    LinkConfig timed = link;
+                    timed.dds.deadline_s /= ctx.speed;
                     return dds::open_dds_sample_channel(
-                        link, kind, SampleShape{model.n(), model.m(), model.p()}, ctx.loop,
+                        timed, kind, SampleShape{model.n(), model.m(), model.p()}, ctx.loop,
                         channel_override);
                   },
                   [](const LinkConfig&, SampleKind kind, SampleShape shape) {

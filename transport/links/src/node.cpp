@@ -1,7 +1,9 @@
 #include "ncs/transport/node.hpp"
 
+#include <fmt/format.h>
 #include <unistd.h>
 
+#include <iostream>
 #include <memory>
 #include <ncs/control_t.hpp>
 #include <ncs/heartbeat_t.hpp>
@@ -10,13 +12,28 @@
 
 namespace ncs::transport {
 
-ProcessNode::ProcessNode(std::string name, EventLoop& loop, LcmBus& bus)
-    : name_(std::move(name)), loop_(loop), bus_(bus), state_(ncs::heartbeat_t::STARTING) {
+ProcessNode::ProcessNode(std::string name, EventLoop& loop, LcmBus& bus, RunClock& clock)
+    : name_(std::move(name)),
+      loop_(loop),
+      bus_(bus),
+      clock_(clock),
+      state_(ncs::heartbeat_t::STARTING) {
   // Only the launcher's signed START and STOP count (a forged STOP stopped every process).
   bus_.subscribe_authenticated<ncs::control_t>(
       kControlChannel, {kLauncher}, [this](const ncs::control_t& c, const std::string&) {
+        if (c.command == ncs::control_t::START && c.speed != clock_.speed()) {
+          // A launcher on another clock (a process started by hand with another --speed):
+          // running would put this process's samples on the wrong grid.
+          if (!speed_refused_)
+            std::cerr << fmt::format(
+                "ncs-{}: refusing START at speed {} (this process runs at --speed {})\n", name_,
+                c.speed, clock_.speed());
+          speed_refused_ = true;
+          return false;
+        }
         if (c.command == ncs::control_t::START && state_ == ncs::heartbeat_t::READY) {
           state_ = ncs::heartbeat_t::RUNNING;
+          clock_.start(c.t0_ns);
           beat();  // acknowledge at once, so the launcher stops repeating START
           if (on_start_) on_start_(c.t0_ns);
         } else if (c.command == ncs::control_t::STOP) {
@@ -65,15 +82,21 @@ void ProcessNode::beat() {
 }
 
 ImpairedPublisher::ImpairedPublisher(SampleChannel& channel, EventLoop& loop,
-                                     const LinkConfig& link, std::uint64_t seed)
-    : channel_(channel), loop_(loop), name_(link.name), link_(link.impair, seed, link.name) {}
+                                     const LinkConfig& link, std::uint64_t seed,
+                                     const RunClock& clock)
+    : channel_(channel),
+      loop_(loop),
+      clock_(clock),
+      name_(link.name),
+      link_(link.impair, seed, link.name) {}
 
 void ImpairedPublisher::send(LinkSample sample, std::int64_t now_ns) {
-  const auto d = link_.offer(now_ns, channel_.wire_bytes(sample));
+  // The link runs on plant time (its delays, jitter and bandwidth are the scenario's).
+  const auto d = link_.offer(clock_.plant_ns(now_ns), channel_.wire_bytes(sample));
   if (d.copies == 0) return;
   auto shared = std::make_shared<LinkMessage>(LinkMessage{std::move(sample), now_ns});
   for (int c = 0; c < d.copies; ++c) {
-    const std::int64_t at = d.delivery_ns[static_cast<std::size_t>(c)];
+    const std::int64_t at = clock_.monotonic_at(d.delivery_ns[static_cast<std::size_t>(c)]);
     if (at <= now_ns) {
       channel_.send(*shared);
     } else {

@@ -26,7 +26,7 @@ class AttackerNode final : public transport::Node, private AttackerNodeCore::Out
   void forward_actuation(const ActuationSample& sample, std::int64_t at_ns, bool tampered) override;
   void report_attack(const AttackEvent& event, std::int64_t now_ns) override;
   void forward(const Tap& tap, transport::LinkMessage message, std::int64_t at_ns);
-  std::int64_t plant_time() const { return transport::monotonic_ns() - t0_ns_; }
+  std::int64_t plant_time() const { return clock_.plant_ns(transport::monotonic_ns()); }
 
   const Scenario& scenario_;
   transport::EventLoop& loop_;
@@ -35,7 +35,7 @@ class AttackerNode final : public transport::Node, private AttackerNodeCore::Out
   transport::ProcessNode node_;
   Tap sensor_, actuation_;
   std::uint64_t outside_run_ = 0;
-  std::int64_t t0_ns_ = 0;
+  const transport::RunClock& clock_;
   // The send time of the sample being answered: a forwarded sample keeps its sender's, so
   // the hop latency counts from where it entered the link.
   std::int64_t heard_sent_ns_ = 0;

@@ -17,7 +17,7 @@ class ControllerNode final : public transport::Node, private ControllerNodeCore:
  private:
   void send_command(const ActuationSample& command, std::int64_t now_ns) override;
   bool on_residual(const ncs::residual_t& msg);  // false: malformed
-  std::int64_t plant_time() const { return transport::monotonic_ns() - t0_ns_; }
+  std::int64_t plant_time() const { return clock_.plant_ns(transport::monotonic_ns()); }
 
   const Scenario& scenario_;
   transport::LcmBus& bus_;
@@ -25,8 +25,8 @@ class ControllerNode final : public transport::Node, private ControllerNodeCore:
   transport::ProcessNode node_;
   std::unique_ptr<transport::SampleChannel> estimate_channel_, actuation_channel_;
   transport::ImpairedPublisher actuation_;
+  const transport::RunClock& clock_;
   std::uint64_t outside_run_ = 0, malformed_residuals_ = 0;
-  std::int64_t t0_ns_ = 0;
 };
 
 }  // namespace ncs

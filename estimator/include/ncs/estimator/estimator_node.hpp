@@ -20,7 +20,7 @@ class EstimatorNode final : public transport::Node, private EstimatorNodeCore::O
   void publish_filter_step(const FilterStep& step, std::int64_t now_ns) override;
   void on_sensor(const SensorSample& sample);
   /// Plant time of a CLOCK_MONOTONIC instant [ns].
-  std::int64_t plant_time(std::int64_t monotonic) const { return monotonic - t0_ns_; }
+  std::int64_t plant_time(std::int64_t monotonic) const { return clock_.plant_ns(monotonic); }
 
   const Scenario& scenario_;
   transport::EventLoop& loop_;
@@ -29,8 +29,8 @@ class EstimatorNode final : public transport::Node, private EstimatorNodeCore::O
   transport::ProcessNode node_;
   std::unique_ptr<transport::SampleChannel> sensor_channel_, estimate_channel_, actuation_channel_;
   transport::ImpairedPublisher estimate_;
+  const transport::RunClock& clock_;
   std::uint64_t outside_run_ = 0;
-  std::int64_t t0_ns_ = 0;
   std::uint64_t rejected_seen_ = 0;  // sensor-channel rejections already reported
 };
 

@@ -61,6 +61,7 @@ struct RunCommand {
   std::vector<std::string> kill;      ///< fault injection, each "NAME@SECONDS"
   bool timeseries = true;             ///< false: no timeseries.csv
   std::vector<std::string> set = {};  ///< "KEY=VALUE" overrides of scenario keys, in order
+  double speed = 1.0;                 ///< plant seconds per wall second (RunOptions::speed)
 };
 /// Separate processes over LCM in real time, in a private network namespace; writes
 /// summary.json, timeseries.csv, events.lcmlog and scenario.toml into the run directory.

@@ -32,9 +32,10 @@ NetworkIsolation isolate_network();
 /// One line of /proc/self/{uid,gid}_map mapping `outside_id` to root inside: "0 <id> 1\n".
 std::string id_map_line(std::uint64_t outside_id);
 
-/// argv of one process: exe --scenario FILE --lcm-url URL (exe is argv[0]).
+/// argv of one process: exe --scenario FILE --lcm-url URL [--speed X] (exe is argv[0]);
+/// --speed only when `speed` is not 1, as the shortest text that reads back as `speed`.
 std::vector<std::string> process_argv(const std::string& exe, const std::string& scenario_path,
-                                      const std::string& lcm_url);
+                                      const std::string& lcm_url, double speed = 1.0);
 
 /// The LCM URL of a run: `requested`, else LcmBus::kDefaultUrl (TTL 0, one host), or
 /// ncs::dds::kMultiHostLcmUrl (TTL 1) when the scenario has [hosts].
@@ -43,7 +44,7 @@ std::string run_lcm_url(const Scenario& scenario, const std::string& requested);
 /// For a scenario with [hosts] where `ncs run` cannot build the hosts itself (no root): the
 /// command lines that start each process by hand on real hosts, grouped by host.
 std::string manual_host_commands(const Scenario& scenario, const std::string& scenario_path,
-                                 const std::string& lcm_url);
+                                 const std::string& lcm_url, double speed = 1.0);
 
 /// Directory of the running executable (/proc/self/exe), where the ncs-* executables live.
 std::string executable_directory();
@@ -52,7 +53,11 @@ struct RunOptions {
   std::string scenario_path;  ///< absolute path of the scenario file given to the children
   std::string bin_dir;        ///< where ncs-<name> live (empty: executable_directory())
   std::string lcm_url;        ///< empty: LcmBus::kDefaultUrl
-  std::string event_log;      ///< LCM event log path, created new (empty: none)
+  /// Plant seconds per wall second (transport::RunClock): 20 runs a 600 s scenario in 30 s.
+  /// Above 1 a run whose plant misses more than kMaxSpeedMissShare of its sample deadlines
+  /// is stopped as one this machine cannot keep up with.
+  double speed = 1.0;
+  std::string event_log;  ///< LCM event log path, created new (empty: none)
   /// Run directory, for the DDS Security PKI (empty: the event log's directory, else ".").
   std::string run_dir;
   std::ostream* timeseries_csv = nullptr;
@@ -73,6 +78,11 @@ struct RunOptions {
   /// Fault injection: SIGKILL process `first` at run time `second` [s] after t0.
   std::vector<std::pair<std::string, double>> kill_at;
 };
+
+/// The share of missed sample deadlines beyond which a run at --speed above 1 stops.
+inline constexpr double kMaxSpeedMissShare = 0.01;
+/// Misses a fast run may have regardless of the share (the first samples after START).
+inline constexpr std::uint64_t kSpeedMissAllowance = 5;
 
 struct RunResult {
   bool started = false;  ///< START was acknowledged by every process (else nothing is scored)

@@ -16,7 +16,7 @@ class PlantNode final : public transport::Node, private PlantNodeCore::Outputs {
  private:
   void send_sensor(const SensorSample& sample, std::int64_t now_ns) override;
   void publish_truth(const TruthSample& truth, std::int64_t now_ns) override;
-  void start(std::int64_t t0_ns);
+  void start();
   void tick(std::uint64_t missed);
   void on_actuation(const ActuationSample& command);
 
@@ -27,7 +27,7 @@ class PlantNode final : public transport::Node, private PlantNodeCore::Outputs {
   transport::ProcessNode node_;
   std::unique_ptr<transport::SampleChannel> sensor_channel_, actuation_channel_;
   transport::ImpairedPublisher sensor_;
-  std::int64_t t0_ns_ = 0;
+  const transport::RunClock& clock_;
   std::uint64_t deadline_misses_ = 0, early_commands_ = 0;
   std::uint64_t rejected_seen_ = 0;  // actuation-channel rejections already flagged
 };

@@ -90,6 +90,8 @@ struct ChannelContext {
   const Scenario& scenario;
   EventLoop& loop;
   LcmBus& bus;
+  /// Plant seconds per wall second (RunClock): scales what a transport times in wall time.
+  double speed = 1.0;
 };
 
 }  // namespace ncs::transport

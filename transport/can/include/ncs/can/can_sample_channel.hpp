@@ -15,9 +15,10 @@ namespace ncs::can {
 class CanSampleChannel final : public transport::SampleChannel {
  public:
   /// Opens link.can.iface (throws naming the link and interface), reads the secoc key file,
-  /// and registers the socket with `loop`. `period_ns` is the sample period Ts [ns].
+  /// and registers the socket with `loop`. `period_ns` is the sample period Ts [ns]; `speed`
+  /// is plant seconds per wall second (ncs run --speed).
   CanSampleChannel(const LinkConfig& link, transport::SampleKind kind, transport::SampleShape shape,
-                   std::int64_t period_ns, transport::EventLoop& loop);
+                   std::int64_t period_ns, transport::EventLoop& loop, double speed = 1.0);
   ~CanSampleChannel() override;
   CanSampleChannel(const CanSampleChannel&) = delete;
   CanSampleChannel& operator=(const CanSampleChannel&) = delete;
@@ -52,8 +53,10 @@ class CanSampleChannel final : public transport::SampleChannel {
   std::uint64_t verdicts_[9] = {};
   std::int64_t last_timestamp_ns_ = 0;
   // CLOCK_MONOTONIC at construction [ns]: a process opens its links before the run's START,
-  // so t0 is later and (now - opened_ns_) bounds the plant time from above (SecOC resync).
+  // so t0 is later and speed·(now - opened_ns_) bounds the plant time from above (SecOC
+  // resync).
   std::int64_t opened_ns_ = 0;
+  double speed_ = 1.0;
 };
 
 /// Id offset of a link's upstream block: where the sender of an intercepted link transmits,

@@ -12,15 +12,18 @@
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/lcm_bus.hpp"
 #include "ncs/transport/links.hpp"
+#include "ncs/transport/run_clock.hpp"
 
 namespace ncs::transport {
 
 /// The life cycle of protocol.hpp for one process.
 class ProcessNode {
  public:
-  ProcessNode(std::string name, EventLoop& loop, LcmBus& bus);
+  /// `clock` is started at START; a START whose speed is not the clock's is refused.
+  ProcessNode(std::string name, EventLoop& loop, LcmBus& bus, RunClock& clock);
 
-  /// Called once, when START arrives, with the CLOCK_MONOTONIC time of sample 0 [ns].
+  /// Called once, when START arrives, with the CLOCK_MONOTONIC time of sample 0 [ns]
+  /// (the clock has started by then).
   void on_start(std::function<void(std::int64_t t0_ns)> f) { on_start_ = std::move(f); }
   /// The counters to report in heartbeats.
   void counters(std::function<Counters()> f) { counters_ = std::move(f); }
@@ -39,17 +42,20 @@ class ProcessNode {
   std::string name_;
   EventLoop& loop_;
   LcmBus& bus_;
+  RunClock& clock_;
   std::int8_t state_;
+  bool speed_refused_ = false;  // said once on stderr
   std::function<void(std::int64_t)> on_start_;
   std::function<Counters()> counters_;
 };
 
 /// Sends samples over one link of the scenario, impaired at the sender: each copy goes on
-/// the wire at its delivery time (an event-loop timer); sent_ns stays the send time.
+/// the wire at its delivery time (an event-loop timer); sent_ns stays the send time. The
+/// link's delays are plant time, so `clock` maps them to wall time (--speed).
 class ImpairedPublisher {
  public:
   ImpairedPublisher(SampleChannel& channel, EventLoop& loop, const LinkConfig& link,
-                    std::uint64_t seed);
+                    std::uint64_t seed, const RunClock& clock);
 
   /// Offers `sample` to the link at CLOCK_MONOTONIC `now_ns` [ns], its sent_ns stamp.
   void send(LinkSample sample, std::int64_t now_ns);
@@ -60,6 +66,7 @@ class ImpairedPublisher {
  private:
   SampleChannel& channel_;
   EventLoop& loop_;
+  const RunClock& clock_;
   std::string name_;
   ImpairedLink link_;
 };

@@ -1,4 +1,4 @@
-// The shared main() of every ncs-* process: parses --scenario/--lcm-url/--seed, loads and
+// The shared main() of every ncs-* process: parses --scenario/--lcm-url/--seed/--speed, loads and
 // designs the scenario, builds the node and runs its event loop.
 #pragma once
 
@@ -10,6 +10,7 @@
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/lcm_bus.hpp"
 #include "ncs/transport/links.hpp"
+#include "ncs/transport/run_clock.hpp"
 
 namespace ncs::transport {
 
@@ -19,8 +20,10 @@ struct NodeContext {
   std::uint64_t seed;
   EventLoop& loop;
   LcmBus& bus;
+  /// Plant time of the run; the node's ProcessNode starts it at START.
+  RunClock& clock;
 
-  ChannelContext channels() const { return {scenario, loop, bus}; }
+  ChannelContext channels() const { return {scenario, loop, bus, clock.speed()}; }
 };
 
 /// A process's logic; it lives for the duration of the event loop.
