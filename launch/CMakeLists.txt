@@ -4,6 +4,7 @@ add_custom_target(ncs_version
           -DOUT=${CMAKE_CURRENT_BINARY_DIR}/version.cpp -P ${PROJECT_SOURCE_DIR}/cmake/write_version.cmake
   BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
   COMMENT "version.cpp: ncs ${PROJECT_VERSION} and the git commit")
+find_package(Threads REQUIRED)  # parallel_for, the CSV writer thread
 add_library(ncs_launch
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
   src/evaluation.cpp
@@ -12,6 +13,7 @@ add_library(ncs_launch
   src/seed_sweep.cpp
   src/simulation.cpp
   src/run_recorder.cpp
+  src/csv_row_writer.cpp
   src/design_report.cpp
   src/commands.cpp
   src/run.cpp
@@ -30,7 +32,7 @@ add_dependencies(ncs_launch ncs_version)
 target_include_directories(ncs_launch PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_launch
   PUBLIC ncs::core ncs::plant ncs::estimator ncs::controller ncs::attacker nlohmann_json::nlohmann_json
-  PRIVATE ncs::links ncs::transport ncs::vcan ncs::warnings fmt::fmt Boost::headers)
+  PRIVATE ncs::links ncs::transport ncs::vcan ncs::warnings fmt::fmt Boost::headers Threads::Threads)
 
 add_executable(ncs src/main.cpp src/dbc_command.cpp src/report_command.cpp)
 # `ncs report` runs this script from share/ncs beside bin/ (copied again when it changes).

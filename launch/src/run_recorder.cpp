@@ -7,18 +7,17 @@
 #include <iterator>
 
 #include "ncs/estimator/residual_monitor.hpp"
-#include "ncs/launch/csv_number.hpp"
 
 namespace ncs {
 
 namespace {
 
-void append(std::string& line, const Vector& v, bool present, Eigen::Index size) {
+void append(CsvRowWriter& out, const Vector& v, bool present, Eigen::Index size) {
   for (Eigen::Index i = 0; i < size; ++i) {
     if (present) {
-      append_csv_number(line, v(i));
+      out.number(v(i));
     } else {
-      line += ',';  // a lost sample is an empty cell
+      out.empty();  // a lost sample is an empty cell
     }
   }
 }
@@ -103,7 +102,10 @@ RunRecorder::RunRecorder(const Scenario& s, const SystemDesign& d, std::ostream*
   for (auto& r : rows_) r.k = ~0ull;  // a spare row's k is from another run
   attacked_ = s.attack.has_value();
   std::tie(attack_first_, attack_last_) = s.attack_window();
-  if (csv_) *csv_ << csv_header(s, names_) << '\n';
+  if (csv_) {
+    *csv_ << csv_header(s, names_) << '\n';
+    rows_out_ = std::make_unique<CsvRowWriter>(*csv_);
+  }
 }
 
 thread_local std::vector<RunRecorder::Row> RunRecorder::spare_rows_;
@@ -234,35 +236,35 @@ void RunRecorder::score(const Row& r, const Row* next) {
 
 void RunRecorder::write(const Row& r, const Row* next) {
   const auto& m = *scenario_.model;
-  line_.clear();
-  append_csv_time(line_, static_cast<double>(r.k) * scenario_.plant.Ts);
-  line_ += ',';
-  append_csv_count(line_, r.k);
-  append(line_, r.x, r.truth, m.n());
-  append(line_, r.x_hat, r.estimated, m.n());
-  append(line_, r.step.x_prior, r.stepped, m.n());
+  CsvRowWriter& out = *rows_out_;
+  out.time(static_cast<double>(r.k) * scenario_.plant.Ts);
+  out.count(r.k);
+  append(out, r.x, r.truth, m.n());
+  append(out, r.x_hat, r.estimated, m.n());
+  append(out, r.step.x_prior, r.stepped, m.n());
   if (r.stepped) {
-    append_csv_number(line_, r.step.trace_P_prior);
+    out.number(r.step.trace_P_prior);
   } else {
-    line_ += ',';
+    out.empty();
   }
-  append(line_, r.y, r.truth, m.p());
-  append(line_, r.y_rx, r.received, m.p());
-  append(line_, r.r, r.residual && r.r.size() == m.p(), m.p());
-  append(line_, r.u_cmd, r.commanded, m.m());
-  append(line_, next ? next->u_before : Vector(), next != nullptr, m.m());
+  append(out, r.y, r.truth, m.p());
+  append(out, r.y_rx, r.received, m.p());
+  append(out, r.r, r.residual && r.r.size() == m.p(), m.p());
+  append(out, r.u_cmd, r.commanded, m.m());
+  append(out, next ? next->u_before : Vector(), next != nullptr, m.m());
   for (std::size_t i = 0; i < names_.size(); ++i) {
     if (r.residual) {
-      append_csv_number(line_, r.stat[i]);
-      append_csv_number(line_, r.threshold[i]);
-      line_ += r.alarm[i] ? ",1" : ",0";
+      out.number(r.stat[i]);
+      out.number(r.threshold[i]);
+      out.flag(r.alarm[i]);
     } else {
-      line_ += ",,,";
+      out.empty();
+      out.empty();
+      out.empty();
     }
   }
-  const bool active = attacked_ && r.k >= attack_first_ && r.k < attack_last_;
-  line_ += active ? ",1\n" : ",0\n";
-  *csv_ << line_;
+  out.flag(attacked_ && r.k >= attack_first_ && r.k < attack_last_);
+  out.end_row();
 }
 
 void RunRecorder::check_coverage(RunEvaluator::Result& r) const {
@@ -294,6 +296,7 @@ void RunRecorder::check_coverage(RunEvaluator::Result& r) const {
 
 RunEvaluator::Result RunRecorder::finish() {
   score_through(samples_);
+  if (rows_out_) rows_out_->close();  // every row on the stream before the caller closes it
   RunEvaluator::Result r = eval_.finish();
   r.unscored = unscored_;
   check_coverage(r);

@@ -5,11 +5,13 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <ostream>
 #include <string>
 #include <vector>
 
 #include "ncs/core/samples.hpp"
+#include "ncs/launch/csv_row_writer.hpp"
 #include "ncs/launch/evaluation.hpp"
 
 namespace ncs {
@@ -42,7 +44,8 @@ class RunRecorder {
   /// A command as the controller sent it (before any attacker).
   void on_command(const ActuationSample& command);
 
-  /// Scores and writes what is left; call once, at the end.
+  /// Scores and writes what is left; call once, at the end. Every row is on the stream
+  /// when it returns (written on a thread of its own until then: do not touch the stream).
   RunEvaluator::Result finish();
 
   /// Messages for samples outside 0..N, and messages for rows already scored.
@@ -84,8 +87,8 @@ class RunRecorder {
   std::ostream* csv_;
   std::vector<std::string> names_;
   RunEvaluator eval_;
-  std::uint64_t samples_;   // N: rows 0..N−1 are scored; truth N closes row N − 1
-  std::vector<Row> rows_;   // ring of rows, indexed k mod size
+  std::uint64_t samples_;  // N: rows 0..N−1 are scored; truth N closes row N − 1
+  std::vector<Row> rows_;  // ring of rows, indexed k mod size
   // The rows of the thread's last recorder, buffers and all: a campaign runs thousands of
   // recorders per thread, and fresh rows cost a dozen allocations a sample.
   static thread_local std::vector<Row> spare_rows_;
@@ -93,8 +96,8 @@ class RunRecorder {
   std::uint64_t attack_first_ = 0, attack_last_ = 0;
   bool attacked_ = false;
   std::uint64_t out_of_range_ = 0, too_late_ = 0, unscored_ = 0;
-  std::uint64_t estimated_ = 0;  // scored samples with an estimate heard
-  std::string line_;
+  std::uint64_t estimated_ = 0;             // scored samples with an estimate heard
+  std::unique_ptr<CsvRowWriter> rows_out_;  // csv_'s rows, formatted on a thread of their own
   bool real_transports_ = false;
 };
 
