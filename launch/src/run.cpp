@@ -162,6 +162,12 @@ struct Child {
 
 bool alive(const Child& c) { return c.process && c.process->running(); }
 
+// A counter from the process's last heartbeat; 0 when it sent none (or a negative one).
+std::uint64_t counter_of(const Child& c, const std::string& key) {
+  const auto it = c.counters.find(key);
+  return it == c.counters.end() || it->second < 0 ? 0 : static_cast<std::uint64_t>(it->second);
+}
+
 class Launcher {
  public:
   Launcher(const Scenario& s, const SystemDesign& d, const RunOptions& opt, std::ostream& err)
@@ -467,12 +473,8 @@ bool Launcher::early_done(const Child& c, std::int64_t now) const {
 // deadlines beyond the bound is not running that scenario any more, so the run stops.
 void Launcher::check_keeping_up(const Child& plant) {
   if (clock_.speed() <= 1.0 || behind_ || phase_ != Phase::kRunning) return;
-  const auto count = [&](const char* key) -> std::uint64_t {
-    const auto it = plant.counters.find(key);
-    return it == plant.counters.end() || it->second < 0 ? 0
-                                                        : static_cast<std::uint64_t>(it->second);
-  };
-  const std::uint64_t missed = count("deadline_misses"), samples = count("samples");
+  const std::uint64_t missed = counter_of(plant, "deadline_misses");
+  const std::uint64_t samples = counter_of(plant, "samples");
   if (missed <= kSpeedMissAllowance ||
       static_cast<double>(missed) <= kMaxSpeedMissShare * static_cast<double>(samples))
     return;
@@ -689,12 +691,9 @@ void Launcher::finish() {
                  c.name, c.state < 0 ? "none" : state_name(c.state));
 
   auto counter = [this](const char* process, const std::string& key) -> std::uint64_t {
-    for (const auto& c : children_) {
-      if (c.name != process) continue;
-      const auto it = c.counters.find(key);
-      return it == c.counters.end() || it->second < 0 ? 0 : static_cast<std::uint64_t>(it->second);
-    }
-    return 0;
+    for (const auto& c : children_)
+      if (c.name == process) return counter_of(c, key);
+    return std::uint64_t{0};
   };
   result_.links = listener_->links([&](const char* process, const std::string& prefix) {
     LinkCounters lc;
