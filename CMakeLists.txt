@@ -17,6 +17,8 @@ option(NCS_SPLIT_DWARF "Keep debug info in a .dwo beside each object, not in eve
        ON)
 option(BUILD_TESTING "Build the tests" ON)
 option(NCS_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(NCS_NATIVE "Tune for this machine's CPU (-O3 -march=native): local builds only, the \
+binaries may not run on another CPU and results may differ in the last bits (FMA)" OFF)
 
 include(GNUInstallDirs)
 # All executables side by side: `ncs run` starts ncs-plant & co. from its own folder.
@@ -30,6 +32,14 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 if(NCS_SPLIT_DWARF AND NOT NCS_SANITIZE)
   add_compile_options($<$<COMPILE_LANGUAGE:C,CXX>:-gsplit-dwarf>)
   add_link_options(-Wl,--compress-debug-sections=zlib)
+endif()
+
+# A local build tuned for its own CPU. Not the default: bench_sim measured the project's
+# loop no faster with -O3 -march=native than with -O2 (1155 against 1154 ns per sample, the
+# cart-pole; -O3 alone 1207), while the hand-written fixed-size reference gains 1.7×.
+if(NCS_NATIVE)
+  add_compile_options("$<$<COMPILE_LANGUAGE:C,CXX>:-march=native>"
+                      "$<$<AND:$<COMPILE_LANGUAGE:C,CXX>,$<CONFIG:Release,RelWithDebInfo>>:-O3>")
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
