@@ -3,6 +3,7 @@
 
 #include <boost/math/distributions/chi_squared.hpp>
 #include <boost/math/distributions/normal.hpp>
+#include <cmath>
 #include <random>
 
 #include "ncs/estimator/detectors.hpp"
@@ -44,6 +45,31 @@ TEST(Cusum, ThresholdGivesTheTargetRunLength) {
     CusumDetector c(2, alpha);
     auto cdf = [&](double x) { return x <= 0 ? 0.0 : boost::math::cdf(chi, x); };
     EXPECT_NEAR(cusum_average_run_length(cdf, c.bias(), c.threshold()), 1 / alpha, 1e-3 / alpha);
+  }
+}
+
+// The search's contract over a spread of cases, checked on the ARL function itself: the
+// threshold reaches the target, and 2e-5 below it the run length falls short. With a bias
+// far above the χ² bulk (dof 1, b = 12: ARL 1880 at h = 0) the smallest threshold is 0.
+TEST(Cusum, ThresholdIsTheSmallestThatReachesTheTarget) {
+  struct Case {
+    int dof;
+    double b, arl;
+  };
+  for (const Case c : {Case{1, 1.0 + std::sqrt(2.0), 100.0}, Case{2, 4.0, 1000.0},
+                       Case{5, 5.0 + std::sqrt(10.0), 100.0}, Case{12, 18.0, 1e4},
+                       Case{3, 3.5, 50.0}, Case{1, 12.0, 20.0}}) {
+    SCOPED_TRACE(testing::Message() << "dof " << c.dof << ", b " << c.b << ", ARL " << c.arl);
+    const boost::math::chi_squared chi(c.dof);
+    auto cdf = [&](double x) { return x <= 0 ? 0.0 : boost::math::cdf(chi, x); };
+    const double h = cusum_threshold_for_arl(c.dof, c.b, c.arl);
+    const double at_zero = 1.0 / (1.0 - cdf(c.b));
+    if (at_zero >= c.arl) {
+      EXPECT_EQ(h, 0.0);
+      continue;
+    }
+    EXPECT_GE(cusum_average_run_length(cdf, c.b, h), c.arl);
+    EXPECT_LT(cusum_average_run_length(cdf, c.b, h * (1.0 - 2e-5)), c.arl);
   }
 }
 

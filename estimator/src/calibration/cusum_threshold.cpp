@@ -1,4 +1,6 @@
+#include <algorithm>
 #include <boost/math/distributions/chi_squared.hpp>
+#include <cmath>
 #include <map>
 #include <mutex>
 #include <stdexcept>
@@ -53,15 +55,43 @@ double cusum_threshold_for_arl(int dof, double b, double target_arl) {
 
   const boost::math::chi_squared chi(dof);
   auto cdf = [&](double x) { return x <= 0.0 ? 0.0 : boost::math::cdf(chi, x); };
-  double lo = 0.0, hi = 1.0;
-  while (cusum_average_run_length(cdf, b, hi) < target_arl) {
+  // log ARL is close to linear in h, so regula falsi on it (Illinois variant) takes 9 ARL
+  // evaluations for the DC motor's (4 of them bracketing) where bisection took 21; each is
+  // an LU of 201 × 201, and they were most of a small design's time. The bracket contract is bisection's: the result
+  // hi has ARL(hi) ≥ target, and ARL < target within 1e-5 · hi below it.
+  const double log_target = std::log(target_arl);
+  auto f = [&](double h) { return std::log(cusum_average_run_length(cdf, b, h)) - log_target; };
+  // At h = 0 the CUSUM alarms on the first X > b: ARL = 1 / P(X > b), no chain needed.
+  double lo = 0.0, f_lo = -std::log1p(-cdf(b)) - log_target;
+  double hi = 1.0, f_hi = f(hi);
+  while (f_hi < 0.0) {
     lo = hi;
+    f_lo = f_hi;
     hi *= 2.0;
     if (hi > 1e6) throw std::runtime_error("cusum: no threshold reaches the target run length");
+    f_hi = f(hi);
   }
-  for (int it = 0; it < 60 && hi - lo > 1e-5 * hi; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (cusum_average_run_length(cdf, b, mid) < target_arl ? lo : hi) = mid;
+  if (f_lo >= 0.0) hi = lo;  // b alone reaches the target: h = 0 is the smallest
+  int kept = 0;              // +1: hi was kept last time, −1: lo was
+  for (int it = 0; it < 100 && hi - lo > 1e-5 * hi; ++it) {
+    // Probes stay 0.4e-5 · hi inside the bracket: a root that close to an end is then
+    // bracketed by the next probe, where regula falsi alone would creep up on it.
+    const double inset = 0.4e-5 * hi;
+    double h = hi - f_hi * (hi - lo) / (f_hi - f_lo);
+    if (!std::isfinite(h)) h = 0.5 * (lo + hi);
+    h = std::clamp(h, lo + inset, hi - inset);
+    const double f_h = f(h);
+    if (f_h < 0.0) {
+      lo = h;
+      f_lo = f_h;
+      if (kept == 1) f_hi *= 0.5;  // Illinois: the end kept twice moves its weight
+      kept = 1;
+    } else {
+      hi = h;
+      f_hi = f_h;
+      if (kept == -1) f_lo *= 0.5;
+      kept = -1;
+    }
   }
   cache.emplace(key, hi);
   return hi;

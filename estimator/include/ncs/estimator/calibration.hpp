@@ -18,7 +18,8 @@ double chi_square_threshold(int dof, double alpha);
 /// for i.i.d. increments X with CDF `cdf`, starting at g = 0 (Brook–Evans, `states` cells).
 double cusum_average_run_length(const std::function<double(double)>& cdf, double b, double h,
                                 int states = 200);
-/// h with in-control ARL = target for χ²_dof increments (bisection on the ARL).
+/// h with in-control ARL = target for χ²_dof increments: ARL(h) ≥ target, and below it
+/// by 1e-5 · h the ARL is short of target (regula falsi on log ARL).
 double cusum_threshold_for_arl(int dof, double b, double target_arl);
 
 /// alarm_dispersion() of window_chi2: from the autocorrelation of the alarm indicator of a
