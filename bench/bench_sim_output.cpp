@@ -89,13 +89,16 @@ int main(int argc, char** argv) {
       const auto r = ncs::simulate(s, d, opt);
       loop.push_back(static_cast<double>(r.score.samples) / seconds_since(t0));
     }
-    const std::string out = (dir / "run").string();
+    // Each run gets an empty directory: removing the previous run's 117 MB CSV (what
+    // --force over it would do) is not this run's output cost, and was 10 % of it.
+    const fs::path out = dir / "run";
+    fs::remove_all(out);
     with_csv.push_back(samples / run_process({ncs_path, "sim", file.string(), "--seed", "1",
-                                              "--out", out, "--force", "-q"}));
-    csv_bytes = fs::file_size(fs::path(out) / "timeseries.csv");
-    without_csv.push_back(samples /
-                          run_process({ncs_path, "sim", file.string(), "--seed", "1", "--out", out,
-                                       "--force", "-q", "--no-timeseries"}));
+                                              "--out", out.string(), "-q"}));
+    csv_bytes = fs::file_size(out / "timeseries.csv");
+    fs::remove_all(out);
+    without_csv.push_back(samples / run_process({ncs_path, "sim", file.string(), "--seed", "1",
+                                                 "--out", out.string(), "-q", "--no-timeseries"}));
   }
   fs::remove_all(dir);
 
