@@ -36,8 +36,8 @@ void EstimatorNodeCore::on_command(const ActuationSample& command, std::int64_t 
 
 void EstimatorNodeCore::on_tick(std::int64_t now_ns) {
   if (!estimator_.on_tick(now_ns)) return;
-  // Tick at t_k: sample k − 1 had its whole period. When it never arrived (a DoS, a cut
-  // link), the alarm goes out for it without a residual.
+  // Tick at t_k + Ts/2: sample k − 1 had its whole period and half of the next. When it
+  // never arrived (a DoS, a cut link), the alarm goes out for it without a residual.
   const auto k = static_cast<std::uint64_t>(now_ns / period_ns_);
   if (k == 0 || (last_accepted_ && *last_accepted_ >= k - 1)) return;
   SampleHeader h;

@@ -213,9 +213,14 @@ class VirtualLoop final : PlantNodeCore::Outputs,
     for (std::uint64_t k = 0; !plant_.done(); ++k) {
       const std::int64_t t_k = static_cast<std::int64_t>(k) * period;
       queue_.run_before(t_k);
-      // The estimator's clock ticks at t_k, as its periodic timer does beside the plant's.
-      if (k > 0) estimator_.on_tick(t_k);
       plant_.take_sample();
+      // The estimator's clock ticks half a period after each sample from t_1 + Ts/2 on, as
+      // its periodic timer does in ncs run (off the plant's grid, so the two never contend).
+      if (k > 0) {
+        const std::int64_t tick = t_k + period / 2;
+        queue_.run_before(tick);
+        estimator_.on_tick(tick);
+      }
     }
     // The last sample drains through the loop, as ncs run waits for the command answering it.
     queue_.run_before(std::numeric_limits<std::int64_t>::max());

@@ -31,7 +31,7 @@ class EstimatorNodeCore {
   void on_sensor(const SensorSample& sample, std::int64_t now_ns);
   /// A command as the controller sent it (before any attacker on the actuation link).
   void on_command(const ActuationSample& command, std::int64_t now_ns);
-  /// The period's clock at t_k (k ≥ 1): the network-level detectors see silence, and a
+  /// The period's clock at t_k + Ts/2 (k ≥ 1): the network-level detectors see silence, and a
   /// sample k − 1 that never came gets its alarm report without a residual.
   void on_tick(std::int64_t now_ns);
   /// A sensor sample failed authentication on its way here.
