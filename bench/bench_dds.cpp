@@ -100,7 +100,7 @@ nlohmann::json dds_latency(pid_t ponger, int round_trips) {
   loop.cancel(watchdog);
   ::kill(ponger, SIGKILL);
   ::waitpid(ponger, nullptr, 0);
-  auto j = one_way.summary_us();
+  auto j = summary_us(one_way);
   j["round_trips"] = one_way.count();
   j["bytes"] = ping->wire_bytes(s.sample);
   j["qos"] = "best_effort, keep_last 1";
@@ -147,7 +147,7 @@ nlohmann::json lcm_latency(pid_t ponger, int round_trips) {
   loop.cancel(warmup);
   ::kill(ponger, SIGKILL);
   ::waitpid(ponger, nullptr, 0);
-  auto j = one_way.summary_us();
+  auto j = summary_us(one_way);
   j["round_trips"] = one_way.count();
   j["bytes"] = to_wire(SensorSample{h, y, u}, 0).getEncodedSize();
   return j;

@@ -71,7 +71,7 @@ nlohmann::json raw_lcm_latency(int round_trips) {
   loop.cancel(warmup);
   ::kill(child, SIGKILL);
   ::waitpid(child, nullptr, 0);
-  auto j = one_way.summary_us();
+  auto j = summary_us(one_way);
   j["round_trips"] = one_way.count();
   j["bytes"] = to_wire(SensorSample{h, y, u}, 0).getEncodedSize();
   return j;

@@ -9,6 +9,7 @@ add_library(ncs_core_base
   src/models.cpp
   src/random.cpp
   src/impaired_link.cpp
+  src/latency_recorder.cpp
   src/registry.cpp
   src/scenario.cpp
   src/system_design.cpp

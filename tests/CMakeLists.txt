@@ -64,6 +64,8 @@ target_link_libraries(delayed_zoh_dump PRIVATE ncs::warnings ncs::core nlohmann_
 add_dependencies(label_unit delayed_zoh_dump)  # oracle.delayed_zoh (unit) runs it
 ncs_unit_test(test_plant unit/test_plant.cpp)
 target_link_libraries(test_plant PRIVATE ncs::plant)
+ncs_unit_test(test_latency_recorder unit/test_latency_recorder.cpp)
+target_link_libraries(test_latency_recorder PRIVATE ncs::core)
 ncs_unit_test(test_impaired_link unit/test_impaired_link.cpp)
 target_link_libraries(test_impaired_link PRIVATE ncs::core Boost::headers)
 ncs_unit_test(test_attacker unit/test_attacker.cpp)

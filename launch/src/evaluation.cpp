@@ -44,45 +44,17 @@ Matrix floored_inverse(const Matrix& S) {
 double fraction(double num, double den) { return den > 0.0 ? num / den : std::nan(""); }
 }  // namespace
 
-namespace {
-// The latency histogram's bins: 10 per decade from 1 µs to 10 s (71 edges).
-constexpr int kLatencyBinsPerDecade = 10, kLatencyDecades = 7;
-
-nlohmann::json latency_histogram(const std::vector<std::int64_t>& ns) {
-  constexpr int edges = kLatencyBinsPerDecade * kLatencyDecades + 1;
+nlohmann::json latency_json_us(const LatencyRecorder::Summary& s) {
   nlohmann::json edge_us = nlohmann::json::array();
-  std::vector<double> e(edges);
-  for (int i = 0; i < edges; ++i) {
-    e[static_cast<std::size_t>(i)] = std::pow(10.0, static_cast<double>(i) / kLatencyBinsPerDecade);
-    edge_us.push_back(e[static_cast<std::size_t>(i)]);
-  }
-  std::vector<std::uint64_t> counts(edges - 1, 0);
-  for (const auto v : ns) {
-    const double us = static_cast<double>(v) * 1e-3;
-    const auto it = std::upper_bound(e.begin(), e.end(), us);
-    const auto bin = std::clamp<std::ptrdiff_t>(it - e.begin() - 1, 0, edges - 2);
-    ++counts[static_cast<std::size_t>(bin)];
-  }
-  return {{"edges_us", edge_us}, {"counts", counts}};
-}
-}  // namespace
-
-nlohmann::json LatencyRecorder::summary_us() const {
-  if (ns_.empty())
-    return {{"p50", nullptr},
-            {"p99", nullptr},
-            {"max", nullptr},
-            {"histogram", latency_histogram(ns_)}};
-  std::vector<std::int64_t> v = ns_;
-  // Nearest-rank percentiles: the value below which that share of samples falls.
-  auto rank = [&](double q) {
-    const auto i = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
-    return static_cast<double>(v[i]) * 1e-3;
+  for (int i = 0; i <= LatencyRecorder::kBins; ++i) edge_us.push_back(LatencyRecorder::edge_us(i));
+  const nlohmann::json histogram = {{"edges_us", edge_us}, {"counts", s.bins}};
+  auto us = [](const std::optional<std::int64_t>& ns) {
+    return ns ? nlohmann::json(static_cast<double>(*ns) * 1e-3) : nlohmann::json();
   };
-  const double p50 = rank(0.50), p99 = rank(0.99);
-  const double mx = static_cast<double>(*std::max_element(v.begin(), v.end())) * 1e-3;
-  return {{"p50", p50}, {"p99", p99}, {"max", mx}, {"histogram", latency_histogram(ns_)}};
+  return {{"p50", us(s.p50_ns)},
+          {"p99", us(s.p99_ns)},
+          {"max", us(s.max_ns)},
+          {"histogram", histogram}};
 }
 
 nlohmann::json link_json(const LinkCounters& c, const LatencyRecorder& latency) {
@@ -92,7 +64,7 @@ nlohmann::json link_json(const LinkCounters& c, const LatencyRecorder& latency) 
           {"duplicated", c.duplicated},
           {"reordered", c.reordered},
           {"late", c.late},
-          {"latency_us", latency.summary_us()}};
+          {"latency_us", summary_us(latency)}};
 }
 
 std::pair<std::uint64_t, std::uint64_t> binomial_interval(std::uint64_t n, double p,

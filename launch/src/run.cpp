@@ -705,7 +705,21 @@ void Launcher::finish() {
     lc.late = counter(process, prefix + "late");
     return lc;
   });
+  // End to end as the plant measured it, where the loop closes; what the launcher heard
+  // (its own two wake-ups inside) only when the plant reported none (an external one).
+  // Its counters then leave the plant's: summary.json has them once, as the latency.
   result_.end_to_end_latency_us = listener_->end_to_end_latency_us();
+  for (auto& c : children_) {
+    if (c.name != transport::kPlant) continue;
+    std::uint64_t refused = 0;
+    if (const auto e2e =
+            LatencyRecorder::from_counters(c.counters, transport::kEndToEndCounter, refused))
+      result_.end_to_end_latency_us = latency_json_us(*e2e);
+    if (refused > 0)
+      fmt::print(err_, "ncs run: {} of the plant's end-to-end latency counters refused\n", refused);
+    const std::string prefix = std::string(transport::kEndToEndCounter) + ".";
+    std::erase_if(c.counters, [&](const auto& kv) { return kv.first.starts_with(prefix); });
+  }
   result_.deadline_misses = counter(transport::kPlant, "deadline_misses");
   // The nodes' counters under the names each reports, as ncs sim reports them.
   result_.counters = nlohmann::json::object();

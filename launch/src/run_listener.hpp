@@ -58,7 +58,7 @@ class RunListener {
   nlohmann::json links(
       const std::function<LinkCounters(const char* process, const std::string& prefix)>&
           link_counters) const;
-  nlohmann::json end_to_end_latency_us() const { return end_to_end_.summary_us(); }
+  nlohmann::json end_to_end_latency_us() const { return summary_us(end_to_end_); }
 
   std::uint64_t truths() const { return truths_; }
   std::uint64_t alarms() const { return alarms_; }

@@ -230,7 +230,7 @@ class VirtualLoop final : PlantNodeCore::Outputs,
     r.links = {{"sensor", sensor_tx_.json()},
                {"estimate", estimate_tx_.json()},
                {"actuation", actuation_tx_.json()}};
-    r.end_to_end_latency_us = end_to_end_.summary_us();
+    r.end_to_end_latency_us = summary_us(end_to_end_);
     CounterList estimator = estimator_.counters(), plant = plant_.counters();
     add_counter(estimator, "auth_failures", sensor_.rejected());
     add_counter(plant, "auth_failures", actuation_.rejected());

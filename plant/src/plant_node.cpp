@@ -33,6 +33,9 @@ PlantNode::PlantNode(const transport::NodeContext& c)
     out.emplace_back("decode_failures", transport::decode_failures(bus_));
     sensor_.append_counters(out);
     actuation_channel_->append_counters("rx.actuation.", out);  // the receiving end's own counts
+    // Once running is over (DONE): the summary is O(samples), not for every heartbeat.
+    if (!node_.running() && end_to_end_.count() > 0)
+      LatencyRecorder::append_counters(end_to_end_.summary(), transport::kEndToEndCounter, out);
     return out;
   });
   transport::wait_for_links(transport::kDiscoveryTimeoutNs);  // matched peers, not a sleep
@@ -73,7 +76,12 @@ void PlantNode::on_actuation(const ActuationSample& command) {
   const bool secoc = authenticates_every_sample(scenario_.links.actuation);
   for (; secoc && rejected_seen_ < actuation_channel_->rejected(); ++rejected_seen_)
     core_.on_auth_failure();
-  core_.on_actuation(command, clock_.plant_ns(transport::monotonic_ns()));
+  const std::int64_t now = transport::monotonic_ns();
+  // From the instant of the sample it answers, on this plant's own grid: the k is checked
+  // by the core, a sender's t_ns is not trusted.
+  if (core_.on_actuation(command, clock_.plant_ns(now)))
+    end_to_end_.add(now - clock_.monotonic_at(static_cast<std::int64_t>(command.header.k) *
+                                              clock_.period_ns()));
 }
 
 }  // namespace ncs

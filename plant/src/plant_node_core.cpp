@@ -39,17 +39,20 @@ void PlantNodeCore::take_sample() {
   ++samples_;
 }
 
-void PlantNodeCore::on_actuation(const ActuationSample& command, std::int64_t now_ns) {
+bool PlantNodeCore::on_actuation(const ActuationSample& command, std::int64_t now_ns) {
   if (samples_ == 0) {
     ++early_commands_;  // before sample 0: no sample to answer
-    return;
+    return false;
   }
   // A command answers a sample this plant has taken: a later index is forged or corrupt,
   // and applied it would make every genuine command after it look stale.
-  if (command.header.k >= samples_ + kSampleClockSlack) return void(++future_commands_);
+  if (command.header.k >= samples_ + kSampleClockSlack) {
+    ++future_commands_;
+    return false;
+  }
   const std::int64_t t = std::min(now_ns, next_sample_ns());
   if (t > sim_.time_ns()) sim_.advance_to(t);
-  sim_.apply_command(command.header.k, command.u);
+  return sim_.apply_command(command.header.k, command.u);
 }
 
 CounterList PlantNodeCore::counters() const {

@@ -88,6 +88,16 @@ TEST_F(RunTest, ThreeProcessesKeepTheCartPoleUprightAndCountersAgree) {
   EXPECT_EQ(cc["estimates"], ec["link.estimate.delivered"]);
   EXPECT_EQ(pc["commands_applied"].get<std::int64_t>() + pc["commands_stale"].get<std::int64_t>(),
             cc["link.actuation.delivered"].get<std::int64_t>());
+  // End to end is the plant's own measure: one latency per command it applied, from the
+  // sample's instant, so at least the three hops (and under one period on loopback).
+  const auto& e2e = j["end_to_end_latency_us"];
+  std::int64_t stamped = 0;
+  for (const auto& n : e2e["histogram"]["counts"]) stamped += n.get<std::int64_t>();
+  EXPECT_EQ(stamped, pc["commands_applied"].get<std::int64_t>());
+  EXPECT_GT(e2e["p50"].get<double>(), 0.0);
+  EXPECT_LE(e2e["p50"].get<double>(), e2e["p99"].get<double>());
+  EXPECT_LT(e2e["p50"].get<double>(), 10'000.0);  // Ts = 10 ms
+  for (const auto& [key, value] : pc.items()) EXPECT_FALSE(key.starts_with("end_to_end.")) << key;
 
   // The event log opens with LCM's own reader and holds every channel.
   lcm::LogFile log((dir / "events.lcmlog").string(), "r");

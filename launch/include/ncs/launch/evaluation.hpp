@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "ncs/core/impaired_link.hpp"
+#include "ncs/core/latency_recorder.hpp"
 #include "ncs/core/system_design.hpp"
 #include "ncs/estimator/estimator.hpp"
 #include "ncs/launch/detection_verdict.hpp"
@@ -158,17 +159,12 @@ class RunEvaluator {
 };
 
 /// Latencies [ns] of one hop, summarised as percentiles in µs.
-class LatencyRecorder {
- public:
-  void add(std::int64_t ns) { ns_.push_back(ns); }
-  std::size_t count() const { return ns_.size(); }
-  /// {"p50", "p99", "max"} in µs (nulls when empty) and "histogram": {"edges_us", "counts"},
-  /// 10 bins per decade from 1 µs to 10 s.
-  nlohmann::json summary_us() const;
-
- private:
-  std::vector<std::int64_t> ns_;
-};
+/// {"p50", "p99", "max"} in µs (nulls without samples) and "histogram": {"edges_us",
+/// "counts"}, 10 bins per decade from 1 µs to 10 s.
+nlohmann::json latency_json_us(const LatencyRecorder::Summary& summary);
+inline nlohmann::json summary_us(const LatencyRecorder& latency) {
+  return latency_json_us(latency.summary());
+}
 
 /// summary.json's links.NAME: the link's counters and its one-way latency.
 nlohmann::json link_json(const LinkCounters& counters, const LatencyRecorder& latency);

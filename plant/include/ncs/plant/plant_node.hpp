@@ -3,6 +3,7 @@
 
 #include <memory>
 
+#include "ncs/core/latency_recorder.hpp"
 #include "ncs/plant/plant_node_core.hpp"
 #include "ncs/transport/node.hpp"
 #include "ncs/transport/node_main.hpp"
@@ -30,6 +31,9 @@ class PlantNode final : public transport::Node, private PlantNodeCore::Outputs {
   const transport::RunClock& clock_;
   std::uint64_t deadline_misses_ = 0, early_commands_ = 0;
   std::uint64_t rejected_seen_ = 0;  // actuation-channel rejections already flagged
+  // From sample k's instant to this process applying its command, wall time [ns]: stamped
+  // where the loop closes, so no observer's wake-ups are inside it.
+  LatencyRecorder end_to_end_;
 };
 
 }  // namespace ncs

@@ -29,8 +29,9 @@ class PlantNodeCore {
     return static_cast<std::int64_t>(samples_) * sim_.period_ns();
   }
   /// A command arrives at now_ns: integrate up to then (never past the next sample
-  /// instant, whose deadline may simply not have been served yet) and apply it.
-  void on_actuation(const ActuationSample& command, std::int64_t now_ns);
+  /// instant, whose deadline may simply not have been served yet) and apply it. True when
+  /// it was applied (not stale, early, from the future or malformed).
+  bool on_actuation(const ActuationSample& command, std::int64_t now_ns);
   /// A command failed authentication: flagged on the next sample (kFlagAuthFailure), the
   /// way the estimator's network-level detector hears of an attack it cannot see.
   void on_auth_failure() { auth_failure_pending_ = true; }

@@ -29,6 +29,9 @@ inline constexpr const char* kFilterStepChannel =
 //     exits 0. A process also stops cleanly on SIGINT/SIGTERM.
 inline constexpr std::int64_t kHeartbeatPeriodNs = 100'000'000;  // 100 ms
 inline constexpr std::int64_t kStartLeadNs = 200'000'000;        // 200 ms
+/// The plant's end-to-end latency (sample instant → command applied, wall ns) in its
+/// counters once it is DONE: end_to_end.count, .p50_ns, .p99_ns, .max_ns, .bin.I.
+inline constexpr const char* kEndToEndCounter = "end_to_end";
 
 // Process names, as in heartbeat_t.process and as executables "ncs-<name>".
 inline constexpr const char* kPlant = "plant";

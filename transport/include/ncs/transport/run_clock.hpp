@@ -30,6 +30,8 @@ class RunClock {
   void start(std::int64_t t0_ns) { t0_ns_ = t0_ns; }
   std::int64_t t0_ns() const { return t0_ns_; }
   double speed() const { return speed_; }
+  /// The sample period in plant time [ns].
+  std::int64_t period_ns() const { return period_ns_; }
   /// The sample period in wall time [ns].
   std::int64_t wall_period_ns() const { return wall_period_ns_; }
 
