@@ -181,10 +181,10 @@ class VirtualLoop final : PlantNodeCore::Outputs,
     estimate_.subscribe(
         [this](const EstimateSample& e, std::int64_t) { recorder_.on_estimate(e); });
     actuation_.subscribe([this](const ActuationSample& u, std::int64_t t) {
-      const auto applied = plant_.simulator().counters().applied;
-      plant_.on_actuation(u, t);
-      // End to end: from the sensor sample's instant to the plant applying its answer.
-      if (plant_.simulator().counters().applied > applied) end_to_end_.add(t - u.header.t_ns);
+      // End to end: from the instant of the sample it answers (on the plant's grid, as
+      // ncs-plant stamps it; the message's t_ns is not trusted) to the plant applying it.
+      if (plant_.on_actuation(u, t))
+        end_to_end_.add(t - static_cast<std::int64_t>(u.header.k) * plant_.simulator().period_ns());
     });
     actuation_.on_rejected([this] { plant_.on_auth_failure(); });
     // The commands as sent: on the upstream channel with a man in the middle.
