@@ -37,15 +37,13 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
             transport::monotonic_ns()));  // malformed ones never get here: the plant counts them
   });
   // The network-level detectors look at the clock once a period: silence is news too.
-  // Half a period after each sample, from t_1 + Ts/2 on: on the sample instants themselves
-  // this process would wake as the plant sends, and the two would contend for a core.
   node_.on_start([this](std::int64_t) {
-    const std::int64_t period = period_ns_of(scenario_.plant.Ts);
-    loop_.add_periodic(clock_.monotonic_at(period + period / 2), clock_.wall_period_ns(),
+    loop_.add_periodic(clock_.monotonic_at(core_.tick_ns(1)), clock_.wall_period_ns(),
                        [this](std::uint64_t) {
                          if (node_.running()) core_.on_tick(plant_time(transport::monotonic_ns()));
                        });
   });
+
   node_.counters([this] {
     transport::Counters out = core_.counters();
     for (auto& [name, value] : out)

@@ -214,10 +214,10 @@ class VirtualLoop final : PlantNodeCore::Outputs,
       const std::int64_t t_k = static_cast<std::int64_t>(k) * period;
       queue_.run_before(t_k);
       plant_.take_sample();
-      // The estimator's clock ticks half a period after each sample from t_1 + Ts/2 on, as
-      // its periodic timer does in ncs run (off the plant's grid, so the two never contend).
+      // The estimator's clock ticks after each sample from tick 1 on, as its periodic
+      // timer does in ncs run.
       if (k > 0) {
-        const std::int64_t tick = t_k + period / 2;
+        const std::int64_t tick = estimator_.tick_ns(k);
         queue_.run_before(tick);
         estimator_.on_tick(tick);
       }

@@ -34,6 +34,12 @@ class EstimatorNodeCore {
   /// The period's clock at t_k + Ts/2 (k ≥ 1): the network-level detectors see silence, and a
   /// sample k − 1 that never came gets its alarm report without a residual.
   void on_tick(std::int64_t now_ns);
+  /// When tick k (k ≥ 1) is due, plant time [ns]: t_k + Ts/2, off the plant's sample grid
+  /// so this process never wakes with the plant's sample. ncs sim and ncs-estimator both
+  /// schedule by it.
+  std::int64_t tick_ns(std::uint64_t k) const {
+    return static_cast<std::int64_t>(k) * period_ns_ + period_ns_ / 2;
+  }
   /// A sensor sample failed authentication on its way here.
   void on_auth_failure() { estimator_.on_auth_failure(); }
   /// The sensor link's transport missed its deadline (DDS deadline QoS).
