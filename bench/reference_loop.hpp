@@ -11,6 +11,7 @@
 #include <boost/random/normal_distribution.hpp>
 #include <cstdint>
 #include <random>
+#include <stdexcept>
 
 #include "ncs/core/scenario.hpp"
 #include "ncs/core/system_design.hpp"
@@ -49,8 +50,13 @@ class ReferenceLoop {
         Q_(s.controller.Q),
         R_(s.controller.R) {
     const Eigen::Index n = A_.rows(), p = C_.rows();
-    Fw_ = MatNN(s.plant.W.llt().matrixL());
-    Fv_ = MatPP(s.plant.V.llt().matrixL());
+    // Plain Cholesky: the reference is for positive definite W and V (the cart-pole's);
+    // a singular one would give NaN noise and a meaningless time, so it is refused.
+    const auto W = s.plant.W.llt(), V = s.plant.V.llt();
+    if (W.info() != Eigen::Success || V.info() != Eigen::Success)
+      throw std::invalid_argument("reference loop: W and V must be positive definite");
+    Fw_ = MatNN(W.matrixL());
+    Fv_ = MatPP(V.matrixL());
     const MatPP S = C_ * d.observer.P_prior * C_.transpose() + s.plant.V;
     Sinv_ = S.inverse();
     const int dof = static_cast<int>(p);
