@@ -3,7 +3,10 @@
 //  1. a raw three-process chain in plain C liblcm, the shape of the loop: a "plant" wakes on
 //     an absolute timerfd grid and publishes 64 bytes (a cart-pole sensor_t's size) holding
 //     the sample instant; an "estimator" and a "controller" each republish what they
-//     receive on the next channel; the plant stamps sample instant → arrival of the reply;
+//     receive on the next channel; the plant stamps sample instant → arrival of the reply.
+//     Twice: with every channel on one port (every process wakes for every datagram), and
+//     with each channel on its own port, as ncs's LcmBus lays them out (lcm_channel_url);
+//     the ratios are against the second, the same shape as `ncs run`;
 //  2. `ncs run` of the cart-pole at the same period, its end-to-end latency as the plant
 //     stamps it (sample instant → command applied);
 // then cyclictest (Debian rt-tests) at the same interval: the machine's own wake-up floor.
@@ -49,16 +52,31 @@ struct Forward {
   const char* to;
 };
 
+// The URL `channel` travels on in the chosen layout.
+std::string url_of(const char* channel, bool port_per_channel) {
+  return port_per_channel
+             ? ncs::transport::lcm_channel_url(ncs::transport::LcmBus::kDefaultUrl, channel)
+             : std::string(ncs::transport::LcmBus::kDefaultUrl);
+}
+
+// An instance for publishing on `to`: `in` itself when both share a URL.
+lcm_t* instance_for(lcm_t* in, const std::string& in_url, const std::string& to_url) {
+  return to_url == in_url ? in : lcm_create(to_url.c_str());
+}
+
 void forward(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   const auto* f = static_cast<const Forward*>(user);
   lcm_publish(f->lcm, f->to, rbuf->data, rbuf->data_size);
 }
 
 // A forwarding node: subscribes, says so on `ready`, then republishes until killed.
-[[noreturn]] void forwarder(const char* from, const char* to, int ready) {
-  lcm_t* lcm = lcm_create(ncs::transport::LcmBus::kDefaultUrl);
+[[noreturn]] void forwarder(const char* from, const char* to, bool port_per_channel, int ready) {
+  const std::string in_url = url_of(from, port_per_channel);
+  lcm_t* lcm = lcm_create(in_url.c_str());
   if (lcm == nullptr) std::_Exit(2);
-  Forward f{lcm, to};
+  lcm_t* out = instance_for(lcm, in_url, url_of(to, port_per_channel));
+  if (out == nullptr) std::_Exit(2);
+  Forward f{out, to};
   lcm_subscribe(lcm, from, forward, &f);
   const char byte = 1;
   if (::write(ready, &byte, 1) != 1) std::_Exit(2);
@@ -81,14 +99,14 @@ void on_reply(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   s->e2e.add(monotonic_ns() - sample_ns);
 }
 
-pid_t spawn_forwarder(const char* from, const char* to) {
+pid_t spawn_forwarder(const char* from, const char* to, bool port_per_channel) {
   int fds[2];
   if (::pipe(fds) != 0) throw std::runtime_error("pipe failed");
   const pid_t pid = ::fork();
   if (pid < 0) throw std::runtime_error("fork failed");
   if (pid == 0) {
     ::close(fds[0]);
-    forwarder(from, to, fds[1]);
+    forwarder(from, to, port_per_channel, fds[1]);
   }
   ::close(fds[1]);
   char byte = 0;
@@ -99,11 +117,15 @@ pid_t spawn_forwarder(const char* from, const char* to) {
 }
 
 // The raw chain for `samples` periods of `period_ns`; its sample → reply latency.
-LatencyRecorder::Summary raw_chain(std::int64_t period_ns, std::uint64_t samples) {
-  const pid_t estimator = spawn_forwarder("RAW_SENSOR", "RAW_ESTIMATE");
-  const pid_t controller = spawn_forwarder("RAW_ESTIMATE", "RAW_ACTUATION");
-  lcm_t* lcm = lcm_create(ncs::transport::LcmBus::kDefaultUrl);
+LatencyRecorder::Summary raw_chain(std::int64_t period_ns, std::uint64_t samples,
+                                   bool port_per_channel) {
+  const pid_t estimator = spawn_forwarder("RAW_SENSOR", "RAW_ESTIMATE", port_per_channel);
+  const pid_t controller = spawn_forwarder("RAW_ESTIMATE", "RAW_ACTUATION", port_per_channel);
+  const std::string in_url = url_of("RAW_ACTUATION", port_per_channel);
+  lcm_t* lcm = lcm_create(in_url.c_str());
   if (lcm == nullptr) throw std::runtime_error("lcm_create failed");
+  lcm_t* out = instance_for(lcm, in_url, url_of("RAW_SENSOR", port_per_channel));
+  if (out == nullptr) throw std::runtime_error("lcm_create failed");
   PlantState state;
   lcm_subscribe(lcm, "RAW_ACTUATION", on_reply, &state);
   const int tfd = ::timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC);
@@ -128,12 +150,13 @@ LatencyRecorder::Summary raw_chain(std::int64_t period_ns, std::uint64_t samples
       if (k <= samples) {
         const std::int64_t sample_ns = t0 + static_cast<std::int64_t>(k - 1) * period_ns;
         std::memcpy(payload.data(), &sample_ns, sizeof sample_ns);
-        lcm_publish(lcm, "RAW_SENSOR", payload.data(), payload.size());
+        lcm_publish(out, "RAW_SENSOR", payload.data(), payload.size());
       }
     }
     if (fds[1].revents & POLLIN) lcm_handle(lcm);
   }
   ::close(tfd);
+  if (out != lcm) lcm_destroy(out);
   lcm_destroy(lcm);
   for (const pid_t pid : {estimator, controller}) {
     ::kill(pid, SIGKILL);
@@ -251,9 +274,10 @@ int main(int argc, char** argv) {
     for (const double ms : periods_ms) {
       const auto period_ns = static_cast<std::int64_t>(std::llround(ms * 1e6));
       const auto samples = static_cast<std::uint64_t>(duration_s * 1e3 / ms);
-      std::vector<Quantiles> raw, run;
+      std::vector<Quantiles> raw, raw_one_port, run;
       for (int r = 0; r < rounds; ++r) {
-        raw.push_back(of(raw_chain(period_ns, samples)));
+        raw_one_port.push_back(of(raw_chain(period_ns, samples, false)));
+        raw.push_back(of(raw_chain(period_ns, samples, true)));
         run.push_back(ncs_run(ncs, scenario, ms * 1e-3, duration_s, dir / "run"));
       }
       const Quantiles floor =
@@ -271,21 +295,27 @@ int main(int argc, char** argv) {
                             med(raw, &Quantiles::max)};
       const Quantiles run_m{med(run, &Quantiles::p50), med(run, &Quantiles::p99),
                             med(run, &Quantiles::max)};
-      fmt::print("| {:g} ms | raw C liblcm chain | {:.0f} | {:.0f} | {:.0f} | 1 | 1 |\n", ms,
-                 raw_m.p50, raw_m.p99, raw_m.max);
+      const Quantiles one_m{med(raw_one_port, &Quantiles::p50), med(raw_one_port, &Quantiles::p99),
+                            med(raw_one_port, &Quantiles::max)};
+      fmt::print("| {:g} ms | raw chain, one port | {:.0f} | {:.0f} | {:.0f} | {:.2f} | {:.2f} |\n",
+                 ms, one_m.p50, one_m.p99, one_m.max, one_m.p50 / raw_m.p50, one_m.p99 / raw_m.p99);
+      fmt::print("| {:g} ms | raw chain, a port per channel | {:.0f} | {:.0f} | {:.0f} | 1 | 1 |\n",
+                 ms, raw_m.p50, raw_m.p99, raw_m.max);
       fmt::print(
           "| {:g} ms | `ncs run` end to end | {:.0f} | {:.0f} | {:.0f} | {:.2f} | {:.2f} |\n", ms,
           run_m.p50, run_m.p99, run_m.max, run_m.p50 / raw_m.p50, run_m.p99 / raw_m.p99);
       fmt::print("| {:g} ms | cyclictest wake-up | {:.0f} | {:.0f} | {:.0f} | | |\n", ms, floor.p50,
                  floor.p99, floor.max);
-      j.push_back({{"period_ms", ms},
-                   {"samples", samples},
-                   {"rounds", rounds},
-                   {"raw_us", {{"p50", raw_m.p50}, {"p99", raw_m.p99}, {"max", raw_m.max}}},
-                   {"ncs_run_us", {{"p50", run_m.p50}, {"p99", run_m.p99}, {"max", run_m.max}}},
-                   {"cyclictest_us", {{"p50", floor.p50}, {"p99", floor.p99}, {"max", floor.max}}},
-                   {"p50_ratio", run_m.p50 / raw_m.p50},
-                   {"p99_ratio", run_m.p99 / raw_m.p99}});
+      j.push_back(
+          {{"period_ms", ms},
+           {"samples", samples},
+           {"rounds", rounds},
+           {"raw_us", {{"p50", raw_m.p50}, {"p99", raw_m.p99}, {"max", raw_m.max}}},
+           {"raw_one_port_us", {{"p50", one_m.p50}, {"p99", one_m.p99}, {"max", one_m.max}}},
+           {"ncs_run_us", {{"p50", run_m.p50}, {"p99", run_m.p99}, {"max", run_m.max}}},
+           {"cyclictest_us", {{"p50", floor.p50}, {"p99", floor.p99}, {"max", floor.max}}},
+           {"p50_ratio", run_m.p50 / raw_m.p50},
+           {"p99_ratio", run_m.p99 / raw_m.p99}});
     }
     fs::remove_all(dir);
     fmt::print("goals: p50 / raw <= 1.1, p99 / raw <= 1.3 (medians of {} rounds)\n", rounds);

@@ -4,7 +4,6 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <fmt/ostream.h>
-#include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -676,11 +675,7 @@ void Launcher::check_finished() {
 
 void Launcher::finish() {
   // Messages still queued (the last DONE heartbeats, sent just before the processes exited).
-  for (int i = 0; i < 100000; ++i) {
-    pollfd pfd{bus_->fd(), POLLIN, 0};
-    if (::poll(&pfd, 1, 0) <= 0 || !(pfd.revents & POLLIN)) break;
-    bus_->handle_ready();
-  }
+  bus_->handle_pending();
   if (listener_) listener_->close_log();  // a failure is an error of the run (log_failed)
   progress_line_.clear();
   for (const auto& c : children_)

@@ -34,9 +34,7 @@ RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::Ev
         log_failure(e);
       }
     });
-    lcm::Subscription* all = bus.lcm().subscribeFunction(".*", &RunListener::record_thunk, this);
-    if (all == nullptr) throw std::runtime_error("LCM: cannot subscribe to every channel");
-    all->setQueueCapacity(transport::LcmBus::kSubscriptionQueueCapacity);
+    bus.subscribe_every_channel(&RunListener::record_thunk, this);
   }
   // CAN and DDS links are heard through mirrors onto the launcher's LCM bus, so the one
   // scoring path below serves every transport.

@@ -68,9 +68,8 @@ class RunListener {
 
  private:
   void record(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
-  static void record_thunk(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
-                           RunListener* self) {
-    self->record(rbuf, channel);
+  static void record_thunk(const lcm::ReceiveBuffer* rbuf, const std::string& channel, void* self) {
+    static_cast<RunListener*>(self)->record(rbuf, channel);
   }
   void on_command_sent(const actuation_t& msg);
 

@@ -35,7 +35,9 @@
 #include <ncs/residual_t.hpp>
 #include <ncs/sensor_t.hpp>
 #include <ncs/truth_t.hpp>
+#include <memory>
 #include <optional>
+#include <poll.h>
 #include <random>
 #include <set>
 #include <string>
@@ -43,6 +45,7 @@
 #include <vector>
 
 #include "ncs/transport/control_auth.hpp"
+#include "ncs/transport/lcm_bus.hpp"  // lcm_channel_url: which port each channel is on
 
 namespace {
 
@@ -110,6 +113,39 @@ bool decodes_on(const std::string& channel, const Bytes& b) {
   return false;
 }
 
+// The run's bus as a forger sees it: one LCM instance per channel, on that channel's port.
+class Wire {
+ public:
+  explicit Wire(std::string url) : url_(std::move(url)) {}
+  // Nullptr when LCM cannot open the channel's URL.
+  lcm::LCM* on(const std::string& channel) {
+    auto& slot = by_url_[ncs::transport::lcm_channel_url(url_, channel)];
+    if (!slot) {
+      slot = std::make_unique<lcm::LCM>(ncs::transport::lcm_channel_url(url_, channel));
+      if (!slot->good()) return nullptr;
+    }
+    return slot.get();
+  }
+  // Handles what arrives within `timeout_ms` on any instance; returns how many it handled.
+  int pump(int timeout_ms) {
+    std::vector<pollfd> fds;
+    std::vector<lcm::LCM*> owners;
+    for (auto& [url, l] : by_url_) {
+      fds.push_back({l->getFileno(), POLLIN, 0});
+      owners.push_back(l.get());
+    }
+    if (::poll(fds.data(), fds.size(), timeout_ms) <= 0) return 0;
+    int handled = 0;
+    for (std::size_t i = 0; i < fds.size(); ++i)
+      if (fds[i].revents & POLLIN) handled += owners[i]->handleTimeout(0) > 0 ? 1 : 0;
+    return handled;
+  }
+
+ private:
+  std::string url_;
+  std::map<std::string, std::unique_ptr<lcm::LCM>> by_url_;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -120,11 +156,7 @@ int main(int argc, char** argv) {
   const std::string url = argv[1], attack = argv[2];
   const int count = std::atoi(argv[3]);
   const std::string process = argc > 4 ? argv[4] : "plant";
-  lcm::LCM bus(url);
-  if (!bus.good()) {
-    std::cerr << "forge_control: LCM unavailable at " << url << '\n';
-    return 1;
-  }
+  Wire bus(url);
   Ears ears;
   ears.decodes = decodes_on;
   // lcm-gen's own decoder would allocate 2 GiB and read past these (the fuzz regressions):
@@ -133,17 +165,22 @@ int main(int argc, char** argv) {
     ears.decodes = [](const std::string&, const Bytes&) { return false; };
   for (const char* ch : {"NCS_CONTROL", "NCS_HEARTBEAT", "NCS_TRUTH", "NCS_RESIDUAL",
                          "NCS_SENSOR", "NCS_ESTIMATE", "NCS_ACTUATION"}) {
-    lcm::Subscription* sub = bus.subscribe(ch, &Ears::on, &ears);
+    lcm::LCM* lcm = bus.on(ch);
+    if (lcm == nullptr) {
+      std::cerr << "forge_control: LCM unavailable at " << url << " for " << ch << '\n';
+      return 1;
+    }
+    lcm::Subscription* sub = lcm->subscribe(ch, &Ears::on, &ears);
     if (sub == nullptr) return 1;
     sub->setQueueCapacity(100'000);  // LCM drops silently past 30 queued by default
   }
   // Hear what is on the bus until `enough()` or for at most `seconds`.
   const auto pump_until = [&](double seconds, const auto& enough) {
     const auto end = Clock::now() + std::chrono::duration<double>(seconds);
-    while (!enough() && Clock::now() < end) bus.handleTimeout(10);
+    while (!enough() && Clock::now() < end) bus.pump(10);
   };
   const auto first = [&](const std::string& channel) -> std::optional<Bytes> {
-    for (int i = 0; i < 500 && !ears.first_heard.count(channel); ++i) bus.handleTimeout(10);
+    for (int i = 0; i < 500 && !ears.first_heard.count(channel); ++i) bus.pump(10);
     const auto it = ears.first_heard.find(channel);
     if (it == ears.first_heard.end()) return std::nullopt;
     return it->second;
@@ -279,11 +316,13 @@ int main(int argc, char** argv) {
   for (const auto& entry : plan) ears.ours.insert(entry.second);
   const bool flood = attack == "flood";
   for (const auto& [channel, bytes] : plan) {
-    if (bus.publish(channel, bytes.data(), static_cast<unsigned>(bytes.size())) != 0) return 1;
+    lcm::LCM* lcm = bus.on(channel);
+    if (lcm == nullptr || lcm->publish(channel, bytes.data(), static_cast<unsigned>(bytes.size())) != 0)
+      return 1;
     // A flood at a rate the receivers' sockets absorb; the rest at a sender's own pace.
     std::this_thread::sleep_for(flood ? std::chrono::microseconds(250)
                                       : std::chrono::microseconds(20'000));
-    while (bus.handleTimeout(0) > 0) {
+    while (bus.pump(0) > 0) {
     }
   }
   // Every datagram sent comes back over the bus (they are counted per copy, so repeats

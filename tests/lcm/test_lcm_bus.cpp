@@ -1,11 +1,12 @@
 // LcmBus over udpm inside a private network namespace: round trip, decode failures counted,
-// and the namespace holds nothing but lo.
+// one port per channel, and the namespace holds nothing but lo.
 #include <gtest/gtest.h>
 #include <net/if.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <ncs/actuation_t.hpp>
@@ -175,4 +176,87 @@ TEST_F(LcmBusTest, HandlerExceptionsSurfaceFromTheLoop) {
   loop.add_timer_at(monotonic_ns(), [&] { publisher.publish("SENSOR", make_sensor(1)); });
   EXPECT_THROW(loop.run_until(monotonic_ns() + kGuardNs), std::runtime_error);
   EXPECT_EQ(subscriber.counters("SENSOR").decoded, 1u);
+}
+
+// Each channel on a port of its own: an LCM instance on the sensor's port hears the sensor
+// and none of the rest, while a recorder of the whole bus hears every channel, a name no
+// one expects included.
+TEST_F(LcmBusTest, EachChannelTravelsOnItsOwnPortAndTheRecorderHearsThemAll) {
+  EventLoop loop;
+  LcmBus publisher;
+  LcmBus recorder;
+  std::vector<std::string> recorded;
+  recorder.subscribe_every_channel(
+      +[](const lcm::ReceiveBuffer*, const std::string& channel, void* out) {
+        static_cast<std::vector<std::string>*>(out)->push_back(channel);
+      },
+      &recorded);
+  recorder.attach(loop);
+
+  lcm::LCM sensor_port(lcm_channel_url(LcmBus::kDefaultUrl, "NCS_SENSOR"));
+  ASSERT_TRUE(sensor_port.good());
+  std::vector<std::string> on_sensor_port;
+  sensor_port.subscribeFunction(
+      ".*",
+      +[](const lcm::ReceiveBuffer*, const std::string& channel, std::vector<std::string>* out) {
+        out->push_back(channel);
+      },
+      &on_sensor_port);
+
+  const auto sensor = encode(make_sensor(1));
+  // The others first: each is queued at every socket of its port when publish returns, so
+  // once the sensor has been heard on its port anything else sent there was heard before it.
+  for (const char* other : {"NCS_HEARTBEAT", "NCS_CONTROL", "NCS_ACTUATION", "NO_SUCH_LINK"})
+    ASSERT_TRUE(publisher.publish_bytes(other, sensor.data(), sensor.size()));
+  ASSERT_TRUE(publisher.publish_bytes("NCS_SENSOR", sensor.data(), sensor.size()));
+
+  for (const auto end = monotonic_ns() + kGuardNs; on_sensor_port.empty() && monotonic_ns() < end;)
+    sensor_port.handleTimeout(10);
+  while (sensor_port.handleTimeout(0) > 0) {
+  }
+  // LCM's own: each instance that starts receiving checks multicast loopback on its port.
+  const auto without_self_test = [](std::vector<std::string>& v) {
+    v.erase(std::remove(v.begin(), v.end(), "LCM_SELF_TEST"), v.end());
+  };
+  without_self_test(on_sensor_port);
+  EXPECT_EQ(on_sensor_port, std::vector<std::string>{"NCS_SENSOR"});
+
+  loop.add_periodic(monotonic_ns(), kMs, [&](std::uint64_t) {
+    without_self_test(recorded);
+    if (recorded.size() >= 5) loop.stop();
+  });
+  loop.run_until(monotonic_ns() + kGuardNs);
+  recorder.handle_pending();
+  without_self_test(recorded);
+  std::sort(recorded.begin(), recorded.end());
+  EXPECT_EQ(recorded, (std::vector<std::string>{"NCS_ACTUATION", "NCS_CONTROL", "NCS_HEARTBEAT",
+                                                "NCS_SENSOR", "NO_SUCH_LINK"}));
+}
+
+// The barrier a process needs at STOP: everything sent to it before the call is handled
+// by the time it returns, though each port's receive thread queues on its own schedule.
+TEST_F(LcmBusTest, EverythingSentBeforeTheFenceIsHandledWhenItReturns) {
+  LcmBus subscriber;
+  LcmBus publisher;
+  std::vector<std::int64_t> handled_k;
+  subscriber.subscribe<ncs::sensor_t>(
+      "NCS_SENSOR",
+      [&](const ncs::sensor_t& msg, const lcm::ReceiveBuffer&) { handled_k.push_back(msg.k); });
+  subscriber.subscribe<ncs::actuation_t>(
+      "NCS_ACTUATION", [&](const ncs::actuation_t&, const lcm::ReceiveBuffer&) {});
+  ncs::actuation_t command;
+  command.nu = 1;
+  command.u = {0.5};
+  // 100 per port: a burst the default socket buffer (about 200 kB) holds whole.
+  constexpr std::int64_t kSamples = 100;
+  for (std::int64_t k = 0; k < kSamples; ++k) {
+    ASSERT_TRUE(publisher.publish("NCS_SENSOR", make_sensor(k)));
+    command.k = k;
+    ASSERT_TRUE(publisher.publish("NCS_ACTUATION", command));
+  }
+  ASSERT_TRUE(subscriber.handle_all_sent_before_now(kGuardNs));
+  std::vector<std::int64_t> all(kSamples);
+  for (std::int64_t k = 0; k < kSamples; ++k) all[static_cast<std::size_t>(k)] = k;
+  EXPECT_EQ(handled_k, all) << handled_k.size() << " handled";
+  EXPECT_EQ(subscriber.counters("NCS_ACTUATION").decoded, static_cast<std::uint64_t>(kSamples));
 }

@@ -167,7 +167,7 @@ TEST_F(NodeTest, OnlyTheLaunchersSignedControlIsObeyedAndEveryForgeryIsCounted) 
       });
   // What an attacker on the bus sees is what the test sees: raw datagrams on NCS_CONTROL.
   std::vector<std::vector<std::uint8_t>> control_seen;
-  bus.lcm().subscribeFunction(
+  bus.lcm_for(kControlChannel).subscribeFunction(
       kControlChannel,
       +[](const lcm::ReceiveBuffer* rbuf, const std::string&,
           std::vector<std::vector<std::uint8_t>>* seen) {

@@ -60,6 +60,13 @@ void ProcessNode::report_done() {
 }
 
 void ProcessNode::finish() {
+  // What was sent here before STOP is counted before DONE: each channel has its own port
+  // and receive thread (LcmBus), so a sample sent before STOP can still be behind it.
+  if (!bus_.handle_all_sent_before_now(10 * kHeartbeatPeriodNs))
+    std::cerr << fmt::format(
+        "ncs-{}: a port's fence did not come back within 1 s of STOP; DONE may leave out "
+        "samples sent before it\n",
+        name_);
   state_ = ncs::heartbeat_t::DONE;
   beat();
   loop_.stop();

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "ncs/transport/control_auth.hpp"
@@ -33,18 +34,37 @@ struct ChannelCounters {
   std::uint64_t publish_failures = 0;  ///< encode or send failed
 };
 
-/// Owns one lcm::LCM. Typed subscriptions decode the datagram themselves, so a message that
-/// does not decode is counted instead of only printed (the stock wrapper's behaviour).
-/// Single-threaded: use it from the thread that runs the EventLoop it is attached to.
+/// Ports a udpm bus uses above its URL's port: one per channel (lcm_port_offset).
+inline constexpr int kLcmPortSpan = 38;
+
+/// The port of `channel` above its bus URL's port, 1..kLcmPortSpan. LCM filters by channel
+/// name only after a datagram has woken the receiving thread, so every channel has a port
+/// of its own and a process wakes for the channels it subscribed to, not for every one on
+/// the bus: the run protocol's channels at fixed offsets 1..6, any other (a link's) at 7 +
+/// (FNV-1a of the name mod 32). Two names sharing a port cost wake-ups, never correctness.
+int lcm_port_offset(std::string_view channel);
+
+/// The URL `channel` travels on: a udpm `url` with its port moved by lcm_port_offset();
+/// any other provider (memq, file) unchanged. Throws std::invalid_argument for a udpm URL
+/// whose port is not a number or leaves no room for the span.
+std::string lcm_channel_url(const std::string& url, std::string_view channel);
+
+/// Owns the lcm::LCM instances of one URL, one per channel port in use (lcm_channel_url),
+/// opened when a channel is first published or subscribed. Typed subscriptions decode the
+/// datagram themselves, so a message that does not decode is counted instead of only
+/// printed (the stock wrapper's behaviour). Single-threaded: use it from the thread that
+/// runs the EventLoop it is attached to.
 class LcmBus {
  public:
   /// Host-only multicast (TTL 0); on one host it needs 224.0.0.0/4 routed to a multicast lo.
+  /// Channels use the ports above 7667 (kLcmPortSpan of them).
   static constexpr const char* kDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
   /// LCM drops, without telling anyone, what arrives while a subscription's queue (30 by
   /// default) is full; a 100 ms scheduling stall at 500 messages/s needs 50.
   static constexpr int kSubscriptionQueueCapacity = 4096;
 
-  /// Throws std::runtime_error naming the URL when LCM cannot start (e.g. no multicast route).
+  /// Throws std::runtime_error naming the URL when LCM cannot start (e.g. no multicast
+  /// route), std::invalid_argument for a udpm URL without room for its channels' ports.
   explicit LcmBus(const std::string& url = kDefaultUrl);
   /// Detaches from the loop it was attached to; that loop must still exist.
   ~LcmBus();
@@ -52,14 +72,23 @@ class LcmBus {
   LcmBus& operator=(const LcmBus&) = delete;
 
   [[nodiscard]] const std::string& url() const { return url_; }
-  /// Readable when at least one received message is queued.
-  [[nodiscard]] int fd();
-  /// Dispatches one queued message without blocking (handleTimeout(0)); rethrows what a
-  /// handler threw. Throws std::runtime_error if LCM reports an error.
-  void handle_ready();
-  /// Registers fd() with `loop` so handle_ready() runs when a message arrives.
+  /// Runs, when a message arrives on any channel subscribed to (now or later), the
+  /// dispatch of that channel's port in `loop`.
   void attach(EventLoop& loop);
   void detach();
+  /// Dispatches, without blocking, every message already queued on any port (a final
+  /// drain; ports receive in threads of their own, so a message can be queued on one
+  /// port while a later one on another is handled). Called from a handler, it skips that
+  /// handler's port. Rethrows what a handler threw, and throws std::runtime_error if LCM
+  /// reports an error. Returns how many it dispatched.
+  std::size_t handle_pending();
+  /// Dispatches every message that reached a receiving port before this call, a barrier
+  /// handle_pending() is not: a port's receive thread may not yet have queued what its
+  /// socket holds. Sends a fence datagram to itself on each port (channel
+  /// NCS_FENCE_<pid>, 8 bytes: its number) and handles that port's messages until its fence is back;
+  /// skips the port of a handler that calls it. False when a fence was not back within
+  /// `timeout_ns` (some of what was sent before may be unhandled).
+  bool handle_all_sent_before_now(std::int64_t timeout_ns);
 
   /// Encodes and sends `msg`; returns false (and counts publish_failures) on failure.
   template <class Msg>
@@ -67,8 +96,9 @@ class LcmBus {
   /// Sends raw bytes as they are, e.g. a foreign or truncated datagram in a test.
   bool publish_bytes(const std::string& channel, const void* data, std::size_t size);
 
-  /// Calls `handler` for each datagram on `channel` (an LCM regular expression, anchored) that
-  /// decodes as Msg and uses every byte; anything else only increments decode_failures.
+  /// Calls `handler` for each datagram on `channel` (a plain name: its port is chosen by
+  /// name) that decodes as Msg and uses every byte; anything else only increments
+  /// decode_failures.
   template <class Msg>
   void subscribe(const std::string& channel,
                  std::function<void(const Msg&, const lcm::ReceiveBuffer&)> handler);
@@ -96,10 +126,31 @@ class LcmBus {
     return counters_;
   }
 
-  /// The underlying instance, for what this class does not wrap.
-  lcm::LCM& lcm() { return lcm_; }
+  /// The instance that carries `channel`, receiving, for what this class does not wrap.
+  lcm::LCM& lcm_for(const std::string& channel);
+  /// Calls `handler(rbuf, channel, user)` for every datagram on any channel's port (a
+  /// recorder of the whole bus), subscribed with `queue_capacity`.
+  void subscribe_every_channel(void (*handler)(const lcm::ReceiveBuffer*, const std::string&,
+                                               void*),
+                               void* user, int queue_capacity = kSubscriptionQueueCapacity);
 
  private:
+  // One lcm::LCM per channel port. Receiving once something subscribed on it: only then is
+  // its receive thread started (LCM starts it with getFileno or subscribe).
+  struct Port {
+    std::string url;
+    std::unique_ptr<lcm::LCM> lcm;
+    bool receiving = false;
+    bool fence_subscribed = false;
+    std::uint64_t fence_sent = 0;  // fences are numbered 1, 2, ...
+    std::uint64_t fence_back = 0;  // the number of the last one heard
+  };
+  struct EveryChannel {
+    void (*handler)(const lcm::ReceiveBuffer*, const std::string&, void*);
+    void* user;
+    int queue_capacity;
+  };
+
   // Heap-allocated so its address, given to LCM as the C callback's context, stays valid.
   struct RawSubscription {
     LcmBus* bus = nullptr;
@@ -114,9 +165,18 @@ class LcmBus {
       const std::string& channel,
       std::function<void(const lcm::ReceiveBuffer&, ChannelCounters&)> deliver);
 
+  Port& port_of(const std::string& channel);
+  Port& open_port(const std::string& url);
+  void start_receiving(Port& port);
+  static void subscribe_every_channel_on(Port& port, const EveryChannel& every);
+  void handle_ready(Port& port);
+
   std::string url_;
-  lcm::LCM lcm_;
+  std::map<std::string, Port> ports_;          // by URL
+  std::map<std::string, Port*> channel_port_;  // by channel; map nodes do not move
+  std::vector<EveryChannel> every_channel_;
   EventLoop* loop_ = nullptr;
+  Port* dispatching_ = nullptr;  // the port whose handler is running, if any
   std::map<std::string, ChannelCounters> counters_;
   std::vector<std::unique_ptr<RawSubscription>> subscriptions_;
   std::vector<std::uint8_t> encode_buffer_;  // reused, so steady publishing does not allocate
