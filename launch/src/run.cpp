@@ -674,8 +674,9 @@ void Launcher::check_finished() {
 }
 
 void Launcher::finish() {
-  // Messages still queued (the last DONE heartbeats, sent just before the processes exited).
-  bus_->handle_pending();
+  // Messages sent before the processes exited (their last DONE heartbeats): each port has
+  // its own receive thread, which may not yet have queued what its socket holds.
+  bus_->handle_all_sent_before_now(10 * transport::kHeartbeatPeriodNs);
   if (listener_) listener_->close_log();  // a failure is an error of the run (log_failed)
   progress_line_.clear();
   for (const auto& c : children_)

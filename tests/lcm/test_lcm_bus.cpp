@@ -214,9 +214,14 @@ TEST_F(LcmBusTest, EachChannelTravelsOnItsOwnPortAndTheRecorderHearsThemAll) {
     sensor_port.handleTimeout(10);
   while (sensor_port.handleTimeout(0) > 0) {
   }
-  // LCM's own: each instance that starts receiving checks multicast loopback on its port.
+  // What the buses send themselves: LCM checks multicast loopback on each port that starts
+  // receiving, and the final drain sends a fence to itself on each port.
   const auto without_self_test = [](std::vector<std::string>& v) {
-    v.erase(std::remove(v.begin(), v.end(), "LCM_SELF_TEST"), v.end());
+    v.erase(std::remove_if(v.begin(), v.end(),
+                           [](const std::string& c) {
+                             return c == "LCM_SELF_TEST" || c.rfind("NCS_FENCE_", 0) == 0;
+                           }),
+            v.end());
   };
   without_self_test(on_sensor_port);
   EXPECT_EQ(on_sensor_port, std::vector<std::string>{"NCS_SENSOR"});
@@ -226,7 +231,7 @@ TEST_F(LcmBusTest, EachChannelTravelsOnItsOwnPortAndTheRecorderHearsThemAll) {
     if (recorded.size() >= 5) loop.stop();
   });
   loop.run_until(monotonic_ns() + kGuardNs);
-  recorder.handle_pending();
+  ASSERT_TRUE(recorder.handle_all_sent_before_now(kGuardNs));
   without_self_test(recorded);
   std::sort(recorded.begin(), recorded.end());
   EXPECT_EQ(recorded, (std::vector<std::string>{"NCS_ACTUATION", "NCS_CONTROL", "NCS_HEARTBEAT",

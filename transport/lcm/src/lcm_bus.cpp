@@ -140,22 +140,6 @@ void LcmBus::handle_ready(Port& port) {
   if (rc < 0) throw std::runtime_error(fmt::format("LCM: handle failed on '{}'", port.url));
 }
 
-std::size_t LcmBus::handle_pending() {
-  std::size_t handled = 0;
-  for (auto& [url, port] : ports_) {
-    // Not the port whose handler called us: LCM's dispatch is not reentrant.
-    if (!port.receiving || &port == dispatching_) continue;
-    // Bounded: a sender that keeps up with us must not keep the drain going forever.
-    for (int i = 0; i < 100000; ++i) {
-      pollfd pfd{port.lcm->getFileno(), POLLIN, 0};
-      if (::poll(&pfd, 1, 0) <= 0 || !(pfd.revents & POLLIN)) break;
-      handle_ready(port);
-      ++handled;
-    }
-  }
-  return handled;
-}
-
 bool LcmBus::handle_all_sent_before_now(std::int64_t timeout_ns) {
   const std::string fence = fmt::format("NCS_FENCE_{}", ::getpid());
   const std::int64_t deadline = monotonic_ns() + timeout_ns;

@@ -76,17 +76,12 @@ class LcmBus {
   /// dispatch of that channel's port in `loop`.
   void attach(EventLoop& loop);
   void detach();
-  /// Dispatches, without blocking, every message already queued on any port (a final
-  /// drain; ports receive in threads of their own, so a message can be queued on one
-  /// port while a later one on another is handled). Called from a handler, it skips that
-  /// handler's port. Rethrows what a handler threw, and throws std::runtime_error if LCM
-  /// reports an error. Returns how many it dispatched.
-  std::size_t handle_pending();
-  /// Dispatches every message that reached a receiving port before this call, a barrier
-  /// handle_pending() is not: a port's receive thread may not yet have queued what its
-  /// socket holds. Sends a fence datagram to itself on each port (channel
-  /// NCS_FENCE_<pid>, 8 bytes: its number) and handles that port's messages until its fence is back;
-  /// skips the port of a handler that calls it. False when a fence was not back within
+  /// Dispatches every message that reached a receiving port before this call, as a final
+  /// drain. Each port has a receive thread of its own, which may not yet have queued what
+  /// its socket holds, so without this there is no order between channels. Sends a fence
+  /// datagram to itself on each port (channel NCS_FENCE_<pid>, 8 bytes: its number) and
+  /// handles that port's messages until the fence is back; skips the port of a handler
+  /// that calls it. Rethrows what a handler threw. False when a fence was not back within
   /// `timeout_ns` (some of what was sent before may be unhandled).
   bool handle_all_sent_before_now(std::int64_t timeout_ns);
 
