@@ -358,10 +358,18 @@ std::string papers_section(const std::vector<Row>& rows, unsigned jobs, std::uin
     for (const auto& r : over_seeds(row, jobs, seeds))
       seeds_detected += residual_detections(r).empty() ? 0 : 1;
     const auto [lo, hi] = wilson_interval(seeds_detected, seeds);
+    // SecOC on the actuation link and no keys: the plant refuses every forged command, so
+    // the paper's runaway is what the attack would do if accepted, not what this row shows.
+    const bool refused = s.attack->on_actuation_link() && !s.attack->knows.keys &&
+                         s.links.actuation.transport == "can" &&
+                         s.links.actuation.can.protection == CanProtection::kSecoc;
+    const char* paper = std::abs(*z) <= 1.0 ? "decays"
+                        : refused           ? "grows, unseen, if accepted (SecOC refuses it here)"
+                                            : "grows, unseen";
     zd << fmt::format("| {} | {} | {:.4f} | {} | {:.3g} | {} | {} of {} [{:.3f}, {:.3f}] |\n",
-                      s.name, to_string(s.attack->position), std::abs(*z),
-                      std::abs(*z) > 1.0 ? "grows, unseen" : "decays", s.attack->magnitude,
-                      deviation_text(row.campaign), seeds_detected, seeds, lo, hi);
+                      s.name, to_string(s.attack->position), std::abs(*z), paper,
+                      s.attack->magnitude, deviation_text(row.campaign), seeds_detected, seeds, lo,
+                      hi);
   }
   if (!zd.str().empty()) {
     md << "\nTeixeira et al. (2015), the zero-dynamics attack: an input along an invariant "

@@ -485,3 +485,23 @@ TEST(Sim, ReusedRecorderRowsLeaveNothingOfTheRunBefore) {
   EXPECT_GT(fresh.size(), 1000u);
   EXPECT_EQ(reused, fresh);
 }
+
+// A campaign runs without summaries (sweep.cpp): what it scores must be what a full run
+// scores, and it must carry none of what it was spared.
+TEST(Sim, ARunWithoutSummariesScoresTheSameAndCarriesNone) {
+  const Scenario s = load_scenario_file(scenario("attacks/cart_pole_bias.toml"));
+  const SystemDesign d = design_system(s);
+  SimulationOptions full;
+  full.seed = 5;
+  SimulationOptions bare = full;
+  bare.summaries = false;
+  const auto a = simulate(s, d, full);
+  const auto b = simulate(s, d, bare);
+  EXPECT_EQ(RunEvaluator::to_json(b.score).dump(), RunEvaluator::to_json(a.score).dump());
+  EXPECT_TRUE(a.score.attacked);
+  EXPECT_FALSE(a.links.empty());
+  EXPECT_FALSE(a.counters.empty());
+  EXPECT_TRUE(b.links.is_null() || b.links.empty());
+  EXPECT_TRUE(b.counters.is_null() || b.counters.empty());
+  EXPECT_TRUE(b.end_to_end_latency_us.is_null() || b.end_to_end_latency_us.empty());
+}
