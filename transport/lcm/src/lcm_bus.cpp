@@ -193,9 +193,11 @@ void LcmBus::attach(EventLoop& loop) {
   if (loop_ == &loop) return;
   detach();
   loop_ = &loop;
-  for (auto& [url, port] : ports_)
+  for (auto& entry : ports_) {
+    Port& port = entry.second;  // a lambda cannot capture a structured binding in clang 14
     if (port.receiving)
       loop.add_reader(port.lcm->getFileno(), [this, &port] { handle_ready(port); });
+  }
 }
 
 void LcmBus::detach() {
