@@ -119,9 +119,10 @@ class Wire {
   explicit Wire(std::string url) : url_(std::move(url)) {}
   // Nullptr when LCM cannot open the channel's URL.
   lcm::LCM* on(const std::string& channel) {
-    auto& slot = by_url_[ncs::transport::lcm_channel_url(url_, channel)];
+    const std::string url = ncs::transport::lcm_channel_url(url_, channel);
+    auto& slot = by_url_[url];
     if (!slot) {
-      slot = std::make_unique<lcm::LCM>(ncs::transport::lcm_channel_url(url_, channel));
+      slot = std::make_unique<lcm::LCM>(url);
       if (!slot->good()) return nullptr;
     }
     return slot.get();

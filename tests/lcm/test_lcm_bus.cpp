@@ -265,3 +265,25 @@ TEST_F(LcmBusTest, EverythingSentBeforeTheFenceIsHandledWhenItReturns) {
   EXPECT_EQ(handled_k, all) << handled_k.size() << " handled";
   EXPECT_EQ(subscriber.counters("NCS_ACTUATION").decoded, static_cast<std::uint64_t>(kSamples));
 }
+
+// The pid in a fence's channel is in every heartbeat: a forged fence, of any value, must
+// neither end the drain early nor go uncounted.
+TEST_F(LcmBusTest, AForgedFenceNeitherCutsTheDrainShortNorGoesUncounted) {
+  LcmBus subscriber;
+  LcmBus publisher;
+  std::vector<std::int64_t> handled_k;
+  subscriber.subscribe<ncs::sensor_t>(
+      "NCS_SENSOR",
+      [&](const ncs::sensor_t& msg, const lcm::ReceiveBuffer&) { handled_k.push_back(msg.k); });
+  ASSERT_TRUE(subscriber.handle_all_sent_before_now(kGuardNs));  // subscribes the fences
+  const std::string fence = "NCS_FENCE_" + std::to_string(::getpid());
+  lcm::LCM& sensor_port = publisher.lcm_for("NCS_SENSOR");
+  for (const std::uint64_t guess : {std::uint64_t{1}, ~std::uint64_t{0}})
+    ASSERT_EQ(sensor_port.publish(fence, &guess, sizeof guess), 0);
+  constexpr std::int64_t kSamples = 100;
+  for (std::int64_t k = 0; k < kSamples; ++k)
+    ASSERT_TRUE(publisher.publish("NCS_SENSOR", make_sensor(k)));
+  ASSERT_TRUE(subscriber.handle_all_sent_before_now(kGuardNs));
+  EXPECT_EQ(handled_k.size(), static_cast<std::size_t>(kSamples));
+  EXPECT_EQ(subscriber.counters(fence).decode_failures, 2u);
+}

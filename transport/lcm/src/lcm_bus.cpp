@@ -11,6 +11,7 @@
 #include <charconv>
 #include <cstring>
 #include <limits>
+#include <random>
 #include <stdexcept>
 #include <utility>
 
@@ -142,38 +143,47 @@ void LcmBus::handle_ready(Port& port) {
 
 bool LcmBus::handle_all_sent_before_now(std::int64_t timeout_ns) {
   const std::string fence = fmt::format("NCS_FENCE_{}", ::getpid());
+  // Unguessable, and the only value that counts: the pid is in every heartbeat, so a
+  // forger on the bus could otherwise send a fence ahead of ours and cut the drain short.
+  std::random_device entropy;
+  const std::uint64_t nonce = (std::uint64_t{entropy()} << 32) | entropy();
   const std::int64_t deadline = monotonic_ns() + timeout_ns;
+  ChannelCounters& counters = counters_[fence];
   bool all_back = true;
   for (auto& [url, port] : ports_) {
     if (!port.receiving || &port == dispatching_) continue;
     if (!port.fence_subscribed) {
+      port.fence_counters = &counters;
       lcm::Subscription* s = port.lcm->subscribeFunction(
           fence,
           +[](const lcm::ReceiveBuffer* rbuf, const std::string&, Port* p) {
+            ++p->fence_counters->received;
             std::uint64_t id = 0;
             if (rbuf->data_size == sizeof id) std::memcpy(&id, rbuf->data, sizeof id);
-            p->fence_back = id;
+            if (rbuf->data_size != sizeof id || id != p->fence_nonce)
+              return void(++p->fence_counters->decode_failures);  // not ours: counted
+            ++p->fence_counters->decoded;
+            p->fence_back = true;
           },
           &port);
       if (s == nullptr)
         throw std::runtime_error(fmt::format("LCM: cannot subscribe to '{}' on '{}'", fence, url));
       port.fence_subscribed = true;
     }
-    // Numbered, so a fence that came back late from an earlier call does not count; sent
-    // again every 20 ms, as UDP may drop one. Any fence of this call will do: it was sent
-    // after everything the call must handle.
-    const std::uint64_t first = port.fence_sent + 1;
+    port.fence_nonce = nonce;
+    port.fence_back = false;
+    // Sent again every 20 ms, as UDP may drop one; any copy will do, as each was sent after
+    // everything the call must handle. The socket is FIFO: once the fence is handled, so
+    // is everything that arrived before it.
     std::int64_t next_send = monotonic_ns();
-    // The socket is FIFO: once the fence is handled, so is everything that arrived before.
-    while (port.fence_back < first) {
+    while (!port.fence_back) {
       const std::int64_t now = monotonic_ns();
       if (now >= deadline) {
         all_back = false;
         break;
       }
       if (now >= next_send) {
-        const std::uint64_t id = ++port.fence_sent;
-        if (port.lcm->publish(fence, &id, sizeof id) != 0) {
+        if (port.lcm->publish(fence, &nonce, sizeof nonce) != 0) {
           all_back = false;
           break;
         }

@@ -79,10 +79,11 @@ class LcmBus {
   /// Dispatches every message that reached a receiving port before this call, as a final
   /// drain. Each port has a receive thread of its own, which may not yet have queued what
   /// its socket holds, so without this there is no order between channels. Sends a fence
-  /// datagram to itself on each port (channel NCS_FENCE_<pid>, 8 bytes: its number) and
-  /// handles that port's messages until the fence is back; skips the port of a handler
-  /// that calls it. Rethrows what a handler threw. False when a fence was not back within
-  /// `timeout_ns` (some of what was sent before may be unhandled).
+  /// datagram to itself on each port (channel NCS_FENCE_<pid>, 8 bytes: a random nonce;
+  /// any other datagram there is a decode failure of that channel) and handles that
+  /// port's messages until the fence is back; skips the port of a handler that calls it. Rethrows
+  /// what a handler threw. False when a fence was not back within `timeout_ns` (some of what was
+  /// sent before may be unhandled).
   bool handle_all_sent_before_now(std::int64_t timeout_ns);
 
   /// Encodes and sends `msg`; returns false (and counts publish_failures) on failure.
@@ -137,8 +138,9 @@ class LcmBus {
     std::unique_ptr<lcm::LCM> lcm;
     bool receiving = false;
     bool fence_subscribed = false;
-    std::uint64_t fence_sent = 0;  // fences are numbered 1, 2, ...
-    std::uint64_t fence_back = 0;  // the number of the last one heard
+    std::uint64_t fence_nonce = 0;  // the current call's fence, random
+    bool fence_back = false;
+    ChannelCounters* fence_counters = nullptr;  // counters_[NCS_FENCE_<pid>]
   };
   struct EveryChannel {
     void (*handler)(const lcm::ReceiveBuffer*, const std::string&, void*);
