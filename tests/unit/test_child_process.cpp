@@ -171,3 +171,24 @@ TEST(ChildProcess, AnInheritedDescriptorIsOpenInTheChildAndOnlyThere) {
   EXPECT_FALSE(other.status.success());
   EXPECT_EQ(other.out, "");
 }
+
+TEST(ChildProcess, ADescriptorALibraryLeftInheritableStaysInTheParent) {
+  // As liblcm opens its sockets and pipes: without O_CLOEXEC. A child given none of them
+  // must not hold them (a launcher's LCM ports are ~230 descriptors).
+  int ends[2];
+  ASSERT_EQ(::pipe(ends), 0);
+  FileDescriptor read_end(ends[0]), write_end(ends[1]);
+  ASSERT_EQ(::write(write_end.get(), "leaked", 6), 6);
+  write_end.reset();
+  const std::string fd = std::to_string(read_end.get());
+  const auto other = run_child(shell("cat <&" + fd));
+  EXPECT_FALSE(other.status.success());
+  EXPECT_EQ(other.out, "");
+  // In the parent it is as the library left it, and a child given it reads it.
+  EXPECT_EQ(::fcntl(read_end.get(), F_GETFD) & FD_CLOEXEC, 0);
+  auto given = shell("cat <&" + fd);
+  given.inherited_fds = {read_end.get()};
+  const auto r = run_child(given);
+  EXPECT_TRUE(r.status.success()) << r.err;
+  EXPECT_EQ(r.out, "leaked");
+}

@@ -4,10 +4,12 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <linux/close_range.h>
 #include <poll.h>
 #include <sched.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -64,11 +66,26 @@ Redirect prepare(ChildOutput to, const char* stream, const std::string& name) {
   return r;
 }
 
+// Every descriptor from `first` up close-on-exec. A parent's LCM ports are ~230 descriptors
+// (a socket and pipes per port) that liblcm opens without O_CLOEXEC: inherited, they pushed
+// each node past 256 open files, and growing a multi-threaded process's descriptor table
+// waits for an RCU grace period (10-25 ms measured) on the first sample it published.
+void close_on_exec_from(int first) {
+  if (::close_range(static_cast<unsigned>(first), ~0U, CLOSE_RANGE_CLOEXEC) == 0) return;
+  rlimit limit{};  // kernels before 5.11: one fcntl per possible descriptor
+  const rlim_t end = ::getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY
+                         ? limit.rlim_cur
+                         : 1024;
+  for (rlim_t fd = static_cast<rlim_t>(first); fd < end; ++fd)
+    ::fcntl(static_cast<int>(fd), F_SETFD, FD_CLOEXEC);
+}
+
 // Runs in the child after fork: no allocation, no locks, no return.
 [[noreturn]] void exec_child(const ChildOptions& o, char* const* argv, char* const* envp,
                              int out_fd, int err_fd, int status_fd, pid_t parent) {
   if (out_fd >= 0) ::dup2(out_fd, STDOUT_FILENO);
   if (err_fd >= 0) ::dup2(err_fd, STDERR_FILENO);
+  close_on_exec_from(3);  // what a library opened without O_CLOEXEC (liblcm's sockets, pipes)
   for (const int fd : o.inherited_fds) ::fcntl(fd, F_SETFD, 0);  // open across exec
   sigset_t none;
   ::sigemptyset(&none);
