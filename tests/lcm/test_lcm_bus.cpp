@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
+#include <iterator>
 #include <ncs/actuation_t.hpp>
 #include <ncs/sensor_t.hpp>
 #include <stdexcept>
@@ -18,7 +20,9 @@
 #include "ncs/transport/event_loop.hpp"
 #include "ncs/transport/file_descriptor.hpp"
 #include "ncs/transport/lcm_bus.hpp"
+#include "ncs/transport/lcm_sample_channel.hpp"
 #include "ncs/transport/netns.hpp"
+#include "ncs/transport/protocol.hpp"
 
 using namespace ncs::transport;
 
@@ -236,6 +240,29 @@ TEST_F(LcmBusTest, EachChannelTravelsOnItsOwnPortAndTheRecorderHearsThemAll) {
   std::sort(recorded.begin(), recorded.end());
   EXPECT_EQ(recorded, (std::vector<std::string>{"NCS_ACTUATION", "NCS_CONTROL", "NCS_HEARTBEAT",
                                                 "NCS_SENSOR", "NO_SUCH_LINK"}));
+}
+
+// A node is set up before its READY: the first message of a run on a protocol channel or
+// on a link opens nothing. Opened then, a port costs that sample a few syscalls, and a
+// descriptor table grown then stalls a threaded process for an RCU grace period (a 10 ms
+// pipe2 under strace; see child_process.cpp).
+TEST_F(LcmBusTest, TheFirstSendOfARunOpensNoDescriptor) {
+  const auto open_descriptors = [] {
+    const std::filesystem::directory_iterator fds("/proc/self/fd");
+    return std::distance(fds, std::filesystem::directory_iterator{});
+  };
+  LcmBus bus;
+  const auto link = open_lcm_sample_channel(bus, "NCS_SENSOR", SampleKind::kSensor, {4, 1, 2});
+  const auto before = open_descriptors();
+  const std::uint8_t byte = 0;
+  for (const char* channel : {kControlChannel, kHeartbeatChannel, kTruthChannel, kResidualChannel,
+                              kFilterStepChannel, kAttackChannel})
+    EXPECT_TRUE(bus.publish_bytes(channel, &byte, 1)) << channel;
+  ncs::SensorSample sample;
+  sample.y = ncs::Vector::Zero(2);
+  sample.u_applied = ncs::Vector::Zero(1);
+  EXPECT_TRUE(link->send({sample, monotonic_ns()}));
+  EXPECT_EQ(open_descriptors(), before);
 }
 
 // The barrier a process needs at STOP: everything sent to it before the call is handled

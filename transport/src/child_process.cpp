@@ -69,7 +69,7 @@ Redirect prepare(ChildOutput to, const char* stream, const std::string& name) {
 // Every descriptor from `first` up close-on-exec. A parent's LCM ports are ~230 descriptors
 // (a socket and pipes per port) that liblcm opens without O_CLOEXEC: inherited, they pushed
 // each node past 256 open files, and growing a multi-threaded process's descriptor table
-// waits for an RCU grace period (10-25 ms measured) on the first sample it published.
+// waits for an RCU grace period (a 10.6 ms pipe2 under strace) on the first sample it published.
 void close_on_exec_from(int first) {
   if (::close_range(static_cast<unsigned>(first), ~0U, CLOSE_RANGE_CLOEXEC) == 0) return;
   rlimit limit{};  // kernels before 5.11: one fcntl per possible descriptor

@@ -85,8 +85,9 @@ std::string lcm_channel_url(const std::string& url, std::string_view channel) {
 }
 
 LcmBus::LcmBus(const std::string& url) : url_(url) {
-  // Checked now, so a bad URL or a missing multicast route fails here, not at a first sample.
-  open_port(lcm_channel_url(url_, kControlChannel));
+  // Now, so a bad URL or a missing multicast route fails here, not at a first sample, and
+  // no protocol message of a run is the first on its port.
+  for (const char* channel : kProtocolChannels) open_for_publishing(channel);
 }
 
 LcmBus::~LcmBus() { detach(); }
@@ -216,6 +217,8 @@ void LcmBus::detach() {
     if (port.receiving) loop_->remove_reader(port.lcm->getFileno());
   loop_ = nullptr;
 }
+
+void LcmBus::open_for_publishing(const std::string& channel) { port_of(channel); }
 
 lcm::LCM& LcmBus::lcm_for(const std::string& channel) {
   Port& port = port_of(channel);

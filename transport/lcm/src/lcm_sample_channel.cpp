@@ -15,7 +15,9 @@ namespace {
 class LcmSampleChannel final : public SampleChannel {
  public:
   LcmSampleChannel(LcmBus& bus, std::string channel, SampleKind kind, SampleShape shape)
-      : bus_(bus), channel_(std::move(channel)), kind_(kind), shape_(shape) {}
+      : bus_(bus), channel_(std::move(channel)), kind_(kind), shape_(shape) {
+    bus_.open_for_publishing(channel_);  // before READY, not at the run's first sample
+  }
 
   SampleKind kind() const override { return kind_; }
 

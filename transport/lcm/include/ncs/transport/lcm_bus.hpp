@@ -86,6 +86,9 @@ class LcmBus {
   /// sent before may be unhandled).
   bool handle_all_sent_before_now(std::int64_t timeout_ns);
 
+  /// Opens `channel`'s port now (the protocol channels' in the constructor), so that the
+  /// first send on it in a run creates no socket: a node is set up before its READY.
+  void open_for_publishing(const std::string& channel);
   /// Encodes and sends `msg`; returns false (and counts publish_failures) on failure.
   template <class Msg>
   bool publish(const std::string& channel, const Msg& msg);
