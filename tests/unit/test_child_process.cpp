@@ -160,18 +160,19 @@ TEST(ChildProcess, AnInheritedDescriptorIsOpenInTheChildAndOnlyThere) {
   ASSERT_EQ(::write(write_end.get(), "secret", 6), 6);
   write_end.reset();
   const std::string fd = std::to_string(read_end.get());
-  auto o = shell("cat <&" + fd);
+  auto o = shell("cat /proc/self/fd/" + fd);
   o.inherited_fds = {read_end.get()};
   const auto r = run_child(o);
   EXPECT_TRUE(r.status.success()) << r.err;
   EXPECT_EQ(r.out, "secret");
   // Still close-on-exec in the parent, so a child not given it has no such descriptor.
   EXPECT_EQ(::fcntl(read_end.get(), F_GETFD) & FD_CLOEXEC, FD_CLOEXEC);
-  const auto other = run_child(shell("cat <&" + fd));
+  const auto other = run_child(shell("cat /proc/self/fd/" + fd));
   EXPECT_FALSE(other.status.success());
   EXPECT_EQ(other.out, "");
 }
 
+// The child reads a descriptor by /proc/self/fd/N: dash's `<&N` takes one digit only.
 TEST(ChildProcess, ADescriptorALibraryLeftInheritableStaysInTheParent) {
   // As liblcm opens its sockets and pipes: without O_CLOEXEC. A child given none of them
   // must not hold them (a launcher's LCM ports are ~230 descriptors).
@@ -181,12 +182,12 @@ TEST(ChildProcess, ADescriptorALibraryLeftInheritableStaysInTheParent) {
   ASSERT_EQ(::write(write_end.get(), "leaked", 6), 6);
   write_end.reset();
   const std::string fd = std::to_string(read_end.get());
-  const auto other = run_child(shell("cat <&" + fd));
+  const auto other = run_child(shell("cat /proc/self/fd/" + fd));
   EXPECT_FALSE(other.status.success());
   EXPECT_EQ(other.out, "");
   // In the parent it is as the library left it, and a child given it reads it.
   EXPECT_EQ(::fcntl(read_end.get(), F_GETFD) & FD_CLOEXEC, 0);
-  auto given = shell("cat <&" + fd);
+  auto given = shell("cat /proc/self/fd/" + fd);
   given.inherited_fds = {read_end.get()};
   const auto r = run_child(given);
   EXPECT_TRUE(r.status.success()) << r.err;

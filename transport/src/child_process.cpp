@@ -14,6 +14,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <cstring>
@@ -70,22 +71,31 @@ Redirect prepare(ChildOutput to, const char* stream, const std::string& name) {
 // (a socket and pipes per port) that liblcm opens without O_CLOEXEC: inherited, they pushed
 // each node past 256 open files, and growing a multi-threaded process's descriptor table
 // waits for an RCU grace period (a 10.6 ms pipe2 under strace) on the first sample it published.
-void close_on_exec_from(int first) {
-  if (::close_range(static_cast<unsigned>(first), ~0U, CLOSE_RANGE_CLOEXEC) == 0) return;
-  rlimit limit{};  // kernels before 5.11: one fcntl per possible descriptor
-  const rlim_t end = ::getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY
-                         ? limit.rlim_cur
-                         : 1024;
-  for (rlim_t fd = static_cast<rlim_t>(first); fd < end; ++fd)
-    ::fcntl(static_cast<int>(fd), F_SETFD, FD_CLOEXEC);
+// Before Linux 5.11 (no CLOSE_RANGE_CLOEXEC): one fcntl per descriptor below `limit`.
+void close_on_exec_from(int first, int limit) {
+  if (::syscall(SYS_close_range, static_cast<unsigned>(first), ~0U, CLOSE_RANGE_CLOEXEC) == 0)
+    return;
+  for (int fd = first; fd < limit; ++fd) ::fcntl(fd, F_SETFD, FD_CLOEXEC);
+}
+
+// The fallback's bound, read in the parent (getrlimit is not async-signal-safe): the soft
+// limit, capped, as a container's can be 10^9.
+int descriptor_limit() {
+  constexpr rlim_t kCap = 1 << 16;
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_NOFILE, &limit) != 0) return static_cast<int>(kCap);
+  return static_cast<int>(std::min(limit.rlim_cur, kCap));
 }
 
 // Runs in the child after fork: no allocation, no locks, no return.
 [[noreturn]] void exec_child(const ChildOptions& o, char* const* argv, char* const* envp,
-                             int out_fd, int err_fd, int status_fd, pid_t parent) {
-  if (out_fd >= 0) ::dup2(out_fd, STDOUT_FILENO);
-  if (err_fd >= 0) ::dup2(err_fd, STDERR_FILENO);
-  close_on_exec_from(3);  // what a library opened without O_CLOEXEC (liblcm's sockets, pipes)
+                             int out_fd, int err_fd, int status_fd, pid_t parent, int fd_limit) {
+  // dup2 onto itself keeps close-on-exec: a parent with stdout closed may get a pipe there.
+  if (out_fd == STDOUT_FILENO) ::fcntl(out_fd, F_SETFD, 0);
+  if (out_fd >= 0 && out_fd != STDOUT_FILENO) ::dup2(out_fd, STDOUT_FILENO);
+  if (err_fd == STDERR_FILENO) ::fcntl(err_fd, F_SETFD, 0);
+  if (err_fd >= 0 && err_fd != STDERR_FILENO) ::dup2(err_fd, STDERR_FILENO);
+  close_on_exec_from(3, fd_limit);  // what a library opened without O_CLOEXEC (liblcm's)
   for (const int fd : o.inherited_fds) ::fcntl(fd, F_SETFD, 0);  // open across exec
   sigset_t none;
   ::sigemptyset(&none);
@@ -138,11 +148,12 @@ ChildProcess::ChildProcess(ChildOptions o) {
   FileDescriptor status_r(status_ends[0]), status_w(status_ends[1]);
 
   const pid_t parent = ::getpid();
+  const int fd_limit = descriptor_limit();
   const pid_t pid = ::fork();
   if (pid < 0) throw_errno(errno, "fork(" + name_ + ")");
   if (pid == 0)
     exec_child(o, argv.data(), env, out.child_end.get(), err.child_end.get(), status_w.get(),
-               parent);
+               parent, fd_limit);
   pid_ = pid;
   out.child_end.reset();
   err.child_end.reset();

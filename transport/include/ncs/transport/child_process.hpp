@@ -36,6 +36,7 @@ struct ChildOptions {
   int parent_death_signal = 0;
   /// Descriptors the child keeps open under the same numbers: their close-on-exec flag is
   /// cleared in the child only (e.g. a pipe that hands it a secret out of band). Not owned.
+  /// Every other descriptor from 3 up is closed at exec, close-on-exec or not.
   std::vector<int> inherited_fds;
   /// Names the child in messages; argv[0] when empty.
   std::string name;

@@ -49,8 +49,9 @@ int lcm_port_offset(std::string_view channel);
 /// whose port is not a number or leaves no room for the span.
 std::string lcm_channel_url(const std::string& url, std::string_view channel);
 
-/// Owns the lcm::LCM instances of one URL, one per channel port in use (lcm_channel_url),
-/// opened when a channel is first published or subscribed. Typed subscriptions decode the
+/// Owns the lcm::LCM instances of one URL, one per channel port in use (lcm_channel_url):
+/// the protocol channels' opened by the constructor, a link's by its sample channel, any
+/// other when first published or subscribed. Typed subscriptions decode the
 /// datagram themselves, so a message that does not decode is counted instead of only
 /// printed (the stock wrapper's behaviour). Single-threaded: use it from the thread that
 /// runs the EventLoop it is attached to.
