@@ -107,7 +107,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
   std::map<std::string, double> ns_per_sample_;
 };
 
-// One timeseries.csv number (",%.10g") three ways, on normal draws scaled over 10^-3..10^2.
+// One timeseries.csv number (",%.10g") four ways, on normal draws scaled over 10^-3..10^2.
 template <class Append>
 void format_numbers(benchmark::State& state, Append append) {
   std::mt19937_64 rng(1);
@@ -124,8 +124,16 @@ void format_numbers(benchmark::State& state, Append append) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-void BM_CsvNumberToChars(benchmark::State& state) {
+void BM_CsvNumber(benchmark::State& state) {
   format_numbers(state, [](std::string& l, double v) { ncs::append_csv_number(l, v); });
+}
+void BM_CsvNumberToChars(benchmark::State& state) {
+  format_numbers(state, [](std::string& l, double v) {
+    char buf[32];
+    buf[0] = ',';
+    const auto res = std::to_chars(buf + 1, buf + sizeof buf, v, std::chars_format::general, 10);
+    l.append(buf, res.ptr);
+  });
 }
 void BM_CsvNumberFmtRuntime(benchmark::State& state) {
   format_numbers(state, [](std::string& l, double v) {
@@ -142,6 +150,7 @@ void BM_CsvNumberSnprintf(benchmark::State& state) {
 
 }  // namespace
 
+BENCHMARK(BM_CsvNumber);
 BENCHMARK(BM_CsvNumberToChars);
 BENCHMARK(BM_CsvNumberFmtRuntime);
 BENCHMARK(BM_CsvNumberSnprintf);

@@ -113,6 +113,48 @@ TEST(CsvNumber, MatchesPrintfsTenSignificantDigitsAndNineDecimals) {
   EXPECT_EQ(mine, "18446744073709551615");
 }
 
+// The scaled fast path rounds in double arithmetic; it must hand every value within 10^-4 of
+// a tie at the 10th digit, and powers of ten rounded either way, to to_chars. Decimals with
+// an 11th digit of 5 parse to the doubles nearest a tie; their neighbours lie on either side.
+TEST(CsvNumber, TiesAndPowersOfTenMatchPrintf) {
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<long long> ten_digits(1000000000LL, 9999999999LL);
+  std::uniform_int_distribution<int> exponent(-40, 40);
+  std::vector<double> values;
+  for (int i = 0; i < 100000; ++i) {
+    const int e = exponent(rng);
+    for (const std::string& text :
+         {fmt::format("{}5e{}", ten_digits(rng), e - 10), fmt::format("9.9999999995e{}", e),
+          fmt::format("9.99999999949999e{}", e), fmt::format("1e{}", e)}) {
+      const double v = std::strtod(text.c_str(), nullptr);
+      for (const double w : {v, std::nextafter(v, 0.0), std::nextafter(v, HUGE_VAL)}) {
+        values.push_back(w);
+        values.push_back(-w);
+      }
+    }
+  }
+  std::string mine;
+  char buf[32];
+  for (const double v : values) {
+    mine.clear();
+    append_csv_number(mine, v);
+    std::snprintf(buf, sizeof buf, ",%.10g", v);
+    ASSERT_EQ(mine, buf) << std::hexfloat << v;
+  }
+  // The fast path is the one taken for ordinary numbers (it is the point of it).
+  std::normal_distribution<double> normal;
+  int fast = 0;
+  for (int i = 0; i < 10000; ++i) {
+    const double v = normal(rng) * std::pow(10.0, static_cast<double>(i % 41 - 20));
+    char* end = csv_detail::format_ten_digits(buf, v);
+    if (end == nullptr) continue;
+    ++fast;
+    mine.assign(buf, end);
+    ASSERT_EQ(mine, fmt::format(",{:.10g}", v)) << std::hexfloat << v;
+  }
+  EXPECT_GT(fast, 9990);
+}
+
 TEST(ParallelFor, RunsEveryIndexOnceAndRethrowsTheFirstFailure) {
   for (const unsigned jobs : {0u, 1u, 2u, 7u, 300u}) {
     std::vector<std::atomic<int>> hits(1000);
