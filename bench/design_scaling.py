@@ -5,7 +5,8 @@ For each n a random discrete plant (m = p = max(1, n // 10), a few unstable mode
 rank B and C) is written as a linear scenario with an LQR controller and a Kalman filter.
 The same run times, alternately, the whole `ncs design --json` process (structure, two
 DAREs, zeros, the stationary covariance of the joint loop) and scipy's DAREs of the same
-plant, the controller's alone and with the filter's, and prints the medians and ratios. Not a pass/fail test: a timing on a shared machine.
+plant, the controller's alone and with the filter's, and prints the medians and the median of
+each round's ratio. Not a pass/fail test: a timing on a shared machine.
 
     python3 bench/design_scaling.py --ncs build/bin/ncs [--sizes 50,100,200] [--repeats 3]
 """
@@ -101,8 +102,11 @@ def main():
                 theirs.append(t1 - t0)
                 both.append(time.perf_counter() - t0)
             a, b, c = (statistics.median(v) for v in (ours, theirs, both))
-            print(f"{n:>5} {a:>13.3f} {b:>13.3f} {a / b:>7.2f} {c:>14.3f} {a / c:>7.2f}",
-                  flush=True)
+            # Ratios of each round's adjacent timings, then their median: this machine's speed
+            # drifts by tens of percent over seconds, which a ratio of medians carries along.
+            r1 = statistics.median(o / t for o, t in zip(ours, theirs))
+            r2 = statistics.median(o / t for o, t in zip(ours, both))
+            print(f"{n:>5} {a:>13.3f} {b:>13.3f} {r1:>7.2f} {c:>14.3f} {r2:>7.2f}", flush=True)
 
 
 if __name__ == "__main__":
