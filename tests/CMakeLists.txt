@@ -156,6 +156,13 @@ foreach(stem cart_pole attacks/cart_pole_bias attacks/qt_pminus_dos)
   set_tests_properties(schema.sim.${id} PROPERTIES LABELS unit)
 endforeach()
 
+# The Fortran routines core/src/slicot.cpp calls from two threads at once keep no static
+# state, read from the machine code of the libraries ncs loads (binutils' objdump).
+add_test(NAME fortran.reentrant_routines
+         COMMAND ${NCS_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/support/fortran_reentrancy.py
+                 $<TARGET_FILE:ncs> sb02od_ ab08nd_ dggev_)
+set_tests_properties(fortran.reentrant_routines PROPERTIES LABELS unit TIMEOUT 300)
+
 # The stability basis and intermittent-observation estimation against numpy/scipy
 # (python3-scipy): the oracle computes the papers' numbers itself and only runs ncs.
 set(NCS_PYTHON3_SCIPY "")

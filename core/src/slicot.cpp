@@ -245,7 +245,8 @@ double relative_mismatch(const ComplexVector& wanted, ComplexVector achieved) {
 
 // SLICOT is Fortran 77, which gfortran may compile with a routine's large local arrays in
 // static storage: two threads in one routine would share them. Designs run side by side in
-// `ncs experiments`, so one Fortran call at a time (a design makes a handful).
+// `ncs experiments`, so one Fortran call at a time (a design makes a handful), except for
+// SB02OD, AB08ND and DGGEV, whose call trees are checked to keep no static state.
 std::mutex& fortran_mutex() {
   static std::mutex m;
   return m;
@@ -316,7 +317,9 @@ RiccatiSolution solve_riccati(TimeDomain domain, const Matrix& A, const Matrix& 
   const char jobl = 'Z';  // no cross term
   const char sort = 'S';  // stable eigenvalues first
   {
-    const std::lock_guard lock(fortran_mutex());
+    // No lock: SB02OD's call tree in SLICOT, LAPACK and BLAS (112 routines here) writes no
+    // static storage (test fortran.reentrant_routines reads the libraries ncs loads), so the
+    // design solves its controller's and its filter's Riccati equations side by side.
     sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &N, &M, &P, A.data(), &lda, B.data(), &ldb,
             q.data(), &ldq, r.data(), &ldr, &l_unused, &ldl, &rcond, x.data(), &ldx, alfar.data(),
             alfai.data(), beta.data(), s.data(), &lds, t.data(), &ldt, u.data(), &ldu, &tol,
@@ -515,7 +518,7 @@ ComplexVector invariant_zeros(const Matrix& A, const Matrix& B, const Matrix& C,
   fint info = 0;
   const char equil = 'S';  // balance the compound matrix first
   {
-    const std::lock_guard lock(fortran_mutex());
+    // No lock: AB08ND's call tree keeps no static state (test fortran.reentrant_routines).
     ab08nd_(&equil, &N, &M, &P, A.data(), &lda, B.data(), &ldb, C.data(), &ldc, D.data(), &ldd, &nu,
             &rank, &dinfz, &nkror, &nkrol, infz.data(), kronr.data(), kronl.data(), af.data(),
             &ldaf, bf.data(), &ldbf, &tol, iwork.data(), dwork.data(), &ldwork, &info, kCharLen);
@@ -543,7 +546,7 @@ ComplexVector invariant_zeros(const Matrix& A, const Matrix& B, const Matrix& C,
   std::vector<double> work(static_cast<std::size_t>(lwork));
   const char no_vectors = 'N';
   {
-    const std::lock_guard lock(fortran_mutex());
+    // No lock: DGGEV's call tree keeps no static state (test fortran.reentrant_routines).
     dggev_(&no_vectors, &no_vectors, &nu, a_pencil.data(), &ld_pencil, b_pencil.data(), &ld_pencil,
            alphar.data(), alphai.data(), beta.data(), &vectors_unused, &ld_vectors, &vectors_unused,
            &ld_vectors, work.data(), &lwork, &info, kCharLen, kCharLen);

@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <exception>
+#include <future>
+#include <tuple>
 #include <utility>
 
 #include "ncs/core/sample_clock.hpp"
@@ -28,23 +31,16 @@ void reference_feedforward(const StateSpace& d, Matrix& Nx, Matrix& Nu) {
   Nu = N.bottomRows(m);
 }
 
-}  // namespace
+ObserverDesign design_observer(const Scenario& s, const StateSpace& plant,
+                               const StructuralReport& structure) {
+  const auto& e = s.estimator;
+  if (e.kind == EstimatorKind::kKalman) return design_kalman(plant, e.W, e.V, &structure);
+  const auto poles = e.poles_domain == PoleDomain::kS ? poles_s_to_z(e.poles, s.plant.Ts) : e.poles;
+  return design_luenberger(plant, poles, e.W, e.V, &structure);
+}
 
-SystemDesign design_system(const Scenario& s) {
-  SystemDesign d;
-  d.op = s.model->operating_point();
-  d.model = s.model->linearization();
-  d.discrete = d.model.discrete() ? d.model : discretize_zoh(d.model, s.plant.Ts);
-  d.structure = analyze_structure(d.discrete.A, d.discrete.B, d.discrete.C, true);
-  // A discrete model is its own discretisation: one analysis serves both.
-  d.structure_continuous =
-      d.model.discrete() ? d.structure : analyze_structure(d.model.A, d.model.B, d.model.C, false);
-  d.invariant_zeros = slicot::invariant_zeros(d.model.A, d.model.B, d.model.C, d.model.D);
-  d.invariant_zeros_discrete =
-      d.model.discrete()
-          ? d.invariant_zeros
-          : slicot::invariant_zeros(d.discrete.A, d.discrete.B, d.discrete.C, d.discrete.D);
-
+// The controller's gain K and eigenvalues, and the set-point feedforward, into d.
+void design_controller(const Scenario& s, SystemDesign& d) {
   const auto& c = s.controller;
   if (c.kind == ControllerKind::kLqr) {
     auto lqr = design_lqr(d.discrete, c.Q, c.R, &d.structure);
@@ -61,15 +57,46 @@ SystemDesign design_system(const Scenario& s) {
     d.eig_controller = eigenvalues(d.discrete.A - d.discrete.B * d.K);
   }
   if (c.reference.size() > 0) reference_feedforward(d.discrete, d.Nx, d.Nu);
+}
+
+}  // namespace
+
+SystemDesign design_system(const Scenario& s) {
+  SystemDesign d;
+  d.op = s.model->operating_point();
+  d.model = s.model->linearization();
+  d.discrete = d.model.discrete() ? d.model : discretize_zoh(d.model, s.plant.Ts);
+  d.structure = analyze_structure(d.discrete.A, d.discrete.B, d.discrete.C, true);
+  // The observer, the zeros and the controller do not depend on each other: at n = 50 the
+  // two Riccati equations and the zeros' QZ are most of the design, so the first two run on
+  // threads of their own (SB02OD, AB08ND and DGGEV take no lock). A task is deferred when no
+  // thread can be made. Errors are reported in the order the steps had when sequential.
+  constexpr auto kPolicy = std::launch::async | std::launch::deferred;
+  const StateSpace& model = d.model;
+  const StateSpace& plant = d.discrete;
+  const StructuralReport& structure = d.structure;
+  auto zeros = std::async(kPolicy, [&model, &plant] {
+    ComplexVector of_model = slicot::invariant_zeros(model.A, model.B, model.C, model.D);
+    ComplexVector of_plant =
+        model.discrete() ? of_model : slicot::invariant_zeros(plant.A, plant.B, plant.C, plant.D);
+    return std::pair{std::move(of_model), std::move(of_plant)};
+  });
+  auto observer = std::async(
+      kPolicy, [&s, &plant, &structure] { return design_observer(s, plant, structure); });
+  // A discrete model is its own discretisation: one analysis serves both.
+  d.structure_continuous =
+      d.model.discrete() ? d.structure : analyze_structure(d.model.A, d.model.B, d.model.C, false);
+  std::exception_ptr controller_error;
+  try {
+    design_controller(s, d);
+  } catch (...) {
+    controller_error = std::current_exception();
+  }
+  std::tie(d.invariant_zeros, d.invariant_zeros_discrete) = zeros.get();
+  if (controller_error) std::rethrow_exception(controller_error);
+  d.observer = observer.get();
 
   const auto& e = s.estimator;
-  if (e.kind == EstimatorKind::kKalman) {
-    d.observer = design_kalman(d.discrete, e.W, e.V, &d.structure);
-  } else {
-    const auto poles =
-        e.poles_domain == PoleDomain::kS ? poles_s_to_z(e.poles, s.plant.Ts) : e.poles;
-    d.observer = design_luenberger(d.discrete, poles, e.W, e.V, &d.structure);
-  }
   d.P0 = e.P0.size() > 0 ? e.P0 : d.observer.P_prior;
   d.delayed = discretize_zoh_delayed(d.model, s.plant.Ts, known_loop_delay_s(s));
   if (d.delayed.whole_periods > kMaxKnownDelayPeriods)
