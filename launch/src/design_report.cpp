@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include "ncs/attacker/attacker.hpp"
 #include "ncs/attacker/stealthy_plan.hpp"
@@ -18,7 +19,7 @@ nlohmann::json matrix_json(const Matrix& M) {
   for (Eigen::Index i = 0; i < M.rows(); ++i) {
     auto row = nlohmann::json::array();
     for (Eigen::Index j = 0; j < M.cols(); ++j) row.push_back(M(i, j));
-    rows.push_back(row);
+    rows.push_back(std::move(row));
   }
   return rows;
 }
