@@ -317,9 +317,9 @@ RiccatiSolution solve_riccati(TimeDomain domain, const Matrix& A, const Matrix& 
   const char jobl = 'Z';  // no cross term
   const char sort = 'S';  // stable eigenvalues first
   {
-    // No lock: SB02OD's call tree in SLICOT, LAPACK and BLAS (112 routines here) writes no
-    // static storage (test fortran.reentrant_routines reads the libraries ncs loads), so the
-    // design solves its controller's and its filter's Riccati equations side by side.
+    // No lock: nothing SB02OD reaches in SLICOT, LAPACK and BLAS (115 functions here) keeps
+    // static state, as far as test fortran.reentrant_routines reads the machine code of the
+    // libraries ncs loads; so the controller's and the filter's equations run side by side.
     sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &N, &M, &P, A.data(), &lda, B.data(), &ldb,
             q.data(), &ldq, r.data(), &ldr, &l_unused, &ldl, &rcond, x.data(), &ldx, alfar.data(),
             alfai.data(), beta.data(), s.data(), &lds, t.data(), &ldt, u.data(), &ldu, &tol,

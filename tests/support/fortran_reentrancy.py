@@ -4,34 +4,63 @@
 core/src/slicot.cpp calls a few SLICOT and LAPACK routines from two threads at once (the
 design's Riccati equations and zeros run side by side). Fortran 77 code may keep SAVE
 variables or large local arrays in static storage, and the Debian libraries are stripped,
-so this reads the machine code of the libraries the ncs executable loads:
+so this reads the machine code of the libraries the ncs executable loads (objdump,
+readelf):
 
-- every function's direct calls, tail calls and the functions whose addresses it takes
-  (procedure arguments such as DGGES's SELCTG) give the call graph;
-- a function that stores to .data or .bss, takes the address of either, or goes through
-  the GOT to a variable, keeps static state (thread-local sections are not counted).
+- the call graph: direct calls and jumps resolved by address (to a PLT stub's symbol or
+  to the function holding the target), functions whose address is taken (lea, or a load
+  from a GOT slot of a function symbol: procedure arguments such as DGGES's SELCTG), and
+  indirect calls, which fail the check outside the LAPACK drivers that call a procedure
+  argument;
+- static state: a store to a writable section (not the GOT, not thread-local), taking the
+  address of one, or loading a GOT slot of anything but a function.
 
-It fails when a routine named on the command line reaches such a function, and also when
-the analysis does not flag routines known to keep SAVE state (SLICOT's MB01PD, LAPACK's
-DLACON): a check that could not see them would pass anything.
+It fails when a routine named on the command line reaches state, a call it cannot resolve
+or a function outside the libraries that is not libc, libm or libgfortran. It also fails
+when the analysis misses what must be there: MB01PD and DLACON keep SAVE variables, AB01ND
+calls MB01PD, SB02OD calls DGGES and passes it SB02OV, DGGEV calls DHGEQZ. A blind check
+would pass anything.
 
     fortran_reentrancy.py NCS_EXECUTABLE ROUTINE [ROUTINE...]
 """
+import bisect
 import re
 import subprocess
 import sys
 
 LIBRARY = re.compile(r"(slicot|lapack|blas)", re.IGNORECASE)
 KNOWN_STATEFUL = ("mb01pd_", "dlacon_")
+KNOWN_EDGES = (("ab01nd_", "mb01pd_"), ("sb02od_", "dgges_"), ("sb02od_", "sb02ov_"),
+               ("dggev_", "dhgeqz_"))
+# LAPACK drivers that call their SELCTG / SELECT procedure argument.
+CALLS_PROCEDURE_ARGUMENT = {p + d for p in "sdcz" for d in ("gges_", "ggesx_", "gees_",
+                                                             "geesx_", "gges3_")}
+# Reached only when an argument is illegal: they print the routine's name and stop the
+# process (reference XERBLA), reading the CBLAS globals on the way. Not followed.
+ERROR_PATH = {"xerbla_", "cblas_xerbla", "xerbla_array_"}
+# Outside the libraries: libc, libm, libgcc's and libgfortran's runtime.
+OUTSIDE_ALLOWED = re.compile(
+    r"^(_gfortran_\w+|__\w+_chk|__stack_chk_fail|__ctype_\w+|__powi[sdx]f2|__mul[sdx]c3|"
+    r"__div[sdx]c3|exit|abort|mem(cpy|set|move|cmp|chr)|str\w+|c?(log|log10|exp|pow|sqrt|"
+    r"fabs|abs|hypot|sin|cos|tan|atan|atan2|sinh|cosh|tanh|asin|acos|l?l?round|floor|ceil|"
+    r"fmod|copysign|frexp|ldexp|cbrt)[fl]?|xerbla_|cblas_xerbla|xerbla_array_)$")
+PREFIXES = {"bnd", "notrack", "lock", "rep", "repz", "repnz", "repe", "repne", "data16",
+            "cs", "ds", "addr32"}
+READS_ONLY = re.compile(r"^(cmp[bwlq]?|test[bwlq]?|u?comis[sd]|push[wlq]?|v?u?comis[sd])$")
 LABEL = re.compile(r"^([0-9a-f]+) <([^>]+)>:$")
-INSN = re.compile(r"^\s*([0-9a-f]+):\s+(\S+)\s*(.*)$")
-TARGET = re.compile(r"<([^>+@]+)(?:@plt)?(?:\+0x[0-9a-f]+)?>")
+INSN = re.compile(r"^\s*([0-9a-f]+):\s+(.*)$")
 COMMENT_ADDRESS = re.compile(r"#\s*([0-9a-f]+)")
-SECTION = re.compile(r"\]\s+(\S+)\s+\S+\s+([0-9a-f]+)\s+[0-9a-f]+\s+([0-9a-f]+)")
+SECTION = re.compile(r"\]\s+(\S+)\s+\S+\s+([0-9a-f]+)\s+[0-9a-f]+\s+([0-9a-f]+)\s+\S+\s+(\S*)")
+NOT_STATE = {".got", ".got.plt", ".tdata", ".tbss", ".init_array", ".fini_array", ".dynamic",
+             ".data.rel.ro"}
 
 
 def run(*cmd):
     return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+
+
+def bare(name):
+    return name.split("@")[0]
 
 
 def libraries(executable):
@@ -45,52 +74,118 @@ def libraries(executable):
     return found
 
 
-def static_ranges(lib):
-    ranges = []
-    for line in run("readelf", "-SW", lib).splitlines():
-        m = SECTION.search(line)
-        if m and m.group(1) in (".data", ".bss"):
-            start = int(m.group(2), 16)
-            ranges.append((m.group(1), start, start + int(m.group(3), 16)))
-    return ranges
+class Library:
+    def __init__(self, path):
+        self.sections = []  # (name, start, end, flags)
+        for line in run("readelf", "-SW", path).splitlines():
+            m = SECTION.search(line)
+            if m:
+                start = int(m.group(2), 16)
+                self.sections.append((m.group(1), start, start + int(m.group(3), 16),
+                                      m.group(4)))
+        self.got_slots = {}  # address of a GOT slot -> symbol
+        for line in run("readelf", "-rW", path).splitlines():
+            f = line.split()
+            if len(f) >= 5 and ("GLOB_DAT" in f[2] or "JUMP_SLO" in f[2]):
+                self.got_slots[int(f[0], 16)] = bare(f[4])
+        self.functions = set()
+        for line in run("readelf", "--dyn-syms", "-W", path).splitlines():
+            f = line.split()
+            if len(f) >= 8 and f[3] in ("FUNC", "IFUNC"):
+                self.functions.add(bare(f[7]))
+
+    def section_of(self, address):
+        for name, start, end, flags in self.sections:
+            if start <= address < end:
+                return name, flags
+        return None, ""
 
 
-def name_of(label):
-    return label.split("@@")[0]
+def analyse(path, calls, state, problems):
+    """Adds the library's call edges to calls, its state-keeping functions to state and
+    the calls it cannot follow to problems (function -> reasons)."""
+    lib = Library(path)
+    labels = []  # (address, name) of every label objdump prints, in address order
+    body = []  # (function label, op, operands, comment address or None)
+    with subprocess.Popen(["objdump", "-d", "--no-show-raw-insn", path], stdout=subprocess.PIPE,
+                          text=True) as proc:
+        current = None
+        for line in proc.stdout:
+            line = line.rstrip("\n")
+            m = LABEL.match(line)
+            if m:
+                current = m.group(2)
+                labels.append((int(m.group(1), 16), current))
+                continue
+            m = INSN.match(line)
+            if not m or current is None:
+                continue
+            words = m.group(2).split(None, 1)
+            while words and words[0] in PREFIXES:
+                words = words[1].split(None, 1) if len(words) > 1 else []
+            if not words:
+                continue
+            op, rest = words[0], words[1] if len(words) > 1 else ""
+            operands = rest.split("#")[0].strip()
+            c = COMMENT_ADDRESS.search(rest)
+            body.append((current, op, operands, int(c.group(1), 16) if c else None))
+    if proc.returncode != 0:
+        sys.exit(f"FAIL: objdump -d {path} exited with {proc.returncode}")
+    starts = [a for a, _ in labels]
 
+    def function_at(address):
+        # Code without a label of its own is the preceding label's: an unresolvable name
+        # (one outside the dynamic symbols) fails the check when reached.
+        i = bisect.bisect_right(starts, address) - 1
+        return labels[i][1] if i >= 0 else None
 
-def analyse(lib, calls, stateful):
-    """Adds lib's call edges to calls and its state-keeping functions to stateful."""
-    writable = [(a, b) for _, a, b in static_ranges(lib)]
-    current = None
-    for line in run("objdump", "-d", "--no-show-raw-insn", lib).splitlines():
-        m = LABEL.match(line)
-        if m:
-            # Local functions have no label: their code counts as the preceding symbol's,
-            # which can only add edges and state, never hide them.
-            current = name_of(m.group(2))
-            calls.setdefault(current, set())
+    def node(label):
+        if label.endswith("@plt"):
+            return bare(label)  # a PLT stub stands for the symbol it binds
+        name = bare(label)
+        offset = "+" in label or "-" in label  # objdump's name for unlabelled code
+        return name if name in lib.functions and not offset else f"?{label}"
+
+    for label, op, operands, address in body:
+        if "@plt" in label or label.startswith("."):
+            continue  # PLT stubs and sections without symbols: the dynamic linker's
+        me = node(label)
+        edges = calls.setdefault(me, set())
+        branch = op.startswith(("call", "jmp", "j"))
+        if branch and operands.startswith("*"):
+            if address is not None and address in lib.got_slots:
+                edges.add(lib.got_slots[address])  # call *slot(%rip): -fno-plt
+            elif op.startswith("call") and me not in CALLS_PROCEDURE_ARGUMENT:
+                problems.setdefault(me, set()).add(f"indirect call {op} {operands}")
             continue
-        m = INSN.match(line)
-        if not m or current is None:
+        if branch:
+            target = re.match(r"^([0-9a-f]+)\b", operands)
+            if target:
+                t = int(target.group(1), 16)
+                section, _ = lib.section_of(t)
+                callee = function_at(t)
+                if callee is None or section is None:
+                    problems.setdefault(me, set()).add(f"branch to {t:#x} outside any section")
+                elif node(callee) != me:
+                    edges.add(node(callee))
             continue
-        op, args = m.group(2), m.group(3)
-        operands = args.split("#")[0].strip()
-        t = TARGET.search(args)
-        if t and (op.startswith(("call", "jmp")) or op.startswith("lea")):
-            calls[current].add(t.group(1))
-        if "GOTPCREL" in args:
-            stateful.setdefault(current, set()).add("GOT")
-        a = COMMENT_ADDRESS.search(args)
-        if not a:
+        if address is None:
             continue
-        address = int(a.group(1), 16)
-        if not any(lo <= address < hi for lo, hi in writable):
-            continue
-        destination = operands.split(",")[-1]
-        reads_only = op.startswith(("cmp", "test", "ucomis", "comis", "push"))
-        if op.startswith("lea") or ("(%rip)" in destination and not reads_only):
-            stateful.setdefault(current, set()).add(op)
+        section, flags = lib.section_of(address)
+        if section in (".got", ".got.plt"):
+            symbol = lib.got_slots.get(address)
+            if symbol is not None and symbol in lib.functions:
+                edges.add(symbol)  # a function's address, passed as a procedure argument
+            elif symbol is not None and symbol.startswith("_gfortran_"):
+                edges.add(symbol)
+            else:
+                state.setdefault(me, set()).add(f"GOT slot of {symbol}")
+        elif section is not None and "W" in flags and section not in NOT_STATE:
+            destination = operands.split(",")[-1]
+            if op.startswith("lea") or ("(%rip)" in destination and not READS_ONLY.match(op)):
+                state.setdefault(me, set()).add(f"{op} {section}")
+        elif section is not None and "X" in flags and op.startswith("lea"):
+            edges.add(node(function_at(address)))  # a function's address taken
 
 
 def reachable(root, calls):
@@ -99,7 +194,8 @@ def reachable(root, calls):
         f = todo.pop()
         if f not in seen:
             seen.add(f)
-            todo.extend(calls.get(f, ()))
+            if f not in ERROR_PATH:
+                todo.extend(calls.get(f, ()))
     return seen
 
 
@@ -109,33 +205,45 @@ def main():
     libs = libraries(sys.argv[1])
     if not any("slicot" in lib for lib in libs) or not any("lapack" in lib for lib in libs):
         sys.exit(f"FAIL: ldd {sys.argv[1]} names no SLICOT or LAPACK library: {libs}")
-    calls, stateful = {}, {}
+    calls, state, problems = {}, {}, {}
     for lib in libs:
-        analyse(lib, calls, stateful)
+        analyse(lib, calls, state, problems)
     print("libraries:", " ".join(libs))
     failed = False
-    present = [known for known in KNOWN_STATEFUL if known in calls]
-    if not present:
-        print(f"FAIL: none of {' '.join(KNOWN_STATEFUL)} is in the libraries to check against")
+
+    def fail(message):
+        nonlocal failed
+        print("FAIL:", message)
         failed = True
-    for known in present:
-        if known not in stateful:
-            print(f"FAIL: {known} keeps SAVE variables, but the analysis does not see them")
-            failed = True
+
+    for known in KNOWN_STATEFUL:
+        if known not in calls:
+            fail(f"{known} is not in the libraries: the self-check has nothing to check")
+        elif known not in state:
+            fail(f"{known} keeps SAVE variables, but the analysis does not see them")
+    for caller, callee in KNOWN_EDGES:
+        if callee not in reachable(caller, calls):
+            fail(f"{caller} calls {callee}, but the call graph does not have it")
     for routine in sys.argv[2:]:
         if routine not in calls:
-            print(f"FAIL: {routine} is not in {libs}")
-            failed = True
+            fail(f"{routine} is not in {libs}")
             continue
         tree = reachable(routine, calls)
-        inside = sorted(f for f in tree if f in calls)
-        outside = sorted(f for f in tree if f not in calls)
-        bad = sorted(f for f in inside if f in stateful)
-        print(f"{routine}: {len(inside)} routines in the libraries, "
+        inside = sorted(f for f in tree if f in calls and f not in ERROR_PATH)
+        outside = sorted(f for f in tree if f not in calls or f in ERROR_PATH)
+        print(f"{routine}: {len(inside)} functions in the libraries, "
               f"outside them: {' '.join(outside) or 'none'}")
-        if bad:
-            print(f"FAIL: {routine} reaches routines with static state: {' '.join(bad)}")
-            failed = True
+        for f in inside:
+            if f in state:
+                fail(f"{routine} reaches {f}, which keeps static state ({', '.join(state[f])})")
+            if f in problems:
+                fail(f"{routine} reaches {f}, which the check cannot follow "
+                     f"({'; '.join(sorted(problems[f]))})")
+            if f.startswith("?"):
+                fail(f"{routine} reaches code with no dynamic symbol: {f}")
+        for f in outside:
+            if not OUTSIDE_ALLOWED.match(f):
+                fail(f"{routine} reaches {f}, outside the libraries checked")
     sys.exit(1 if failed else 0)
 
 

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -114,8 +115,10 @@ TEST(CsvNumber, MatchesPrintfsTenSignificantDigitsAndNineDecimals) {
 }
 
 // The scaled fast path rounds in double arithmetic; it must hand every value within 10^-4 of
-// a tie at the 10th digit, and powers of ten rounded either way, to to_chars. Decimals with
-// an 11th digit of 5 parse to the doubles nearest a tie; their neighbours lie on either side.
+// a tie at the 10th digit to to_chars, and get the carry into the next decade and the
+// switch between "%f" and "%e" style right. Decimals with an 11th digit of 5 parse to the
+// doubles nearest a tie, their neighbours lie on either side; digits .49989, .49991, .50009
+// and .50011 after the 10th lie just outside and just inside the 10^-4 band.
 TEST(CsvNumber, TiesAndPowersOfTenMatchPrintf) {
   std::mt19937_64 rng(11);
   std::uniform_int_distribution<long long> ten_digits(1000000000LL, 9999999999LL);
@@ -123,8 +126,11 @@ TEST(CsvNumber, TiesAndPowersOfTenMatchPrintf) {
   std::vector<double> values;
   for (int i = 0; i < 100000; ++i) {
     const int e = exponent(rng);
+    const long long digits = ten_digits(rng);
     for (const std::string& text :
-         {fmt::format("{}5e{}", ten_digits(rng), e - 10), fmt::format("9.9999999995e{}", e),
+         {fmt::format("{}5e{}", digits, e - 10), fmt::format("{}49989e{}", digits, e - 14),
+          fmt::format("{}49991e{}", digits, e - 14), fmt::format("{}50009e{}", digits, e - 14),
+          fmt::format("{}50011e{}", digits, e - 14), fmt::format("9.9999999995e{}", e),
           fmt::format("9.99999999949999e{}", e), fmt::format("1e{}", e)}) {
       const double v = std::strtod(text.c_str(), nullptr);
       for (const double w : {v, std::nextafter(v, 0.0), std::nextafter(v, HUGE_VAL)}) {
