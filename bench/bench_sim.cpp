@@ -128,12 +128,8 @@ void BM_CsvNumber(benchmark::State& state) {
   format_numbers(state, [](std::string& l, double v) { ncs::append_csv_number(l, v); });
 }
 void BM_CsvNumberToChars(benchmark::State& state) {
-  format_numbers(state, [](std::string& l, double v) {
-    char buf[32];
-    buf[0] = ',';
-    const auto res = std::to_chars(buf + 1, buf + sizeof buf, v, std::chars_format::general, 10);
-    l.append(buf, res.ptr);
-  });
+  format_numbers(state,
+                 [](std::string& l, double v) { ncs::csv_detail::append_with_to_chars(l, v); });
 }
 void BM_CsvNumberFmtRuntime(benchmark::State& state) {
   format_numbers(state, [](std::string& l, double v) {

@@ -46,7 +46,7 @@ OUTSIDE_ALLOWED = re.compile(
     r"fmod|copysign|frexp|ldexp|cbrt)[fl]?|xerbla_|cblas_xerbla|xerbla_array_)$")
 PREFIXES = {"bnd", "notrack", "lock", "rep", "repz", "repnz", "repe", "repne", "data16",
             "cs", "ds", "addr32"}
-READS_ONLY = re.compile(r"^(cmp[bwlq]?|test[bwlq]?|u?comis[sd]|push[wlq]?|v?u?comis[sd])$")
+READS_ONLY = re.compile(r"^(cmp[bwlq]?|test[bwlq]?|v?u?comis[sd]|push[wlq]?)$")
 LABEL = re.compile(r"^([0-9a-f]+) <([^>]+)>:$")
 INSN = re.compile(r"^\s*([0-9a-f]+):\s+(.*)$")
 COMMENT_ADDRESS = re.compile(r"#\s*([0-9a-f]+)")
@@ -176,8 +176,6 @@ def analyse(path, calls, state, problems):
             symbol = lib.got_slots.get(address)
             if symbol is not None and symbol in lib.functions:
                 edges.add(symbol)  # a function's address, passed as a procedure argument
-            elif symbol is not None and symbol.startswith("_gfortran_"):
-                edges.add(symbol)
             else:
                 state.setdefault(me, set()).add(f"GOT slot of {symbol}")
         elif section is not None and "W" in flags and section not in NOT_STATE:

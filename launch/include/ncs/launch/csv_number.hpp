@@ -108,18 +108,25 @@ inline char* format_ten_digits(char* out, double v) {
   return out;
 }
 
+/// Appends ",v" as "%.10g" by std::to_chars alone: the fallback, and the fast path's yardstick
+/// in bench_sim.
+inline void append_with_to_chars(std::string& line, double v) {
+  char buf[32];  // ",-1.234567891e-308" is 18 characters
+  buf[0] = ',';
+  const auto res = std::to_chars(buf + 1, buf + sizeof buf, v, std::chars_format::general, 10);
+  line.append(buf, res.ptr);
+}
+
 }  // namespace csv_detail
 
 /// Appends ",v" with 10 significant digits ("%.10g": 0.1, 1e-05, -3.141592654, nan, inf).
 inline void append_csv_number(std::string& line, double v) {
-  char buf[32];  // ",-1.234567891e-308" is 18 characters
+  char buf[32];
   if (char* end = csv_detail::format_ten_digits(buf, v)) {
     line.append(buf, end);
     return;
   }
-  buf[0] = ',';
-  const auto res = std::to_chars(buf + 1, buf + sizeof buf, v, std::chars_format::general, 10);
-  line.append(buf, res.ptr);
+  csv_detail::append_with_to_chars(line, v);
 }
 
 /// Appends a time t [s] with 9 decimals ("%.9f"), nanosecond resolution. |t| < 1e30.
