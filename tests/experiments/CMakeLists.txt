@@ -30,9 +30,15 @@ add_test(NAME experiment.results_table_is_current
                  -DPROJECT_DOCS=${PROJECT_SOURCE_DIR}/docs
                  -DCAMPAIGNS=${CMAKE_CURRENT_BINARY_DIR}/campaigns
                  -DPROJECT_README=${PROJECT_SOURCE_DIR}/README.md
+                 -DROWS_ONLY=${NCS_SANITIZE} -DCAMPAIGN_SEEDS=10
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_results.cmake
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(experiment.results_table_is_current PROPERTIES LABELS experiment)
+if(NCS_SANITIZE)
+  # Exit 1 is a missed claim on 10 seeds there; a sanitizer's report must not look like one.
+  set_tests_properties(experiment.results_table_is_current PROPERTIES ENVIRONMENT_MODIFICATION
+    "ASAN_OPTIONS=string_append::exitcode=86;UBSAN_OPTIONS=string_append::exitcode=87")
+endif()
 
 add_executable(test_experiments test_experiments.cpp)
 target_include_directories(test_experiments PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -4,9 +4,22 @@
 # seeds", takes 100 seeds of every shipped scenario (minutes): it is compared only for
 # being there, from a 100-seed run, with every scenario's claims holding; the
 # experiment.seeds.* tests check 20 seeds of each scenario.
+# The sanitizer tree (ROWS_ONLY) runs the same code on CAMPAIGN_SEEDS seeds: 100 seeds under
+# ASan took 13 minutes, most of CI's sanitizer phase. Its figures differ from the page and its
+# 95 % claims cannot hold on a few seeds (exit 1), so it checks that nothing aborted (the
+# sanitizers exit with their own codes, set by the test) and that the page has the same
+# sections and attack x detector rows. The main tree compares the page byte for byte.
+file(REMOVE ${GENERATED})
+set(seed_options)
+if(ROWS_ONLY)
+  set(seed_options --campaign-seeds ${CAMPAIGN_SEEDS})
+endif()
 execute_process(COMMAND ${NCS} experiments scenarios/attacks --markdown ${GENERATED} -q
-                        --campaign-dir ${CAMPAIGNS}
+                        --campaign-dir ${CAMPAIGNS} ${seed_options}
                 RESULT_VARIABLE rc)
+if(ROWS_ONLY AND rc EQUAL 1)
+  set(rc 0)
+endif()
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "ncs experiments failed (exit ${rc}): an experiment missed its [expect]")
 endif()
@@ -20,7 +33,33 @@ if(at EQUAL -1)
   message(FATAL_ERROR "docs/results.md has no \"Claims over seeds\" section; ${fix}")
 endif()
 string(SUBSTRING "${committed}" 0 ${at} committed_runs)
-if(NOT committed_runs STREQUAL generated)
+# A page's section titles and the first four cells (scenario, attack, alpha, detector) of
+# each row of its attack x detector table, the cells no seed count changes.
+function(page_skeleton text out)
+  string(REGEX MATCHALL "\n## [^\n]*" lines "${text}")
+  string(FIND "${text}" "\n## Attack × detector" from)
+  if(from EQUAL -1)
+    set(${out} "" PARENT_SCOPE)
+    return()
+  endif()
+  math(EXPR from "${from} + 1")
+  string(SUBSTRING "${text}" ${from} -1 table)
+  string(FIND "${table}" "\n## " to)
+  string(SUBSTRING "${table}" 0 ${to} table)
+  string(REGEX MATCHALL "\n\\| [^|]*\\| [^|]*\\| [^|]*\\| [^|]*\\|" rows "${table}")
+  set(${out} "${lines};${rows}" PARENT_SCOPE)
+endfunction()
+if(ROWS_ONLY)
+  page_skeleton("${committed_runs}" want)
+  page_skeleton("${generated}" got)
+  if(NOT want)
+    message(FATAL_ERROR "docs/results.md: no sections or rows found")
+  endif()
+  if(NOT want STREQUAL got)
+    message(FATAL_ERROR "ncs experiments --campaign-seeds ${CAMPAIGN_SEEDS} wrote other sections "
+                        "or rows than docs/results.md (generated copy: ${GENERATED})")
+  endif()
+elseif(NOT committed_runs STREQUAL generated)
   message(FATAL_ERROR "docs/results.md is not what the scenarios produce; ${fix}\n"
                       "(generated copy: ${GENERATED})")
 endif()
