@@ -110,20 +110,32 @@ SystemDesign design_system(const Scenario& s) {
     K_ext.leftCols(d.K.cols()) = d.K;
     d.eig_controller_delayed = eigenvalues(aug.A - aug.B * K_ext);
   }
-  d.separation = check_separation(d.discrete, d.K, d.observer, &d.eig_controller);
-  d.stationary_nominal = stationary_closed_loop_covariance(
-      d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, {1.0, 1.0, s.plant.missing_command});
-  // A command crosses the estimate link and the actuation link.
-  const LoopArrivals arrivals{
-      long_run_arrival(s.links.sensor.impair),
-      long_run_arrival(s.links.estimate.impair) * long_run_arrival(s.links.actuation.impair),
-      s.plant.missing_command};
-  if (arrivals.sensor == 1.0 && arrivals.command == 1.0) {
-    d.stationary_lossy = d.stationary_nominal;  // no loss: the same jump system
-  } else {
-    d.stationary_lossy = stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M, s.plant.W,
-                                                           s.plant.V, arrivals);
+  // The separation check (Eigen alone, a 2n-order eigenproblem) beside the stationary
+  // covariances (SB03MD, SB04PD): at n = 50 each was a tenth of the design, one after the
+  // other. Its errors come first, as when it ran first.
+  auto separation = std::async(kPolicy, [&d] {
+    return check_separation(d.discrete, d.K, d.observer, &d.eig_controller);
+  });
+  std::exception_ptr covariance_error;
+  try {
+    d.stationary_nominal = stationary_closed_loop_covariance(
+        d.discrete, d.K, d.observer.M, s.plant.W, s.plant.V, {1.0, 1.0, s.plant.missing_command});
+    // A command crosses the estimate link and the actuation link.
+    const LoopArrivals arrivals{
+        long_run_arrival(s.links.sensor.impair),
+        long_run_arrival(s.links.estimate.impair) * long_run_arrival(s.links.actuation.impair),
+        s.plant.missing_command};
+    if (arrivals.sensor == 1.0 && arrivals.command == 1.0) {
+      d.stationary_lossy = d.stationary_nominal;  // no loss: the same jump system
+    } else {
+      d.stationary_lossy = stationary_closed_loop_covariance(d.discrete, d.K, d.observer.M,
+                                                             s.plant.W, s.plant.V, arrivals);
+    }
+  } catch (...) {
+    covariance_error = std::current_exception();
   }
+  d.separation = separation.get();
+  if (covariance_error) std::rethrow_exception(covariance_error);
   return d;
 }
 
