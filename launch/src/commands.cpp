@@ -164,7 +164,9 @@ int run_design(const DesignCommand& cmd, std::ostream& out, std::ostream& err) {
   const auto p = prepare(cmd.scenario, cmd.set, "design", err);
   if (!p) return kExitBadInput;
   if (cmd.json) {
-    out << design_to_json(p->scenario, p->design).dump(2) << '\n';
+    // One line: indented, a 50-state design was 939 KB, and its writing and reading cost
+    // more than a tenth of `ncs design --json` (pipe it to `python3 -m json.tool` to read).
+    out << design_to_json(p->scenario, p->design).dump() << '\n';
   } else {
     out << design_to_text(p->scenario, p->design);
   }

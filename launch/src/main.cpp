@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
   auto* d =
       app.add_subcommand("design", "Model, structure, zeros, gains and thresholds of a scenario");
   d->add_option("scenario", design.scenario, "Scenario TOML file (default: built-in cart-pole)");
-  d->add_flag("--json", design.json, "Print JSON instead of text");
+  d->add_flag("--json", design.json, "Print JSON, on one line, instead of text");
   const char* set_help =
       "Set a scenario key by its path, as if the file said so (VALUE in TOML; repeatable), "
       "e.g. links.sensor.impair.loss=0.1 or attack.scale=0.5";
