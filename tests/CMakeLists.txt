@@ -160,7 +160,7 @@ endforeach()
 # state, read from the machine code of the libraries ncs loads (binutils' objdump).
 add_test(NAME fortran.reentrant_routines
          COMMAND ${NCS_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/support/fortran_reentrancy.py
-                 $<TARGET_FILE:ncs> sb02od_ ab08nd_ dggev_)
+                 $<TARGET_FILE:ncs> sb02od_ ab08nd_ dggev_ dgees_)
 set_tests_properties(fortran.reentrant_routines PROPERTIES LABELS unit TIMEOUT 300)
 
 # The stability basis and intermittent-observation estimation against numpy/scipy

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <unsupported/Eigen/KroneckerProduct>
 #include <utility>
 #include <vector>
@@ -298,7 +299,12 @@ StationaryCovariance every_sample_arrives(const StateSpace& d, const Matrix& GNG
   const Matrix A_cl = F.topLeftCorner(n, n);    // A − BK
   const Matrix coupling = F.block(0, n, n, n);  // BK(I − MC)
   const Matrix F_e = F.block(n, n, n, n);       // A(I − MC)
-  const slicot::SteinSolver x_side(A_cl), e_side(F_e);
+  // The two blocks' Schur forms side by side: DGEES takes no lock (a task is deferred when
+  // no thread can be made). An error of x_side's still comes first.
+  auto e_factored = std::async(std::launch::async | std::launch::deferred,
+                               [&F_e] { return slicot::SteinSolver(F_e); });
+  const slicot::SteinSolver x_side(A_cl);
+  const slicot::SteinSolver e_side = e_factored.get();
   const double rho = std::max(x_side.spectral_radius(), e_side.spectral_radius());
   out.mean_square_radius = rho * rho;
   out.exists = out.mean_square_radius < 1.0;

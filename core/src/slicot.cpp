@@ -73,6 +73,12 @@ void sb04pd_(const char* dico, const char* facta, const char* factb, const char*
              double* dwork, const fint* ldwork, fint* info, flen dico_len, flen facta_len,
              flen factb_len, flen trana_len, flen tranb_len);
 
+// SELECT is not referenced with SORT = 'N', nor BWORK.
+void dgees_(const char* jobvs, const char* sort, fint (*select)(const double*, const double*),
+            const fint* n, double* a, const fint* lda, fint* sdim, double* wr, double* wi,
+            double* vs, const fint* ldvs, double* work, const fint* lwork, fint* bwork, fint* info,
+            flen jobvs_len, flen sort_len);
+
 void dggev_(const char* jobvl, const char* jobvr, const fint* n, double* a, const fint* lda,
             double* b, const fint* ldb, double* alphar, double* alphai, double* beta, double* vl,
             const fint* ldvl, double* vr, const fint* ldvr, double* work, const fint* lwork,
@@ -246,7 +252,7 @@ double relative_mismatch(const ComplexVector& wanted, ComplexVector achieved) {
 // SLICOT is Fortran 77, which gfortran may compile with a routine's large local arrays in
 // static storage: two threads in one routine would share them. Designs run side by side in
 // `ncs experiments`, so one Fortran call at a time (a design makes a handful), except for
-// SB02OD, AB08ND and DGGEV, whose call trees are checked to keep no static state.
+// SB02OD, AB08ND, DGGEV and DGEES, whose call trees are checked to keep no static state.
 std::mutex& fortran_mutex() {
   static std::mutex m;
   return m;
@@ -673,35 +679,31 @@ ControllableSplit controllable_split(const Matrix& A, const Matrix& B, double to
 
 namespace {
 
-// X with F X Fᵀ − X = scale·C, on F's real Schur form S = Uᵀ F U when `factored`;
-// otherwise S, U and F's eigenvalues (when `eig` is given) are computed here. INFO = N+1
-// (almost reciprocal eigenvalues, so X was computed for a perturbed F) throws only when
-// `reciprocal_ok` is false: the Schur factors are valid either way.
-Matrix call_sb03md(bool factored, Matrix& s, Matrix& u, const Matrix& C, double& scale,
-                   ComplexVector* eig = nullptr, bool reciprocal_ok = false) {
+// X with F X Fᵀ − X = scale·C, on F's real Schur form S = Uᵀ F U (SteinSolver's).
+Matrix call_sb03md(Matrix& s, Matrix& u, const Matrix& C, double& scale) {
   const Index n = s.rows();
   const fint N = to_fint(n, "n");
   const fint ld = leading_dim(n);
-  // SB03MD's documented minimum LDWORK for JOB = 'X', and room for DGEES's blocked QR.
+  // SB03MD's documented minimum LDWORK for JOB = 'X' is max(n², 2n) when factored; this is
+  // the size it always had here, so MB01RD inside takes the same (blocked) path as before.
   const fint ldwork =
       to_fint(std::max({Index{1}, n * n, 3 * n}) + kBlockSize * n, "SB03MD workspace");
   Matrix x = C;  // overwritten by the solution
-  std::vector<double> wr(static_cast<std::size_t>(std::max<Index>(1, n)));
-  std::vector<double> wi(wr.size());
   fint iwork_unused = 0;  // not referenced for JOB = 'X'
+  double wr_unused = 0.0, wi_unused = 0.0;  // not referenced for FACT = 'F'
   std::vector<double> dwork(static_cast<std::size_t>(ldwork));
   double sep_unused = 0.0;
   double ferr_unused = 0.0;
   fint info = 0;
   const char dico = 'D';
   const char job = 'X';
-  const char fact = factored ? 'F' : 'N';
+  const char fact = 'F';
   const char trana = 'T';  // op(A) = Aᵀ: op(A)ᵀ X op(A) = F X Fᵀ
   {
     const std::lock_guard lock(fortran_mutex());
     sb03md_(&dico, &job, &fact, &trana, &N, s.data(), &ld, u.data(), &ld, x.data(), &ld, &scale,
-            &sep_unused, &ferr_unused, wr.data(), wi.data(), &iwork_unused, dwork.data(), &ldwork,
-            &info, kCharLen, kCharLen, kCharLen, kCharLen);
+            &sep_unused, &ferr_unused, &wr_unused, &wi_unused, &iwork_unused, dwork.data(),
+            &ldwork, &info, kCharLen, kCharLen, kCharLen, kCharLen);
   }
   constexpr std::string_view kRoutine = "SB03MD";
   if (info < 0) {
@@ -710,34 +712,52 @@ Matrix call_sb03md(bool factored, Matrix& s, Matrix& u, const Matrix& C, double&
         {"DICO", "JOB",   "FACT", "TRANA", "N",  "A",  "LDA",   "U",     "LDU",    "C",
          "LDC",  "SCALE", "SEP",  "FERR",  "WR", "WI", "IWORK", "DWORK", "LDWORK", "INFO"});
   }
-  if (info == N + 1 && !reciprocal_ok) {
+  if (info == N + 1) {
     throw_info(kRoutine, info,
                "F has almost reciprocal eigenvalues (λᵢλⱼ ≈ 1): F is not Schur stable, so "
                "X = F X Fᵀ + Q has no stationary solution");
   }
-  if (info > 0 && info <= N) {
-    throw_info(kRoutine, info, "the QR algorithm (DGEES) failed to converge");
-  }
-  if (eig != nullptr) {
-    eig->clear();
-    for (Index i = 0; i < n; ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      eig->emplace_back(wr[k], wi[k]);
-    }
-  }
+  if (info != 0) throw_info(kRoutine, info, "undocumented error code");
   return x;
 }
 
 }  // namespace
 
+// The real Schur factorisation F = U S Uᵀ by DGEES, the call SB03MD makes with FACT = 'N'
+// (same arguments, same workspace), without SB03MD's solve of a zero right-hand side. DGEES
+// keeps no static state (fortran.reentrant_routines), so it takes no lock: the design
+// factors its two closed-loop blocks side by side.
 SteinSolver::SteinSolver(const Matrix& F) {
   constexpr std::string_view kFn = "SteinSolver";
   require_square(kFn, "F", F);
+  const Index n = F.rows();
   schur_ = F;
-  basis_ = Matrix::Zero(F.rows(), F.cols());
-  double scale = 1.0;
-  call_sb03md(false, schur_, basis_, Matrix::Zero(F.rows(), F.cols()), scale, &eigenvalues_,
-              /*reciprocal_ok=*/true);
+  basis_ = Matrix::Zero(n, n);
+  const fint N = to_fint(n, "n");
+  const fint ld = leading_dim(n);
+  const fint lwork =
+      to_fint(std::max({Index{1}, n * n, 3 * n}) + kBlockSize * n, "DGEES workspace");
+  std::vector<double> wr(static_cast<std::size_t>(std::max<Index>(1, n)));
+  std::vector<double> wi(wr.size());
+  std::vector<double> work(static_cast<std::size_t>(lwork));
+  fint sdim = 0;
+  fint bwork_unused = 0;
+  fint info = 0;
+  const char vectors = 'V';
+  const char not_ordered = 'N';
+  dgees_(&vectors, &not_ordered, nullptr, &N, schur_.data(), &ld, &sdim, wr.data(), wi.data(),
+         basis_.data(), &ld, work.data(), &lwork, &bwork_unused, &info, kCharLen, kCharLen);
+  constexpr std::string_view kRoutine = "DGEES";
+  if (info < 0) {
+    throw_illegal_argument(kRoutine, info,
+                           {"JOBVS", "SORT", "SELECT", "N", "A", "LDA", "SDIM", "WR", "WI", "VS",
+                            "LDVS", "WORK", "LWORK", "BWORK", "INFO"});
+  }
+  if (info > 0) throw_info(kRoutine, info, "the QR algorithm failed to converge");
+  for (Index i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    eigenvalues_.emplace_back(wr[k], wi[k]);
+  }
   for (const Complex& z : eigenvalues_) spectral_radius_ = std::max(spectral_radius_, std::abs(z));
 }
 
@@ -748,7 +768,7 @@ Matrix SteinSolver::solve(const Matrix& Q) const {
   Matrix s = schur_;  // SB03MD reads the factors; copies keep solve() const and reentrant
   Matrix u = basis_;
   double scale = 1.0;
-  const Matrix x = call_sb03md(true, s, u, -Q, scale);
+  const Matrix x = call_sb03md(s, u, -Q, scale);
   if (!(scale > 0.0)) throw NumericalError("SB03MD: scale = 0, the solution overflows");
   return (x + x.transpose()) / (2.0 * scale);
 }

@@ -49,9 +49,9 @@ struct ControllableSplit {
 ControllableSplit controllable_split(const Matrix& A, const Matrix& B, double tol = 0.0);
 
 /// Solves the Stein (discrete Lyapunov) equation X = F X Fᵀ + Q for many Q with one real
-/// Schur factorisation of F (SB03MD, Bartels–Stewart/Barraud, O(n³) per solve). F must be
-/// Schur stable for X to be the stationary solution; Q symmetric. Throws NumericalError
-/// when F has (almost) reciprocal eigenvalues.
+/// Schur factorisation of F (DGEES; then SB03MD, Bartels–Stewart/Barraud, O(n³) per
+/// solve). F must be Schur stable for X to be the stationary solution; Q symmetric. Throws
+/// NumericalError when F has (almost) reciprocal eigenvalues.
 class SteinSolver {
  public:
   explicit SteinSolver(const Matrix& F);
