@@ -688,8 +688,8 @@ Matrix call_sb03md(Matrix& s, Matrix& u, const Matrix& C, double& scale) {
   // the size it always had here, so MB01RD inside takes the same (blocked) path as before.
   const fint ldwork =
       to_fint(std::max({Index{1}, n * n, 3 * n}) + kBlockSize * n, "SB03MD workspace");
-  Matrix x = C;  // overwritten by the solution
-  fint iwork_unused = 0;  // not referenced for JOB = 'X'
+  Matrix x = C;                             // overwritten by the solution
+  fint iwork_unused = 0;                    // not referenced for JOB = 'X'
   double wr_unused = 0.0, wi_unused = 0.0;  // not referenced for FACT = 'F'
   std::vector<double> dwork(static_cast<std::size_t>(ldwork));
   double sep_unused = 0.0;
@@ -702,8 +702,8 @@ Matrix call_sb03md(Matrix& s, Matrix& u, const Matrix& C, double& scale) {
   {
     const std::lock_guard lock(fortran_mutex());
     sb03md_(&dico, &job, &fact, &trana, &N, s.data(), &ld, u.data(), &ld, x.data(), &ld, &scale,
-            &sep_unused, &ferr_unused, &wr_unused, &wi_unused, &iwork_unused, dwork.data(),
-            &ldwork, &info, kCharLen, kCharLen, kCharLen, kCharLen);
+            &sep_unused, &ferr_unused, &wr_unused, &wi_unused, &iwork_unused, dwork.data(), &ldwork,
+            &info, kCharLen, kCharLen, kCharLen, kCharLen);
   }
   constexpr std::string_view kRoutine = "SB03MD";
   if (info < 0) {

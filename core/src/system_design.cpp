@@ -113,9 +113,8 @@ SystemDesign design_system(const Scenario& s) {
   // The separation check (Eigen alone, a 2n-order eigenproblem) beside the stationary
   // covariances (SB03MD, SB04PD): at n = 50 each was a tenth of the design, one after the
   // other. Its errors come first, as when it ran first.
-  auto separation = std::async(kPolicy, [&d] {
-    return check_separation(d.discrete, d.K, d.observer, &d.eig_controller);
-  });
+  auto separation = std::async(
+      kPolicy, [&d] { return check_separation(d.discrete, d.K, d.observer, &d.eig_controller); });
   std::exception_ptr covariance_error;
   try {
     d.stationary_nominal = stationary_closed_loop_covariance(
