@@ -679,15 +679,19 @@ ControllableSplit controllable_split(const Matrix& A, const Matrix& B, double to
 
 namespace {
 
+// SB03MD's minimum LDWORK for JOB = 'X' unfactored (max(n², 3n)) and room for DGEES's
+// blocked QR. DGEES gets it as SB03MD gave it, so the Schur factors are the same; SB03MD's
+// solve keeps it, so MB01RD inside takes the same (blocked) path.
+fint stein_workspace(Index n, const char* what) {
+  return to_fint(std::max({Index{1}, n * n, 3 * n}) + kBlockSize * n, what);
+}
+
 // X with F X Fᵀ − X = scale·C, on F's real Schur form S = Uᵀ F U (SteinSolver's).
 Matrix call_sb03md(Matrix& s, Matrix& u, const Matrix& C, double& scale) {
   const Index n = s.rows();
   const fint N = to_fint(n, "n");
   const fint ld = leading_dim(n);
-  // SB03MD's documented minimum LDWORK for JOB = 'X' is max(n², 2n) when factored; this is
-  // the size it always had here, so MB01RD inside takes the same (blocked) path as before.
-  const fint ldwork =
-      to_fint(std::max({Index{1}, n * n, 3 * n}) + kBlockSize * n, "SB03MD workspace");
+  const fint ldwork = stein_workspace(n, "SB03MD workspace");
   Matrix x = C;                             // overwritten by the solution
   fint iwork_unused = 0;                    // not referenced for JOB = 'X'
   double wr_unused = 0.0, wi_unused = 0.0;  // not referenced for FACT = 'F'
@@ -724,7 +728,7 @@ Matrix call_sb03md(Matrix& s, Matrix& u, const Matrix& C, double& scale) {
 }  // namespace
 
 // The real Schur factorisation F = U S Uᵀ by DGEES, the call SB03MD makes with FACT = 'N'
-// (same arguments, same workspace), without SB03MD's solve of a zero right-hand side. DGEES
+// (same arguments, stein_workspace), without SB03MD's solve of a zero right-hand side. DGEES
 // keeps no static state (fortran.reentrant_routines), so it takes no lock: the design
 // factors its two closed-loop blocks side by side.
 SteinSolver::SteinSolver(const Matrix& F) {
@@ -735,8 +739,7 @@ SteinSolver::SteinSolver(const Matrix& F) {
   basis_ = Matrix::Zero(n, n);
   const fint N = to_fint(n, "n");
   const fint ld = leading_dim(n);
-  const fint lwork =
-      to_fint(std::max({Index{1}, n * n, 3 * n}) + kBlockSize * n, "DGEES workspace");
+  const fint lwork = stein_workspace(n, "DGEES workspace");
   std::vector<double> wr(static_cast<std::size_t>(std::max<Index>(1, n)));
   std::vector<double> wi(wr.size());
   std::vector<double> work(static_cast<std::size_t>(lwork));
