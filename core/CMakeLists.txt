@@ -12,6 +12,7 @@ add_library(ncs_core_base
   src/latency_recorder.cpp
   src/registry.cpp
   src/scenario.cpp
+  src/toml_text.cpp
   src/system_design.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scenario.cpp
 )

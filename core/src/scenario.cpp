@@ -14,11 +14,11 @@
 #include <limits>
 #include <map>
 #include <set>
-#include <sstream>
 
 #include "ncs/core/attack_kinds.hpp"
 #include "ncs/core/detector_kinds.hpp"
 #include "ncs/core/table_reader.hpp"
+#include "toml_text.hpp"
 
 namespace ncs {
 
@@ -763,10 +763,9 @@ namespace {
 
 toml::table parse_toml(const std::string& text, const std::string& source) {
   try {
-    return toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    throw ScenarioError(fmt::format("{}:{}: TOML syntax error: {}", source, e.source().begin.line,
-                                    e.description()));
+    return detail::read_toml(text, source);
+  } catch (const detail::TomlTextError& e) {
+    throw ScenarioError(fmt::format("{}:{}: TOML syntax error: {}", source, e.line, e.what()));
   }
 }
 
@@ -800,10 +799,9 @@ toml::table parse_value_document(const std::string& prefix, const std::string& v
     throw ScenarioError(fmt::format("{}: a value is one line of TOML", origin));
   toml::table doc;
   try {
-    doc = toml::parse("v = " + prefix + value + suffix, origin);
-  } catch (const toml::parse_error& e) {
-    throw ScenarioError(
-        fmt::format("{}: '{}' is not a TOML value: {}", origin, value, e.description()));
+    doc = detail::read_toml("v = " + prefix + value + suffix, origin);
+  } catch (const detail::TomlTextError& e) {
+    throw ScenarioError(fmt::format("{}: '{}' is not a TOML value: {}", origin, value, e.what()));
   }
   if (doc.size() != 1 || !doc.contains("v"))
     throw ScenarioError(fmt::format("{}: '{}' is not one TOML value", origin, value));
@@ -890,9 +888,7 @@ std::string apply_overrides(const std::string& text, const std::string& source,
                             const std::vector<ScenarioOverride>& overrides) {
   toml::table root = parse_toml(text, source);
   for (const auto& o : overrides) apply_override(root, o);
-  std::ostringstream out;
-  out << root << '\n';
-  return out.str();
+  return detail::write_toml(root);
 }
 
 Scenario load_scenario_string(const std::string& text, const std::string& source,

@@ -6,7 +6,8 @@
 // names the file first ("FILE:LINE: key: ..." or "FILE: ..."); any other exception
 // or a crash is a finding. A scenario it returns has a model with sizes >= 1, a finite
 // Ts > 0, a finite duration and a sample count within the cap it was read with, and an
-// attack window inside the run.
+// attack window inside the run, and the text the reader writes back for a run directory
+// (apply_overrides) loads as a scenario of the same name, plant, run length and noise.
 #include <cmath>
 #include <string>
 
@@ -39,7 +40,13 @@ void check_scenario(const ncs::Scenario& s) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    check_scenario(ncs::load_scenario_string(text, kSource));
+    const ncs::Scenario s = ncs::load_scenario_string(text, kSource);
+    check_scenario(s);
+    const ncs::Scenario again =
+        ncs::load_scenario_string(ncs::apply_overrides(text, kSource, {}), kSource);
+    NCS_FUZZ_CHECK(again.name == s.name && again.plant.model == s.plant.model);
+    NCS_FUZZ_CHECK(again.plant.Ts == s.plant.Ts && again.duration_s == s.duration_s);
+    NCS_FUZZ_CHECK(again.plant.W == s.plant.W && again.plant.V == s.plant.V);
     ++ncs::fuzz::accepted_inputs;
   } catch (const ncs::ScenarioError& e) {
     const std::string what = e.what();

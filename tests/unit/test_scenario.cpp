@@ -37,6 +37,16 @@ std::string error_of(const std::string& text) {
   return "";
 }
 
+// The error of a load with one --set (empty when it loaded).
+std::string error_of_set(const std::string& text, const std::string& set) {
+  try {
+    load_scenario_string(text, "s.toml", {parse_override(set)});
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "";
+}
+
 // kGood with one fragment replaced.
 std::string good_with(const std::string& from, const std::string& to) {
   std::string t = kGood;
@@ -92,6 +102,45 @@ TEST(Scenario, BadValuesAreRefused) {
                "s.toml:2:", "plant.model: 'warp_drive' is not one of");
   expect_error("name = \"x\"\n", "s.toml:", "a [plant] table is required");
   expect_error("[plant\nmodel = 1\n", "s.toml:1:", "TOML syntax error");
+}
+
+// toml++ 3.3 reaches undefined behaviour when it asks whether U+00A1..U+0499 is whitespace,
+// so non-ASCII text is accepted only where it never asks: comments and one-line strings.
+TEST(Scenario, NonAsciiTextIsReadOnlyInCommentsAndOneLineStrings) {
+  EXPECT_EQ(load_scenario_string(good_with("name = \"t\"", "name = \"t\" # \u03c3 \u00d7 \u00a1"),
+                                 "s.toml")
+                .name,
+            "t");
+  EXPECT_EQ(load_scenario_string("\xEF\xBB\xBF" + std::string(kGood), "s.toml").name, "t");
+  // Read exactly (no name may hold it, and the refusal shows what was read).
+  expect_error(good_with("name = \"t\"", "name = \"caf\u00e9 \u00a1\\u00d7\""),
+               "s.toml:2:", "name: 'caf\u00e9 \u00a1\u00d7' is not a run name");
+  expect_error(good_with("name = \"t\"", "name = '\u00a1\\u00d7'"),
+               "s.toml:2:", "name: '\u00a1\\u00d7' is not a run name");
+  // Where whitespace or a value's end may stand (the fuzzer's finding), in a key, in a
+  // bare key, in a multi-line string, and bytes that are not UTF-8.
+  expect_error(good_with("Ts = 0.1", "Ts = 0.1\u00a1"),
+               "s.toml:6:", "non-ASCII character U+00A1 at column 9 where TOML allows only ASCII");
+  expect_error(good_with("Ts = 0.1", "Ts =\u00a10.1"), "s.toml:6:", "U+00A1 at column 5");
+  expect_error(good_with("Ts = 0.1", "\"T\u00e9\" = 0.1"),
+               "s.toml:6:", "U+00E9 at column 3 in a key");
+  expect_error(good_with("Ts = 0.1", "T\u00e9 = 0.1"), "s.toml:6:", "U+00E9 at column 2");
+  expect_error(good_with("name = \"t\"", "name = \"\"\"\n\u00a1\"\"\""),
+               "s.toml:", "U+00A1 at column 1 in a multi-line string");
+  expect_error(good_with("name = \"t\"", "name = \"\"\"a\\\n  \u00a1\"\"\""),
+               "s.toml:", "in a multi-line string");
+  expect_error(good_with("Ts = 0.1", "Ts = 0.1 # \xFF"), "s.toml:6:", "not UTF-8 text (byte 0xFF");
+  expect_error(good_with("Ts = 0.1", "Ts = 0.1 # \xED\xA0\x80"), "s.toml:6:", "not UTF-8");
+  expect_error(good_with("Ts = 0.1", "Ts = 0.1 # \xC0\xAF"), "s.toml:6:", "not UTF-8");
+  expect_error(good_with("Ts = 0.1", "Ts = 0.1 # \xE2\x82"), "s.toml:6:", "not UTF-8");
+}
+
+TEST(ScenarioOverride, NonAsciiValuesAreReadAsInAFile) {
+  EXPECT_EQ(error_of_set(kGood, "name=\"\u00a1\""),
+            "--set name=\"\u00a1\": name: '\u00a1' is not a run name (1..100 letters, digits, "
+            "'_', '-' and '.', not starting with '.')");
+  EXPECT_THROW(parse_override("plant.Ts=0.1\u00a1"), ScenarioError);
+  EXPECT_THROW(parse_override_list("plant.Ts=0.1,\u00a1"), ScenarioError);
 }
 
 TEST(Scenario, ModelParametersAreValidated) {
@@ -389,8 +438,31 @@ TEST(ScenarioOverride, TheAppliedTextLoadsAsTheSameScenario) {
   const Scenario direct = load_scenario_string(kGood, "s.toml", set);
   const Scenario via_text = load_scenario_string(apply_overrides(kGood, "s.toml", set), "c.toml");
   EXPECT_EQ(via_text.links.sensor.impair.loss, direct.links.sensor.impair.loss);
-  EXPECT_EQ(via_text.plant.V, direct.plant.V);  // bit for bit: toml++ writes 17 digits
+  EXPECT_EQ(via_text.plant.V, direct.plant.V);  // bit for bit: the shortest round-trip form
   EXPECT_EQ(via_text.plant.W, direct.plant.W);
+}
+
+// The write-back of --set (a run directory's scenario.toml) once went through toml++'s
+// formatter, which casts log10 of a float below 1 to size_t when it measures an array.
+TEST(ScenarioOverride, TheAppliedTextKeepsEveryValue) {
+  const std::string text = std::string(kGood) + "[links.sensor.impair]\nloss = 5e-324\n";
+  const ScenarioOverride w = parse_override("plant.W=[1e-300, 0.5]");
+  const std::string applied = apply_overrides(text, "s.toml", {w});
+  const Scenario via_text = load_scenario_string(applied, "c.toml");
+  EXPECT_EQ(via_text.plant.W, load_scenario_string(text, "s.toml", {w}).plant.W);
+  EXPECT_EQ(via_text.links.sensor.impair.loss, 5e-324);
+  EXPECT_NE(applied.find("\n[links.sensor.impair]\nloss = 5e-324\n"), std::string::npos) << applied;
+  EXPECT_NE(applied.find("\nW = [1e-300, 0.5]\n"), std::string::npos) << applied;
+  EXPECT_EQ(apply_overrides(applied, "c.toml", {}), applied);  // a fixed point
+  // TOML the schema would refuse is still written back as read.
+  const std::string odd = apply_overrides(
+      "s = \"caf\u00e9 \\\"q\\\" \\t\"\n\"a.b\" = { c = [1, -0.0, 1e+20, nan, -inf, {}] }\n"
+      "d = 1979-05-27\n",
+      "o.toml", {});
+  EXPECT_EQ(odd,
+            "d = 1979-05-27\ns = \"caf\u00e9 \\\"q\\\" \\u0009\"\n\n[\"a.b\"]\n"
+            "c = [1, -0.0, 1e+20, nan, -inf, {}]\n");
+  EXPECT_EQ(apply_overrides(odd, "o.toml", {}), odd);
 }
 
 TEST(ScenarioOverride, AttackScaleRunsTheAttackAsItsSweepFactor) {
