@@ -4,8 +4,12 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <random>
+#include <toml++/toml.h>
 
 #include "ncs/core/scenario.hpp"
 
@@ -210,6 +214,36 @@ TEST(ScenarioBounds, NonFiniteNumbersAreRefusedAtTheirKey) {
                "s.toml:4:", "plant.l: must be a finite number, got nan");
   expect_error(good_with("duration_s = 1.0", "duration_s = inf"),
                "s.toml:3:", "duration_s: must be a finite number, got inf");
+}
+
+// toml++ is built here with std::from_chars for floats (core/src/toml_library.cpp): every
+// number a scenario writes must read as the correctly rounded double, as strtod reads it,
+// and one outside the doubles is refused at its line.
+TEST(ScenarioBounds, NumbersReadAsStrtodReadsThem) {
+  std::mt19937_64 rng(20261223);
+  std::string doc = "v = [";
+  std::vector<std::string> texts;
+  for (int i = 0; i < 20000; ++i) {
+    double v = 0.0;
+    do {
+      const std::uint64_t bits = rng();
+      std::memcpy(&v, &bits, sizeof v);
+    } while (!std::isfinite(v));
+    // Round trip, short and subnormal-range spellings; TOML wants a digit before the point.
+    const int digits[] = {17, 16, 10, 6, 3};
+    texts.push_back(fmt::format("{:.{}e}", v, digits[i % 5]));
+    doc += texts.back() + (i + 1 < 20000 ? ", " : "]\n");
+  }
+  const toml::table t = toml::parse(std::string_view{doc}, std::string_view{"numbers.toml"});
+  const toml::array& a = *t["v"].as_array();
+  ASSERT_EQ(a.size(), texts.size());
+  for (std::size_t i = 0; i < texts.size(); ++i) {
+    const double want = std::strtod(texts[i].c_str(), nullptr);
+    const double got = a[i].value<double>().value();
+    ASSERT_EQ(std::memcmp(&want, &got, sizeof want), 0) << texts[i];
+  }
+  expect_error(good_with("R = [1.0]", "R = [1e400]"), "s.toml:12:", "TOML syntax error");
+  expect_error(good_with("R = [1.0]", "R = [-1e400]"), "s.toml:12:", "TOML syntax error");
 }
 
 TEST(ScenarioBounds, PhysicalParametersAreValidatedPerModel) {
