@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <compare>
 #include <cstdint>
 #include <sstream>
 #include <vector>
@@ -12,46 +13,49 @@
 namespace ncs::detail {
 namespace {
 
+// A place in the text: line and column from 1, the column in code points (as toml++ counts).
+struct Place {
+  std::size_t line = 1, column = 1;
+  friend auto operator<=>(const Place&, const Place&) = default;
+};
+
+Place place_of(const toml::source_position& p) { return {p.line, p.column}; }
+
 // A code point of the original text that toml++ is not shown.
 struct NonAscii {
-  std::size_t line, column;  // from 1; the column in code points
+  Place at;
   char32_t value;
 };
 
-bool before(std::size_t line_a, std::size_t column_a, std::size_t line_b, std::size_t column_b) {
-  return line_a < line_b || (line_a == line_b && column_a < column_b);
+std::string code_point_name(char32_t c) {
+  return fmt::format("U+{:04X}", static_cast<std::uint32_t>(c));
 }
 
-// The text with every non-ASCII code point replaced by 'x': one code point for one, so
-// toml++'s lines and columns are those of the original. Strict UTF-8 (no overlong forms,
-// no surrogates, nothing above U+10FFFF), as toml++ itself requires.
+// The text after a byte order mark (which toml++ skips too).
+std::string_view without_bom(std::string_view text) {
+  return text.substr(0, 3) == "\xEF\xBB\xBF" ? text.substr(3) : text;
+}
+
+// The text with every non-ASCII code point replaced by '?', one code point for one, so
+// toml++'s lines and columns are the original's; '?' is legal only in strings and
+// comments, so anywhere else the copy fails to parse on it. Strict UTF-8 (no overlong
+// forms, no surrogates, nothing above U+10FFFF), as toml++ itself requires.
 struct AsciiCopy {
   std::string text;
-  std::vector<NonAscii> non_ascii;       // in text order
-  std::vector<std::size_t> line_begins;  // byte offset of each line in the original
+  std::vector<NonAscii> non_ascii;  // in text order
 };
 
 AsciiCopy ascii_copy(std::string_view original) {
   AsciiCopy copy;
   copy.text.reserve(original.size());
-  copy.line_begins.push_back(0);
-  std::size_t line = 1, column = 1;
+  Place at;
   std::size_t i = 0;
-  if (original.substr(0, 3) == "\xEF\xBB\xBF") {  // a byte order mark, which toml++ skips
-    copy.line_begins[0] = i = 3;
-  }
   while (i < original.size()) {
     const auto lead = static_cast<unsigned char>(original[i]);
     if (lead < 0x80) {
       copy.text += static_cast<char>(lead);
       ++i;
-      if (lead == '\n') {
-        ++line;
-        column = 1;
-        copy.line_begins.push_back(i);
-      } else {
-        ++column;
-      }
+      at = lead == '\n' ? Place{at.line + 1, 1} : Place{at.line, at.column + 1};
       continue;
     }
     std::size_t length = 0;
@@ -75,105 +79,132 @@ AsciiCopy ascii_copy(std::string_view original) {
       value = (value << 6) | (next & 0x3F);
     }
     if (!valid)
-      throw TomlTextError(line, column,
-                          fmt::format("not UTF-8 text (byte 0x{:02X} at column {})", lead, column));
-    copy.non_ascii.push_back({line, column, value});
-    copy.text += 'x';
+      throw TomlTextError(
+          at.line, at.column,
+          fmt::format("not UTF-8 text (byte 0x{:02X} at column {})", lead, at.column));
+    copy.non_ascii.push_back({at, value});
+    copy.text += '?';
     i += length;
-    ++column;
+    ++at.column;
   }
   return copy;
 }
 
-std::string code_point_name(char32_t c) {
-  return fmt::format("U+{:04X}", static_cast<std::uint32_t>(c));
+// A string or a comment of the text, [begin, end) in places and in bytes.
+struct Span {
+  enum Kind { kComment, kString, kMultiLineString } kind;
+  Place begin, end;
+  std::size_t first_byte, end_byte;
+};
+
+// The strings and comments of TOML text, in text order. Exact for text toml++ parses (the
+// copy did, and non-ASCII bytes are never a quote, '#', '\\' or a newline); on other text
+// it only helps an error message name the right character.
+std::vector<Span> strings_and_comments(std::string_view text) {
+  std::vector<Span> spans;
+  Place at;
+  std::size_t i = 0;
+  const auto step = [&] {  // past one byte, counting code points and lines
+    const auto byte = static_cast<unsigned char>(text[i++]);
+    if (byte == '\n')
+      at = {at.line + 1, 1};
+    else if ((byte & 0xC0) != 0x80)
+      ++at.column;
+  };
+  const auto ahead = [&](std::string_view s) { return text.substr(i, s.size()) == s; };
+  while (i < text.size()) {
+    const char c = text[i];
+    if (c != '#' && c != '"' && c != '\'') {
+      step();
+      continue;
+    }
+    Span span{Span::kString, at, at, i, i};
+    if (c == '#') {
+      span.kind = Span::kComment;
+      while (i < text.size() && text[i] != '\n') step();
+    } else if (ahead(c == '"' ? "\"\"\"" : "\'\'\'")) {
+      span.kind = Span::kMultiLineString;
+      for (int k = 0; k < 3; ++k) step();
+      while (i < text.size() && !ahead(c == '"' ? "\"\"\"" : "\'\'\'")) {
+        if (c == '"' && text[i] == '\\' && i + 1 < text.size()) step();  // an escape
+        step();
+      }
+      // The closing run: up to two quotes just inside the delimiter belong to the string.
+      for (int k = 0; k < 5 && i < text.size() && text[i] == c; ++k) step();
+    } else {
+      step();
+      while (i < text.size() && text[i] != c && text[i] != '\n') {
+        if (c == '"' && text[i] == '\\' && i + 1 < text.size()) step();
+        step();
+      }
+      if (i < text.size() && text[i] == c) step();
+    }
+    span.end = at;
+    span.end_byte = i;
+    spans.push_back(span);
+  }
+  return spans;
 }
 
-// Settles the non-ASCII code points inside the parsed document: one-line strings are
-// re-read from the original text; keys and multi-line strings are refused. What is left is
-// in comments, where toml++ reads code points without asking whether they are whitespace.
-class NonAsciiSettler {
- public:
-  NonAsciiSettler(std::string_view original, AsciiCopy& copy) : original_(original), copy_(copy) {}
+[[noreturn]] void refuse(const NonAscii& p, const char* where) {
+  throw TomlTextError(p.at.line, p.at.column,
+                      fmt::format("non-ASCII character {} at column {} in {}",
+                                  code_point_name(p.value), p.at.column, where));
+}
 
-  void settle(toml::node& node) {
-    if (auto* table = node.as_table()) {
-      for (auto&& [key, value] : *table) {
-        refuse_inside(key.source(), "a key");
-        settle(value);
+// The string values of a parsed document, by the place each begins.
+void collect_strings(toml::node& node, std::vector<toml::value<std::string>*>& out) {
+  if (auto* table = node.as_table()) {
+    for (auto&& [key, value] : *table) collect_strings(value, out);
+  } else if (auto* array = node.as_array()) {
+    for (auto& element : *array) collect_strings(element, out);
+  } else if (auto* string = node.as_string()) {
+    out.push_back(string);
+  }
+}
+
+// Settles each non-ASCII code point of text the copy of which parsed into root: in a
+// comment it is ignored (toml++ reads a comment without asking whether its code points are
+// whitespace); a one-line string value holding one is re-read alone from the original,
+// where toml++ asks no such question either; in a key or a multi-line string it is refused.
+void settle_non_ascii(std::string_view text, const std::vector<NonAscii>& points,
+                      toml::table& root) {
+  std::vector<toml::value<std::string>*> strings;
+  collect_strings(root, strings);
+  std::sort(strings.begin(), strings.end(), [](const auto* a, const auto* b) {
+    return place_of(a->source().begin) < place_of(b->source().begin);
+  });
+  const std::vector<Span> spans = strings_and_comments(text);
+  auto span = spans.begin();
+  for (auto p = points.begin(); p != points.end();) {
+    while (span != spans.end() && span->end <= p->at) ++span;
+    if (span == spans.end() || p->at < span->begin)  // the copy would not have parsed
+      throw TomlTextError(p->at.line, p->at.column,
+                          fmt::format("non-ASCII character {} at column {} where TOML allows "
+                                      "only ASCII",
+                                      code_point_name(p->value), p->at.column));
+    if (span->kind != Span::kComment) {
+      const auto value = std::lower_bound(
+          strings.begin(), strings.end(), span->begin,
+          [](const auto* s, const Place& at) { return place_of(s->source().begin) < at; });
+      if (value == strings.end() || place_of((*value)->source().begin) != span->begin)
+        refuse(*p, "a key (keys are ASCII)");
+      if (span->kind == Span::kMultiLineString)
+        refuse(*p, "a multi-line string (write it in a one-line string)");
+      const std::string token(text.substr(span->first_byte, span->end_byte - span->first_byte));
+      try {
+        const toml::table doc = toml::parse("v = " + token);
+        const auto* read = doc.get_as<std::string>("v");
+        if (doc.size() != 1 || read == nullptr)
+          refuse(*p, "a string that does not read back alone");
+        (*value)->get() = read->get();
+      } catch (const toml::parse_error& e) {
+        throw TomlTextError(span->begin.line, span->begin.column, std::string(e.description()));
       }
-    } else if (auto* array = node.as_array()) {
-      for (auto& element : *array) settle(element);
-    } else if (auto* string = node.as_string()) {
-      settle_string(*string);
     }
+    while (p != points.end() && p->at < span->end) ++p;  // the span is settled
   }
-
- private:
-  // The first non-ASCII code point inside [begin, end) of a region, or none.
-  const NonAscii* first_inside(const toml::source_region& region) {
-    auto& points = copy_.non_ascii;
-    const auto b = region.begin, e = region.end;
-    auto it = std::lower_bound(points.begin(), points.end(), b, [](const NonAscii& p, auto pos) {
-      return before(p.line, p.column, pos.line, pos.column);
-    });
-    if (it == points.end() || !before(it->line, it->column, e.line, e.column)) return nullptr;
-    return &*it;
-  }
-
-  void refuse_inside(const toml::source_region& region, const char* what) {
-    if (const NonAscii* p = first_inside(region))
-      throw TomlTextError(p->line, p->column,
-                          fmt::format("non-ASCII character {} at column {} in {} (keys are ASCII)",
-                                      code_point_name(p->value), p->column, what));
-  }
-
-  // The original bytes of a line from a column (in code points) to another.
-  std::string_view original_columns(std::size_t line, std::size_t from, std::size_t to) const {
-    const std::size_t line_begin = copy_.line_begins.at(line - 1);
-    std::size_t byte = line_begin, point = 1, first = std::string_view::npos;
-    for (; byte <= original_.size(); ++byte) {
-      const bool continuation =
-          byte < original_.size() && (static_cast<unsigned char>(original_[byte]) & 0xC0) == 0x80;
-      if (continuation) continue;
-      if (point == from) first = byte;
-      if (point == to) break;
-      ++point;
-    }
-    if (first == std::string_view::npos) return {};  // refused as not a one-line string
-    return original_.substr(first, byte - first);
-  }
-
-  void settle_string(toml::value<std::string>& string) {
-    const toml::source_region& region = string.source();
-    const NonAscii* p = first_inside(region);
-    if (p == nullptr) return;
-    const std::string_view token =
-        region.begin.line == region.end.line
-            ? original_columns(region.begin.line, region.begin.column, region.end.column)
-            : std::string_view{};
-    const bool one_line =
-        token.size() >= 2 && token.substr(0, 3) != "\"\"\"" && token.substr(0, 3) != "'''";
-    if (!one_line)
-      throw TomlTextError(p->line, p->column,
-                          fmt::format("non-ASCII character {} at column {} in a multi-line string "
-                                      "(write it in a one-line string)",
-                                      code_point_name(p->value), p->column));
-    // Alone after "v = ", a one-line string is read without a question about whitespace.
-    try {
-      const toml::table doc = toml::parse("v = " + std::string(token));
-      const auto* value = doc.get_as<std::string>("v");
-      if (doc.size() != 1 || value == nullptr)
-        throw TomlTextError(p->line, p->column, "a string that does not read back alone");
-      string.get() = value->get();
-    } catch (const toml::parse_error& e) {
-      throw TomlTextError(region.begin.line, region.begin.column, std::string(e.description()));
-    }
-  }
-
-  std::string_view original_;
-  AsciiCopy& copy_;
-};
+}
 
 void write_string(std::string& out, std::string_view s) {
   out += '"';
@@ -301,22 +332,29 @@ void write_table(std::string& out, const toml::table& table, const std::string& 
 }  // namespace
 
 toml::table read_toml(std::string_view text, const std::string& source) {
-  AsciiCopy copy = ascii_copy(text);
+  text = without_bom(text);
+  const AsciiCopy copy = ascii_copy(text);
   toml::table root;
   try {
     root = toml::parse(copy.text, source);
   } catch (const toml::parse_error& e) {
-    const auto at = e.source().begin;
-    for (const NonAscii& p : copy.non_ascii)
-      if (p.line == at.line && p.column == at.column)
-        throw TomlTextError(
-            at.line, at.column,
-            fmt::format("non-ASCII character {} at column {} where TOML allows only ASCII",
-                        code_point_name(p.value), p.column));
-    throw TomlTextError(at.line, at.column, std::string(e.description()));
+    // A non-ASCII code point outside strings and comments, at or before where the copy
+    // failed, is why it failed.
+    const Place failed = place_of(e.source().begin);
+    const std::vector<Span> spans = strings_and_comments(text);
+    auto span = spans.begin();
+    for (const NonAscii& p : copy.non_ascii) {
+      if (failed < p.at) break;
+      while (span != spans.end() && span->end <= p.at) ++span;
+      if (span == spans.end() || p.at < span->begin)
+        throw TomlTextError(p.at.line, p.at.column,
+                            fmt::format("non-ASCII character {} at column {} where TOML allows "
+                                        "only ASCII",
+                                        code_point_name(p.value), p.at.column));
+    }
+    throw TomlTextError(failed.line, failed.column, std::string(e.description()));
   }
-  // The copy parsed; a code point in no string and no key can only be in a comment.
-  NonAsciiSettler(text, copy).settle(root);
+  settle_non_ascii(text, copy.non_ascii, root);
   return root;
 }
 

@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <toml++/toml.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -9,7 +10,6 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <toml++/toml.h>
 
 #include "ncs/core/scenario.hpp"
 
@@ -32,19 +32,9 @@ R = [1.0]
 )";
 
 // Runs the loader and returns the error text (empty when it loaded).
-std::string error_of(const std::string& text) {
+std::string error_of(const std::string& text, const std::vector<ScenarioOverride>& set = {}) {
   try {
-    load_scenario_string(text, "s.toml");
-  } catch (const ScenarioError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-// The error of a load with one --set (empty when it loaded).
-std::string error_of_set(const std::string& text, const std::string& set) {
-  try {
-    load_scenario_string(text, "s.toml", {parse_override(set)});
+    load_scenario_string(text, "s.toml", set);
   } catch (const ScenarioError& e) {
     return e.what();
   }
@@ -106,6 +96,10 @@ TEST(Scenario, BadValuesAreRefused) {
                "s.toml:2:", "plant.model: 'warp_drive' is not one of");
   expect_error("name = \"x\"\n", "s.toml:", "a [plant] table is required");
   expect_error("[plant\nmodel = 1\n", "s.toml:1:", "TOML syntax error");
+  // A table header whose key starts with no key character breaks an assumption toml++
+  // states (TOML_ASSERT_ASSUME in parse_key), undefined under Clang: core/src/toml_library.cpp.
+  for (const char* header : {"[!]\n", "[[?]]\n", "[ #]\n", "[plant]\n[\n"})
+    expect_error(header, "s.toml:", "TOML syntax error");
 }
 
 // toml++ 3.3 reaches undefined behaviour when it asks whether U+00A1..U+0499 is whitespace,
@@ -133,6 +127,15 @@ TEST(Scenario, NonAsciiTextIsReadOnlyInCommentsAndOneLineStrings) {
                "s.toml:", "U+00A1 at column 1 in a multi-line string");
   expect_error(good_with("name = \"t\"", "name = \"\"\"a\\\n  \u00a1\"\"\""),
                "s.toml:", "in a multi-line string");
+  // A stand-in legal in a number would read "0\u00e91" as 0x1; one merged into a key
+  // defined before it would escape the key's check.
+  expect_error(good_with("Ts = 0.1", "Ts = 0\u00e91"), "s.toml:6:", "U+00E9 at column 7 where");
+  expect_error(good_with("name = \"t\"", "name = \"t\"\n\"?\".a = 1\n\"\u00e9\".b = 2"),
+               "s.toml:4:", "U+00E9 at column 2 in a key");
+  expect_error(good_with("name = \"t\"", "x = { a = 1, \"\u00e9\".b = 2 }"),
+               "s.toml:2:", "U+00E9 at column 15 in a key");
+  expect_error(good_with("Ts = 0.1", "Ts = 0.1\n\u0080"),
+               "s.toml:7:", "U+0080 at column 1 where TOML allows only ASCII");
   expect_error(good_with("Ts = 0.1", "Ts = 0.1 # \xFF"), "s.toml:6:", "not UTF-8 text (byte 0xFF");
   expect_error(good_with("Ts = 0.1", "Ts = 0.1 # \xED\xA0\x80"), "s.toml:6:", "not UTF-8");
   expect_error(good_with("Ts = 0.1", "Ts = 0.1 # \xC0\xAF"), "s.toml:6:", "not UTF-8");
@@ -140,7 +143,7 @@ TEST(Scenario, NonAsciiTextIsReadOnlyInCommentsAndOneLineStrings) {
 }
 
 TEST(ScenarioOverride, NonAsciiValuesAreReadAsInAFile) {
-  EXPECT_EQ(error_of_set(kGood, "name=\"\u00a1\""),
+  EXPECT_EQ(error_of(kGood, {parse_override("name=\"\u00a1\"")}),
             "--set name=\"\u00a1\": name: '\u00a1' is not a run name (1..100 letters, digits, "
             "'_', '-' and '.', not starting with '.')");
   EXPECT_THROW(parse_override("plant.Ts=0.1\u00a1"), ScenarioError);
