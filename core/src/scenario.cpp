@@ -769,20 +769,14 @@ toml::table parse_toml(const std::string& text, const std::string& source) {
   }
 }
 
-// Bare TOML keys only: a dotted path never needs quoting in a scenario.
-bool valid_key_part(std::string_view part) {
-  return !part.empty() && part.find_first_not_of(
-                              "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRS"
-                              "TUVWXYZ0123456789_-") == std::string_view::npos;
-}
-
 std::vector<std::string> key_parts(const std::string& key, const std::string& origin) {
   std::vector<std::string> parts;
   std::size_t begin = 0;
   while (true) {
     const std::size_t dot = key.find('.', begin);
     parts.push_back(key.substr(begin, dot == std::string::npos ? dot : dot - begin));
-    if (!valid_key_part(parts.back()))
+    // Bare TOML keys only: a dotted path never needs quoting in a scenario.
+    if (!detail::is_bare_key(parts.back()))
       throw ScenarioError(fmt::format(
           "{}: '{}' is not a scenario key (dotted bare keys, e.g. links.sensor.impair.loss)",
           origin, key));

@@ -146,11 +146,14 @@ std::vector<Span> strings_and_comments(std::string_view text) {
   return spans;
 }
 
+// where: "in a key ...", "where TOML allows only ASCII".
 [[noreturn]] void refuse(const NonAscii& p, const char* where) {
   throw TomlTextError(p.at.line, p.at.column,
-                      fmt::format("non-ASCII character {} at column {} in {}",
+                      fmt::format("non-ASCII character {} at column {} {}",
                                   code_point_name(p.value), p.at.column, where));
 }
+
+constexpr const char* kOutsideStrings = "where TOML allows only ASCII";
 
 // The string values of a parsed document, by the place each begins.
 void collect_strings(toml::node& node, std::vector<toml::value<std::string>*>& out) {
@@ -169,6 +172,7 @@ void collect_strings(toml::node& node, std::vector<toml::value<std::string>*>& o
 // where toml++ asks no such question either; in a key or a multi-line string it is refused.
 void settle_non_ascii(std::string_view text, const std::vector<NonAscii>& points,
                       toml::table& root) {
+  if (points.empty()) return;  // the common case: no lexing, no walk of the tree
   std::vector<toml::value<std::string>*> strings;
   collect_strings(root, strings);
   std::sort(strings.begin(), strings.end(), [](const auto* a, const auto* b) {
@@ -179,24 +183,21 @@ void settle_non_ascii(std::string_view text, const std::vector<NonAscii>& points
   for (auto p = points.begin(); p != points.end();) {
     while (span != spans.end() && span->end <= p->at) ++span;
     if (span == spans.end() || p->at < span->begin)  // the copy would not have parsed
-      throw TomlTextError(p->at.line, p->at.column,
-                          fmt::format("non-ASCII character {} at column {} where TOML allows "
-                                      "only ASCII",
-                                      code_point_name(p->value), p->at.column));
+      refuse(*p, kOutsideStrings);
     if (span->kind != Span::kComment) {
       const auto value = std::lower_bound(
           strings.begin(), strings.end(), span->begin,
           [](const auto* s, const Place& at) { return place_of(s->source().begin) < at; });
       if (value == strings.end() || place_of((*value)->source().begin) != span->begin)
-        refuse(*p, "a key (keys are ASCII)");
+        refuse(*p, "in a key (keys are ASCII)");
       if (span->kind == Span::kMultiLineString)
-        refuse(*p, "a multi-line string (write it in a one-line string)");
+        refuse(*p, "in a multi-line string (write it in a one-line string)");
       const std::string token(text.substr(span->first_byte, span->end_byte - span->first_byte));
       try {
         const toml::table doc = toml::parse("v = " + token);
         const auto* read = doc.get_as<std::string>("v");
         if (doc.size() != 1 || read == nullptr)
-          refuse(*p, "a string that does not read back alone");
+          refuse(*p, "in a string that does not read back alone");
         (*value)->get() = read->get();
       } catch (const toml::parse_error& e) {
         throw TomlTextError(span->begin.line, span->begin.column, std::string(e.description()));
@@ -222,15 +223,8 @@ void write_string(std::string& out, std::string_view s) {
   out += '"';
 }
 
-bool bare_key(std::string_view key) {
-  return !key.empty() && std::all_of(key.begin(), key.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
-           c == '-';
-  });
-}
-
 void write_key(std::string& out, std::string_view key) {
-  if (bare_key(key))
+  if (is_bare_key(key))
     out += key;
   else
     write_string(out, key);
@@ -331,6 +325,13 @@ void write_table(std::string& out, const toml::table& table, const std::string& 
 
 }  // namespace
 
+bool is_bare_key(std::string_view key) {
+  return !key.empty() && std::all_of(key.begin(), key.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+           c == '-';
+  });
+}
+
 toml::table read_toml(std::string_view text, const std::string& source) {
   text = without_bom(text);
   const AsciiCopy copy = ascii_copy(text);
@@ -346,11 +347,7 @@ toml::table read_toml(std::string_view text, const std::string& source) {
     for (const NonAscii& p : copy.non_ascii) {
       if (failed < p.at) break;
       while (span != spans.end() && span->end <= p.at) ++span;
-      if (span == spans.end() || p.at < span->begin)
-        throw TomlTextError(p.at.line, p.at.column,
-                            fmt::format("non-ASCII character {} at column {} where TOML allows "
-                                        "only ASCII",
-                                        code_point_name(p.value), p.at.column));
+      if (span == spans.end() || p.at < span->begin) refuse(p, kOutsideStrings);
     }
     throw TomlTextError(failed.line, failed.column, std::string(e.description()));
   }

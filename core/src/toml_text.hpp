@@ -29,6 +29,9 @@ struct TomlTextError : std::runtime_error {
 /// that is not UTF-8. Throws TomlTextError.
 toml::table read_toml(std::string_view text, const std::string& source);
 
+/// Whether a key is written bare in TOML: A-Z, a-z, 0-9, '_' and '-', at least one.
+bool is_bare_key(std::string_view key);
+
 /// The table as TOML text that read_toml reads back as an equal table: floats in the
 /// shortest form that round-trips, sub-tables under [dotted.headers].
 std::string write_toml(const toml::table& root);
