@@ -1,10 +1,11 @@
 // Wrappers over SLICOT 5.0 (the Debian 12 libslicot) and one LAPACK routine.
 //
 // The argument lists below are those of the SLICOT 5.0 Fortran headers; for these seven
-// routines they are unchanged up to the current SLICOT-Reference (5.8). SLICOT's own
-// argument checks end in LAPACK's reference XERBLA, which prints and STOPs the process,
-// so every size is validated here before the call and INFO < 0 is reported only for the
-// case where an application installs a returning XERBLA.
+// routines they are unchanged up to the current SLICOT-Reference (5.8). Every size is
+// validated here before the call. Should an argument still be illegal, SLICOT, LAPACK and
+// BLAS call XERBLA, whose reference version prints and STOPs the process; the XERBLA
+// below replaces it, records what was wrong and returns, so the routine returns INFO < 0
+// and the wrapper throws NumericalError naming the routine and the argument.
 #include "ncs/core/slicot.hpp"
 
 #include <algorithm>
@@ -85,6 +86,25 @@ void dggev_(const char* jobvl, const char* jobvr, const fint* n, double* a, cons
             fint* info, flen jobvl_len, flen jobvr_len);
 }
 
+namespace ncs::slicot::detail {
+namespace {
+thread_local IllegalArgument last_illegal_argument;  // one per thread: designs run in parallel
+}  // namespace
+
+IllegalArgument take_illegal_argument() {
+  return std::exchange(last_illegal_argument, IllegalArgument{});
+}
+}  // namespace ncs::slicot::detail
+
+// LAPACK's error handler, interposed on the one in liblapack and libblas (their calls to it
+// go through the PLT): it records the routine and the argument and returns, as LAPACK's
+// documentation allows, instead of printing and stopping the process.
+extern "C" void xerbla_(const char* srname, const fint* info, flen srname_len) {
+  std::string_view name(srname, srname_len);
+  while (!name.empty() && name.back() == ' ') name.remove_suffix(1);  // blank-padded CHARACTER
+  ncs::slicot::detail::last_illegal_argument = {std::string(name), *info};
+}
+
 namespace ncs::slicot {
 namespace {
 
@@ -157,9 +177,14 @@ void require_symmetric(std::string_view fn, std::string_view name, const Matrix&
   const auto position = static_cast<std::size_t>(-info);
   const std::string name =
       position <= names.size() ? std::string(names.begin()[position - 1]) : "?";
+  // XERBLA names the routine that refused, which may be one the called routine calls.
+  const detail::IllegalArgument reported = detail::take_illegal_argument();
+  const std::string by = reported.routine.empty() ? ""
+                                                  : "; XERBLA: " + reported.routine + " argument " +
+                                                        std::to_string(reported.argument);
   throw NumericalError(std::string(routine) + ": INFO=" + std::to_string(info) + ": argument " +
                        std::to_string(position) + " (" + name +
-                       ") had an illegal value (a bug in the wrapper)");
+                       ") had an illegal value (a bug in the wrapper" + by + ")");
 }
 
 [[noreturn]] void throw_info(std::string_view routine, fint info, std::string_view meaning) {

@@ -7,9 +7,11 @@
 #include <cmath>
 #include <complex>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <string>
+#include <thread>
 #include <unsupported/Eigen/MatrixFunctions>
 #include <vector>
 
@@ -407,6 +409,78 @@ TEST(MatrixExponential, AgreesWithEigenOnRandomMatrix) {
 
 TEST(MatrixExponential, RejectsNonSquare) {
   EXPECT_THROW(ncs::slicot::matrix_exponential(Matrix::Ones(2, 3), 1.0), std::invalid_argument);
+}
+
+// The wrappers validate every argument, so only a direct call reaches XERBLA. The reference
+// one prints and stops the process; the project's records the complaint and returns, and the
+// routine returns INFO < 0.
+extern "C" {
+void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info,
+             std::size_t uplo_len);
+void mb05od_(const char* balanc, const int* n, const int* ndiag, const double* delta, double* a,
+             const int* lda, int* mdig, int* idig, int* iwork, double* dwork, const int* ldwork,
+             int* iwarn, int* info, std::size_t balanc_len);
+void dgemv_(const char* trans, const int* m, const int* n, const double* alpha, const double* a,
+            const int* lda, const double* x, const int* incx, const double* beta, double* y,
+            const int* incy, std::size_t trans_len);
+}
+
+// Fortran's STOP exits with status 0, which ctest would count as a pass of the tests below:
+// here a child process must get past the call to exit with a status of its own.
+TEST(XerblaDeathTest, TheProcessGoesOnAfterAnIllegalArgument) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  const auto call_and_exit = [] {
+    double a[1] = {1.0};
+    int info = 0;
+    const int minus_one = -1, one = 1;
+    dpotrf_("L", &minus_one, a, &one, &info, 1);
+    std::_Exit(info == -2 ? 42 : 1);
+  };
+  EXPECT_EXIT(call_and_exit(), testing::ExitedWithCode(42), "");
+}
+
+TEST(Xerbla, AnIllegalArgumentIsReportedAndTheProcessGoesOn) {
+  using ncs::slicot::detail::take_illegal_argument;
+  double a[4] = {1.0, 0.0, 0.0, 1.0};
+  int info = 0;
+  const int minus_one = -1, one = 1, two = 2;
+  EXPECT_TRUE(take_illegal_argument().routine.empty());
+
+  dpotrf_("L", &minus_one, a, &two, &info, 1);  // LAPACK: N < 0 is argument 2
+  EXPECT_EQ(info, -2);
+  auto report = take_illegal_argument();
+  EXPECT_EQ(report.routine, "DPOTRF");
+  EXPECT_EQ(report.argument, 2);
+  EXPECT_TRUE(take_illegal_argument().routine.empty()) << "taking the report clears it";
+
+  const double delta = 1.0;
+  int mdig = 0, idig = 0, iwarn = 0, iwork[2] = {};
+  double dwork[64] = {};
+  const int ldwork = 64, ndiag = 9;
+  mb05od_("N", &two, &ndiag, &delta, a, &one, &mdig, &idig, iwork, dwork, &ldwork, &iwarn, &info,
+          1);  // SLICOT: LDA < N is argument 6
+  EXPECT_EQ(info, -6);
+  report = take_illegal_argument();
+  EXPECT_EQ(report.routine, "MB05OD");
+  EXPECT_EQ(report.argument, 6);
+
+  const double x[2] = {1.0, 1.0}, alpha = 1.0, beta = 0.0;
+  double y[2] = {};
+  dgemv_("?", &two, &two, &alpha, a, &two, x, &one, &beta, y, &one, 1);  // BLAS: TRANS
+  report = take_illegal_argument();
+  EXPECT_EQ(report.routine, "DGEMV");
+  EXPECT_EQ(report.argument, 1);
+}
+
+// The reports are per thread: the design solves its Riccati equations on two.
+TEST(Xerbla, ReportsStayOnTheirThread) {
+  using ncs::slicot::detail::take_illegal_argument;
+  double a[4] = {1.0, 0.0, 0.0, 1.0};
+  int info = 0;
+  const int minus_one = -1, two = 2;
+  std::thread([&] { dpotrf_("L", &minus_one, a, &two, &info, 1); }).join();
+  EXPECT_EQ(info, -2);
+  EXPECT_TRUE(take_illegal_argument().routine.empty());
 }
 
 }  // namespace

@@ -5,6 +5,8 @@
 // meaning of INFO. Matrices are dimensionless here (units are the model's).
 #pragma once
 
+#include <string>
+
 #include "ncs/core/types.hpp"
 
 namespace ncs::slicot {
@@ -72,5 +74,16 @@ class SteinSolver {
 
 /// X = F X Fᵀ + Q by SteinSolver, for one right-hand side.
 Matrix solve_stein(const Matrix& F, const Matrix& Q);
+
+namespace detail {
+/// What XERBLA last reported on this thread: the routine (blank-trimmed) and the position
+/// of its illegal argument; empty when nothing was reported.
+struct IllegalArgument {
+  std::string routine;
+  int argument = 0;
+};
+/// Returns the last report and clears it.
+IllegalArgument take_illegal_argument();
+}  // namespace detail
 
 }  // namespace ncs::slicot
