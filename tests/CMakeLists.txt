@@ -17,7 +17,7 @@ function(ncs_unit_test name)
   target_link_libraries(${name} PRIVATE ncs::warnings GTest::gtest_main rapidcheck)
   target_compile_definitions(${name} PRIVATE
     NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endfunction()
 
 ncs_unit_test(test_slicot unit/test_slicot.cpp)
@@ -82,7 +82,7 @@ target_link_libraries(test_detectors PRIVATE ncs::estimator ncs::controller ncs:
 # LCM over udpm; each test case moves itself into a private network namespace (root only).
 add_executable(test_lcm_bus lcm/test_lcm_bus.cpp)
 target_link_libraries(test_lcm_bus PRIVATE ncs::warnings ncs::lcm GTest::gtest_main)
-gtest_discover_tests(test_lcm_bus PROPERTIES LABELS lcm DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_lcm_bus DISCOVERY_TIMEOUT 60 PROPERTIES LABELS lcm
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 ncs_unit_test(test_link_factory unit/test_link_factory.cpp)
 target_link_libraries(test_link_factory PRIVATE ncs::links)
@@ -104,12 +104,16 @@ add_executable(test_nodes lcm/test_nodes.cpp)
 target_link_libraries(test_nodes PRIVATE ncs::warnings ncs::links GTest::gtest_main)
 target_compile_definitions(test_nodes PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_nodes ncs-estimator)
-gtest_discover_tests(test_nodes PROPERTIES LABELS lcm DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_nodes DISCOVERY_TIMEOUT 60 PROPERTIES LABELS lcm
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 # `ncs run` end to end (real time): each test is one launcher run. Real-time tests run
 # alone (RUN_SERIAL): under ctest -j, a VM or a build beside them starves the loop's
 # deadlines on a 2-core machine, and a test of timing must not measure its neighbours.
+# DISCOVERY_TIMEOUT goes before PROPERTIES: it is a keyword of gtest_discover_tests, and
+# after PROPERTIES it ends the list, dropping every property behind it without a word
+# (RUN_SERIAL was, for test_run, test_modes and test_faults). ctest.real_time_tests_run_alone
+# checks what ctest ends up with.
 add_executable(read_log lcm/read_log.c)
 target_link_libraries(read_log PRIVATE ncs::msgs_c)
 add_executable(test_run lcm/test_run.cpp)
@@ -117,14 +121,14 @@ target_include_directories(test_run PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_run PRIVATE ncs::warnings ncs::msgs ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_run PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker read_log)
-gtest_discover_tests(test_run PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
+gtest_discover_tests(test_run DISCOVERY_TIMEOUT 60 PROPERTIES LABELS lcm TIMEOUT 120 RUN_SERIAL TRUE
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 add_executable(test_modes lcm/test_modes.cpp)
 target_include_directories(test_modes PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_modes PRIVATE ncs::warnings ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_modes PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_modes ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_modes PROPERTIES LABELS lcm TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
+gtest_discover_tests(test_modes DISCOVERY_TIMEOUT 60 PROPERTIES LABELS lcm TIMEOUT 120 RUN_SERIAL TRUE
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 # The fault table against `ncs run` (label hostile): a process killed or stopped, the
 # launcher interrupted or killed, a full disk, and forged, replayed and flooded control
@@ -136,7 +140,7 @@ target_include_directories(test_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_faults PRIVATE ncs::warnings ncs::lcm ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_faults PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_faults ncs ncs-plant ncs-estimator ncs-controller forge_control)
-gtest_discover_tests(test_faults PROPERTIES LABELS hostile TIMEOUT 120 DISCOVERY_TIMEOUT 60 RUN_SERIAL TRUE
+gtest_discover_tests(test_faults DISCOVERY_TIMEOUT 60 PROPERTIES LABELS hostile TIMEOUT 120 RUN_SERIAL TRUE
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 add_subdirectory(dds)
 add_subdirectory(can)
@@ -155,6 +159,13 @@ foreach(stem cart_pole attacks/cart_pole_bias attacks/qt_pminus_dos)
                    ${PROJECT_SOURCE_DIR}/docs/summary.schema.json)
   set_tests_properties(schema.sim.${id} PROPERTIES LABELS unit)
 endforeach()
+
+# Every test of the real-time executables is RUN_SERIAL as ctest sees it, not only as written.
+add_test(NAME ctest.real_time_tests_run_alone
+         COMMAND ${NCS_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/support/check_run_serial.py
+                 ${CMAKE_CTEST_COMMAND} ${PROJECT_BINARY_DIR} test_run test_modes test_faults
+                 test_dds_run test_dds_hosts_run test_dds_manual_hosts test_experiments)
+set_tests_properties(ctest.real_time_tests_run_alone PROPERTIES LABELS unit)
 
 # The Fortran routines core/src/slicot.cpp calls from two threads at once keep no static
 # state, read from the machine code of the libraries ncs loads (binutils' objdump).

@@ -6,7 +6,7 @@ target_link_libraries(test_dds_config PRIVATE ncs::dds)
 add_executable(test_dds_channel test_dds_channel.cpp)
 # ncs_dds_types: the IDL types' descriptors, for the data-representation tests' own endpoints.
 target_link_libraries(test_dds_channel PRIVATE ncs::warnings ncs::dds ncs_dds_types GTest::gtest_main)
-gtest_discover_tests(test_dds_channel PROPERTIES LABELS dds DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_dds_channel DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 # `ncs run` over DDS, end to end (real time, about 30 s in all).
@@ -16,19 +16,19 @@ target_link_libraries(test_dds_run PRIVATE ncs::warnings ncs::transport GTest::g
 target_compile_definitions(test_dds_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_dds_run PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 120 DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_dds_run DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 120
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 # Hosts as network namespaces joined by veth pairs and a bridge (root, iproute2).
 add_executable(test_dds_hosts test_dds_hosts.cpp)
 target_link_libraries(test_dds_hosts PRIVATE ncs::warnings ncs::dds GTest::gtest_main)
-gtest_discover_tests(test_dds_hosts PROPERTIES LABELS dds TIMEOUT 60 DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_dds_hosts DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 # DDS Security with a throw-away PKI (OpenSSL's API), an intruder in another process.
 add_executable(test_dds_security test_dds_security.cpp)
 target_link_libraries(test_dds_security PRIVATE ncs::warnings ncs::dds GTest::gtest_main)
-gtest_discover_tests(test_dds_security PROPERTIES LABELS dds TIMEOUT 60 DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_dds_security DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds TIMEOUT 60
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 # `ncs run` with [hosts] (three host namespaces, LCM TTL 1 and DDS) and [dds] security
@@ -38,7 +38,7 @@ target_link_libraries(test_dds_hosts_run PRIVATE ncs::warnings ncs::transport GT
 target_compile_definitions(test_dds_hosts_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_hosts_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_dds_hosts_run PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 120 DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_dds_hosts_run DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 120
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 # The by-hand fallback for real hosts, on host namespaces, under a launcher that starts nothing.
@@ -47,5 +47,5 @@ target_link_libraries(test_dds_manual_hosts PRIVATE ncs::warnings ncs::launch nc
 target_compile_definitions(test_dds_manual_hosts PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_manual_hosts ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_dds_manual_hosts PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 90 DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_dds_manual_hosts DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 90
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
