@@ -163,7 +163,8 @@ endforeach()
 # Every test of the real-time executables is RUN_SERIAL as ctest sees it, not only as written.
 add_test(NAME ctest.real_time_tests_run_alone
          COMMAND ${NCS_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/support/check_run_serial.py
-                 ${CMAKE_CTEST_COMMAND} ${PROJECT_BINARY_DIR} test_run test_modes test_faults
+                 ${CMAKE_CTEST_COMMAND} ${PROJECT_BINARY_DIR} ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
+                 test_run test_modes test_faults
                  test_dds_run test_dds_hosts_run test_dds_manual_hosts test_experiments)
 set_tests_properties(ctest.real_time_tests_run_alone PROPERTIES LABELS unit)
 

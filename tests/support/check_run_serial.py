@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
 """Every test that ctest runs from the given executables has RUN_SERIAL, as ctest itself
-reports it (`ctest --show-only=json-v1`), and each executable has tests.
+reports it (`ctest --show-only=json-v1`), and each executable built in BIN_DIR has tests.
 
 A property written in CMakeLists.txt can be dropped on the way: gtest_discover_tests ends
 its PROPERTIES list at its next keyword. Real-time tests that share the machine with their
-neighbours measure them, so this checks the effect, not the declaration.
+neighbours measure them, so this checks the effect, not the declaration. The sanitizer
+tree builds only some of the executables; those it does not build are passed over, and at
+least one must be checked.
 
-    check_run_serial.py CTEST BUILD_DIR EXECUTABLE...
+    check_run_serial.py CTEST BUILD_DIR BIN_DIR EXECUTABLE...
 """
 import json
 import os
@@ -15,9 +17,14 @@ import sys
 
 
 def main():
-    if len(sys.argv) < 4:
+    if len(sys.argv) < 5:
         sys.exit(__doc__)
-    ctest, build, executables = sys.argv[1], sys.argv[2], set(sys.argv[3:])
+    ctest, build, bin_dir = sys.argv[1:4]
+    executables = {e for e in sys.argv[4:] if os.path.exists(os.path.join(bin_dir, e))}
+    for e in sorted(set(sys.argv[4:]) - executables):
+        print(f"{e}: not built in this tree, passed over")
+    if not executables:
+        sys.exit(f"none of {sys.argv[4:]} is built in {bin_dir}: nothing to check")
     out = subprocess.run([ctest, "--show-only=json-v1"], cwd=build, capture_output=True,
                          text=True, check=True).stdout
     seen = {name: 0 for name in executables}
