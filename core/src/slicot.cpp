@@ -172,6 +172,11 @@ void require_symmetric(std::string_view fn, std::string_view name, const Matrix&
 
 // ---- INFO reporting ------------------------------------------------------------------
 
+// Every wrapper calls this just before its Fortran routine. A routine nested in an earlier
+// call may have reported through XERBLA while the outer one returned INFO > 0; that report
+// must not be appended to the message of a later, unrelated INFO < 0.
+void forget_earlier_reports() { static_cast<void>(detail::take_illegal_argument()); }
+
 [[noreturn]] void throw_illegal_argument(std::string_view routine, fint info,
                                          std::initializer_list<std::string_view> names) {
   const auto position = static_cast<std::size_t>(-info);
@@ -351,6 +356,7 @@ RiccatiSolution solve_riccati(TimeDomain domain, const Matrix& A, const Matrix& 
     // No lock: nothing SB02OD reaches in SLICOT, LAPACK and BLAS (115 functions here) keeps
     // static state, as far as test fortran.reentrant_routines reads the machine code of the
     // libraries ncs loads; so the controller's and the filter's equations run side by side.
+    forget_earlier_reports();
     sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &N, &M, &P, A.data(), &lda, B.data(), &ldb,
             q.data(), &ldq, r.data(), &ldr, &l_unused, &ldl, &rcond, x.data(), &ldx, alfar.data(),
             alfai.data(), beta.data(), s.data(), &lds, t.data(), &ldt, u.data(), &ldu, &tol,
@@ -455,6 +461,7 @@ Matrix place_poles_sb01bd(TimeDomain domain, const Matrix& A, const Matrix& B,
   const char dico = domain == TimeDomain::kContinuous ? 'C' : 'D';
   {
     const std::lock_guard lock(fortran_mutex());
+    forget_earlier_reports();
     sb01bd_(&dico, &N, &M, &NP, &alpha, a.data(), &lda, B.data(), &ldb, wr.data(), wi.data(), &nfp,
             &nap, &nup, f.data(), &ldf, z.data(), &ldz, &tol, dwork.data(), &ldwork, &iwarn, &info,
             kCharLen);
@@ -550,6 +557,7 @@ ComplexVector invariant_zeros(const Matrix& A, const Matrix& B, const Matrix& C,
   const char equil = 'S';  // balance the compound matrix first
   {
     // No lock: AB08ND's call tree keeps no static state (test fortran.reentrant_routines).
+    forget_earlier_reports();
     ab08nd_(&equil, &N, &M, &P, A.data(), &lda, B.data(), &ldb, C.data(), &ldc, D.data(), &ldd, &nu,
             &rank, &dinfz, &nkror, &nkrol, infz.data(), kronr.data(), kronl.data(), af.data(),
             &ldaf, bf.data(), &ldbf, &tol, iwork.data(), dwork.data(), &ldwork, &info, kCharLen);
@@ -578,6 +586,7 @@ ComplexVector invariant_zeros(const Matrix& A, const Matrix& B, const Matrix& C,
   const char no_vectors = 'N';
   {
     // No lock: DGGEV's call tree keeps no static state (test fortran.reentrant_routines).
+    forget_earlier_reports();
     dggev_(&no_vectors, &no_vectors, &nu, a_pencil.data(), &ld_pencil, b_pencil.data(), &ld_pencil,
            alphar.data(), alphai.data(), beta.data(), &vectors_unused, &ld_vectors, &vectors_unused,
            &ld_vectors, work.data(), &lwork, &info, kCharLen, kCharLen);
@@ -627,6 +636,7 @@ Matrix matrix_exponential(const Matrix& A, double t) {
   const char balanc = 'S';  // balance (scale) A first
   {
     const std::lock_guard lock(fortran_mutex());
+    forget_earlier_reports();
     mb05od_(&balanc, &N, &kPadeOrder, &t, result.data(), &lda, &mdig, &idig, iwork.data(),
             dwork.data(), &ldwork, &iwarn, &info, kCharLen);
   }
@@ -686,6 +696,7 @@ ControllableSplit controllable_split(const Matrix& A, const Matrix& B, double to
   const char jobz = 'N';
   {
     const std::lock_guard lock(fortran_mutex());
+    forget_earlier_reports();
     ab01nd_(&jobz, &N, &M, a.data(), &lda, b.data(), &ldb, &ncont, &indcon, nblk.data(), &z_unused,
             &ldz, tau.data(), &tol, iwork.data(), dwork.data(), &ldwork, &info, kCharLen);
   }
@@ -730,6 +741,7 @@ Matrix call_sb03md(Matrix& s, Matrix& u, const Matrix& C, double& scale) {
   const char trana = 'T';  // op(A) = Aᵀ: op(A)ᵀ X op(A) = F X Fᵀ
   {
     const std::lock_guard lock(fortran_mutex());
+    forget_earlier_reports();
     sb03md_(&dico, &job, &fact, &trana, &N, s.data(), &ld, u.data(), &ld, x.data(), &ld, &scale,
             &sep_unused, &ferr_unused, &wr_unused, &wi_unused, &iwork_unused, dwork.data(), &ldwork,
             &info, kCharLen, kCharLen, kCharLen, kCharLen);
@@ -773,6 +785,7 @@ SteinSolver::SteinSolver(const Matrix& F) {
   fint info = 0;
   const char vectors = 'V';
   const char not_ordered = 'N';
+  forget_earlier_reports();
   dgees_(&vectors, &not_ordered, nullptr, &N, schur_.data(), &ld, &sdim, wr.data(), wi.data(),
          basis_.data(), &ld, work.data(), &lwork, &bwork_unused, &info, kCharLen, kCharLen);
   constexpr std::string_view kRoutine = "DGEES";
@@ -824,6 +837,7 @@ Matrix SteinSolver::solve_sylvester(const SteinSolver& right, const Matrix& R) c
   const char transpose = 'T';
   {
     const std::lock_guard lock(fortran_mutex());
+    forget_earlier_reports();
     sb04pd_(&dico, &factored, &factored, &no_transpose, &transpose, &isgn, &M, &N, schur_.data(),
             &lda, basis_.data(), &lda, right.schur_.data(), &ldb, right.basis_.data(), &ldb,
             x.data(), &lda, &scale, dwork.data(), &ldwork, &info, kCharLen, kCharLen, kCharLen,

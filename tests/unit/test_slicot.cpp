@@ -472,6 +472,20 @@ TEST(Xerbla, AnIllegalArgumentIsReportedAndTheProcessGoesOn) {
   EXPECT_EQ(report.argument, 1);
 }
 
+// A report no wrapper took (left by a routine nested in a call that then returned INFO > 0)
+// is forgotten by the next call, so it cannot be blamed on that call's failure.
+TEST(Xerbla, AWrapperCallForgetsAnEarlierReport) {
+  using ncs::slicot::detail::take_illegal_argument;
+  double a[4] = {1.0, 0.0, 0.0, 1.0};
+  int info = 0;
+  const int minus_one = -1, two = 2;
+  dpotrf_("L", &minus_one, a, &two, &info, 1);  // reported, and not taken
+  ASSERT_EQ(info, -2);
+  const Matrix expm = ncs::slicot::matrix_exponential(Matrix::Identity(2, 2), 1.0);
+  EXPECT_NEAR(expm(0, 0), std::exp(1.0), 1e-12);
+  EXPECT_TRUE(take_illegal_argument().routine.empty()) << "MB05OD's call kept DPOTRF's report";
+}
+
 // The reports are per thread: the design solves its Riccati equations on two.
 TEST(Xerbla, ReportsStayOnTheirThread) {
   using ncs::slicot::detail::take_illegal_argument;
