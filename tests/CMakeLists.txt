@@ -20,6 +20,15 @@ function(ncs_unit_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endfunction()
 
+# An executable whose tests run in real time: each runs alone (RUN_SERIAL; why, where
+# test_run is declared), and the executable is listed for ctest.real_time_tests_run_alone,
+# which checks that ctest really runs every one of its tests alone.
+function(ncs_real_time_tests target label timeout)
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label}
+    TIMEOUT ${timeout} RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  set_property(GLOBAL APPEND PROPERTY NCS_REAL_TIME_TESTS ${target})
+endfunction()
+
 ncs_unit_test(test_slicot unit/test_slicot.cpp)
 target_link_libraries(test_slicot PRIVATE ncs::core)
 
@@ -112,8 +121,8 @@ gtest_discover_tests(test_nodes DISCOVERY_TIMEOUT 60 PROPERTIES LABELS lcm
 # deadlines on a 2-core machine, and a test of timing must not measure its neighbours.
 # DISCOVERY_TIMEOUT goes before PROPERTIES: it is a keyword of gtest_discover_tests, and
 # after PROPERTIES it ends the list, dropping every property behind it without a word
-# (RUN_SERIAL was, for test_run, test_modes and test_faults). ctest.real_time_tests_run_alone
-# checks what ctest ends up with.
+# (RUN_SERIAL was, for test_run, test_modes and test_faults). ncs_real_time_tests declares
+# them all, and ctest.real_time_tests_run_alone checks what ctest ends up with.
 add_executable(read_log lcm/read_log.c)
 target_link_libraries(read_log PRIVATE ncs::msgs_c)
 add_executable(test_run lcm/test_run.cpp)
@@ -121,15 +130,13 @@ target_include_directories(test_run PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_run PRIVATE ncs::warnings ncs::msgs ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_run PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker read_log)
-gtest_discover_tests(test_run DISCOVERY_TIMEOUT 60 PROPERTIES LABELS lcm TIMEOUT 120 RUN_SERIAL TRUE
-  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+ncs_real_time_tests(test_run lcm 120)
 add_executable(test_modes lcm/test_modes.cpp)
 target_include_directories(test_modes PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_modes PRIVATE ncs::warnings ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_modes PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_modes ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_modes DISCOVERY_TIMEOUT 60 PROPERTIES LABELS lcm TIMEOUT 120 RUN_SERIAL TRUE
-  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+ncs_real_time_tests(test_modes lcm 120)
 # The fault table against `ncs run` (label hostile): a process killed or stopped, the
 # launcher interrupted or killed, a full disk, and forged, replayed and flooded control
 # messages (forge_control); real time, so alone (RUN_SERIAL).
@@ -140,8 +147,7 @@ target_include_directories(test_faults PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_faults PRIVATE ncs::warnings ncs::lcm ncs::transport GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(test_faults PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_faults ncs ncs-plant ncs-estimator ncs-controller forge_control)
-gtest_discover_tests(test_faults DISCOVERY_TIMEOUT 60 PROPERTIES LABELS hostile TIMEOUT 120 RUN_SERIAL TRUE
-  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+ncs_real_time_tests(test_faults hostile 120)
 add_subdirectory(dds)
 add_subdirectory(can)
 add_subdirectory(experiments)
@@ -160,12 +166,13 @@ foreach(stem cart_pole attacks/cart_pole_bias attacks/qt_pminus_dos)
   set_tests_properties(schema.sim.${id} PROPERTIES LABELS unit)
 endforeach()
 
-# Every test of the real-time executables is RUN_SERIAL as ctest sees it, not only as written.
+# Every test of the real-time executables (ncs_real_time_tests) is RUN_SERIAL as ctest sees
+# it, not only as written.
+get_property(real_time_tests GLOBAL PROPERTY NCS_REAL_TIME_TESTS)
 add_test(NAME ctest.real_time_tests_run_alone
          COMMAND ${NCS_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/support/check_run_serial.py
                  ${CMAKE_CTEST_COMMAND} ${PROJECT_BINARY_DIR} ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
-                 test_run test_modes test_faults
-                 test_dds_run test_dds_hosts_run test_dds_manual_hosts test_experiments)
+                 ${real_time_tests})
 set_tests_properties(ctest.real_time_tests_run_alone PROPERTIES LABELS unit)
 
 # The Fortran routines core/src/slicot.cpp calls from two threads at once keep no static

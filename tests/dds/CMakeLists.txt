@@ -16,8 +16,7 @@ target_link_libraries(test_dds_run PRIVATE ncs::warnings ncs::transport GTest::g
 target_compile_definitions(test_dds_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_dds_run DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 120
-  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+ncs_real_time_tests(test_dds_run dds 120)
 
 # Hosts as network namespaces joined by veth pairs and a bridge (root, iproute2).
 add_executable(test_dds_hosts test_dds_hosts.cpp)
@@ -38,8 +37,7 @@ target_link_libraries(test_dds_hosts_run PRIVATE ncs::warnings ncs::transport GT
 target_compile_definitions(test_dds_hosts_run PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_hosts_run ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_dds_hosts_run DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 120
-  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+ncs_real_time_tests(test_dds_hosts_run dds 120)
 
 # The by-hand fallback for real hosts, on host namespaces, under a launcher that starts nothing.
 add_executable(test_dds_manual_hosts test_dds_manual_hosts.cpp)
@@ -47,5 +45,4 @@ target_link_libraries(test_dds_manual_hosts PRIVATE ncs::warnings ncs::launch nc
 target_compile_definitions(test_dds_manual_hosts PRIVATE
   NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_dds_manual_hosts ncs-plant ncs-estimator ncs-controller ncs-attacker)
-gtest_discover_tests(test_dds_manual_hosts DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds RUN_SERIAL TRUE TIMEOUT 90
-  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+ncs_real_time_tests(test_dds_manual_hosts dds 90)

@@ -48,5 +48,4 @@ target_compile_definitions(test_experiments PRIVATE NCS_SOURCE_DIR="${PROJECT_SO
                            NCS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_experiments ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
 add_dependencies(label_experiment test_experiments)
-gtest_discover_tests(test_experiments DISCOVERY_TIMEOUT 60 PROPERTIES LABELS experiment TIMEOUT 120
-  RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+ncs_real_time_tests(test_experiments experiment 120)
