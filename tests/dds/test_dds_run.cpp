@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "support/ncs_command.hpp"
+#include "support/run_timing.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -104,14 +105,27 @@ TEST_F(DdsRunTest, LcmAndDdsGiveTheSameCostAndEstimationError) {
   // samples that scheduling drops, so agreement is within 10 %, not exact. The DDS links keep
   // 8 samples, as LCM queues: with keep-last-1 a loaded machine (load 3-4 on the 2-core VM)
   // made the estimator skip enough samples to raise the cost by 15 %, a property of the QoS
-  // (see the first test), not of the transport.
-  const RunOutcome lcm_run = run("scenarios/cart_pole.toml", "lcm");
-  const RunOutcome dds_run = run("tests/dds/scenarios/cart_pole_dds_queued.toml", "dds");
+  // (see the first test), not of the transport. The claim is for runs that kept to their
+  // schedule: a run whose own counters show the machine fell behind is run again, at most
+  // three runs per transport (tests/support/run_timing.hpp).
+  // A run that fell behind may fail its [expect]: the exit code is that of the run kept.
+  const auto kept_up_run = [](const char* scenario, const std::string& name) {
+    RunOutcome kept;
+    kept.summary = ncs::test::first_run_that_kept_up([&](int attempt) {
+      kept = run(scenario, name + "-" + std::to_string(attempt));
+      return kept.summary;
+    });
+    return kept;
+  };
+  const RunOutcome lcm_run = kept_up_run("scenarios/cart_pole.toml", "lcm");
+  const RunOutcome dds_run = kept_up_run("tests/dds/scenarios/cart_pole_dds_queued.toml", "dds");
   const json& lcm = lcm_run.summary;
   const json& dds = dds_run.summary;
-  EXPECT_EQ(lcm_run.exit_code, 0);
   ASSERT_TRUE(lcm.contains("cost") && dds.contains("cost"));
   ASSERT_TRUE(launcher_observes_dds(dds)) << "the launcher heard none of the DDS links";
+  ASSERT_EQ(ncs::test::why_not_kept_up(lcm), "") << "no LCM run of three kept up";
+  ASSERT_EQ(ncs::test::why_not_kept_up(dds), "") << "no DDS run of three kept up";
+  EXPECT_EQ(lcm_run.exit_code, 0);
   EXPECT_EQ(dds_run.exit_code, 0);
   const double c_lcm = lcm["cost"].get<double>(), c_dds = dds["cost"].get<double>();
   EXPECT_LT(std::abs(c_dds - c_lcm), 0.10 * c_lcm) << "cost lcm " << c_lcm << " dds " << c_dds;

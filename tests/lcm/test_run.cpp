@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "support/ncs_command.hpp"
+#include "support/run_timing.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -153,11 +154,22 @@ TEST_F(RunTest, ActuationDelayAgreesWithTheSimulation) {
   // noise for a seed in both, so what differs is only real time: deliveries jitter by
   // milliseconds around 20 ms (worse when the shared VM stalls). 10 % on the cost and on
   // each state's rms estimation error is several times the difference measured (≈ 1 %).
-  const auto sim_dir = run_dir("delay-sim"), run = run_dir("delay-run");
+  // The claim is for a run that kept to its schedule: one whose own counters show the
+  // machine fell behind is run again, at most three runs (tests/support/run_timing.hpp).
+  const auto sim_dir = run_dir("delay-sim");
   const auto file = scenario("scenarios/cart_pole_actuation_delay.toml");
   ASSERT_EQ(ncs::test::run_ncs({"sim", file, "--out", sim_dir.string(), "-q"}), 0);
-  ASSERT_EQ(ncs::test::run_ncs({"run", file, "--out", run.string(), "-q"}), 0);
-  const json a = summary(sim_dir), b = summary(run);
+  const json a = summary(sim_dir);
+  int exit_code = -1;  // of the run returned: a run that fell behind may fail its [expect]
+  const json b = ncs::test::first_run_that_kept_up([&](int attempt) {
+    const auto run = run_dir("delay-run-" + std::to_string(attempt));
+    exit_code = ncs::test::run_ncs({"run", file, "--out", run.string(), "-q"});
+    const json j = fs::exists(run / "summary.json") ? summary(run) : json::object();
+    fs::remove_all(run);
+    return j;
+  });
+  ASSERT_EQ(ncs::test::why_not_kept_up(b), "") << "no run of three kept up";
+  EXPECT_EQ(exit_code, 0);
   EXPECT_NEAR(b["cost"].get<double>(), a["cost"].get<double>(), 0.10 * a["cost"].get<double>());
   for (std::size_t i = 0; i < 4; ++i) {
     const double ea = a["rms_estimation_error"][i], eb = b["rms_estimation_error"][i];
@@ -165,7 +177,6 @@ TEST_F(RunTest, ActuationDelayAgreesWithTheSimulation) {
   }
   EXPECT_NEAR(b["end_to_end_latency_us"]["p50"].get<double>(), 20000.0, 2000.0);
   fs::remove_all(sim_dir);
-  fs::remove_all(run);
 }
 
 // `ncs run --speed 20` of a Ts = 1 s plant: 600 s of plant time in 30 s. The plant draws
