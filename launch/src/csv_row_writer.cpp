@@ -1,12 +1,15 @@
 #include "ncs/launch/csv_row_writer.hpp"
 
+#include <algorithm>
+
 #include "ncs/launch/csv_number.hpp"
 
 namespace ncs {
 
-CsvRowWriter::CsvRowWriter(std::ostream& out) : out_(out) {
+CsvRowWriter::CsvRowWriter(std::ostream& out, std::size_t threads)
+    : out_(out), thread_count_(std::max<std::size_t>(threads, 1)) {
   cells_.reserve(kRowsPerBatch * 32);
-  for (std::size_t i = 0; i < kThreads; ++i) threads_.emplace_back([this] { run(); });
+  for (std::size_t i = 0; i < thread_count_; ++i) threads_.emplace_back([this] { run(); });
 }
 
 CsvRowWriter::~CsvRowWriter() {
@@ -61,7 +64,7 @@ void CsvRowWriter::close() {
 }
 
 // Batches are formatted concurrently and written in the order they were taken: the
-// thread holding batch `written_` writes it while the other formats the next.
+// thread holding batch `written_` writes it while the others format the next ones.
 void CsvRowWriter::run() {
   std::string text;
   for (;;) {
@@ -96,7 +99,7 @@ void CsvRowWriter::run() {
     {
       const std::lock_guard lock(mutex_);
       ++written_;
-      if (spare_.size() < kThreads) spare_.push_back(std::move(batch));
+      if (spare_.size() < thread_count_) spare_.push_back(std::move(batch));
     }
     changed_.notify_all();
   }

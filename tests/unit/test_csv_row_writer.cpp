@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <ios>
+#include <istream>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -26,7 +28,11 @@ std::string printf_g10(double v) {
   return buf;
 }
 
-TEST(CsvRowWriter, WritesWhatPrintfWritesInOrderAcrossManyBatches) {
+// With one formatting thread (the default) and with several, which format batches side by
+// side and must still write them in order.
+class CsvRowWriterThreads : public ::testing::TestWithParam<std::size_t> {};
+
+TEST_P(CsvRowWriterThreads, WritesWhatPrintfWritesInOrderAcrossManyBatches) {
   std::ostringstream out;
   std::string expected;
   std::mt19937_64 rng(7);
@@ -42,7 +48,7 @@ TEST(CsvRowWriter, WritesWhatPrintfWritesInOrderAcrossManyBatches) {
   // Enough rows for dozens of batches: the loop outruns the writer and waits for room.
   const std::uint64_t rows = 40 * CsvRowWriter::kRowsPerBatch + 17;
   {
-    CsvRowWriter w(out);
+    CsvRowWriter w(out, GetParam());
     for (std::uint64_t k = 0; k < rows; ++k) {
       const double t = static_cast<double>(k) * 0.01;
       w.time(t);
@@ -70,6 +76,36 @@ TEST(CsvRowWriter, WritesWhatPrintfWritesInOrderAcrossManyBatches) {
   EXPECT_EQ(out.str().size(), expected.size());
   EXPECT_TRUE(out.str() == expected);
 }
+
+// A stream that fails part way (a full disk): close() throws what the writing thread hit,
+// nothing hangs (neither the loop waiting for room nor a thread waiting for its turn), and
+// what reached the stream before the failure is the first rows, in order.
+TEST_P(CsvRowWriterThreads, AStreamThatFailsIsReportedAtCloseAndNothingHangs) {
+  struct FailingBuffer : std::stringbuf {
+    std::size_t room = 3 * CsvRowWriter::kRowsPerBatch * 16;  // a few batches' worth
+    std::streamsize xsputn(const char* s, std::streamsize n) override {
+      if (static_cast<std::size_t>(n) > room) return 0;
+      room -= static_cast<std::size_t>(n);
+      return std::stringbuf::xsputn(s, n);
+    }
+  } buffer;
+  std::ostream out(&buffer);
+  out.exceptions(std::ios::badbit);
+  CsvRowWriter w(out, GetParam());
+  for (std::uint64_t k = 0; k < 20 * CsvRowWriter::kRowsPerBatch; ++k) {
+    w.count(k);
+    w.end_row();
+  }
+  EXPECT_THROW(w.close(), std::ios::failure);
+  std::istringstream written(buffer.str());
+  std::string line;
+  std::uint64_t k = 0;
+  while (std::getline(written, line)) EXPECT_EQ(line, "," + std::to_string(k++));
+  EXPECT_GE(k, CsvRowWriter::kRowsPerBatch) << "batches before the failure were written";
+  EXPECT_NO_THROW(w.close()) << "a second close() has nothing left to report";
+}
+
+INSTANTIATE_TEST_SUITE_P(FormattingThreads, CsvRowWriterThreads, ::testing::Values(1, 2, 4));
 
 TEST(CsvRowWriter, ADestroyedWriterHasWrittenEveryRow) {
   std::ostringstream out;

@@ -15,20 +15,21 @@
 
 namespace ncs {
 
-/// Rows of cells, handed in batches to kThreads threads that format them as csv_number.hpp
-/// does (byte for byte what the loop wrote itself before) and write them to `out` in
-/// order. Nothing else may touch `out` until close() returns. Memory is bounded: the loop
-/// waits when kMaxBatches batches are queued.
+/// Rows of cells, handed in batches to threads (kThreads by default) that format them as
+/// csv_number.hpp does (byte for byte what the loop wrote itself before) and write them to
+/// `out` in order. Nothing else may touch `out` until close() returns. Memory is bounded:
+/// the loop waits when kMaxBatches batches are queued.
 class CsvRowWriter {
  public:
   static constexpr std::size_t kRowsPerBatch = 1024;
   static constexpr std::size_t kMaxBatches = 8;
-  /// Formatting threads. On 2 cores one and two measured the same (0.56 and 0.55 of the
-  /// loop rate with the CSV, README "Performance"): the loop's own thread takes the other
-  /// core. The hand-off keeps the rows in order for any count.
+  /// Formatting threads by default. On 2 cores one and two measured the same (0.56 and 0.55
+  /// of the loop rate with the CSV, README "Performance"): the loop's own thread takes the
+  /// other core. The hand-off keeps the rows in order for any count (tested up to 4).
   static constexpr std::size_t kThreads = 1;
 
-  explicit CsvRowWriter(std::ostream& out);
+  /// `threads` formatting threads, at least one.
+  explicit CsvRowWriter(std::ostream& out, std::size_t threads = kThreads);
   /// close(), swallowing what it would throw (a destructor in an unwinding stack).
   ~CsvRowWriter();
   CsvRowWriter(const CsvRowWriter&) = delete;
@@ -67,6 +68,7 @@ class CsvRowWriter {
   static void format(const Batch& batch, std::string& text);
 
   std::ostream& out_;
+  std::size_t thread_count_;
   Batch cells_;
   std::size_t rows_in_batch_ = 0;
   std::mutex mutex_;
