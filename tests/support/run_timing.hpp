@@ -27,17 +27,16 @@ inline std::string why_not_kept_up(const nlohmann::json& summary) {
   const std::int64_t misses = summary.value("deadline_misses", std::int64_t{-1});
   const std::int64_t missing = counter("estimator", "missing");
   const std::int64_t stale = counter("plant", "commands_stale");
-  std::string why;
-  const auto add = [&](const std::string& what) { why += (why.empty() ? "" : ", ") + what; };
-  if (samples <= 0) add("the plant counted no samples");
-  if (misses < 0 || misses > bound)
-    add(std::to_string(misses) + " deadline misses in " + std::to_string(samples) + " samples");
-  if (missing < 0 || missing > bound)
-    add(std::to_string(missing) + " of " + std::to_string(samples) +
-        " sensor samples missing at the estimator");
-  if (stale < 0 || stale > bound)
-    add(std::to_string(stale) + " stale commands at the plant of " + std::to_string(samples) +
-        " samples");
+  std::string why = samples <= 0 ? "the plant counted no samples" : "";
+  // A counter absent from the summary reads −1 and fails too.
+  const auto check = [&](std::int64_t count, const char* what) {
+    if (count >= 0 && count <= bound) return;
+    why += (why.empty() ? "" : ", ") + std::to_string(count) + " of " + std::to_string(samples) +
+           " samples: " + what;
+  };
+  check(misses, "plant deadlines missed");
+  check(missing, "sensor samples missing at the estimator");
+  check(stale, "stale commands at the plant");
   return why;
 }
 
