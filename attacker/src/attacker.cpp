@@ -32,11 +32,11 @@ bool Attacker::authenticates_on(const LinkConfig& link) const {
 AttackVerdict Attacker::on_sensor(const SampleHeader& h, Vector& y, Vector& u_applied) {
   const std::uint64_t k = h.k;
   dy_.setZero();
-  const Vector y_in = y;
+  y_in_ = y;
   const AttackStep step{k, active(k), static_cast<double>(k - std::min(k, first_)) * Ts_, first_};
   AttackVerdict v = attack_->on_sensor(step, y, u_applied);
   if (v.action != AttackVerdict::Action::kForward) return v;  // dropped or held as it was
-  dy_ = y - y_in;
+  dy_ = y - y_in_;
   v.tampered = v.tampered || dy_.cwiseAbs().maxCoeff() > 0.0;
   if (tapped_.spoofs && v.tampered) v.action = AttackVerdict::Action::kSpoof;
   return v;

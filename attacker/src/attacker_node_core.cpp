@@ -38,7 +38,8 @@ void AttackerNodeCore::count(Tap& tap, const AttackVerdict& v) {
 
 void AttackerNodeCore::on_sensor(const SensorSample& in, std::int64_t now_ns) {
   if (!news(sensor_, in.header.k)) return;
-  SensorSample out = in;
+  SensorSample& out = sensor_out_;
+  out = in;
   const AttackVerdict v = attacker_.on_sensor(out.header, out.y, out.u_applied);
   count(sensor_, v);
   report(true, in.header.k, v, now_ns);
@@ -57,7 +58,8 @@ void AttackerNodeCore::on_sensor(const SensorSample& in, std::int64_t now_ns) {
 
 void AttackerNodeCore::on_actuation(const ActuationSample& in, std::int64_t now_ns) {
   if (!news(actuation_, in.header.k)) return;
-  ActuationSample out = in;
+  ActuationSample& out = actuation_out_;
+  out = in;
   const AttackVerdict v = attacker_.on_actuation(out.header, out.u);
   count(actuation_, v);
   report(false, in.header.k, v, now_ns);

@@ -20,7 +20,9 @@ void EstimatorNodeCore::on_sensor(const SensorSample& sample, std::int64_t now_n
   const auto est = estimator_.on_measurement(sample.header, sample.y, sample.u_applied, now_ns);
   if (!est) return;
   last_accepted_ = est->header.k;
-  outputs_.send_estimate({est->header, *est->x_hat}, now_ns);
+  estimate_.header = est->header;
+  estimate_.x_hat = *est->x_hat;  // into storage that is already sized: no allocation
+  outputs_.send_estimate(estimate_, now_ns);
   report(est->header, est->innovation, now_ns);
   for (std::size_t i = 0; i < est->step_count; ++i) {
     step_ = est->steps[i];  // copies into storage that is already sized: no allocation

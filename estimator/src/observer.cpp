@@ -62,7 +62,9 @@ void LinearObserver::predict(const Vector& u_end, const Vector& u_start) {
 
 void LinearObserver::propagate_covariance() {
   if (steady_) return;  // P_{k|k−1} stays at the fixed point
-  P_prior_ = model_.A * P_post_ * model_.A.transpose() + W_;
+  left_.noalias() = model_.A * P_post_;
+  outer_.noalias() = left_ * model_.A.transpose();
+  P_prior_ = outer_ + W_;
   P_prior_ = 0.5 * (P_prior_ + P_prior_.transpose());
   check_steady();
 }
@@ -77,14 +79,25 @@ const Innovation& LinearObserver::correct(const Vector& y) {
     P_post_ = P_post_ss_;
     return innov_;
   }
-  innov_.S = model_.C * P_prior_ * model_.C.transpose() + V_;
-  const Eigen::LDLT<Matrix> ldlt(innov_.S);
-  innov_.z = innov_.r.dot(ldlt.solve(innov_.r));
-  if (gain_ == Gain::kTimeVarying) M_ = ldlt.solve(model_.C * P_prior_).transpose();
+  CP_.noalias() = model_.C * P_prior_;  // also the gain's right-hand side
+  outer_S_.noalias() = CP_ * model_.C.transpose();
+  innov_.S = outer_S_ + V_;
+  S_ldlt_.compute(innov_.S);
+  Sinv_r_ = S_ldlt_.solve(innov_.r);
+  innov_.z = innov_.r.dot(Sinv_r_);
+  if (gain_ == Gain::kTimeVarying) {
+    Sinv_CP_ = S_ldlt_.solve(CP_);
+    M_ = Sinv_CP_.transpose();
+  }
   x_post_.noalias() = x_prior_ + M_ * innov_.r;
   // Joseph form: right for any gain, and keeps P symmetric positive semi-definite.
-  IMC_ = Matrix::Identity(model_.A.rows(), model_.A.rows()) - M_ * model_.C;
-  P_post_ = IMC_ * P_prior_ * IMC_.transpose() + M_ * V_ * M_.transpose();
+  MC_.noalias() = M_ * model_.C;
+  IMC_ = Matrix::Identity(model_.A.rows(), model_.A.rows()) - MC_;
+  left_.noalias() = IMC_ * P_prior_;
+  outer_.noalias() = left_ * IMC_.transpose();
+  MV_.noalias() = M_ * V_;
+  outer_noise_.noalias() = MV_ * M_.transpose();
+  P_post_ = outer_ + outer_noise_;
   return innov_;
 }
 

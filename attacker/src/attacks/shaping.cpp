@@ -49,11 +49,12 @@ ShapingAttack::ShapingAttack(const AttackContext& c, double surge_s)
 void ShapingAttack::shadow_predict(std::uint64_t k, const Vector& u_applied) {
   // Lost samples before k: the estimator bridges them with time updates, so does the copy
   // (with the input it is about to see; exact when nothing is lost upstream of the attacker).
+  du_ = u_applied - op_.u;
   for (std::uint64_t j = shadow_k_ ? *shadow_k_ + 1 : 0; j < k; ++j) {
-    if (j > 0) shadow_->predict(u_applied - op_.u);
+    if (j > 0) shadow_->predict(du_);
     shadow_->skip();
   }
-  if (k > 0) shadow_->predict(u_applied - op_.u);
+  if (k > 0) shadow_->predict(du_);
   shadow_k_ = k;
 }
 
@@ -79,7 +80,8 @@ Vector ShapingAttack::shaped_residual(double kappa) const {
 }
 
 void ShapingAttack::shadow_correct(const Vector& y) {
-  const Innovation& innov = shadow_->correct(y - op_.y);
+  dy_ = y - op_.y;
+  const Innovation& innov = shadow_->correct(dy_);
   if (!cusum_h_) return;
   cusum_g_ = std::max(0.0, cusum_g_ + innov.z - cusum_b_);
   if (cusum_g_ > cusum_h_) cusum_g_ = 0.0;  // an alarm restarts the real detector too

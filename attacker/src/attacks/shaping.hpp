@@ -34,6 +34,7 @@ class ShapingAttack final : public Attack {
   bool knows_chi2_;
   std::optional<LinearObserver> shadow_;
   std::optional<std::uint64_t> shadow_k_;
+  Vector du_, dy_;  // scratch: input and measurement off the operating point, sized once
   Matrix M_fixed_, V_;
   bool time_varying_ = true;
   double chi2_tau_ = 0.0, cusum_b_ = 0.0, cusum_h_ = 0.0, cusum_g_ = 0.0;

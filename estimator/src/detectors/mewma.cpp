@@ -11,12 +11,12 @@ MewmaDetector::MewmaDetector(int dof, double alpha, double lambda)
 bool MewmaDetector::update(const MonitorSample& s) {
   const Innovation& in = *s.innovation;
   // Any square root of S_k whitens; the Cholesky factor is the cheapest.
-  const Eigen::LLT<Matrix> llt(in.S);
-  if (llt.info() != Eigen::Success) {
+  llt_.compute(in.S);
+  if (llt_.info() != Eigen::Success) {
     ++unusable_;
     return false;
   }
-  whitened_ = llt.matrixL().solve(in.r);
+  whitened_ = llt_.matrixL().solve(in.r);
   if (!whitened_.allFinite()) {
     ++unusable_;
     return false;

@@ -19,10 +19,10 @@ WatermarkDetector::WatermarkDetector(double alpha, int window)
 bool WatermarkDetector::update(const MonitorSample& s) {
   if (!s.watermark_response) return false;  // no excitation known for this sample
   const Innovation& in = *s.innovation;
-  const Eigen::LDLT<Matrix> ldlt(in.S);
-  const Vector Sinv_h = ldlt.solve(*s.watermark_response);
-  const double q = Sinv_h.dot(in.r), v = Sinv_h.dot(*s.watermark_response);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || !std::isfinite(q) ||
+  ldlt_.compute(in.S);
+  Sinv_h_ = ldlt_.solve(*s.watermark_response);
+  const double q = Sinv_h_.dot(in.r), v = Sinv_h_.dot(*s.watermark_response);
+  if (ldlt_.info() != Eigen::Success || !ldlt_.isPositive() || !std::isfinite(q) ||
       !std::isfinite(v) || v < 0.0) {
     ++unusable_;
     return false;

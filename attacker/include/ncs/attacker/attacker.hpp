@@ -74,6 +74,7 @@ class Attacker {
   double Ts_ = 0.0;
   std::unique_ptr<Attack> attack_;  // the kind's behaviour, from attack_registry()
   Vector dy_, du_;
+  Vector y_in_;  // scratch: the measurement before the attack, sized once
 };
 
 }  // namespace ncs

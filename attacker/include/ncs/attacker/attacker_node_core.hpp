@@ -51,6 +51,9 @@ class AttackerNodeCore {
   Outputs& outputs_;
   bool spoofs_;
   Tap sensor_, actuation_;
+  // What goes on, reused per sample so the loop allocates nothing once they are sized.
+  SensorSample sensor_out_;
+  ActuationSample actuation_out_;
   AttackEvent event_;
 };
 

@@ -120,7 +120,8 @@ class MewmaDetector final : public Detector {
   MewmaCalibration cal_;
   double lambda_;
   Vector ewma_, whitened_;
-  double decay2_ = 1.0;  // (1 − λ)^{2k}
+  Eigen::LLT<Matrix> llt_;  // of S_k, reused so a sample allocates nothing
+  double decay2_ = 1.0;     // (1 − λ)^{2k}
   double statistic_ = 0.0;
 };
 
@@ -155,6 +156,8 @@ class WatermarkDetector final : public Detector {
  private:
   double z_alpha_, dispersion_;
   std::vector<double> correlations_, variances_;  // ring buffers
+  Eigen::LDLT<Matrix> ldlt_;  // of S_k, and S_k⁻¹ h_k: reused so a sample allocates nothing
+  Vector Sinv_h_;
   std::size_t next_ = 0;
   double correlation_sum_ = 0.0, variance_sum_ = 0.0, statistic_ = 0.0;
 };

@@ -58,6 +58,8 @@ class EstimatorNodeCore {
   std::int64_t period_ns_;
   std::optional<std::uint64_t> last_accepted_;
   std::uint64_t samples_future_ = 0, commands_future_ = 0;
+  // Reused per sample, so the loop allocates nothing once they are sized.
+  EstimateSample estimate_;
   ResidualReport report_;
   FilterStep step_;
 };

@@ -59,8 +59,15 @@ class LinearObserver {
   Matrix P_prior_, P_post_, M_;
   bool steady_ = false;
   Innovation innov_;
-  Matrix IMC_;     // scratch
-  Vector Sinv_r_;  // scratch
+  // Scratch for the time-varying path, sized on first use, so a step allocates nothing.
+  // A product X·Yᵀ is held row-major because Eigen's own temporary for it is: every sum is
+  // then done in the order it was before the scratch, bit for bit.
+  using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Matrix IMC_;
+  Vector Sinv_r_;
+  Matrix left_, CP_, MC_, MV_, Sinv_CP_;  // X·Y before ·Zᵀ: A P or (I − M C) P; C P; M V
+  RowMajorMatrix outer_, outer_S_, outer_noise_;  // X·Y·Zᵀ: n×n, p×p, n×n
+  Eigen::LDLT<Matrix> S_ldlt_;
 };
 
 }  // namespace ncs
