@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "ncs/core/slicot.hpp"
+#include "ncs/core/symmetrize.hpp"
 
 namespace ncs {
 namespace {
@@ -184,7 +185,7 @@ struct JumpOperator {
 // itself, so αX ≤ 𝓛(X) ≤ βX (Loewner order) gives α ≤ ρ ≤ β, with α and β the extreme
 // eigenvalues of X^{-1/2} 𝓛(X) X^{-1/2}. False when X is not positive definite.
 bool perron_bracket(const JumpOperator& L, Matrix X, double& lower, double& upper) {
-  X = 0.5 * (X + X.transpose());
+  symmetrize(X);
   if (X.trace() < 0.0) X = -X;
   const Eigen::LLT<Matrix> chol(X);
   if (chol.info() != Eigen::Success) return false;
@@ -325,7 +326,7 @@ StationaryCovariance every_sample_arrives(const StateSpace& d, const Matrix& GNG
       F.topLeftCorner(2 * n, 2 * n) * S_z * H.transpose() + GNG.topRightCorner(2 * n, m);
   out.joint.bottomLeftCorner(m, 2 * n) = out.joint.topRightCorner(2 * n, m).transpose();
   out.joint.bottomRightCorner(m, m) = H * S_z * H.transpose() + GNG.bottomRightCorner(m, m);
-  out.joint = 0.5 * (out.joint + out.joint.transpose());
+  symmetrize(out.joint);
   return out;
 }
 
@@ -392,7 +393,7 @@ StationaryCovariance stationary_closed_loop_covariance(const StateSpace& d, cons
     L.F.push_back(F[i]);
     GNG += pr[i] * (*G[i]) * noise * G[i]->transpose();
   }
-  GNG = 0.5 * (GNG + GNG.transpose());
+  symmetrize(GNG);
   // The most likely mode leads: the splitting iteration converges fastest around it.
   const auto lead = std::max_element(L.p.begin(), L.p.end()) - L.p.begin();
   std::swap(L.p[0], L.p[static_cast<std::size_t>(lead)]);

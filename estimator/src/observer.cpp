@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "ncs/core/symmetrize.hpp"
+
 namespace ncs {
 
 namespace {
@@ -65,7 +67,7 @@ void LinearObserver::propagate_covariance() {
   left_.noalias() = model_.A * P_post_;
   outer_.noalias() = left_ * model_.A.transpose();
   P_prior_ = outer_ + W_;
-  P_prior_ = 0.5 * (P_prior_ + P_prior_.transpose());
+  symmetrize(P_prior_);
   check_steady();
 }
 
