@@ -60,10 +60,13 @@ void EstimatorNodeCore::report(const SampleHeader& h, const Innovation* innovati
   }
   report_.header = h;
   report_.z = innovation ? innovation->z : std::nan("");
+  // Without an innovation r is empty; its buffer waits in spare_r_ rather than being freed
+  // and allocated again at the next sample (at most one of the two holds it).
   if (innovation) {
+    if (report_.r.size() == 0) report_.r.swap(spare_r_);
     report_.r = innovation->r;
-  } else {
-    report_.r.resize(0);
+  } else if (report_.r.size() > 0) {
+    report_.r.swap(spare_r_);
   }
   outputs_.publish_residual(report_, now_ns);
 }

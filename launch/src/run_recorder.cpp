@@ -132,6 +132,7 @@ RunRecorder::Row* RunRecorder::row(std::uint64_t k) {
     const auto n = static_cast<std::size_t>(names_.size());
     r.k = k;
     r.truth = r.received = r.estimated = r.residual = r.commanded = r.stepped = false;
+    r.has_innovation = false;
     r.stat.assign(n, 0.0);
     r.threshold.assign(n, 0.0);
     r.alarm.assign(n, false);
@@ -166,7 +167,8 @@ void RunRecorder::on_residual(const ResidualReport& rep) {
   Row* r = row(rep.header.k);
   if (r == nullptr || r->residual) return;
   r->residual = true;
-  r->r = rep.r;
+  r->has_innovation = rep.r.size() > 0;
+  if (r->has_innovation) r->r = rep.r;
   for (std::size_t j = 0; j < names_.size(); ++j) {
     r->stat[j] = std::nan("");
     for (const auto& d : rep.detectors) {
@@ -249,7 +251,7 @@ void RunRecorder::write(const Row& r, const Row* next) {
   }
   append(out, r.y, r.truth, m.p());
   append(out, r.y_rx, r.received, m.p());
-  append(out, r.r, r.residual && r.r.size() == m.p(), m.p());
+  append(out, r.r, r.residual && r.has_innovation && r.r.size() == m.p(), m.p());
   append(out, r.u_cmd, r.commanded, m.m());
   append(out, next ? next->u_before : Vector(), next != nullptr, m.m());
   for (std::size_t i = 0; i < names_.size(); ++i) {

@@ -48,8 +48,12 @@ using namespace ncs;
 
 namespace {
 
-// Past the recorder's window of rows (4096 samples), whose slots fill once.
+// Past the recorder's window of rows (4096 samples).
 constexpr long kSamples = 5000;
+// The recorder's rows outlive a run (a thread's spare ring), and a slot's vectors are
+// sized when its sample arrives: eight laps of the ring leave 4096 · 0.2⁸ ≈ 0.001 slots
+// unfilled at the scenarios' 20 % loss.
+constexpr long kWarmUpSamples = 8 * 4096;
 
 long allocations_of_a_run(const Scenario& s, const SystemDesign& d, long samples) {
   Scenario run = s;
@@ -72,9 +76,10 @@ TEST_P(LoopAllocations, NoneOncePerSampleStorageIsWarm) {
 #endif
   const Scenario s = load_scenario_file(std::string(NCS_SOURCE_DIR) + "/scenarios/" + GetParam());
   const SystemDesign d = design_system(s);
-  // The first run of a process also fills what lives for the process (statics, caches).
-  // A counter that does not count would pass what follows: that run must show up in it.
-  ASSERT_GT(allocations_of_a_run(s, d, kSamples), 0) << "malloc is not counted";
+  // The first run of a process also fills what lives for the process (statics, caches,
+  // the recorder's rows). A counter that does not count would pass what follows: that run
+  // must show up in it.
+  ASSERT_GT(allocations_of_a_run(s, d, kWarmUpSamples), 0) << "malloc is not counted";
   const long once = allocations_of_a_run(s, d, kSamples);
   const long twice = allocations_of_a_run(s, d, 2 * kSamples);
   EXPECT_LE(twice - once, 16) << GetParam() << ": " << once << " allocations in " << kSamples
@@ -82,10 +87,12 @@ TEST_P(LoopAllocations, NoneOncePerSampleStorageIsWarm) {
 }
 
 // The steady filter, the time-varying one under loss, an attacker with a shadow filter
-// that shapes its residual, the watermark's detector, and impaired links.
+// that shapes its residual, a DoS (reports without an innovation), the watermark's
+// detector, and impaired links.
 INSTANTIATE_TEST_SUITE_P(Scenarios, LoopAllocations,
                          ::testing::Values("cart_pole.toml", "cart_pole_sensor_loss.toml",
                                            "attacks/cart_pole_takeover_chi2.toml",
+                                           "attacks/cart_pole_dos.toml",
                                            "attacks/qt_pminus_nominal_watermark.toml",
                                            "attacks/qt_pminus_nominal_impaired.toml"),
                          [](const ::testing::TestParamInfo<std::string>& p) {

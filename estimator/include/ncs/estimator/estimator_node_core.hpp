@@ -61,6 +61,7 @@ class EstimatorNodeCore {
   // Reused per sample, so the loop allocates nothing once they are sized.
   EstimateSample estimate_;
   ResidualReport report_;
+  Vector spare_r_;  // report_.r's buffer while a report has no innovation
   FilterStep step_;
 };
 

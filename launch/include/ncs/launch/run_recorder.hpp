@@ -68,6 +68,7 @@ class RunRecorder {
     std::uint64_t k = ~0ull;
     bool truth = false, received = false, estimated = false, residual = false, commanded = false;
     bool stepped = false;
+    bool has_innovation = false;  // r holds one (it keeps its buffer when a report has none)
     Vector x, u_before, y, y_rx, x_hat, r, u_cmd;
     FilterStep step;
     std::vector<double> stat, threshold;
