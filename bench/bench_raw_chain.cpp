@@ -256,7 +256,9 @@ int main(int argc, char** argv) {
   int rounds = 2;
   std::string json_out;
   app.add_option("--scenario", scenario, "Scenario for `ncs run`")->capture_default_str();
-  app.add_option("--periods-ms", periods_ms, "Sample periods [ms]")->capture_default_str();
+  app.add_option("--periods-ms", periods_ms, "Sample periods [ms]")
+      ->delimiter(',')
+      ->capture_default_str();
   app.add_option("--duration", duration_s, "Seconds per measurement")->capture_default_str();
   app.add_option("--rounds", rounds, "Alternations of raw chain and ncs run per period")
       ->capture_default_str();
