@@ -108,7 +108,11 @@ std::optional<EstimateUpdate> Estimator::on_measurement(const SampleHeader& h, c
   for (std::uint64_t j = last_k_ ? *last_k_ + 1 : 0; j < h.k; ++j) {
     if (j > 0) predict_into(j, nullptr);
     observer_.skip();
-    record_step(j, false);
+    if (h.k - j < kMaxRecordedSteps) {
+      record_step(j, false);
+    } else {
+      ++counters_.unrecorded_steps;
+    }
     ++counters_.missing;
     ++out.missed_before;
   }

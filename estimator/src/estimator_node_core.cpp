@@ -79,6 +79,7 @@ CounterList EstimatorNodeCore::counters() const {
   add_counter(out, "stale", e.stale);
   add_counter(out, "duplicate", e.duplicate);
   add_counter(out, "malformed", e.malformed);
+  add_counter(out, "unrecorded_steps", e.unrecorded_steps);
   add_counter(out, "samples_future", samples_future_);
   add_counter(out, "commands_future", commands_future_);
   return out;

@@ -627,6 +627,35 @@ TEST(Network, ArrivalDetectorAlarmsOnALateSampleAndOnSilence) {
   EXPECT_NEAR(arr.statistic(), 0.059, 1e-12);
 }
 
+// A DoS of any length is one gap: the estimator bridges all of it, and reports the
+// filter steps of only its last kMaxRecordedSteps − 1 samples (plus the measured one).
+TEST(Network, EstimatorReportsABoundedNumberOfStepsOfALongGap) {
+  const Scenario s = load_scenario_string(loop_scenario("", "applied", R"(["chi2"])"), "net");
+  const SystemDesign d = design_system(s);
+  const Vector y = d.op.y, u = d.op.u;
+  const std::int64_t Ts = 10000000;  // 10 ms
+  constexpr std::uint64_t kMax = Estimator::kMaxRecordedSteps;
+  for (const std::uint64_t gap : {kMax - 1, kMax, 3 * kMax + 17}) {
+    Estimator est(s, d);
+    auto sample = [&](std::uint64_t k) {
+      return est.on_measurement({k, static_cast<std::int64_t>(k) * Ts, 0}, y, u,
+                                static_cast<std::int64_t>(k) * Ts);
+    };
+    ASSERT_TRUE(sample(0));
+    const auto after = sample(gap + 1);
+    ASSERT_TRUE(after);
+    const std::uint64_t kept = std::min(gap, kMax - 1);
+    EXPECT_EQ(after->missed_before, gap);
+    EXPECT_EQ(est.counters().missing, gap);
+    EXPECT_EQ(est.counters().unrecorded_steps, gap - kept);
+    ASSERT_EQ(after->step_count, kept + 1) << "gap " << gap;
+    for (std::size_t i = 0; i < after->step_count; ++i) {
+      EXPECT_EQ(after->steps[i].header.k, gap + 1 - kept + i);  // the newest, oldest first
+      EXPECT_EQ(after->steps[i].measured, i == kept);
+    }
+  }
+}
+
 TEST(Network, EstimatorFeedsGapsStalesAndAuthFailuresToTheMonitor) {
   const Scenario s = load_scenario_string(
       loop_scenario("", "applied", R"(["chi2", "sequence", "arrival", "auth"])"), "net");

@@ -21,7 +21,8 @@ struct EstimateUpdate {
   bool alarm = false;                      ///< any detector in alarm at this sample
   std::uint64_t missed_before = 0;         ///< samples lost between the previous one and this
   /// The filter's steps this call made: one per bridged sample (missed_before of them,
-  /// oldest first), then this sample's; t_ns is left 0. Valid until the next call.
+  /// oldest first; of a gap longer than Estimator::kMaxRecordedSteps − 1 only its last
+  /// ones), then this sample's; t_ns is left 0. Valid until the next call.
   const FilterStep* steps = nullptr;
   std::size_t step_count = 0;
 };
@@ -32,10 +33,19 @@ struct EstimatorCounters {
   std::uint64_t stale = 0;      ///< older than the newest accepted: discarded
   std::uint64_t duplicate = 0;  ///< same k again: discarded
   std::uint64_t malformed = 0;  ///< wrong sizes or non-finite values: discarded
+  /// Bridged samples of a long gap whose filter step was not reported (all but the last
+  /// Estimator::kMaxRecordedSteps − 1): counted in `missing` too.
+  std::uint64_t unrecorded_steps = 0;
 };
 
 class Estimator {
  public:
+  /// At most this many filter steps per measurement. A DoS of any length is one gap, and
+  /// each step kept would be storage and, in ncs run, a message to the launcher: both grew
+  /// with the attack. Scoring keeps no more rows than this (the recorder's window in ncs
+  /// sim, the launcher's LCM queue in ncs run), so older steps would be refused anyway.
+  static constexpr std::uint64_t kMaxRecordedSteps = 4096;
+
   Estimator(const Scenario& scenario, const SystemDesign& design);
 
   /// A measurement y_k (absolute) with the input the plant reports in effect at t_k (the
@@ -96,7 +106,8 @@ class Estimator {
   std::array<Vector, kCommandHistory> commands_;
   std::array<std::uint64_t, kCommandHistory> command_k_{};
   Vector y_dev_, u_dev_, x_hat_;
-  std::vector<FilterStep> steps_;  // grows to the longest gap seen, then only reused
+  // Grows to the longest gap seen (at most kMaxRecordedSteps), then only reused.
+  std::vector<FilterStep> steps_;
   std::size_t steps_used_ = 0;
 };
 
