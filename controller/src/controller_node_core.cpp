@@ -34,7 +34,9 @@ void ControllerNodeCore::on_residual(const ResidualReport& report, std::int64_t 
   const Command& cmd = controller_.react(h);
   ++commands_;
   ++reactions_;
-  outputs_.send_command({cmd.header, cmd.u}, now_ns);
+  command_msg_.header = cmd.header;
+  command_msg_.u = cmd.u;  // in place, as on_estimate sends
+  outputs_.send_command(command_msg_, now_ns);
 }
 
 CounterList ControllerNodeCore::counters() const {

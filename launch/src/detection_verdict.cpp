@@ -52,7 +52,14 @@ double prefix_crossing_probability(std::uint64_t n, double rate, double level) {
   // not_crossed[s]: probability of S_j = s with no prefix j ≤ current crossing yet. The
   // boundary c(j) (smallest c with P(Bin(j, p) ≥ c) ≤ level) never falls and rises by at
   // most one per sample, so the vector grows by one state at most.
-  std::vector<double> not_crossed{1.0}, next;
+  // The last boundary is the largest: both vectors are sized for it once, where assign()
+  // would reallocate at every new state.
+  std::uint64_t last_boundary = 1;
+  while (upper_tail(n, rate, last_boundary) > level) ++last_boundary;
+  std::vector<double> not_crossed, next;
+  not_crossed.reserve(static_cast<std::size_t>(last_boundary) + 1);
+  next.reserve(static_cast<std::size_t>(last_boundary) + 1);
+  not_crossed.push_back(1.0);
   std::uint64_t boundary = 1;
   double crossed = 0.0;
   for (std::uint64_t j = 1; j <= n; ++j) {

@@ -57,6 +57,9 @@ constexpr long kWarmUpSamples = 8 * 4096;
 long allocations_of_a_run(const Scenario& s, const SystemDesign& d, long samples) {
   Scenario run = s;
   run.duration_s = static_cast<double>(samples) * s.plant.Ts;
+  // An attack lasts to the run's end, so that its samples are more in the longer run too
+  // (a window inside both would hide an allocation per attacked sample).
+  if (run.attack) run.attack->duration_s = run.duration_s - run.attack->start_s;
   SimulationOptions opt;
   opt.seed = 3;
   opt.summaries = false;  // the summary's JSON grows with what it reports, not per sample

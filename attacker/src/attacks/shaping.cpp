@@ -64,19 +64,31 @@ double ShapingAttack::allowed_statistic() const {
   return std::max(0.0, margin_ * cusum_h_ - cusum_g_ + cusum_b_);
 }
 
-Vector ShapingAttack::shaped_residual(double kappa) const {
+void ShapingAttack::shaped_residual(double kappa) {
+  // Each product into scratch in the order the expressions had: the same numbers, no heap.
   const Matrix& P = shadow_->P_prior();
-  const Matrix S = plant_.C * P * plant_.C.transpose() + V_;
-  const Matrix M = time_varying_ ? Matrix(S.ldlt().solve(plant_.C * P).transpose()) : M_fixed_;
+  CP_.noalias() = plant_.C * P;
+  S_.noalias() = CP_ * plant_.C.transpose();
+  S_ += V_;
+  S_ldlt_.compute(S_);
+  if (time_varying_) {
+    MT_ = S_ldlt_.solve(CP_);
+    M_ = MT_.transpose();
+  }
+  const Matrix& M = time_varying_ ? M_ : M_fixed_;
   // max dᵀ M r subject to rᵀ S⁻¹ r ≤ κ: r = √κ · S Mᵀ d / √(dᵀ M S Mᵀ d).
-  Vector r = S * (M.transpose() * push_);
-  const double norm2 = r.dot(S.ldlt().solve(r));
+  Mtd_.noalias() = M.transpose() * push_;
+  r_.noalias() = S_ * Mtd_;
+  Sinv_r_ = S_ldlt_.solve(r_);
+  const double norm2 = r_.dot(Sinv_r_);
   if (!(norm2 > 1e-300)) {
     // The gain cannot move x̂ along d: spend the budget on the first output instead.
-    r = Vector::Unit(plant_.p(), 0) * std::sqrt(S(0, 0));
-    return r * std::sqrt(kappa);
+    r_.setZero();
+    r_(0) = std::sqrt(S_(0, 0));
+    r_ *= std::sqrt(kappa);
+    return;
   }
-  return r * std::sqrt(kappa / norm2);
+  r_ *= std::sqrt(kappa / norm2);
 }
 
 void ShapingAttack::shadow_correct(const Vector& y) {
@@ -93,7 +105,9 @@ AttackVerdict ShapingAttack::on_sensor(const AttackStep& step, Vector& y, Vector
     y += bias_;  // the surge: as much as it likes, for a short while
   } else if (step.on) {
     // y' = C x̂_{k|k−1} + r with the statistic held just under the known threshold.
-    y = op_.y + plant_.C * shadow_->x_prior() + shaped_residual(allowed_statistic());
+    shaped_residual(allowed_statistic());
+    Cx_.noalias() = plant_.C * shadow_->x_prior();
+    y = op_.y + Cx_ + r_;
   }
   shadow_correct(y);
   return {};

@@ -4,6 +4,7 @@
 // surge_s seconds on a plain offset). Not additive: the estimator runs open loop on them.
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <optional>
 
 #include "ncs/attacker/attack.hpp"
@@ -23,7 +24,8 @@ class ShapingAttack final : public Attack {
 
  private:
   void shadow_predict(std::uint64_t k, const Vector& u_applied);
-  Vector shaped_residual(double kappa) const;
+  /// The residual for statistic κ into r_ (scratch members: nothing allocates per sample).
+  void shaped_residual(double kappa);
   double allowed_statistic() const;
   void shadow_correct(const Vector& y);
 
@@ -35,6 +37,10 @@ class ShapingAttack final : public Attack {
   std::optional<LinearObserver> shadow_;
   std::optional<std::uint64_t> shadow_k_;
   Vector du_, dy_;  // scratch: input and measurement off the operating point, sized once
+  // shaped_residual's scratch: S = C P Cᵀ + V, its factor, the gain M (n×p), and vectors.
+  Matrix CP_, S_, MT_, M_;
+  Eigen::LDLT<Matrix> S_ldlt_;
+  Vector Mtd_, r_, Sinv_r_, Cx_;
   Matrix M_fixed_, V_;
   bool time_varying_ = true;
   double chi2_tau_ = 0.0, cusum_b_ = 0.0, cusum_h_ = 0.0, cusum_g_ = 0.0;
