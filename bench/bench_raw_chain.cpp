@@ -10,7 +10,10 @@
 //  2. `ncs run` of the cart-pole at the same period, its end-to-end latency as the plant
 //     stamps it (sample instant → command applied);
 // then cyclictest (Debian rt-tests) at the same interval: the machine's own wake-up floor.
-// Prints p50 and p99 of each and the ratios (goals: p50 ≤ 1.1×, p99 ≤ 1.3× the raw chain).
+// Prints p50 and p99 of each and the ratios (goals: p50 ≤ 1.1×, p99 ≤ 1.3× the raw chain):
+// of the medians over the rounds, and the median of each round's own ratio (its two
+// measurements are adjacent, so the machine's drift cancels) with a distribution-free 95 %
+// interval, from which a goal is met (interval below it), missed (above) or undecided.
 // A benchmark, not a test: the figures are the machine's.
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -24,6 +27,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
+#include <boost/math/distributions/binomial.hpp>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -31,6 +35,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <tuple>
 #include <vector>
 
 #include "ncs/core/latency_recorder.hpp"
@@ -246,6 +251,43 @@ Quantiles cyclictest(int interval_us, std::uint64_t loops, const fs::path& out) 
   return {quantile(0.5), quantile(0.99), max};
 }
 
+// The median of `v` and a distribution-free interval for it of coverage ≥ 95 %: the order
+// statistics x(l) and x(n+1-l), l the largest with P(Binomial(n, 1/2) < l) ≤ 2.5 %. Without
+// enough rounds for one (n < 6) the interval is the whole range and `exact` is false.
+struct MedianInterval {
+  double median = 0, lo = 0, hi = 0, coverage = 0;
+  bool exact = false;
+};
+
+MedianInterval median_interval(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  MedianInterval m;
+  if (n == 0) return m;
+  m.median = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  const boost::math::binomial_distribution<double> b(static_cast<double>(n), 0.5);
+  std::size_t l = 0;  // 1-based rank; 0: none
+  while (l + 1 <= n / 2 && boost::math::cdf(b, static_cast<double>(l)) <= 0.025) ++l;
+  if (l == 0) {
+    m.lo = v.front();
+    m.hi = v.back();
+    m.coverage = 1.0 - 2.0 * std::pow(0.5, static_cast<double>(n));
+    return m;
+  }
+  m.lo = v[l - 1];
+  m.hi = v[n - l];
+  m.coverage = 1.0 - 2.0 * boost::math::cdf(b, static_cast<double>(l - 1));
+  m.exact = true;
+  return m;
+}
+
+std::string verdict(const MedianInterval& m, double goal) {
+  if (!m.exact) return "undecided (too few rounds for a 95 % interval)";
+  if (m.hi <= goal) return "met";
+  if (m.lo > goal) return "missed";
+  return "undecided";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -308,6 +350,19 @@ int main(int argc, char** argv) {
           run_m.p50, run_m.p99, run_m.max, run_m.p50 / raw_m.p50, run_m.p99 / raw_m.p99);
       fmt::print("| {:g} ms | cyclictest wake-up | {:.0f} | {:.0f} | {:.0f} | | |\n", ms, floor.p50,
                  floor.p99, floor.max);
+      std::vector<double> p50_ratios, p99_ratios;
+      for (std::size_t r = 0; r < run.size(); ++r) {
+        p50_ratios.push_back(run[r].p50 / raw[r].p50);
+        p99_ratios.push_back(run[r].p99 / raw[r].p99);
+      }
+      const MedianInterval p50_ratio = median_interval(p50_ratios);
+      const MedianInterval p99_ratio = median_interval(p99_ratios);
+      for (const auto& [what, m, goal] :
+           {std::tuple{"p50", p50_ratio, 1.1}, std::tuple{"p99", p99_ratio, 1.3}})
+        fmt::print(
+            "{:g} ms: {} / raw, each round's ratio: median {:.3f}, [{:.3f}, {:.3f}] "
+            "({:.1f} %, {} rounds); goal {:g}: {}\n",
+            ms, what, m.median, m.lo, m.hi, 100.0 * m.coverage, run.size(), goal, verdict(m, goal));
       j.push_back(
           {{"period_ms", ms},
            {"samples", samples},
@@ -317,7 +372,21 @@ int main(int argc, char** argv) {
            {"ncs_run_us", {{"p50", run_m.p50}, {"p99", run_m.p99}, {"max", run_m.max}}},
            {"cyclictest_us", {{"p50", floor.p50}, {"p99", floor.p99}, {"max", floor.max}}},
            {"p50_ratio", run_m.p50 / raw_m.p50},
-           {"p99_ratio", run_m.p99 / raw_m.p99}});
+           {"p99_ratio", run_m.p99 / raw_m.p99},
+           {"p50_ratios", p50_ratios},
+           {"p99_ratios", p99_ratios},
+           {"p50_ratio_median",
+            {{"median", p50_ratio.median},
+             {"lo", p50_ratio.lo},
+             {"hi", p50_ratio.hi},
+             {"coverage", p50_ratio.coverage},
+             {"verdict", verdict(p50_ratio, 1.1)}}},
+           {"p99_ratio_median",
+            {{"median", p99_ratio.median},
+             {"lo", p99_ratio.lo},
+             {"hi", p99_ratio.hi},
+             {"coverage", p99_ratio.coverage},
+             {"verdict", verdict(p99_ratio, 1.3)}}}});
     }
     fs::remove_all(dir);
     fmt::print("goals: p50 / raw <= 1.1, p99 / raw <= 1.3 (medians of {} rounds)\n", rounds);
