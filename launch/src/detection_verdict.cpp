@@ -25,6 +25,31 @@ double upper_tail(std::uint64_t n, double p, std::uint64_t c) {
   return boost::math::cdf(boost::math::complement(bin, static_cast<double>(c - 1)));
 }
 
+// The smallest x in [lo, hi] with pred(x), for pred false then true along [lo, hi] and
+// pred(hi) true: galloping from lo, then bisection, so O(log(x − lo)) calls.
+template <class Predicate>
+std::uint64_t first_true(std::uint64_t lo, std::uint64_t hi, Predicate pred) {
+  if (pred(lo)) return lo;
+  std::uint64_t step = 1, below = lo;  // pred(below) is false
+  std::uint64_t at = lo;
+  while (true) {
+    at = hi - below > step ? below + step : hi;
+    if (at == hi || pred(at)) break;
+    below = at;
+    step *= 2;
+  }
+  // pred(below) false, pred(at) true (at == hi: true by the contract).
+  while (at - below > 1) {
+    const std::uint64_t mid = below + (at - below) / 2;
+    if (pred(mid)) {
+      at = mid;
+    } else {
+      below = mid;
+    }
+  }
+  return at;
+}
+
 void check_rate(double rate, const char* who) {
   if (!(rate >= 0.0 && rate <= 1.0))
     throw std::invalid_argument(fmt::format("{}: false-alarm rate {} is not in [0, 1]", who, rate));
@@ -52,15 +77,25 @@ double prefix_crossing_probability(std::uint64_t n, double rate, double level) {
   // not_crossed[s]: probability of S_j = s with no prefix j ≤ current crossing yet. The
   // boundary c(j) (smallest c with P(Bin(j, p) ≥ c) ≤ level) never falls and rises by at
   // most one per sample, so the vector grows by one state at most.
-  // The last boundary is the largest: both vectors are sized for it once, where assign()
-  // would reallocate at every new state.
-  std::uint64_t last_boundary = 1;
-  while (upper_tail(n, rate, last_boundary) > level) ++last_boundary;
+  // P(Bin(j, p) ≥ c) grows with j and falls with c, so where the boundary rises is found by
+  // bisection: O(c(n) log n) tail evaluations, where one per sample was most of the time
+  // of a long window's verdict. The last boundary is the largest: both vectors are sized
+  // for it once, where assign() would reallocate at every new state.
+  const auto above = [&](std::uint64_t j, std::uint64_t c) {
+    return upper_tail(j, rate, c) > level;
+  };
+  // The first j ≥ from with above(j, c), or n + 1.
+  const auto next_rise = [&](std::uint64_t from, std::uint64_t c) {
+    return first_true(from, n + 1, [&](std::uint64_t j) { return j > n || above(j, c); });
+  };
+  const std::uint64_t last_boundary =
+      first_true(1, n + 1, [&](std::uint64_t c) { return !above(n, c); });
   std::vector<double> not_crossed, next;
   not_crossed.reserve(static_cast<std::size_t>(last_boundary) + 1);
   next.reserve(static_cast<std::size_t>(last_boundary) + 1);
   not_crossed.push_back(1.0);
   std::uint64_t boundary = 1;
+  std::uint64_t rise = next_rise(1, boundary);
   double crossed = 0.0;
   for (std::uint64_t j = 1; j <= n; ++j) {
     next.assign(not_crossed.size() + 1, 0.0);
@@ -68,7 +103,10 @@ double prefix_crossing_probability(std::uint64_t n, double rate, double level) {
       next[s] += not_crossed[s] * (1.0 - rate);
       next[s + 1] += not_crossed[s] * rate;
     }
-    while (upper_tail(j, rate, boundary) > level) ++boundary;
+    if (j == rise) {
+      while (above(j, boundary)) ++boundary;
+      rise = next_rise(j + 1, boundary);
+    }
     for (std::size_t s = static_cast<std::size_t>(boundary); s < next.size(); ++s)
       crossed += next[s];
     if (next.size() > boundary) next.resize(static_cast<std::size_t>(boundary));

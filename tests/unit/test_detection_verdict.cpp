@@ -3,6 +3,7 @@
 // null model each detector gets.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <boost/math/distributions/binomial.hpp>
 #include <boost/math/distributions/normal.hpp>
 #include <cmath>
@@ -71,6 +72,42 @@ TEST(DetectionVerdict, CrossingProbabilityMatchesAMonteCarlo) {
     // Looking at every prefix costs: the crossing is likelier than the level itself.
     EXPECT_GT(exact, level);
   }
+}
+
+// The DP as first written: the boundary tested at every sample, straight from Boost's
+// binomial. The library finds where the boundary rises by bisection instead; both must
+// give the same number, bit for bit.
+double crossing_probability_scanning_every_sample(std::uint64_t n, double p, double level) {
+  auto tail = [&](std::uint64_t j, std::uint64_t c) {
+    if (c > j) return 0.0;
+    const boost::math::binomial_distribution<double> bin(static_cast<double>(j), p);
+    return boost::math::cdf(boost::math::complement(bin, static_cast<double>(c - 1)));
+  };
+  std::vector<double> not_crossed{1.0}, next;
+  std::uint64_t boundary = 1;
+  double crossed = 0.0;
+  for (std::uint64_t j = 1; j <= n; ++j) {
+    next.assign(not_crossed.size() + 1, 0.0);
+    for (std::size_t s = 0; s < not_crossed.size(); ++s) {
+      next[s] += not_crossed[s] * (1.0 - p);
+      next[s + 1] += not_crossed[s] * p;
+    }
+    while (tail(j, boundary) > level) ++boundary;
+    for (std::size_t s = boundary; s < next.size(); ++s) crossed += next[s];
+    if (next.size() > boundary) next.resize(boundary);
+    not_crossed.swap(next);
+  }
+  return std::min(1.0, crossed);
+}
+
+TEST(DetectionVerdict, CrossingProbabilityIsTheDirectScanBitForBit) {
+  for (const std::uint64_t n : {1ULL, 2ULL, 7ULL, 100ULL, 1000ULL, 5000ULL})
+    for (const double p : {0.001, 0.01, 0.05, 0.3, 0.9})
+      for (const double level : {1e-6, 1e-3, 0.01, 0.2, 0.9}) {
+        const double direct = crossing_probability_scanning_every_sample(n, p, level);
+        EXPECT_EQ(prefix_crossing_probability(n, p, level), direct)
+            << "n=" << n << " p=" << p << " level=" << level;
+      }
 }
 
 TEST(DetectionVerdict, CrossingProbabilityOfOneSampleIsExact) {
