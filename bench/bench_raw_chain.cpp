@@ -281,11 +281,19 @@ MedianInterval median_interval(std::vector<double> v) {
   return m;
 }
 
+// Issue 14's goals for `ncs run` over the raw chain.
+constexpr double kP50Goal = 1.1, kP99Goal = 1.3;
+
 std::string verdict(const MedianInterval& m, double goal) {
   if (!m.exact) return "undecided (too few rounds for a 95 % interval)";
   if (m.hi <= goal) return "met";
   if (m.lo > goal) return "missed";
   return "undecided";
+}
+
+nlohmann::json interval_json(const MedianInterval& m, double goal) {
+  return {{"median", m.median},     {"lo", m.lo},   {"hi", m.hi},
+          {"coverage", m.coverage}, {"goal", goal}, {"verdict", verdict(m, goal)}};
 }
 
 }  // namespace
@@ -358,7 +366,7 @@ int main(int argc, char** argv) {
       const MedianInterval p50_ratio = median_interval(p50_ratios);
       const MedianInterval p99_ratio = median_interval(p99_ratios);
       for (const auto& [what, m, goal] :
-           {std::tuple{"p50", p50_ratio, 1.1}, std::tuple{"p99", p99_ratio, 1.3}})
+           {std::tuple{"p50", p50_ratio, kP50Goal}, std::tuple{"p99", p99_ratio, kP99Goal}})
         fmt::print(
             "{:g} ms: {} / raw, each round's ratio: median {:.3f}, [{:.3f}, {:.3f}] "
             "({:.1f} %, {} rounds); goal {:g}: {}\n",
@@ -375,21 +383,12 @@ int main(int argc, char** argv) {
            {"p99_ratio", run_m.p99 / raw_m.p99},
            {"p50_ratios", p50_ratios},
            {"p99_ratios", p99_ratios},
-           {"p50_ratio_median",
-            {{"median", p50_ratio.median},
-             {"lo", p50_ratio.lo},
-             {"hi", p50_ratio.hi},
-             {"coverage", p50_ratio.coverage},
-             {"verdict", verdict(p50_ratio, 1.1)}}},
-           {"p99_ratio_median",
-            {{"median", p99_ratio.median},
-             {"lo", p99_ratio.lo},
-             {"hi", p99_ratio.hi},
-             {"coverage", p99_ratio.coverage},
-             {"verdict", verdict(p99_ratio, 1.3)}}}});
+           {"p50_ratio_median", interval_json(p50_ratio, kP50Goal)},
+           {"p99_ratio_median", interval_json(p99_ratio, kP99Goal)}});
     }
     fs::remove_all(dir);
-    fmt::print("goals: p50 / raw <= 1.1, p99 / raw <= 1.3 (medians of {} rounds)\n", rounds);
+    fmt::print("goals: p50 / raw <= {:g}, p99 / raw <= {:g} (medians of {} rounds)\n", kP50Goal,
+               kP99Goal, rounds);
     if (!json_out.empty()) std::ofstream(json_out) << j.dump(2) << '\n';
     return 0;
   } catch (const std::exception& e) {
