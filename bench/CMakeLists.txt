@@ -1,6 +1,7 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_sim bench_sim.cpp)
 target_link_libraries(bench_sim PRIVATE ncs::launch ncs::warnings benchmark::benchmark fmt::fmt)
+target_compile_definitions(bench_sim PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Whole-process `ncs sim`, with and without timeseries.csv, against that loop (issue 14).
 add_executable(bench_sim_output bench_sim_output.cpp)
 target_link_libraries(bench_sim_output PRIVATE ncs::launch ncs::warnings CLI11::CLI11 fmt::fmt)

@@ -54,6 +54,26 @@ void run(benchmark::State& state, ncs::Integrator integrator) {
 void BM_SimCartPoleLinearPlant(benchmark::State& state) { run(state, ncs::Integrator::kExact); }
 void BM_SimCartPoleNonlinearRk4(benchmark::State& state) { run(state, ncs::Integrator::kRk4); }
 
+// The campaign's plant (bench/campaign_throughput.py): the quadruple tank in P−, RK4 with
+// the default 4 substeps, chi2 and CUSUM, without the summaries a sweep's rows leave out.
+void BM_SimQuadrupleTankRk4(benchmark::State& state) {
+  ncs::Scenario s = ncs::load_scenario_file(NCS_SOURCE_DIR "/scenarios/quadruple_tank_pminus.toml");
+  s.duration_s = 1e5;  // Ts = 1 s: 10⁵ samples per iteration
+  const ncs::SystemDesign d = ncs::design_system(s);
+  std::uint64_t samples = 0;
+  double cost = 0.0;
+  for (auto _ : state) {
+    ncs::SimulationOptions opt;
+    opt.seed = 1;
+    opt.summaries = false;
+    const auto r = ncs::simulate(s, d, opt);
+    samples += r.score.samples;
+    cost = r.score.cost;
+    benchmark::DoNotOptimize(r.score.cost);
+  }
+  set_rate_counters(state, samples, cost);
+}
+
 template <int N, int M, int P>
 void reference(benchmark::State& state) {
   const ncs::Scenario s = ncs::default_scenario();
@@ -152,6 +172,7 @@ BENCHMARK(BM_CsvNumberFmtRuntime);
 BENCHMARK(BM_CsvNumberSnprintf);
 BENCHMARK(BM_SimCartPoleLinearPlant)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SimCartPoleNonlinearRk4)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SimQuadrupleTankRk4)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReferenceCartPoleFixedSize)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReferenceCartPoleDynamicSize)->Unit(benchmark::kMillisecond);
 
