@@ -119,14 +119,19 @@ class VirtualChannel {
 template <class Sample>
 class VirtualSender {
  public:
+  /// `timed`: record each delivery's latency (a run without summaries never reads them).
   VirtualSender(VirtualChannel<Sample>& channel, const LinkConfig& link, std::uint64_t seed,
-                std::size_t wire_bytes)
-      : channel_(channel), link_(link.impair, seed, link.name), bytes_(wire_bytes) {}
+                std::size_t wire_bytes, bool timed)
+      : channel_(channel),
+        link_(link.impair, seed, link.name),
+        bytes_(wire_bytes),
+        latency_sink_(timed ? &latency_ : nullptr) {}
 
   void send(const Sample& s, std::int64_t now_ns) {
     const auto d = link_.offer(now_ns, bytes_);
     for (int c = 0; c < d.copies; ++c)
-      channel_.deliver_at(s, d.delivery_ns[static_cast<std::size_t>(c)], true, &latency_, now_ns);
+      channel_.deliver_at(s, d.delivery_ns[static_cast<std::size_t>(c)], true, latency_sink_,
+                          now_ns);
   }
   nlohmann::json json() const { return link_json(link_.counters(), latency_); }
 
@@ -135,6 +140,7 @@ class VirtualSender {
   ImpairedLink link_;
   std::size_t bytes_;
   LatencyRecorder latency_;
+  LatencyRecorder* latency_sink_;
 };
 
 // What a rate-capped link carries per sample: its transport's wire size, as in ncs run.
@@ -164,12 +170,15 @@ class VirtualLoop final : PlantNodeCore::Outputs,
         estimator_(s, d, *this),
         controller_(s, d, *this),
         sensor_tx_(mitm(s.links.sensor) ? sensor_upstream_ : sensor_, s.links.sensor, opt.seed,
-                   wire_bytes(s, s.links.sensor, transport::SampleKind::kSensor)),
+                   wire_bytes(s, s.links.sensor, transport::SampleKind::kSensor),
+                   opt.summaries),
         estimate_tx_(estimate_, s.links.estimate, opt.seed,
-                     wire_bytes(s, s.links.estimate, transport::SampleKind::kEstimate)),
+                     wire_bytes(s, s.links.estimate, transport::SampleKind::kEstimate),
+                     opt.summaries),
         actuation_tx_(mitm(s.links.actuation) ? actuation_upstream_ : actuation_, s.links.actuation,
                       opt.seed,
-                      wire_bytes(s, s.links.actuation, transport::SampleKind::kActuation)) {
+                      wire_bytes(s, s.links.actuation, transport::SampleKind::kActuation),
+                      opt.summaries) {
     if (s.attack) attacker_.emplace(s, d, static_cast<AttackerNodeCore::Outputs&>(*this));
     // Receivers, in the order the processes subscribe: the node, then the launcher.
     sensor_.subscribe(
@@ -183,7 +192,8 @@ class VirtualLoop final : PlantNodeCore::Outputs,
     actuation_.subscribe([this](const ActuationSample& u, std::int64_t t) {
       // End to end: from the instant of the sample it answers (on the plant's grid, as
       // ncs-plant stamps it; the message's t_ns is not trusted) to the plant applying it.
-      if (plant_.on_actuation(u, t))
+      // Every sample's latency is kept until the summary: a run without one keeps none.
+      if (plant_.on_actuation(u, t) && summaries_)
         end_to_end_.add(t - static_cast<std::int64_t>(u.header.k) * plant_.simulator().period_ns());
     });
     actuation_.on_rejected([this] { plant_.on_auth_failure(); });
