@@ -1,6 +1,7 @@
 #include "ncs/core/latency_recorder.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <string_view>
 
@@ -10,28 +11,123 @@ double LatencyRecorder::edge_us(int i) {
   return std::pow(10.0, static_cast<double>(i) / kBinsPerDecade);
 }
 
+namespace {
+
+// Octave and bucket of a magnitude [ns]: see LatencyRecorder::Buckets.
+constexpr int kSub = LatencyRecorder::kSubBucketBits;
+constexpr std::uint64_t kPerOctave = std::uint64_t{1} << kSub;
+
+std::pair<std::size_t, std::size_t> bucket_of(std::uint64_t m) {
+  if (m < kPerOctave) return {0, static_cast<std::size_t>(m)};
+  const int e = std::bit_width(m) - 1;  // m in [2^e, 2^(e+1)), e ≥ kSub
+  return {static_cast<std::size_t>(e - kSub + 1),
+          static_cast<std::size_t>((m >> (e - kSub)) - kPerOctave)};
+}
+
+// The magnitudes bucket (octave, index) spans, [first, last].
+std::pair<std::uint64_t, std::uint64_t> bucket_span(std::size_t octave, std::size_t index) {
+  if (octave == 0) return {index, index};
+  const int shift = static_cast<int>(octave) - 1;
+  const std::uint64_t first = (kPerOctave + index) << shift;
+  return {first, first + ((std::uint64_t{1} << shift) - 1)};
+}
+
+}  // namespace
+
+void LatencyRecorder::Buckets::add(std::uint64_t magnitude) {
+  const auto [octave, index] = bucket_of(magnitude);
+  if (octaves.size() <= octave) octaves.resize(octave + 1);
+  auto& o = octaves[octave];
+  if (o.empty()) o.resize(kPerOctave);
+  Bucket& b = o[index];
+  if (b.n == 0 || magnitude < b.least) b.least = magnitude;
+  if (b.n == 0 || magnitude > b.greatest) b.greatest = magnitude;
+  ++b.n;
+}
+
+void LatencyRecorder::add(std::int64_t ns) {
+  max_ = count_ == 0 ? ns : std::max(max_, ns);
+  ++count_;
+  static const auto edges = [] {
+    std::array<double, kBins + 1> e{};
+    for (int i = 0; i <= kBins; ++i) e[static_cast<std::size_t>(i)] = edge_us(i);
+    return e;
+  }();
+  const double us = static_cast<double>(ns) * 1e-3;
+  const auto it = std::upper_bound(edges.begin(), edges.end(), us);
+  ++bins_[static_cast<std::size_t>(
+      std::clamp<std::ptrdiff_t>(it - edges.begin() - 1, 0, kBins - 1))];
+  if (keeping_) {
+    if (ns_.size() < exact_samples_) {
+      ns_.push_back(ns);
+      return;
+    }
+    fold();  // before the vector would grow past its cap
+  }
+  if (ns >= 0) {
+    positive_.add(static_cast<std::uint64_t>(ns));
+  } else {
+    negative_.add(0 - static_cast<std::uint64_t>(ns));  // also right for INT64_MIN
+  }
+}
+
+void LatencyRecorder::fold() {
+  keeping_ = false;
+  std::vector<std::int64_t> kept;
+  kept.swap(ns_);
+  for (const auto v : kept) {
+    if (v >= 0) {
+      positive_.add(static_cast<std::uint64_t>(v));
+    } else {
+      negative_.add(0 - static_cast<std::uint64_t>(v));
+    }
+  }
+}
+
 LatencyRecorder::Summary LatencyRecorder::summary() const {
   Summary s;
-  s.count = ns_.size();
-  std::array<double, kBins + 1> edges{};
-  for (int i = 0; i <= kBins; ++i) edges[static_cast<std::size_t>(i)] = edge_us(i);
-  for (const auto v : ns_) {
-    const double us = static_cast<double>(v) * 1e-3;
-    const auto it = std::upper_bound(edges.begin(), edges.end(), us);
-    const auto bin = std::clamp<std::ptrdiff_t>(it - edges.begin() - 1, 0, kBins - 1);
-    ++s.bins[static_cast<std::size_t>(bin)];
-  }
-  if (ns_.empty()) return s;
-  std::vector<std::int64_t> v = ns_;
+  s.count = count_;
+  s.bins = bins_;
+  if (count_ == 0) return s;
+  s.max_ns = max_;
   // Nearest-rank percentiles: the value below which that share of samples falls.
-  auto rank = [&](double q) {
-    const auto i = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
-    return v[i];
+  const auto rank_of = [&](double q) {
+    return static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count_))) - 1;
   };
-  s.p50_ns = rank(0.50);
-  s.p99_ns = rank(0.99);
-  s.max_ns = *std::max_element(v.begin(), v.end());
+  if (keeping_) {
+    std::vector<std::int64_t> v = ns_;
+    const auto at = [&](std::uint64_t i) {
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
+      return v[i];
+    };
+    s.p50_ns = at(rank_of(0.50));
+    s.p99_ns = at(rank_of(0.99));
+    return s;
+  }
+  s.exact = false;
+  // The bucket holding rank i, walking the values upwards: the negative magnitudes from
+  // the greatest, then the positive from the least. Its midpoint stands for the value,
+  // kept within what the bucket counted (exact for a bucket of one value).
+  const auto stand_in = [](const Buckets::Bucket& b, std::size_t octave, std::size_t index) {
+    const auto [first, last] = bucket_span(octave, index);
+    return std::clamp(first + (last - first) / 2, b.least, b.greatest);
+  };
+  const auto at = [&](std::uint64_t i) -> std::int64_t {
+    std::uint64_t below = 0;
+    const auto& neg = negative_.octaves;
+    for (std::size_t o = neg.size(); o-- > 0;)
+      for (std::size_t j = neg[o].size(); j-- > 0;)
+        if (neg[o][j].n > 0 && (below += neg[o][j].n) > i)
+          return static_cast<std::int64_t>(0 - stand_in(neg[o][j], o, j));
+    const auto& pos = positive_.octaves;
+    for (std::size_t o = 0; o < pos.size(); ++o)
+      for (std::size_t j = 0; j < pos[o].size(); ++j)
+        if (pos[o][j].n > 0 && (below += pos[o][j].n) > i)
+          return static_cast<std::int64_t>(stand_in(pos[o][j], o, j));
+    return max_;  // unreachable: the buckets count every latency
+  };
+  s.p50_ns = at(rank_of(0.50));
+  s.p99_ns = at(rank_of(0.99));
   return s;
 }
 
@@ -41,6 +137,7 @@ void LatencyRecorder::append_counters(const Summary& s, const std::string& prefi
   if (s.p50_ns) out.emplace_back(prefix + ".p50_ns", *s.p50_ns);
   if (s.p99_ns) out.emplace_back(prefix + ".p99_ns", *s.p99_ns);
   if (s.max_ns) out.emplace_back(prefix + ".max_ns", *s.max_ns);
+  if (!s.exact) out.emplace_back(prefix + ".approximate", 1);
   for (int i = 0; i < kBins; ++i)
     if (s.bins[static_cast<std::size_t>(i)] > 0)
       add_counter(out, prefix + ".bin." + std::to_string(i), s.bins[static_cast<std::size_t>(i)]);
@@ -70,6 +167,13 @@ std::optional<LatencyRecorder::Summary> LatencyRecorder::from_counters(
     s.p50_ns = value(".p50_ns");
     s.p99_ns = value(".p99_ns");
     s.max_ns = value(".max_ns");
+  }
+  if (const auto approximate = counters.find(prefix + ".approximate");
+      approximate != counters.end()) {
+    // Only 1 means anything; anything else is refused and read as approximate, the claim
+    // that promises less.
+    if (approximate->second != 1) ++refused;
+    s.exact = false;
   }
   const std::string bin_prefix = prefix + ".bin.";
   for (auto it = counters.lower_bound(bin_prefix);

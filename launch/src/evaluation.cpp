@@ -54,6 +54,7 @@ nlohmann::json latency_json_us(const LatencyRecorder::Summary& s) {
   return {{"p50", us(s.p50_ns)},
           {"p99", us(s.p99_ns)},
           {"max", us(s.max_ns)},
+          {"exact", s.exact},
           {"histogram", histogram}};
 }
 

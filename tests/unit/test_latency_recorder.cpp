@@ -1,7 +1,12 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <map>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include "ncs/core/latency_recorder.hpp"
 
@@ -72,4 +77,108 @@ TEST(LatencyRecorder, AbsurdCountersAreRefusedAndCounted) {
   EXPECT_EQ(*s->p99_ns, 9);
   EXPECT_EQ(s->bins[5], 2u);
   EXPECT_EQ(s->bins[6], 0u);
+}
+
+namespace {
+// Nearest rank in a sorted copy: the test's own oracle, not the recorder's code.
+std::int64_t nearest_rank(std::vector<std::int64_t> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1];
+}
+}  // namespace
+
+TEST(LatencyRecorder, PastTheKeptLatenciesPercentilesStayWithinTheBucketResolution) {
+  std::mt19937_64 rng(11);
+  std::lognormal_distribution<double> d(std::log(3e5), 1.5);  // 300 µs, wide tails
+  LatencyRecorder kept, bucketed(1000);
+  std::vector<std::int64_t> all;
+  for (int i = 0; i < 200'000; ++i) {
+    const auto v = static_cast<std::int64_t>(d(rng));
+    all.push_back(v);
+    kept.add(v);
+    bucketed.add(v);
+  }
+  const auto exact = kept.summary(), approx = bucketed.summary();
+  EXPECT_TRUE(exact.exact);
+  EXPECT_FALSE(approx.exact);
+  EXPECT_EQ(*exact.p50_ns, nearest_rank(all, 0.50));
+  EXPECT_EQ(*exact.p99_ns, nearest_rank(all, 0.99));
+  // Half a bucket: 2^-11 of the value (1 ns buckets below 1024 ns).
+  for (const auto& [got, q] : {std::pair{approx.p50_ns, 0.50}, std::pair{approx.p99_ns, 0.99}}) {
+    const auto want = static_cast<double>(nearest_rank(all, q));
+    EXPECT_LE(std::abs(static_cast<double>(*got) - want), want / 2048.0 + 1.0) << q;
+  }
+  EXPECT_EQ(approx.count, exact.count);
+  EXPECT_EQ(approx.max_ns, exact.max_ns);  // max and bins are exact either way
+  EXPECT_EQ(approx.bins, exact.bins);
+}
+
+TEST(LatencyRecorder, AFixedDelayPastTheKeptLatenciesIsReportedExactly) {
+  // The bucket's midpoint (19.996671 ms) is held within what the bucket counted.
+  LatencyRecorder r(10);
+  for (int i = 0; i < 1000; ++i) r.add(20'000'000);  // a fixed 20 ms delay
+  r.add(20'000'001);                                 // in the same 2^14 ns bucket
+  const auto s = r.summary();
+  EXPECT_FALSE(s.exact);
+  EXPECT_EQ(*s.p50_ns, 20'000'000);
+  EXPECT_EQ(*s.p99_ns, 20'000'000);
+  EXPECT_EQ(*s.max_ns, 20'000'001);
+}
+
+TEST(LatencyRecorder, NegativeAndExtremeLatenciesKeepTheirOrder) {
+  // A clock stepped back, and the ends of the range: nothing overflows.
+  LatencyRecorder r(2);
+  const std::vector<std::int64_t> values = {INT64_MIN, -5, -5, -5, 0, 7, 7, INT64_MAX};
+  for (const auto v : values) r.add(v);
+  const auto s = r.summary();
+  EXPECT_FALSE(s.exact);
+  EXPECT_EQ(*s.p50_ns, -5);  // rank 4 of 8
+  EXPECT_EQ(*s.p99_ns, INT64_MAX);
+  EXPECT_EQ(*s.max_ns, INT64_MAX);
+  LatencyRecorder low(2);
+  for (int i = 0; i < 8; ++i) low.add(INT64_MIN);
+  EXPECT_EQ(*low.summary().p50_ns, INT64_MIN);
+}
+
+TEST(LatencyRecorder, AnApproximateSummarySaysSoThroughTheCounters) {
+  LatencyRecorder r(4);
+  for (int i = 1; i <= 100; ++i) r.add(i * 1000);
+  const auto s = r.summary();
+  ASSERT_FALSE(s.exact);
+  CounterList out;
+  LatencyRecorder::append_counters(s, "end_to_end", out);
+  auto counters = as_map(out);
+  EXPECT_EQ(counters.at("end_to_end.approximate"), 1);
+  std::uint64_t refused = 0;
+  const auto back = LatencyRecorder::from_counters(counters, "end_to_end", refused);
+  ASSERT_TRUE(back);
+  EXPECT_EQ(refused, 0u);
+  EXPECT_FALSE(back->exact);
+  EXPECT_EQ(back->p50_ns, s.p50_ns);
+  // A process claiming anything but 1 is refused and read as approximate.
+  counters["end_to_end.approximate"] = 7;
+  const auto odd = LatencyRecorder::from_counters(counters, "end_to_end", refused);
+  EXPECT_EQ(refused, 1u);
+  EXPECT_FALSE(odd->exact);
+  // An exact summary writes no such counter.
+  LatencyRecorder few;
+  few.add(5);
+  CounterList plain;
+  LatencyRecorder::append_counters(few.summary(), "e", plain);
+  EXPECT_FALSE(as_map(plain).count("e.approximate"));
+}
+
+TEST(LatencyRecorder, ABucketsWorstCaseIsHalfItsWidth) {
+  // 2^20 ns is the first of a 1024 ns bucket: p50 falls on its least value and p99 on its
+  // greatest, and the midpoint is 511 and 512 ns off, within 2^-11 of 2^20.
+  constexpr std::int64_t kFirst = std::int64_t{1} << 20;
+  LatencyRecorder r(10);
+  for (int i = 0; i < 600; ++i) r.add(kFirst);
+  for (int i = 0; i < 400; ++i) r.add(kFirst + 1023);
+  const auto s = r.summary();
+  EXPECT_FALSE(s.exact);
+  EXPECT_EQ(*s.p50_ns, kFirst + 511);
+  EXPECT_EQ(*s.p99_ns, kFirst + 511);
+  EXPECT_LE(std::abs(*s.p50_ns - kFirst), kFirst / 2048);
+  EXPECT_LE(std::abs(*s.p99_ns - (kFirst + 1023)), kFirst / 2048);
 }

@@ -159,8 +159,9 @@ class RunEvaluator {
 };
 
 /// Latencies [ns] of one hop, summarised as percentiles in µs.
-/// {"p50", "p99", "max"} in µs (nulls without samples) and "histogram": {"edges_us",
-/// "counts"}, 10 bins per decade from 1 µs to 10 s.
+/// {"p50", "p99", "max"} in µs (nulls without samples), "exact" (false: p50 and p99 are
+/// within 2^-11, LatencyRecorder::Summary) and "histogram": {"edges_us", "counts"}, 10
+/// bins per decade from 1 µs to 10 s.
 nlohmann::json latency_json_us(const LatencyRecorder::Summary& summary);
 inline nlohmann::json summary_us(const LatencyRecorder& latency) {
   return latency_json_us(latency.summary());
