@@ -125,13 +125,13 @@ class VirtualSender {
       : channel_(channel),
         link_(link.impair, seed, link.name),
         bytes_(wire_bytes),
-        latency_sink_(timed ? &latency_ : nullptr) {}
+        timed_(timed) {}
 
   void send(const Sample& s, std::int64_t now_ns) {
     const auto d = link_.offer(now_ns, bytes_);
     for (int c = 0; c < d.copies; ++c)
-      channel_.deliver_at(s, d.delivery_ns[static_cast<std::size_t>(c)], true, latency_sink_,
-                          now_ns);
+      channel_.deliver_at(s, d.delivery_ns[static_cast<std::size_t>(c)], true,
+                          timed_ ? &latency_ : nullptr, now_ns);
   }
   nlohmann::json json() const { return link_json(link_.counters(), latency_); }
 
@@ -140,7 +140,7 @@ class VirtualSender {
   ImpairedLink link_;
   std::size_t bytes_;
   LatencyRecorder latency_;
-  LatencyRecorder* latency_sink_;
+  bool timed_;
 };
 
 // What a rate-capped link carries per sample: its transport's wire size, as in ncs run.
@@ -192,7 +192,7 @@ class VirtualLoop final : PlantNodeCore::Outputs,
     actuation_.subscribe([this](const ActuationSample& u, std::int64_t t) {
       // End to end: from the instant of the sample it answers (on the plant's grid, as
       // ncs-plant stamps it; the message's t_ns is not trusted) to the plant applying it.
-      // Every sample's latency is kept until the summary: a run without one keeps none.
+      // Latencies feed only the summary: a run without one records none.
       if (plant_.on_actuation(u, t) && summaries_)
         end_to_end_.add(t - static_cast<std::int64_t>(u.header.k) * plant_.simulator().period_ns());
     });
