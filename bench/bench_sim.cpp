@@ -33,16 +33,15 @@ void set_rate_counters(benchmark::State& state, std::uint64_t samples, double co
   state.counters["cost"] = cost;
 }
 
-void run(benchmark::State& state, ncs::Integrator integrator) {
-  ncs::Scenario s = ncs::default_scenario();
-  s.plant.integrator = integrator;
-  s.duration_s = kDurationS;
+// Runs of `s`, seed 1, with or without the summaries (a sweep's runs have none).
+void time_runs(benchmark::State& state, const ncs::Scenario& s, bool summaries) {
   const ncs::SystemDesign d = ncs::design_system(s);
   std::uint64_t samples = 0;
   double cost = 0.0;
   for (auto _ : state) {
     ncs::SimulationOptions opt;
     opt.seed = 1;
+    opt.summaries = summaries;
     const auto r = ncs::simulate(s, d, opt);
     samples += r.score.samples;
     cost = r.score.cost;
@@ -51,27 +50,22 @@ void run(benchmark::State& state, ncs::Integrator integrator) {
   set_rate_counters(state, samples, cost);
 }
 
+void run(benchmark::State& state, ncs::Integrator integrator) {
+  ncs::Scenario s = ncs::default_scenario();
+  s.plant.integrator = integrator;
+  s.duration_s = kDurationS;
+  time_runs(state, s, true);
+}
+
 void BM_SimCartPoleLinearPlant(benchmark::State& state) { run(state, ncs::Integrator::kExact); }
 void BM_SimCartPoleNonlinearRk4(benchmark::State& state) { run(state, ncs::Integrator::kRk4); }
 
-// The campaign's plant (bench/campaign_throughput.py): the quadruple tank in P−, RK4 with
+// The campaigns' plant (bench/campaign_throughput.py): the quadruple tank in P−, RK4 with
 // the default 4 substeps, chi2 and CUSUM, without the summaries a sweep's rows leave out.
 void BM_SimQuadrupleTankRk4(benchmark::State& state) {
   ncs::Scenario s = ncs::load_scenario_file(NCS_SOURCE_DIR "/scenarios/quadruple_tank_pminus.toml");
   s.duration_s = 1e5;  // Ts = 1 s: 10⁵ samples per iteration
-  const ncs::SystemDesign d = ncs::design_system(s);
-  std::uint64_t samples = 0;
-  double cost = 0.0;
-  for (auto _ : state) {
-    ncs::SimulationOptions opt;
-    opt.seed = 1;
-    opt.summaries = false;
-    const auto r = ncs::simulate(s, d, opt);
-    samples += r.score.samples;
-    cost = r.score.cost;
-    benchmark::DoNotOptimize(r.score.cost);
-  }
-  set_rate_counters(state, samples, cost);
+  time_runs(state, s, false);
 }
 
 template <int N, int M, int P>
