@@ -57,30 +57,22 @@ void LatencyRecorder::add(std::int64_t ns) {
   const auto it = std::upper_bound(edges.begin(), edges.end(), us);
   ++bins_[static_cast<std::size_t>(
       std::clamp<std::ptrdiff_t>(it - edges.begin() - 1, 0, kBins - 1))];
-  if (keeping_) {
-    if (ns_.size() < exact_samples_) {
-      ns_.push_back(ns);
-      return;
-    }
-    fold();  // before the vector would grow past its cap
+  if (count_ <= exact_samples_) {
+    ns_.push_back(ns);
+    return;
   }
+  // The first latency past the cap moves the kept ones into the buckets, before the
+  // vector would grow past it.
+  for (const auto v : ns_) bucket(v);
+  std::vector<std::int64_t>().swap(ns_);
+  bucket(ns);
+}
+
+void LatencyRecorder::bucket(std::int64_t ns) {
   if (ns >= 0) {
     positive_.add(static_cast<std::uint64_t>(ns));
   } else {
     negative_.add(0 - static_cast<std::uint64_t>(ns));  // also right for INT64_MIN
-  }
-}
-
-void LatencyRecorder::fold() {
-  keeping_ = false;
-  std::vector<std::int64_t> kept;
-  kept.swap(ns_);
-  for (const auto v : kept) {
-    if (v >= 0) {
-      positive_.add(static_cast<std::uint64_t>(v));
-    } else {
-      negative_.add(0 - static_cast<std::uint64_t>(v));
-    }
   }
 }
 
@@ -94,7 +86,7 @@ LatencyRecorder::Summary LatencyRecorder::summary() const {
   const auto rank_of = [&](double q) {
     return static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count_))) - 1;
   };
-  if (keeping_) {
+  if (count_ <= exact_samples_) {
     std::vector<std::int64_t> v = ns_;
     const auto at = [&](std::uint64_t i) {
       std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());

@@ -7,7 +7,6 @@
 #include <array>
 #include <cstdint>
 #include <map>
-#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -67,11 +66,10 @@ class LatencyRecorder {
     std::vector<std::vector<Bucket>> octaves;
     void add(std::uint64_t magnitude);
   };
-  void fold();  // the kept latencies into the buckets, and no more kept
+  void bucket(std::int64_t ns);  // into positive_ or negative_
 
   std::size_t exact_samples_;
-  bool keeping_ = true;
-  std::vector<std::int64_t> ns_;  // while keeping_
+  std::vector<std::int64_t> ns_;  // while count_ ≤ exact_samples_, then empty
   Buckets positive_, negative_;   // after (negative: a clock that stepped back)
   std::uint64_t count_ = 0;
   std::int64_t max_ = 0;
