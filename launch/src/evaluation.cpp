@@ -574,6 +574,10 @@ nlohmann::json RunEvaluator::to_json(const Result& r) {
   nlohmann::json j;
   j["samples"] = r.samples;
   j["unscored_samples"] = r.unscored;
+  j["recorder_refused"] = {{"outside_run", r.refused.outside_run},
+                           {"late", r.refused.late},
+                           {"late_signed", r.refused.late_signed},
+                           {"ahead_of_truth", r.refused.ahead_of_truth}};
   j["stable"] = r.stable;
   if (!r.stable) j["unstable_reason"] = r.unstable_reason;
   j["diverged_at_s"] = r.diverged_at_s ? nlohmann::json(*r.diverged_at_s) : nlohmann::json();

@@ -22,7 +22,7 @@ using transport::monotonic_ns;
 RunListener::RunListener(const Scenario& s, const SystemDesign& d, transport::EventLoop& loop,
                          transport::LcmBus& bus, const std::string& event_log, std::ostream* csv,
                          std::vector<std::string> processes, Hooks hooks, double speed)
-    : scenario_(s), hooks_(std::move(hooks)), recorder_(s, d, csv, 0) {
+    : scenario_(s), hooks_(std::move(hooks)), recorder_(s, d, csv, RunRecorder::window_for(s)) {
   recorder_.estimates_heard_over_real_transports();
   if (!event_log.empty()) {
     log_ = std::make_unique<EventLogWriter>(event_log);
@@ -173,9 +173,15 @@ RunEvaluator::Result RunListener::score(std::ostream& err) {
   if (recorder_.unscored() > 0)
     fmt::print(err, "ncs run: {} of {} samples not scored (truth message missing)\n",
                recorder_.unscored(), N);
-  if (recorder_.out_of_range() + malformed_ > 0)
+  const auto& refused = recorder_.refused();
+  if (refused.outside_run + malformed_ > 0)
     fmt::print(err, "ncs run: ignored {} messages with k outside 0..{} and {} malformed ones\n",
-               recorder_.out_of_range(), N, malformed_);
+               refused.outside_run, N, malformed_);
+  if (refused.late + refused.ahead_of_truth > 0)
+    fmt::print(err,
+               "ncs run: ignored {} messages for samples already scored ({} of them signed) and "
+               "{} further ahead of the plant's truth than the recorder keeps\n",
+               refused.late, refused.late_signed, refused.ahead_of_truth);
   return r;
 }
 

@@ -100,6 +100,8 @@ RunRecorder::RunRecorder(const Scenario& s, const SystemDesign& d, std::ostream*
   rows_.swap(spare_rows_);
   rows_.resize(static_cast<std::size_t>(window == 0 ? all : std::min<std::uint64_t>(window, all)));
   for (auto& r : rows_) r.k = ~0ull;  // a spare row's k is from another run
+  // A ring that holds the whole run never moves; a smaller one keeps room ahead of truth.
+  lead_ = rows_.size() >= all ? 0 : std::min<std::uint64_t>(kLeadRows, rows_.size() / 4);
   attacked_ = s.attack.has_value();
   std::tie(attack_first_, attack_last_) = s.attack_window();
   if (csv_) {
@@ -114,18 +116,36 @@ RunRecorder::~RunRecorder() {
   if (spare_rows_.empty()) spare_rows_.swap(rows_);
 }
 
-RunRecorder::Row* RunRecorder::row(std::uint64_t k) {
+std::size_t RunRecorder::window_for(const Scenario& s) {
+  double late_s = kLateS;
+  for (const LinkConfig* l : {&s.links.sensor, &s.links.estimate, &s.links.actuation})
+    late_s += l->impair.delay_s + 50.0 * l->impair.jitter_s;
+  if (s.attack) late_s += s.attack->delay_s;
+  const double rows = std::ceil(late_s / s.plant.Ts) + static_cast<double>(kLeadRows);
+  const std::uint64_t all = s.samples() + 1;
+  if (!(rows < static_cast<double>(all))) return static_cast<std::size_t>(all);
+  return std::max(kMinWindow, static_cast<std::size_t>(rows));
+}
+
+RunRecorder::Row* RunRecorder::row(std::uint64_t k, Sender from) {
   if (k > samples_) {
-    ++out_of_range_;
+    ++refused_.outside_run;
     return nullptr;
   }
   if (k < next_) {
-    ++too_late_;
+    ++refused_.late;
+    if (from != Sender::kUnsigned) ++refused_.late_signed;
     return nullptr;
   }
   const std::uint64_t size = rows_.size();
-  // Make room: every row that would share k's slot is older and gets scored now.
-  if (k >= next_ + size) score_through(k - size);
+  if (from == Sender::kPlantTruth) {
+    // Make room: every row that would share a slot with k .. k + lead_ is older, and is
+    // scored now.
+    if (k + lead_ >= next_ + size) score_through(k + lead_ - size);
+  } else if (k >= next_ + size) {
+    ++refused_.ahead_of_truth;
+    return nullptr;
+  }
   Row& r = rows_[static_cast<std::size_t>(k % size)];
   if (r.k != k) {
     // The flags say what the row holds; its vectors keep their buffers for the next values.
@@ -141,7 +161,7 @@ RunRecorder::Row* RunRecorder::row(std::uint64_t k) {
 }
 
 void RunRecorder::on_truth(const TruthSample& t) {
-  Row* r = row(t.header.k);
+  Row* r = row(t.header.k, Sender::kPlantTruth);
   if (r == nullptr || r->truth) return;
   r->truth = true;
   r->x = t.x;
@@ -150,21 +170,21 @@ void RunRecorder::on_truth(const TruthSample& t) {
 }
 
 void RunRecorder::on_received(const SensorSample& s) {
-  Row* r = row(s.header.k);
+  Row* r = row(s.header.k, Sender::kUnsigned);
   if (r == nullptr || r->received) return;
   r->received = true;
   r->y_rx = s.y;
 }
 
 void RunRecorder::on_estimate(const EstimateSample& e) {
-  Row* r = row(e.header.k);
+  Row* r = row(e.header.k, Sender::kUnsigned);
   if (r == nullptr || r->estimated) return;
   r->estimated = true;
   r->x_hat = e.x_hat;
 }
 
 void RunRecorder::on_residual(const ResidualReport& rep) {
-  Row* r = row(rep.header.k);
+  Row* r = row(rep.header.k, Sender::kSigned);
   if (r == nullptr || r->residual) return;
   r->residual = true;
   r->has_innovation = rep.r.size() > 0;
@@ -181,14 +201,14 @@ void RunRecorder::on_residual(const ResidualReport& rep) {
 }
 
 void RunRecorder::on_filter_step(const FilterStep& step) {
-  Row* r = row(step.header.k);
+  Row* r = row(step.header.k, Sender::kSigned);
   if (r == nullptr || r->stepped) return;
   r->stepped = true;
   r->step = step;
 }
 
 void RunRecorder::on_command(const ActuationSample& c) {
-  Row* r = row(c.header.k);
+  Row* r = row(c.header.k, Sender::kUnsigned);
   if (r == nullptr || r->commanded) return;
   r->commanded = true;
   r->u_cmd = c.u;
@@ -270,6 +290,14 @@ void RunRecorder::write(const Row& r, const Row* next) {
 }
 
 void RunRecorder::check_coverage(RunEvaluator::Result& r) const {
+  // The estimator's alarms and the plant's truth were scored without these: a verdict on
+  // them could be one the run did not earn.
+  if (refused_.late_signed > 0)
+    r.failures.push_back(fmt::format(
+        "{} truth samples, residual reports or filter steps arrived after their sample was "
+        "scored (the recorder keeps {} samples, {:.3g} s); the run was scored without them",
+        refused_.late_signed, rows_.size(),
+        static_cast<double>(rows_.size()) * scenario_.plant.Ts));
   // Truth travels plant → launcher on a channel no [links] impairment touches: configured
   // loss explains no unscored sample, so the tolerance is zero.
   if (unscored_ > 0)
@@ -301,6 +329,7 @@ RunEvaluator::Result RunRecorder::finish() {
   if (rows_out_) rows_out_->close();  // every row on the stream before the caller closes it
   RunEvaluator::Result r = eval_.finish();
   r.unscored = unscored_;
+  r.refused = refused_;
   check_coverage(r);
   return r;
 }

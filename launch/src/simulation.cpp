@@ -165,7 +165,7 @@ class VirtualLoop final : PlantNodeCore::Outputs,
   VirtualLoop(const Scenario& s, const SystemDesign& d, const SimulationOptions& opt)
       : scenario_(s),
         summaries_(opt.summaries),
-        recorder_(s, d, opt.timeseries_csv, kRecorderWindow),
+        recorder_(s, d, opt.timeseries_csv, RunRecorder::window_for(s)),
         plant_(s, opt.seed, *this),
         estimator_(s, d, *this),
         controller_(s, d, *this),
@@ -255,9 +255,6 @@ class VirtualLoop final : PlantNodeCore::Outputs,
   }
 
  private:
-  // Recorded rows are scored this many samples after they start: later messages are late.
-  static constexpr std::size_t kRecorderWindow = 4096;
-
   // A man in the middle: the sender publishes upstream, and only the attacker forwards.
   bool mitm(const LinkConfig& link) const { return transport::intercepted(scenario_, link); }
   void send_sensor(const SensorSample& y, std::int64_t now) override { sensor_tx_.send(y, now); }

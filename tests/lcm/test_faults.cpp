@@ -487,6 +487,9 @@ TEST_F(ControlPlane, FutureIndicesOnTheLoopsLinksAreRefusedAndCounted) {
   EXPECT_EQ(counter(j, "plant", "commands_future"), 25) << j["processes"].dump();
   // Nothing was bridged: the estimator's missing samples are the link's own losses (none).
   EXPECT_EQ(counter(j, "estimator", "missing"), 0) << j["processes"]["estimator"].dump();
+  // The launcher's recorder heard them too, and refused each as outside the run.
+  EXPECT_EQ(j["recorder_refused"]["outside_run"], 75) << j["recorder_refused"].dump();
+  EXPECT_EQ(j["recorder_refused"]["late_signed"], 0) << j["recorder_refused"].dump();
 }
 
 // Lengths no decoder may trust: a sensor sample claiming -32768 outputs, and the 47-byte

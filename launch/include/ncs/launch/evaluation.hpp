@@ -38,6 +38,12 @@ class RunEvaluator {
   struct Result {
     std::uint64_t samples = 0;
     std::uint64_t unscored = 0;  ///< samples without the truth of k and k + 1 (set by RunRecorder)
+    /// Messages RunRecorder refused: for a sample outside 0..N, for one already scored
+    /// (late; `late_signed` of them from the plant or the estimator), and further ahead of the
+    /// plant's newest truth than its window keeps.
+    struct RecorderRefusals {
+      std::uint64_t outside_run = 0, late = 0, late_signed = 0, ahead_of_truth = 0;
+    } refused;
     bool stable = true;
     std::string unstable_reason;
     double cost = 0.0;

@@ -20,8 +20,21 @@ class RunRecorder {
  public:
   /// `window`: rows kept before a row is scored and written (late messages within it
   /// still count); 0 keeps the whole run. `csv`: where timeseries.csv goes (null: none).
+  /// Only the plant's truth moves the window: the loop's links are unauthenticated, and a
+  /// forged index far ahead would otherwise score rows before their messages arrived.
   RunRecorder(const Scenario& scenario, const SystemDesign& design, std::ostream* csv,
               std::size_t window);
+
+  /// The window `scenario` needs: rows for kLateS of scenario time plus every delay its
+  /// links and attack configure (jitter at 50 scales), plus kLeadRows ahead of the newest
+  /// truth; at least kMinWindow, at most the whole run (a cart-pole row is about 0.8 kB).
+  static std::size_t window_for(const Scenario& scenario);
+  /// Lateness beyond the configured delays that a message may have and still count [s]:
+  /// scheduling stalls in `ncs run`, queues behind a rate cap.
+  static constexpr double kLateS = 10.0;
+  /// Rows kept ahead of the newest truth: other channels may overtake the truth channel.
+  static constexpr std::size_t kLeadRows = 1024;
+  static constexpr std::size_t kMinWindow = 4096;
   ~RunRecorder();
   RunRecorder(const RunRecorder&) = delete;
   RunRecorder& operator=(const RunRecorder&) = delete;
@@ -48,9 +61,8 @@ class RunRecorder {
   /// when it returns (written on a thread of its own until then: do not touch the stream).
   RunEvaluator::Result finish();
 
-  /// Messages for samples outside 0..N, and messages for rows already scored.
-  std::uint64_t out_of_range() const { return out_of_range_; }
-  std::uint64_t too_late() const { return too_late_; }
+  /// Messages the recorder refused (also in finish()'s result).
+  const RunEvaluator::Result::RecorderRefusals& refused() const { return refused_; }
   /// Samples without the truth of k and k + 1 (not in the cost or the state metrics).
   std::uint64_t unscored() const { return unscored_; }
 
@@ -74,9 +86,13 @@ class RunRecorder {
     std::vector<double> stat, threshold;
     std::vector<bool> alarm;
   };
-  /// The row of sample k, scoring the rows that fall out of the window first; null for a k
-  /// outside the run or already scored.
-  Row* row(std::uint64_t k);
+  /// Who a message is from: the plant's truth moves the window; a late message from a
+  /// signed sender (the estimator's residuals and filter steps) fails [expect], since its
+  /// alarms were scored without it; the loop's links are anyone's.
+  enum class Sender { kPlantTruth, kSigned, kUnsigned };
+  /// The row of sample k (for truth, scoring the rows that fall out of the window first);
+  /// null, counted, for a k outside the run, already scored, or ahead of the window.
+  Row* row(std::uint64_t k, Sender from);
   void score_through(std::uint64_t last);
   void score(const Row& r, const Row* next);
   void write(const Row& r, const Row* next);
@@ -94,9 +110,11 @@ class RunRecorder {
   // recorders per thread, and fresh rows cost a dozen allocations a sample.
   static thread_local std::vector<Row> spare_rows_;
   std::uint64_t next_ = 0;  // the oldest row not yet scored
+  std::uint64_t lead_ = 0;  // rows kept ahead of the newest truth
   std::uint64_t attack_first_ = 0, attack_last_ = 0;
   bool attacked_ = false;
-  std::uint64_t out_of_range_ = 0, too_late_ = 0, unscored_ = 0;
+  RunEvaluator::Result::RecorderRefusals refused_;
+  std::uint64_t unscored_ = 0;
   std::uint64_t estimated_ = 0;             // scored samples with an estimate heard
   std::unique_ptr<CsvRowWriter> rows_out_;  // csv_'s rows, formatted on a thread of their own
   bool real_transports_ = false;
