@@ -66,7 +66,6 @@ SystemDesign design_system(const Scenario& s) {
   d.op = s.model->operating_point();
   d.model = s.model->linearization();
   d.discrete = d.model.discrete() ? d.model : discretize_zoh(d.model, s.plant.Ts);
-  d.structure = analyze_structure(d.discrete.A, d.discrete.B, d.discrete.C, true);
   // The observer, the zeros and the controller do not depend on each other: at n = 50 the
   // two Riccati equations and the zeros' QZ are most of the design, so the first two run on
   // threads of their own (SB02OD, AB08ND and DGGEV take no lock). A task is deferred when no
@@ -75,12 +74,14 @@ SystemDesign design_system(const Scenario& s) {
   const StateSpace& model = d.model;
   const StateSpace& plant = d.discrete;
   const StructuralReport& structure = d.structure;
+  // The zeros need no structure: they run beside its analysis, which would leave a core idle.
   auto zeros = std::async(kPolicy, [&model, &plant] {
     ComplexVector of_model = slicot::invariant_zeros(model.A, model.B, model.C, model.D);
     ComplexVector of_plant =
         model.discrete() ? of_model : slicot::invariant_zeros(plant.A, plant.B, plant.C, plant.D);
     return std::pair{std::move(of_model), std::move(of_plant)};
   });
+  d.structure = analyze_structure(d.discrete.A, d.discrete.B, d.discrete.C, true);
   auto observer = std::async(
       kPolicy, [&s, &plant, &structure] { return design_observer(s, plant, structure); });
   // A discrete model is its own discretisation: one analysis serves both.

@@ -15,11 +15,13 @@ namespace ncs {
 namespace {
 
 nlohmann::json matrix_json(const Matrix& M) {
-  auto rows = nlohmann::json::array();
+  nlohmann::json::array_t rows;
+  rows.reserve(static_cast<std::size_t>(M.rows()));
   for (Eigen::Index i = 0; i < M.rows(); ++i) {
-    auto row = nlohmann::json::array();
-    for (Eigen::Index j = 0; j < M.cols(); ++j) row.push_back(M(i, j));
-    rows.push_back(std::move(row));
+    nlohmann::json::array_t row;
+    row.reserve(static_cast<std::size_t>(M.cols()));
+    for (Eigen::Index j = 0; j < M.cols(); ++j) row.emplace_back(M(i, j));
+    rows.emplace_back(std::move(row));
   }
   return rows;
 }
@@ -191,7 +193,11 @@ nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
   j["L"] = matrix_json(d.observer.L);
   j["M"] = matrix_json(d.observer.M);
   j["P_prior"] = matrix_json(d.observer.P_prior);
-  j["eig_open_loop"] = complex_json(eigenvalues(d.discrete.A));
+  // The structure analysis already has them: eigenvalues(Ad), sorted, one mode each.
+  ComplexVector open_loop;
+  open_loop.reserve(d.structure.modes.size());
+  for (const auto& mode : d.structure.modes) open_loop.push_back(mode.eigenvalue);
+  j["eig_open_loop"] = complex_json(open_loop);
   j["eig_controller"] = complex_json(d.eig_controller);
   j["eig_observer"] = complex_json(d.observer.eig);
   j["eig_closed_loop"] = complex_json(d.separation.eig_joint);
