@@ -6,6 +6,7 @@
 #include <cmath>
 #include <iterator>
 
+#include "ncs/estimator/estimator.hpp"
 #include "ncs/estimator/residual_monitor.hpp"
 
 namespace ncs {
@@ -98,10 +99,25 @@ RunRecorder::RunRecorder(const Scenario& s, const SystemDesign& d, std::ostream*
   // Row N is kept too: its truth closes the interval of row N − 1.
   const std::uint64_t all = samples_ + 1;
   rows_.swap(spare_rows_);
-  rows_.resize(static_cast<std::size_t>(window == 0 ? all : std::min<std::uint64_t>(window, all)));
-  for (auto& r : rows_) r.k = ~0ull;  // a spare row's k is from another run
+  // The ring is the first size_ rows. A longer spare keeps its tail for the thread's next
+  // recorder: shrinking would free rows that a longer run after it allocates again.
+  size_ = window == 0 ? all : std::min<std::uint64_t>(window, all);
+  if (rows_.size() < size_) rows_.resize(static_cast<std::size_t>(size_));
+  // Every row sized up front (a no-op for a spare row of the same model): a row first used
+  // mid-run would allocate a dozen times there, per sample until the ring is full.
+  const Eigen::Index n = s.model->n(), m = s.model->m(), p = s.model->p();
+  for (std::size_t i = 0; i < size_; ++i) {
+    Row& r = rows_[i];
+    r.k = ~0ull;  // a spare row's k is from another run
+    for (Vector* v : {&r.x, &r.x_hat, &r.step.x_prior, &r.step.x_post}) v->resize(n);
+    for (Vector* v : {&r.y, &r.y_rx, &r.r}) v->resize(p);
+    for (Vector* v : {&r.u_before, &r.u_cmd}) v->resize(m);
+    r.stat.assign(names_.size(), 0.0);
+    r.threshold.assign(names_.size(), 0.0);
+    r.alarm.assign(names_.size(), false);
+  }
   // A ring that holds the whole run never moves; a smaller one keeps room ahead of truth.
-  lead_ = rows_.size() >= all ? 0 : std::min<std::uint64_t>(kLeadRows, rows_.size() / 4);
+  lead_ = size_ >= all ? 0 : std::min<std::uint64_t>(kLeadRows, size_ / 4);
   attacked_ = s.attack.has_value();
   std::tie(attack_first_, attack_last_) = s.attack_window();
   if (csv_) {
@@ -121,10 +137,12 @@ std::size_t RunRecorder::window_for(const Scenario& s) {
   for (const LinkConfig* l : {&s.links.sensor, &s.links.estimate, &s.links.actuation})
     late_s += l->impair.delay_s + 50.0 * l->impair.jitter_s;
   if (s.attack) late_s += s.attack->delay_s;
-  const double rows = std::ceil(late_s / s.plant.Ts) + static_cast<double>(kLeadRows);
+  // A gap's filter steps come when it ends: the oldest reported is that many samples late.
+  const double rows = std::ceil(late_s / s.plant.Ts) +
+                      static_cast<double>(Estimator::kMaxRecordedSteps + kLeadRows);
   const std::uint64_t all = s.samples() + 1;
   if (!(rows < static_cast<double>(all))) return static_cast<std::size_t>(all);
-  return std::max(kMinWindow, static_cast<std::size_t>(rows));
+  return static_cast<std::size_t>(rows);
 }
 
 RunRecorder::Row* RunRecorder::row(std::uint64_t k, Sender from) {
@@ -137,7 +155,7 @@ RunRecorder::Row* RunRecorder::row(std::uint64_t k, Sender from) {
     if (from != Sender::kUnsigned) ++refused_.late_signed;
     return nullptr;
   }
-  const std::uint64_t size = rows_.size();
+  const std::uint64_t size = size_;
   if (from == Sender::kPlantTruth) {
     // Make room: every row that would share a slot with k .. k + lead_ is older, and is
     // scored now.
@@ -215,7 +233,7 @@ void RunRecorder::on_command(const ActuationSample& c) {
 }
 
 void RunRecorder::score_through(std::uint64_t last) {
-  const std::uint64_t size = rows_.size();
+  const std::uint64_t size = size_;
   for (; next_ <= last && next_ < samples_; ++next_) {
     Row& r = rows_[static_cast<std::size_t>(next_ % size)];
     const Row& n = rows_[static_cast<std::size_t>((next_ + 1) % size)];
@@ -296,8 +314,7 @@ void RunRecorder::check_coverage(RunEvaluator::Result& r) const {
     r.failures.push_back(fmt::format(
         "{} truth samples, residual reports or filter steps arrived after their sample was "
         "scored (the recorder keeps {} samples, {:.3g} s); the run was scored without them",
-        refused_.late_signed, rows_.size(),
-        static_cast<double>(rows_.size()) * scenario_.plant.Ts));
+        refused_.late_signed, size_, static_cast<double>(size_) * scenario_.plant.Ts));
   // Truth travels plant → launcher on a channel no [links] impairment touches: configured
   // loss explains no unscored sample, so the tolerance is zero.
   if (unscored_ > 0)

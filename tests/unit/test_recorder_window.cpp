@@ -11,7 +11,9 @@
 
 #include "ncs/core/scenario.hpp"
 #include "ncs/core/system_design.hpp"
+#include "ncs/estimator/estimator.hpp"
 #include "ncs/launch/run_recorder.hpp"
+#include "ncs/launch/simulation.hpp"
 
 using namespace ncs;
 
@@ -91,22 +93,55 @@ std::uint64_t alarms(const RunEvaluator::Result& r) {
 
 }  // namespace
 
-TEST(RecorderWindow, CoversTenSecondsAndEveryConfiguredDelay) {
-  // 10 s at 10 ms is 1000 rows, plus 1024 ahead: below the 4096-row floor.
-  EXPECT_EQ(RunRecorder::window_for(long_scenario()), 4096u);
-  // 10 s + 30 s of sensor delay + 50 × 0.1 s of jitter = 45 s: 4500 rows, plus 1024.
+TEST(RecorderWindow, CoversTenSecondsEveryConfiguredDelayAndABridgedGap) {
+  // 10 s at 10 ms is 1000 rows, plus 4096 for a gap's filter steps, plus 1024 ahead.
+  EXPECT_EQ(RunRecorder::window_for(long_scenario()), 6120u);
+  // 10 s + 30 s of sensor delay + 50 × 0.1 s of jitter = 45 s: 4500 rows, plus 5120.
   EXPECT_EQ(RunRecorder::window_for(
                 long_scenario("[links.sensor.impair]\ndelay_ms = 30000\njitter_ms = 100\n")),
-            5524u);
+            9620u);
   // A run shorter than the window is kept whole.
   const Scenario short_run = load_scenario_string(
       "duration_s = 10\n[plant]\nmodel = \"double_integrator\"\nTs = 0.01\n", "s.toml");
   EXPECT_EQ(RunRecorder::window_for(short_run), 1001u);
 }
 
+// A DoS is one gap, and the estimator reports its last 4095 bridged steps when the next
+// sample arrives (Estimator::kMaxRecordedSteps): the oldest is 4095 samples late, from a
+// signed sender, and must still count.
+TEST(RecorderWindow, TheFilterStepsOfALongGapStillCount) {
+  const Scenario s = long_scenario();
+  const SystemDesign d = design_system(s);
+  RunRecorder rec(s, d, nullptr, RunRecorder::window_for(s));
+  const std::uint64_t N = s.samples(), gap_end = 8000;
+  const auto step = [](std::uint64_t k, bool measured) {
+    FilterStep f;
+    f.header.k = k;
+    f.measured = measured;
+    f.x_prior = f.x_post = Vector::Zero(2);
+    f.trace_P_prior = 1.0;
+    return f;
+  };
+  for (std::uint64_t k = 0; k <= N; ++k) {
+    rec.on_truth(truth(k));
+    rec.on_estimate(estimate(k));  // the coverage check's count: not what is tested here
+    if (k < gap_end - Estimator::kMaxRecordedSteps + 1 || k > gap_end) {
+      rec.on_filter_step(step(k, true));
+    } else if (k == gap_end) {
+      for (std::uint64_t j = gap_end - Estimator::kMaxRecordedSteps + 1; j < gap_end; ++j)
+        rec.on_filter_step(step(j, false));
+      rec.on_filter_step(step(k, true));
+    }
+  }
+  const auto r = rec.finish();
+  EXPECT_EQ(r.refused.late, 0u);
+  EXPECT_EQ(r.estimation.samples, N);  // every sample's step was scored
+  EXPECT_TRUE(r.passed()) << fmt::format("{}", fmt::join(r.failures, "\n"));
+}
+
 TEST(RecorderWindow, AResidualLateWithinTheWindowStillCounts) {
   const Scenario s = long_scenario();
-  // Residuals 3000 samples (30 s) behind the truth: inside 4096 − 1024 rows.
+  // Residuals 3000 samples (30 s) behind the truth: inside 6120 − 1024 rows.
   const auto on_time = run(s, RunRecorder::window_for(s), 0);
   const auto late = run(s, RunRecorder::window_for(s), 3000);
   EXPECT_EQ(alarms(on_time), 100u);
@@ -116,8 +151,8 @@ TEST(RecorderWindow, AResidualLateWithinTheWindowStillCounts) {
 }
 
 // The attack the truth-only advance closes: with any message moving the window, one forged
-// estimate at k = 9000 scored rows up to 4904 at once, and every residual after it for
-// those rows was "late": 49 alarms vanished from the verdict.
+// estimate at k = 9000 scored rows up to 2880 at once, and every residual after it for
+// those rows was "late": 29 of 100 alarms vanished from the verdict.
 TEST(RecorderWindow, AForgedIndexAheadOfTheTruthScoresNothingEarly) {
   const Scenario s = long_scenario();
   const std::size_t window = RunRecorder::window_for(s);
@@ -155,9 +190,9 @@ TEST(RecorderWindow, MessagesPastTheWindowAreRefusedAndCounted) {
   EXPECT_EQ(stale.refused.late, 1u);
   EXPECT_EQ(stale.refused.late_signed, 0u);
   EXPECT_TRUE(stale.passed()) << fmt::format("{}", fmt::join(stale.failures, "\n"));
-  // Residuals later than the window keeps (4000 samples behind the truth): their alarms
+  // Residuals later than the window keeps (5500 samples behind the truth): their alarms
   // were scored without them, so the run fails [expect] and says why.
-  const auto late = run(s, window, 4000);
+  const auto late = run(s, window, 5500);
   EXPECT_GT(late.refused.late_signed, 0u);
   EXPECT_EQ(late.refused.late, late.refused.late_signed);
   EXPECT_FALSE(late.passed());
@@ -171,4 +206,23 @@ TEST(RecorderWindow, MessagesPastTheWindowAreRefusedAndCounted) {
   });
   EXPECT_EQ(outside.refused.outside_run, 1u);
   EXPECT_EQ(outside.refused.ahead_of_truth, 0u);
+}
+
+// The same through ncs sim: the shipped DoS experiment with its sensor link cut for
+// 4500 samples, longer than the estimator reports steps for. The last 4095 bridged steps
+// arrive 4095..1 samples late and are scored; none is refused.
+TEST(RecorderWindow, ALongDosInNcsSimLosesNoFilterStep) {
+  Scenario s = load_scenario_file(NCS_SOURCE_DIR "/scenarios/attacks/qt_pminus_dos.toml");
+  s.duration_s = 6000.0;
+  s.attack->duration_s = 4500.0;
+  s.expect = {};
+  SimulationOptions opt;
+  opt.seed = 1;
+  const auto r = simulate(s, design_system(s), opt);
+  EXPECT_EQ(r.score.refused.late, 0u);
+  EXPECT_EQ(r.score.refused.late_signed, 0u);
+  // Every sample has a step but the gap's unreported ones (4500 − 4095 of them).
+  const auto unrecorded = r.counters["estimator"]["unrecorded_steps"].get<std::uint64_t>();
+  EXPECT_EQ(unrecorded, 4500u - (Estimator::kMaxRecordedSteps - 1));
+  EXPECT_EQ(r.score.estimation.samples, r.score.samples - unrecorded);
 }

@@ -42,8 +42,9 @@ class Estimator {
  public:
   /// At most this many filter steps per measurement. A DoS of any length is one gap, and
   /// each step kept would be storage and, in ncs run, a message to the launcher: both grew
-  /// with the attack. Scoring would not take more: ncs sim's recorder keeps 4096 rows, and
-  /// in ncs run a longer burst overflows the launcher's LCM queue (4096), uncounted.
+  /// with the attack. In ncs run a longer burst would overflow the launcher's LCM queue
+  /// (4096), uncounted; the recorder keeps rows for this many late steps
+  /// (RunRecorder::window_for).
   static constexpr std::uint64_t kMaxRecordedSteps = 4096;
 
   Estimator(const Scenario& scenario, const SystemDesign& design);

@@ -26,15 +26,16 @@ class RunRecorder {
               std::size_t window);
 
   /// The window `scenario` needs: rows for kLateS of scenario time plus every delay its
-  /// links and attack configure (jitter at 50 scales), plus kLeadRows ahead of the newest
-  /// truth; at least kMinWindow, at most the whole run (a cart-pole row is about 0.8 kB).
+  /// links and attack configure (jitter at 50 scales), plus the estimator's last filter
+  /// steps of a gap (Estimator::kMaxRecordedSteps, reported when the gap ends), plus
+  /// kLeadRows ahead of the newest truth; at most the whole run (a cart-pole row is about
+  /// 0.8 kB).
   static std::size_t window_for(const Scenario& scenario);
   /// Lateness beyond the configured delays that a message may have and still count [s]:
   /// scheduling stalls in `ncs run`, queues behind a rate cap.
   static constexpr double kLateS = 10.0;
   /// Rows kept ahead of the newest truth: other channels may overtake the truth channel.
   static constexpr std::size_t kLeadRows = 1024;
-  static constexpr std::size_t kMinWindow = 4096;
   ~RunRecorder();
   RunRecorder(const RunRecorder&) = delete;
   RunRecorder& operator=(const RunRecorder&) = delete;
@@ -105,7 +106,8 @@ class RunRecorder {
   std::vector<std::string> names_;
   RunEvaluator eval_;
   std::uint64_t samples_;  // N: rows 0..N−1 are scored; truth N closes row N − 1
-  std::vector<Row> rows_;  // ring of rows, indexed k mod size
+  std::vector<Row> rows_;  // ring of rows: the first size_, indexed k mod size_
+  std::uint64_t size_ = 0;
   // The rows of the thread's last recorder, buffers and all: a campaign runs thousands of
   // recorders per thread, and fresh rows cost a dozen allocations a sample.
   static thread_local std::vector<Row> spare_rows_;
