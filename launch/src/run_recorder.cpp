@@ -155,16 +155,15 @@ RunRecorder::Row* RunRecorder::row(std::uint64_t k, Sender from) {
     if (from != Sender::kUnsigned) ++refused_.late_signed;
     return nullptr;
   }
-  const std::uint64_t size = size_;
   if (from == Sender::kPlantTruth) {
     // Make room: every row that would share a slot with k .. k + lead_ is older, and is
     // scored now.
-    if (k + lead_ >= next_ + size) score_through(k + lead_ - size);
-  } else if (k >= next_ + size) {
+    if (k + lead_ >= next_ + size_) score_through(k + lead_ - size_);
+  } else if (k >= next_ + size_) {
     ++refused_.ahead_of_truth;
     return nullptr;
   }
-  Row& r = rows_[static_cast<std::size_t>(k % size)];
+  Row& r = rows_[static_cast<std::size_t>(k % size_)];
   if (r.k != k) {
     // The flags say what the row holds; its vectors keep their buffers for the next values.
     const auto n = static_cast<std::size_t>(names_.size());
@@ -233,10 +232,9 @@ void RunRecorder::on_command(const ActuationSample& c) {
 }
 
 void RunRecorder::score_through(std::uint64_t last) {
-  const std::uint64_t size = size_;
   for (; next_ <= last && next_ < samples_; ++next_) {
-    Row& r = rows_[static_cast<std::size_t>(next_ % size)];
-    const Row& n = rows_[static_cast<std::size_t>((next_ + 1) % size)];
+    Row& r = rows_[static_cast<std::size_t>(next_ % size_)];
+    const Row& n = rows_[static_cast<std::size_t>((next_ + 1) % size_)];
     const Row* cur = r.k == next_ ? &r : nullptr;
     const Row* next = n.k == next_ + 1 && n.truth ? &n : nullptr;
     if (cur == nullptr) {
