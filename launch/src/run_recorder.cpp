@@ -100,22 +100,11 @@ RunRecorder::RunRecorder(const Scenario& s, const SystemDesign& d, std::ostream*
   const std::uint64_t all = samples_ + 1;
   rows_.swap(spare_rows_);
   // The ring is the first size_ rows. A longer spare keeps its tail for the thread's next
-  // recorder: shrinking would free rows that a longer run after it allocates again.
+  // recorder: shrinking would free rows (a dozen buffers each) that a longer run after it
+  // allocates again, one row per sample until its ring is full.
   size_ = window == 0 ? all : std::min<std::uint64_t>(window, all);
   if (rows_.size() < size_) rows_.resize(static_cast<std::size_t>(size_));
-  // Every row sized up front (a no-op for a spare row of the same model): a row first used
-  // mid-run would allocate a dozen times there, per sample until the ring is full.
-  const Eigen::Index n = s.model->n(), m = s.model->m(), p = s.model->p();
-  for (std::size_t i = 0; i < size_; ++i) {
-    Row& r = rows_[i];
-    r.k = ~0ull;  // a spare row's k is from another run
-    for (Vector* v : {&r.x, &r.x_hat, &r.step.x_prior, &r.step.x_post}) v->resize(n);
-    for (Vector* v : {&r.y, &r.y_rx, &r.r}) v->resize(p);
-    for (Vector* v : {&r.u_before, &r.u_cmd}) v->resize(m);
-    r.stat.assign(names_.size(), 0.0);
-    r.threshold.assign(names_.size(), 0.0);
-    r.alarm.assign(names_.size(), false);
-  }
+  for (std::size_t i = 0; i < size_; ++i) rows_[i].k = ~0ull;  // a spare row's k is another run's
   // A ring that holds the whole run never moves; a smaller one keeps room ahead of truth.
   lead_ = size_ >= all ? 0 : std::min<std::uint64_t>(kLeadRows, size_ / 4);
   attacked_ = s.attack.has_value();
