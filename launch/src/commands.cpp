@@ -166,7 +166,7 @@ int run_design(const DesignCommand& cmd, std::ostream& out, std::ostream& err) {
   if (cmd.json) {
     // One line: indented, a 50-state design was 939 KB, and its writing and reading cost
     // more than a tenth of `ncs design --json` (pipe it to `python3 -m json.tool` to read).
-    out << design_to_json(p->scenario, p->design).dump() << '\n';
+    out << design_to_json(p->scenario, p->design) << '\n';
   } else {
     out << design_to_text(p->scenario, p->design);
   }

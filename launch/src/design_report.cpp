@@ -6,6 +6,7 @@
 #include <sstream>
 #include <utility>
 
+#include "json_text.hpp"
 #include "ncs/attacker/attacker.hpp"
 #include "ncs/attacker/stealthy_plan.hpp"
 #include "ncs/estimator/detectors.hpp"
@@ -150,65 +151,71 @@ nlohmann::json attack_design_json(const Scenario& s, const SystemDesign& d) {
   return j;
 }
 
-static nlohmann::json stationary_json(const StationaryCovariance& c) {
-  nlohmann::json j = {{"arrival", c.arrival},
-                      {"command_arrival", c.command_arrival},
-                      {"missing_command", to_string(c.missing_command)},
-                      {"mean_square_radius", c.mean_square_radius},
-                      {"mean_square_stable", c.exists}};
-  j["joint"] = c.exists ? matrix_json(c.joint) : nlohmann::json();
-  return j;
+static void write_stationary(JsonText& j, const StationaryCovariance& c) {
+  j.begin_object();
+  j.field("arrival", c.arrival);
+  j.field("command_arrival", c.command_arrival);
+  j.field("missing_command", to_string(c.missing_command));
+  j.field("mean_square_radius", c.mean_square_radius);
+  j.field("mean_square_stable", c.exists);
+  if (c.exists) {
+    j.field("joint", c.joint);
+  } else {
+    j.field("joint", nullptr);
+  }
+  j.end_object();
 }
 
-nlohmann::json design_to_json(const Scenario& s, const SystemDesign& d) {
-  nlohmann::json j;
-  j["scenario"] = s.name;
-  j["model"] = s.plant.model;
-  j["n"] = d.discrete.n();
-  j["m"] = d.discrete.m();
-  j["p"] = d.discrete.p();
-  j["Ts"] = s.plant.Ts;
-  j["continuous"] = !d.model.discrete();
-  j["operating_point"] = {
-      {"x", vector_json(d.op.x)}, {"u", vector_json(d.op.u)}, {"y", vector_json(d.op.y)}};
-  if (!d.model.discrete()) {
-    j["A"] = matrix_json(d.model.A);
-    j["B"] = matrix_json(d.model.B);
-  }
-  j["Ad"] = matrix_json(d.discrete.A);
-  j["Bd"] = matrix_json(d.discrete.B);
-  j["C"] = matrix_json(d.discrete.C);
-  j["D"] = matrix_json(d.discrete.D);
-  j["controllable"] = d.structure.controllable;
-  j["observable"] = d.structure.observable;
-  j["stabilizable"] = d.structure.stabilizable;
-  j["detectable"] = d.structure.detectable;
-  j["structure"] = structure_json(d.structure);
-  j["structure_continuous"] = structure_json(d.structure_continuous);
-  j["invariant_zeros"] = complex_json(d.invariant_zeros);
-  j["invariant_zeros_discrete"] = complex_json(d.invariant_zeros_discrete);
-  j["controller"] = to_string(s.controller.kind);
-  j["estimator"] = to_string(s.estimator.kind);
-  j["K"] = matrix_json(d.K);
-  j["L"] = matrix_json(d.observer.L);
-  j["M"] = matrix_json(d.observer.M);
-  j["P_prior"] = matrix_json(d.observer.P_prior);
+std::string design_to_json(const Scenario& s, const SystemDesign& d) {
+  JsonText j;
+  j.begin_object();
+  j.field("scenario", s.name);
+  j.field("model", s.plant.model);
+  j.field("n", d.discrete.n());
+  j.field("m", d.discrete.m());
+  j.field("p", d.discrete.p());
+  j.field("Ts", s.plant.Ts);
+  j.field("continuous", !d.model.discrete());
+  j.key("operating_point").begin_object();
+  j.field("x", d.op.x).field("u", d.op.u).field("y", d.op.y);
+  j.end_object();
+  if (!d.model.discrete()) j.field("A", d.model.A).field("B", d.model.B);
+  j.field("Ad", d.discrete.A).field("Bd", d.discrete.B);
+  j.field("C", d.discrete.C).field("D", d.discrete.D);
+  j.field("controllable", d.structure.controllable);
+  j.field("observable", d.structure.observable);
+  j.field("stabilizable", d.structure.stabilizable);
+  j.field("detectable", d.structure.detectable);
+  j.field("structure", structure_json(d.structure));
+  j.field("structure_continuous", structure_json(d.structure_continuous));
+  j.field("invariant_zeros", d.invariant_zeros);
+  j.field("invariant_zeros_discrete", d.invariant_zeros_discrete);
+  j.field("controller", to_string(s.controller.kind));
+  j.field("estimator", to_string(s.estimator.kind));
+  j.field("K", d.K).field("L", d.observer.L).field("M", d.observer.M);
+  j.field("P_prior", d.observer.P_prior);
   // The structure analysis already has them: eigenvalues(Ad), sorted, one mode each.
   ComplexVector open_loop;
   open_loop.reserve(d.structure.modes.size());
   for (const auto& mode : d.structure.modes) open_loop.push_back(mode.eigenvalue);
-  j["eig_open_loop"] = complex_json(open_loop);
-  j["eig_controller"] = complex_json(d.eig_controller);
-  j["eig_observer"] = complex_json(d.observer.eig);
-  j["eig_closed_loop"] = complex_json(d.separation.eig_joint);
-  j["separation_error"] = d.separation.error;
-  j["closed_loop_stable"] = unstable_closed_loop_eigenvalues(d).empty();
-  j["unstable_closed_loop_eigenvalues"] = complex_json(unstable_closed_loop_eigenvalues(d));
-  j["stationary_covariance"] = {{"nominal", stationary_json(d.stationary_nominal)},
-                                {"lossy", stationary_json(d.stationary_lossy)}};
-  j["thresholds"] = detector_thresholds(s);
-  j["attack"] = attack_design_json(s, d);
-  return j;
+  const ComplexVector unstable = unstable_closed_loop_eigenvalues(d);
+  j.field("eig_open_loop", open_loop);
+  j.field("eig_controller", d.eig_controller);
+  j.field("eig_observer", d.observer.eig);
+  j.field("eig_closed_loop", d.separation.eig_joint);
+  j.field("separation_error", d.separation.error);
+  j.field("closed_loop_stable", unstable.empty());
+  j.field("unstable_closed_loop_eigenvalues", unstable);
+  j.key("stationary_covariance").begin_object();
+  j.key("nominal");
+  write_stationary(j, d.stationary_nominal);
+  j.key("lossy");
+  write_stationary(j, d.stationary_lossy);
+  j.end_object();
+  j.field("thresholds", detector_thresholds(s));
+  j.field("attack", attack_design_json(s, d));
+  j.end_object();
+  return j.text();
 }
 
 std::string design_to_text(const Scenario& s, const SystemDesign& d) {

@@ -11,7 +11,8 @@ namespace ncs {
 /// Detector thresholds for the scenario's monitor, by detector name.
 nlohmann::json detector_thresholds(const Scenario& scenario);
 
-nlohmann::json design_to_json(const Scenario& scenario, const SystemDesign& design);
+/// The design as one line of JSON (`ncs design --json`).
+std::string design_to_json(const Scenario& scenario, const SystemDesign& design);
 std::string design_to_text(const Scenario& scenario, const SystemDesign& design);
 
 }  // namespace ncs
