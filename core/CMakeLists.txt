@@ -14,6 +14,7 @@ add_library(ncs_core_base
   src/scenario.cpp
   src/toml_text.cpp
   src/system_design.cpp
+  src/design_codec.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scenario.cpp
 )
 # toml++ from Debian's headers, its implementation built here rather than linked from

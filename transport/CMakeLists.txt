@@ -7,6 +7,7 @@ find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 add_library(ncs_transport
   src/aes_cmac.cpp
   src/file_descriptor.cpp
+  src/sealed_memory_file.cpp
   src/child_process.cpp
   src/event_loop.cpp
   src/run_clock.cpp

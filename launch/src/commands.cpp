@@ -30,6 +30,7 @@ namespace ncs {
 namespace {
 
 struct Prepared {
+  std::string text;  ///< the scenario file as read (the default's text), before --set
   Scenario scenario;
   SystemDesign design;
 };
@@ -55,7 +56,9 @@ std::optional<Prepared> prepare(const std::string& path, const std::vector<std::
     Prepared p;
     std::vector<ScenarioOverride> overrides;
     for (const auto& text : set) overrides.push_back(parse_override(text));
-    p.scenario = path.empty() ? default_scenario(overrides) : load_scenario_file(path, overrides);
+    p.text = path.empty() ? default_scenario_text() : read_scenario_text(path);
+    p.scenario =
+        path.empty() ? default_scenario(overrides) : load_scenario_string(p.text, path, overrides);
     p.design = design_system(p.scenario);
     warn_if_unstable(p.design, command, err);
     return p;
@@ -272,13 +275,15 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
 
     // The scenario as it runs: with --set applied, that is the copy the children read.
     const std::string scenario_copy = (fs::path(dir) / "scenario.toml").string();
+    // The text the scenario and its design came from: the children must read the same
+    // (design_codec.hpp ties the design handed to them to it).
     {
-      const std::string text =
-          cmd.scenario.empty() ? default_scenario_text() : read_scenario_text(cmd.scenario);
       std::vector<ScenarioOverride> overrides;
       for (const auto& o : cmd.set) overrides.push_back(parse_override(o));
+      opt.scenario_text =
+          overrides.empty() ? p->text : apply_overrides(p->text, s.source, overrides);
       const auto copy = run_dir.create("scenario.toml");
-      copy->write(overrides.empty() ? text : apply_overrides(text, s.source, overrides));
+      copy->write(opt.scenario_text);
       copy->close();
     }
 

@@ -20,6 +20,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "ncs/core/design_codec.hpp"
 #include "ncs/core/sample_clock.hpp"
 #include "ncs/dds/hosts.hpp"
 #include "ncs/transport/child_process.hpp"
@@ -28,6 +29,7 @@
 #include "ncs/transport/file_descriptor.hpp"
 #include "ncs/transport/lcm_bus.hpp"
 #include "ncs/transport/protocol.hpp"
+#include "ncs/transport/sealed_memory_file.hpp"
 #include "progress_line.hpp"
 #include "run_hosts.hpp"
 #include "run_listener.hpp"
@@ -226,6 +228,7 @@ class Launcher {
   bool build_hosts();
   void open_bus();
   void hand_keys(const Child& c, transport::ChildOptions& o, FileDescriptor& read_end);
+  void hand_design(transport::ChildOptions& o);
   nlohmann::json control_plane_json() const;
   std::vector<std::string> child_names() const;
   void spawn(Child& c);
@@ -254,7 +257,8 @@ class Launcher {
   // it outlives them: a DDS participant on a host's interface cannot wake its receive
   // threads to shut down once the interface is gone.
   std::unique_ptr<dds::HostNetwork> hosts_;
-  std::string pki_dir_;  // [dds] security: the run's throw-away PKI
+  std::string pki_dir_;         // [dds] security: the run's throw-away PKI
+  FileDescriptor design_file_;  // hand_design's, made at the first spawn
   // The control plane's keys; before the bus and the listener, which hold it.
   std::optional<transport::ControlKeys> keys_;
   std::optional<transport::ControlAuthenticator> auth_;
@@ -365,6 +369,7 @@ void Launcher::spawn(Child& c) {
   o.environment = child_environment(c.name, hosts_.get(), pki_dir_);
   FileDescriptor key_pipe;  // the read end, open in the child only after exec
   hand_keys(c, o, key_pipe);
+  hand_design(o);
   o.stdout_to = o.stderr_to = transport::ChildOutput::kPipe;
   if (hosts_) o.network_namespace = hosts_->host(scenario_.hosts.at(c.name)).netns.get();
   o.own_process_group = true;  // a terminal's Ctrl-C reaches the launcher only, which stops them
@@ -409,6 +414,21 @@ void Launcher::hand_keys(const Child& c, transport::ChildOptions& o, FileDescrip
   });
   env.push_back(fmt::format("{}={}", transport::kControlKeyFdEnv, read_end.get()));
   o.inherited_fds.push_back(read_end.get());
+}
+
+// The design solved once, here, for every child: at n = 200 each child solving its own
+// took seconds of the start on two cores. One sealed memory file, read by each child.
+void Launcher::hand_design(transport::ChildOptions& o) {
+  if (options_.scenario_text.empty()) return;
+  if (!design_file_)
+    design_file_ = transport::sealed_memory_file(
+        "ncs design", encode_design(design_, options_.scenario_text, scenario_.seed));
+  auto& env = *o.environment;
+  std::erase_if(env, [](const std::string& e) {
+    return e.starts_with(std::string(transport::kDesignFdEnv) + "=");
+  });
+  env.push_back(fmt::format("{}={}", transport::kDesignFdEnv, design_file_.get()));
+  o.inherited_fds.push_back(design_file_.get());
 }
 
 void Launcher::watch_output(Child& c, FileDescriptor& fd, std::string& buf) {

@@ -1,13 +1,19 @@
 #include "ncs/transport/node_main.hpp"
 
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <charconv>
+#include <cstdlib>
 #include <iostream>
 #include <optional>
 
+#include "ncs/core/design_codec.hpp"
 #include "ncs/core/sample_clock.hpp"
 #include "ncs/transport/control_auth.hpp"
+#include "ncs/transport/protocol.hpp"
+#include "ncs/transport/sealed_memory_file.hpp"
 
 namespace ncs::transport {
 
@@ -16,6 +22,20 @@ std::int64_t decode_failures(const LcmBus& bus) {
   for (const auto& [channel, c] : bus.all_counters())
     total += static_cast<std::int64_t>(c.decode_failures);
   return total;
+}
+
+SystemDesign design_for_process(const Scenario& scenario, std::string_view scenario_text) {
+  const char* fd_text = std::getenv(kDesignFdEnv);
+  if (fd_text == nullptr) return design_system(scenario);
+  int fd = -1;
+  const std::string_view digits(fd_text);
+  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), fd);
+  if (ec != std::errc{} || end != digits.data() + digits.size() || fd < 0)
+    throw std::runtime_error(fmt::format("{}={}: not a descriptor number", kDesignFdEnv, fd_text));
+  const std::string what = fmt::format("the launcher's design ({}={})", kDesignFdEnv, fd);
+  const std::string bytes = read_sealed_memory_file(fd, kMaxDesignBytes, what);
+  ::close(fd);  // read once; the process keeps no descriptor it does not use
+  return decode_design(bytes, scenario_text, scenario.seed, scenario, what);
 }
 
 int node_main(int argc, char** argv, const char* name, const NodeFactory& make) {
@@ -37,9 +57,10 @@ int node_main(int argc, char** argv, const char* name, const NodeFactory& make) 
   SystemDesign d;
   RunClock clock;
   try {
-    s = load_scenario_file(scenario_path);
+    const std::string text = read_scenario_text(scenario_path);
+    s = load_scenario_string(text, scenario_path);
     use_run_seed(s, seed.value_or(s.seed));  // as ncs sim --seed runs it
-    d = design_system(s);
+    d = design_for_process(s, text);
     clock = RunClock(period_ns_of(s.plant.Ts), speed);
   } catch (const std::exception& e) {
     std::cerr << prog << ": " << e.what() << '\n';

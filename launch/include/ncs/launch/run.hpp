@@ -51,8 +51,11 @@ std::string executable_directory();
 
 struct RunOptions {
   std::string scenario_path;  ///< absolute path of the scenario file given to the children
-  std::string bin_dir;        ///< where ncs-<name> live (empty: executable_directory())
-  std::string lcm_url;        ///< empty: LcmBus::kDefaultUrl
+  /// What the children must read there: the text the launcher's scenario and design came
+  /// from. The design is handed to them tied to it; empty: each child solves its own.
+  std::string scenario_text;
+  std::string bin_dir;  ///< where ncs-<name> live (empty: executable_directory())
+  std::string lcm_url;  ///< empty: LcmBus::kDefaultUrl
   /// Plant seconds per wall second (transport::RunClock): 20 runs a 600 s scenario in 30 s.
   /// Above 1 a run whose plant misses more than kMaxSpeedMissShare of its sample deadlines
   /// is stopped as one this machine cannot keep up with.

@@ -55,6 +55,12 @@ inline constexpr const char* kLauncher = "launcher";
 inline constexpr const char* kControlKeyFdEnv = "NCS_CONTROL_KEY_FD";
 inline constexpr const char* kControlKeyFileEnv = "NCS_CONTROL_KEY_FILE";
 
+// The design, solved once by `ncs run` (a process started by hand solves its own): an
+// inherited sealed memory file (sealed_memory_file.hpp) whose descriptor number is in
+// kDesignFdEnv, holding encode_design's bytes for the scenario text and seed the process
+// is started with (design_codec.hpp); the process refuses bytes made for any other.
+inline constexpr const char* kDesignFdEnv = "NCS_DESIGN_FD";
+
 /// The senders whose authenticated messages `process` reads: the launcher's control_t,
 /// and for the controller the estimator's residual_t. Their keys are handed to it too.
 inline std::vector<std::string> control_senders_read_by(const std::string& process) {

@@ -2,9 +2,11 @@
 // designs the scenario, builds the node and runs its event loop.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <string_view>
 
 #include "ncs/core/system_design.hpp"
 #include "ncs/transport/event_loop.hpp"
@@ -36,6 +38,15 @@ using NodeFactory = std::function<std::unique_ptr<Node>(const NodeContext&)>;
 
 /// Exit codes: 0 done, 2 bad scenario or design, 3 runtime failure (message on stderr).
 int node_main(int argc, char** argv, const char* name, const NodeFactory& make);
+
+/// The largest design a process takes from the launcher [bytes]: a 500-state plant's.
+inline constexpr std::size_t kMaxDesignBytes = std::size_t{1} << 30;
+
+/// The design `scenario` (read from `scenario_text`) runs with: the launcher's, when it
+/// handed one (protocol.hpp, kDesignFdEnv), else solved here. Throws std::runtime_error
+/// when the handed one is not a sealed memory file or was solved for another scenario text
+/// or seed (design_codec.hpp).
+SystemDesign design_for_process(const Scenario& scenario, std::string_view scenario_text);
 
 /// Sum of decode failures over every channel the bus subscribed to.
 std::int64_t decode_failures(const LcmBus& bus);
