@@ -51,6 +51,7 @@ endfunction()
 ncs_fuzz_target(can_decoder fuzz_can_decoder.cpp LIBS ncs::can)
 ncs_fuzz_target(lcm_messages fuzz_lcm_messages.cpp LIBS ncs::lcm)
 ncs_fuzz_target(dds_sample fuzz_dds_sample.cpp LIBS ncs::dds ncs_dds_types DICT dds_sample.dict)
+ncs_fuzz_target(design_bytes fuzz_design_bytes.cpp LIBS ncs::core)
 ncs_fuzz_target(scenario fuzz_scenario.cpp LIBS ncs::core DICT scenario.dict
                 SEEDS ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/tests/dds/scenarios
                       ${PROJECT_SOURCE_DIR}/tests/lcm/scenarios)

@@ -1,8 +1,9 @@
 // Writes the seed corpora of the fuzz targets from the project's own encoders, so every seed
 // is a real encoding: `make_fuzz_corpus DIR` fills DIR/can_decoder, DIR/lcm_messages,
-// DIR/dds_sample and DIR/scenario (the built-in scenario; tests/fuzz/corpus/scenario holds
-// more). tests/fuzz/corpus is its output; the fuzz label runs it again into its temporary
-// corpus, so seeds follow msgs/ and the codecs when they change.
+// DIR/dds_sample, DIR/scenario (the built-in scenario; tests/fuzz/corpus/scenario holds
+// more) and DIR/design_bytes (its design as `ncs run` hands it on). tests/fuzz/corpus is
+// its output; the fuzz label runs it again into its temporary corpus, so seeds follow
+// msgs/ and the codecs when they change.
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -18,6 +19,8 @@
 
 #include "can_layouts.hpp"
 #include "dds_wire.hpp"
+#include "ncs/core/design_codec.hpp"
+#include "ncs/core/system_design.hpp"
 #include "ncs/transport/translators.hpp"
 
 namespace {
@@ -221,6 +224,14 @@ void dds_corpus(const fs::path& dir) {
   }
 }
 
+// The built-in scenario's design as `ncs run` hands it to its processes.
+void design_corpus(const fs::path& dir) {
+  const std::string& text = ncs::default_scenario_text();
+  const ncs::Scenario s = ncs::default_scenario();
+  const std::string bytes = ncs::encode_design(ncs::design_system(s), text, s.seed);
+  write(dir, "builtin_cart_pole.design", Bytes(bytes.begin(), bytes.end()));
+}
+
 void scenario_corpus(const fs::path& dir) {
   const std::string& text = ncs::default_scenario_text();
   write(dir, "builtin_cart_pole.toml", Bytes(text.begin(), text.end()));
@@ -239,6 +250,7 @@ int main(int argc, char** argv) {
     lcm_corpus(out / "lcm_messages");
     dds_corpus(out / "dds_sample");
     scenario_corpus(out / "scenario");
+    design_corpus(out / "design_bytes");
     fmt::print("make_fuzz_corpus: seeds written under {}\n", out.string());
   } catch (const std::exception& e) {
     fmt::print(stderr, "make_fuzz_corpus: {}\n", e.what());

@@ -1,0 +1,34 @@
+// Fuzz target design_bytes: the bytes `ncs run` hands its processes (NCS_DESIGN_FD) through
+// decode_design, for the built-in scenario's text and seed.
+//
+// Properties: the decoder either returns a design or throws DesignDecodeError, whose
+// message names the source first; any other exception, a crash or an allocation beyond the
+// input's size is a finding. A design it returns fits the scenario's model, and encoding it
+// again gives the input byte for byte (every byte is a field, and no field has two
+// encodings).
+#include <string>
+
+#include "fuzz_check.hpp"
+#include "ncs/core/design_codec.hpp"
+#include "ncs/core/scenario.hpp"
+
+namespace {
+constexpr const char* kSource = "fuzz design";
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static const ncs::Scenario scenario = ncs::default_scenario();
+  const std::string& text = ncs::default_scenario_text();
+  const std::string bytes(reinterpret_cast<const char*>(data), size);
+  try {
+    const ncs::SystemDesign d = ncs::decode_design(bytes, text, scenario.seed, scenario, kSource);
+    NCS_FUZZ_CHECK(d.K.rows() == scenario.model->m() && d.K.cols() == scenario.model->n());
+    NCS_FUZZ_CHECK(d.observer.M.rows() == scenario.model->n());
+    NCS_FUZZ_CHECK(ncs::encode_design(d, text, scenario.seed) == bytes);
+    ++ncs::fuzz::accepted_inputs;
+  } catch (const ncs::DesignDecodeError& e) {
+    const std::string what = e.what();
+    NCS_FUZZ_CHECK(what.rfind(std::string(kSource) + ":", 0) == 0);
+  }
+  return 0;
+}
