@@ -30,7 +30,7 @@ AttackerNode::AttackerNode(const transport::NodeContext& c)
       loop_(c.loop),
       bus_(c.bus),
       core_(c.scenario, c.design, *this),
-      node_(transport::kAttacker, c.loop, c.bus, c.clock),
+      node_(transport::kAttacker, c.loop, c.bus, c.clock, c.design_from_launcher),
       clock_(c.clock) {
   auto open = [&](Tap& tap, const LinkConfig& link, transport::SampleKind kind) {
     if (scenario_.attack->spoofs()) {

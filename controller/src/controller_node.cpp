@@ -9,7 +9,7 @@ ControllerNode::ControllerNode(const transport::NodeContext& c)
     : scenario_(c.scenario),
       bus_(c.bus),
       core_(c.scenario, c.design, *this),
-      node_(transport::kController, c.loop, c.bus, c.clock),
+      node_(transport::kController, c.loop, c.bus, c.clock, c.design_from_launcher),
       estimate_channel_(transport::open_sample_channel(
           c.scenario.links.estimate, transport::SampleKind::kEstimate, c.channels())),
       actuation_channel_(transport::open_sample_channel(

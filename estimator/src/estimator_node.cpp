@@ -14,7 +14,7 @@ EstimatorNode::EstimatorNode(const transport::NodeContext& c)
       loop_(c.loop),
       bus_(c.bus),
       core_(c.scenario, c.design, *this),
-      node_(transport::kEstimator, c.loop, c.bus, c.clock),
+      node_(transport::kEstimator, c.loop, c.bus, c.clock, c.design_from_launcher),
       sensor_channel_(transport::open_sample_channel(c.scenario.links.sensor,
                                                      transport::SampleKind::kSensor, c.channels())),
       estimate_channel_(transport::open_sample_channel(

@@ -11,7 +11,7 @@ PlantNode::PlantNode(const transport::NodeContext& c)
       loop_(c.loop),
       bus_(c.bus),
       core_(c.scenario, c.seed, *this),
-      node_(transport::kPlant, c.loop, c.bus, c.clock),
+      node_(transport::kPlant, c.loop, c.bus, c.clock, c.design_from_launcher),
       sensor_channel_(transport::open_sample_channel(
           c.scenario.links.sensor, transport::SampleKind::kSensor, c.channels(),
           transport::sender_channel(c.scenario, c.scenario.links.sensor))),

@@ -74,6 +74,8 @@ TEST_F(RunTest, ThreeProcessesKeepTheCartPoleUprightAndCountersAgree) {
   for (const char* p : {"plant", "estimator", "controller"}) {
     EXPECT_EQ(j["processes"][p]["exit_code"], 0) << p;
     EXPECT_TRUE(j["processes"][p]["done"].get<bool>()) << p;
+    // The launcher solved the design once; every process ran with that one.
+    EXPECT_EQ(j["processes"][p]["counters"]["design.from_launcher"], 1) << p;
   }
   // What each sender says it delivered is what the launcher heard on that channel, and
   // what the receivers accepted.

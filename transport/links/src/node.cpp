@@ -12,12 +12,14 @@
 
 namespace ncs::transport {
 
-ProcessNode::ProcessNode(std::string name, EventLoop& loop, LcmBus& bus, RunClock& clock)
+ProcessNode::ProcessNode(std::string name, EventLoop& loop, LcmBus& bus, RunClock& clock,
+                         bool design_from_launcher)
     : name_(std::move(name)),
       loop_(loop),
       bus_(bus),
       clock_(clock),
-      state_(ncs::heartbeat_t::STARTING) {
+      state_(ncs::heartbeat_t::STARTING),
+      design_from_launcher_(design_from_launcher) {
   // Only the launcher's signed START and STOP count (a forged STOP stopped every process).
   bus_.subscribe_authenticated<ncs::control_t>(
       kControlChannel, {kLauncher}, [this](const ncs::control_t& c, const std::string&) {
@@ -80,6 +82,7 @@ void ProcessNode::beat() {
   hb.sent_ns = monotonic_ns();
   Counters all = counters_ ? counters_() : Counters{};
   bus_.authenticator()->append_counters(all);  // and what it refused on the control plane
+  all.emplace_back("design.from_launcher", design_from_launcher_ ? 1 : 0);
   for (const auto& [name, value] : all) {
     hb.counter_name.push_back(name);
     hb.counter.push_back(value);

@@ -24,6 +24,8 @@ std::int64_t decode_failures(const LcmBus& bus) {
   return total;
 }
 
+bool design_handed_by_launcher() { return std::getenv(kDesignFdEnv) != nullptr; }
+
 SystemDesign design_for_process(const Scenario& scenario, std::string_view scenario_text) {
   const char* fd_text = std::getenv(kDesignFdEnv);
   if (fd_text == nullptr) return design_system(scenario);
@@ -55,6 +57,7 @@ int node_main(int argc, char** argv, const char* name, const NodeFactory& make) 
 
   Scenario s;
   SystemDesign d;
+  const bool from_launcher = design_handed_by_launcher();
   RunClock clock;
   try {
     const std::string text = read_scenario_text(scenario_path);
@@ -73,7 +76,7 @@ int node_main(int argc, char** argv, const char* name, const NodeFactory& make) 
     LcmBus bus(url);
     bus.authenticate_with(&auth);
     bus.attach(loop);
-    const NodeContext ctx{s, d, seed.value_or(s.seed), loop, bus, clock};
+    const NodeContext ctx{s, d, seed.value_or(s.seed), loop, bus, clock, from_launcher};
     const auto node = make(ctx);
     loop.run();
     return 0;

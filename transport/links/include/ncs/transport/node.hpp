@@ -20,7 +20,10 @@ namespace ncs::transport {
 class ProcessNode {
  public:
   /// `clock` is started at START; a START whose speed is not the clock's is refused.
-  ProcessNode(std::string name, EventLoop& loop, LcmBus& bus, RunClock& clock);
+  /// `design_from_launcher`: the process runs the design `ncs run` handed it (reported in
+  /// its heartbeats as the counter design.from_launcher, 1 or 0).
+  ProcessNode(std::string name, EventLoop& loop, LcmBus& bus, RunClock& clock,
+              bool design_from_launcher = false);
 
   /// Called once, when START arrives, with the CLOCK_MONOTONIC time of sample 0 [ns]
   /// (the clock has started by then).
@@ -45,6 +48,7 @@ class ProcessNode {
   RunClock& clock_;
   std::int8_t state_;
   bool speed_refused_ = false;  // said once on stderr
+  bool design_from_launcher_ = false;
   std::function<void(std::int64_t)> on_start_;
   std::function<Counters()> counters_;
 };

@@ -24,6 +24,8 @@ struct NodeContext {
   LcmBus& bus;
   /// Plant time of the run; the node's ProcessNode starts it at START.
   RunClock& clock;
+  /// `design` is the one `ncs run` handed this process (design_for_process).
+  bool design_from_launcher = false;
 
   ChannelContext channels() const { return {scenario, loop, bus, clock.speed()}; }
 };
@@ -47,6 +49,9 @@ inline constexpr std::size_t kMaxDesignBytes = std::size_t{1} << 30;
 /// when the handed one is not a sealed memory file or was solved for another scenario text
 /// or seed (design_codec.hpp).
 SystemDesign design_for_process(const Scenario& scenario, std::string_view scenario_text);
+
+/// Whether design_for_process will take the launcher's design (kDesignFdEnv is set).
+bool design_handed_by_launcher();
 
 /// Sum of decode failures over every channel the bus subscribed to.
 std::int64_t decode_failures(const LcmBus& bus);
