@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <concepts>
 #include <cstring>
 #include <limits>
@@ -124,6 +125,10 @@ class Reader {
     throw DesignDecodeError(
         fmt::format("{}: {} (field {}, byte {} of {})", source_, what, field_, at_, in_.size()));
   }
+  // For what is wrong with the design read, not with a field being read.
+  [[noreturn]] void refuse(std::string_view what) const {
+    throw DesignDecodeError(fmt::format("{}: {} ({} bytes read)", source_, what, in_.size()));
+  }
   std::size_t left() const { return in_.size() - at_; }
   void raw(void* p, std::size_t n) {
     if (n > left()) fail(fmt::format("truncated: {} bytes needed, {} left", n, left()));
@@ -226,44 +231,75 @@ class Reader {
 void check_size(const Reader& r, const char* name, const Matrix& M, Eigen::Index rows,
                 Eigen::Index cols) {
   if (M.rows() != rows || M.cols() != cols)
-    r.fail(fmt::format("{} is {}x{}, the scenario's model needs {}x{}", name, M.rows(), M.cols(),
-                       rows, cols));
+    r.refuse(fmt::format("{} is {}x{}, the scenario's model needs {}x{}", name, M.rows(), M.cols(),
+                         rows, cols));
 }
 
 void check_size(const Reader& r, const char* name, const Vector& v, Eigen::Index n) {
   if (v.size() != n)
-    r.fail(fmt::format("{} has {} elements, the scenario's model needs {}", name, v.size(), n));
+    r.refuse(fmt::format("{} has {} elements, the scenario's model needs {}", name, v.size(), n));
 }
 
-// What the processes index by the model's sizes must have them.
+template <class M>
+void check_finite(const Reader& r, const char* name, const M& values) {
+  if (!values.allFinite()) r.refuse(fmt::format("{} holds a NaN or an infinity", name));
+}
+
+// What the processes compute with must fit the scenario's model: each matrix they index
+// or multiply by its sizes, every number finite (design_system makes no other), and the
+// known delay the one this scenario's links add up to, within the estimator's command ring.
 void check_fits(const Reader& r, const SystemDesign& d, const Scenario& s) {
   const Eigen::Index n = s.model->n(), m = s.model->m(), p = s.model->p();
-  check_size(r, "op.x", d.op.x, n);
-  check_size(r, "op.u", d.op.u, m);
-  check_size(r, "op.y", d.op.y, p);
-  check_size(r, "discrete.A", d.discrete.A, n, n);
-  check_size(r, "discrete.B", d.discrete.B, n, m);
-  check_size(r, "discrete.C", d.discrete.C, p, n);
-  check_size(r, "discrete.D", d.discrete.D, p, m);
-  check_size(r, "K", d.K, m, n);
-  check_size(r, "observer.L", d.observer.L, n, p);
-  check_size(r, "observer.M", d.observer.M, n, p);
-  check_size(r, "observer.P_prior", d.observer.P_prior, n, n);
-  check_size(r, "P0", d.P0, n, n);
-  if (d.Nx.size() != 0 || d.Nu.size() != 0) {
-    check_size(r, "Nx", d.Nx, n, d.Nx.cols());
-    check_size(r, "Nu", d.Nu, m, d.Nx.cols());
-  }
-  if (d.delayed.Phi.size() != 0) {
-    check_size(r, "delayed.Phi", d.delayed.Phi, n, n);
-    check_size(r, "delayed.Gamma0", d.delayed.Gamma0, n, m);
-    check_size(r, "delayed.Gamma1", d.delayed.Gamma1, n, m);
-    check_size(r, "delayed.C", d.delayed.C, p, n);
-    check_size(r, "delayed.D", d.delayed.D, p, m);
-  }
+  const auto matrix = [&](const char* name, const Matrix& M, Eigen::Index rows, Eigen::Index cols) {
+    check_size(r, name, M, rows, cols);
+    check_finite(r, name, M);
+  };
+  const auto vector = [&](const char* name, const Vector& v, Eigen::Index size) {
+    check_size(r, name, v, size);
+    check_finite(r, name, v);
+  };
+  vector("op.x", d.op.x, n);
+  vector("op.u", d.op.u, m);
+  vector("op.y", d.op.y, p);
+  matrix("discrete.A", d.discrete.A, n, n);
+  matrix("discrete.B", d.discrete.B, n, m);
+  matrix("discrete.C", d.discrete.C, p, n);
+  matrix("discrete.D", d.discrete.D, p, m);
+  matrix("K", d.K, m, n);
+  matrix("observer.L", d.observer.L, n, p);
+  matrix("observer.M", d.observer.M, n, p);
+  matrix("observer.P_prior", d.observer.P_prior, n, n);
+  matrix("P0", d.P0, n, n);
+  // The controller multiplies them by the set-point, which has p entries or none.
+  const Eigen::Index set_points = s.controller.reference.size() > 0 ? p : 0;
+  matrix("Nx", d.Nx, set_points > 0 ? n : 0, set_points);
+  matrix("Nu", d.Nu, set_points > 0 ? m : 0, set_points);
+  matrix("delayed.Phi", d.delayed.Phi, n, n);
+  matrix("delayed.Gamma0", d.delayed.Gamma0, n, m);
+  matrix("delayed.Gamma1", d.delayed.Gamma1, n, m);
+  matrix("delayed.C", d.delayed.C, p, n);
+  matrix("delayed.D", d.delayed.D, p, m);
+  for (const Complex& z : d.invariant_zeros_discrete)
+    if (!std::isfinite(z.real()) || !std::isfinite(z.imag()))
+      r.refuse("invariant_zeros_discrete holds a NaN or an infinity");
+  const DelayedZoh& z = d.delayed;
+  if (z.Ts != s.plant.Ts || z.delay_s != known_loop_delay_s(s))
+    r.refuse(fmt::format("delayed: Ts = {} s, a known delay of {} s; the scenario's are {} s, {} s",
+                         z.Ts, z.delay_s, s.plant.Ts, known_loop_delay_s(s)));
+  if (z.whole_periods < 0 || z.whole_periods > kMaxKnownDelayPeriods ||
+      !(z.fraction_s >= 0.0 && z.fraction_s < z.Ts))
+    r.refuse(fmt::format("delayed: {} whole periods and {} s, not a delay the estimator follows",
+                         z.whole_periods, z.fraction_s));
 }
 
 }  // namespace
+
+std::size_t max_encoded_design_bytes(const Scenario& scenario, std::size_t text_size) {
+  const auto side =
+      static_cast<std::size_t>(2 * scenario.model->n() + scenario.model->m() + scenario.model->p());
+  // 64 matrices of side² doubles: the design has 14 of at most (2n + m)² and 30 smaller.
+  return 64 + text_size + 64 * side * side * sizeof(double);
+}
 
 std::string encode_design(const SystemDesign& design, std::string_view scenario_text,
                           std::uint64_t seed) {

@@ -10,8 +10,11 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
+#include <limits>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "ncs/core/design_codec.hpp"
 #include "ncs/core/scenario.hpp"
@@ -67,6 +70,8 @@ TEST(DesignCodec, EveryShippedScenarioComesBackBitForBit) {
     EXPECT_EQ(back.K, s.design.K) << entry.path();
     EXPECT_EQ(back.stationary_nominal.joint, s.design.stationary_nominal.joint) << entry.path();
     EXPECT_EQ(back.structure.modes.size(), s.design.structure.modes.size()) << entry.path();
+    EXPECT_LE(s.bytes.size(), ncs::max_encoded_design_bytes(s.scenario, s.text.size()))
+        << entry.path();
     ++scenarios;
   }
   EXPECT_GE(scenarios, 10);
@@ -122,6 +127,69 @@ TEST(DesignCodec, AbsurdSizesAreRefusedBeforeAllocating) {
   const std::int64_t negative = -1;
   std::memcpy(huge.data() + at, &negative, sizeof negative);
   EXPECT_NE(error_of(huge, s).find("a size of -1"), std::string::npos);
+}
+
+// What the processes compute with, forged in a design whose bytes are otherwise well
+// formed: each is refused, naming the field. Before, an empty delayed.Phi let Gamma0 of any
+// size through to the estimator's C·Γ₀ (a read past the matrix), and Nx, Nu of any shape
+// through to the controller's Nx·r.
+TEST(DesignCodec, ForgedFieldsTheProcessesComputeWithAreRefused) {
+  const Solved cart = solve("cart_pole");
+  const Solved motor = solve("dc_motor");  // the shipped scenario with a set-point
+  ASSERT_GT(motor.scenario.controller.reference.size(), 0);
+  ASSERT_EQ(cart.scenario.controller.reference.size(), 0);
+  const auto n = cart.scenario.model->n(), m = cart.scenario.model->m();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Forgery {
+    const char* what;
+    const Solved* of;
+    std::function<void(ncs::SystemDesign&)> forge;
+    const char* message;
+  };
+  const std::vector<Forgery> forgeries = {
+      {"no delayed model, Gamma0 a row short", &cart,
+       [&](auto& d) {
+         d.delayed.Phi = ncs::Matrix();
+         d.delayed.Gamma0 = ncs::Matrix::Zero(n - 1, m);
+       },
+       "delayed.Phi is 0x0"},
+      {"Gamma0 a row short", &cart,
+       [&](auto& d) { d.delayed.Gamma0 = ncs::Matrix::Zero(n - 1, m); }, "delayed.Gamma0 is"},
+      {"Gamma1 a column long", &cart,
+       [&](auto& d) { d.delayed.Gamma1 = ncs::Matrix::Zero(n, m + 1); }, "delayed.Gamma1 is"},
+      {"a set-point gain without a set-point", &cart,
+       [&](auto& d) { d.Nx = ncs::Matrix::Zero(n, 1); }, "Nx is 4x1"},
+      {"no set-point gain for a set-point", &motor, [](auto& d) { d.Nx = ncs::Matrix(); },
+       "Nx is 0x0"},
+      {"a set-point gain a column long", &motor,
+       [](auto& d) { d.Nu.conservativeResize(d.Nu.rows(), d.Nu.cols() + 1); }, "Nu is"},
+      {"a NaN in K", &cart, [&](auto& d) { d.K(0, 1) = nan; }, "K holds a NaN or an infinity"},
+      {"an infinity in P0", &cart, [&](auto& d) { d.P0(2, 2) = inf; }, "P0 holds"},
+      {"a NaN in the operating point", &cart, [&](auto& d) { d.op.u(0) = nan; }, "op.u holds"},
+      {"a NaN zero", &motor,
+       [&](auto& d) {
+         d.invariant_zeros_discrete.push_back({nan, 0.0});
+       },
+       "invariant_zeros_discrete holds"},
+      {"a negative number of delay periods", &cart, [](auto& d) { d.delayed.whole_periods = -1; },
+       "-1 whole periods"},
+      {"more delay periods than the estimator keeps", &cart,
+       [](auto& d) { d.delayed.whole_periods = ncs::kMaxKnownDelayPeriods + 1; },
+       "129 whole periods"},
+      {"a fraction of a period as long as the period", &cart,
+       [](auto& d) { d.delayed.fraction_s = d.delayed.Ts; }, "s, not a delay the estimator follows"},
+      {"another known delay", &cart, [](auto& d) { d.delayed.delay_s += 0.01; },
+       "the scenario's are"},
+      {"another sample period", &cart, [](auto& d) { d.delayed.Ts *= 2.0; }, "the scenario's are"},
+  };
+  for (const Forgery& f : forgeries) {
+    ncs::SystemDesign d = f.of->design;
+    f.forge(d);
+    const std::string message = error_of(encode_design(d, f.of->text, f.of->scenario.seed), *f.of);
+    EXPECT_NE(message.find(f.message), std::string::npos) << f.what << ": " << message;
+    EXPECT_NE(message.find("test bytes"), std::string::npos) << f.what << ": " << message;
+  }
 }
 
 // Corrupted bytes are refused or read as some design; nothing else happens.
@@ -192,23 +260,45 @@ class DesignForProcess : public ::testing::Test {
 
 TEST_F(DesignForProcess, SolvesItsOwnWithoutOne) {
   const Solved s = solve("cart_pole");
-  EXPECT_EQ(ncs::transport::design_for_process(s.scenario, s.text).K, s.design.K);
+  EXPECT_EQ(ncs::transport::design_for_process(s.scenario, s.text, s.scenario.seed).K, s.design.K);
 }
 
 TEST_F(DesignForProcess, RunsWithTheHandedDesignNotItsOwn) {
   Solved s = solve("cart_pole");
   s.design.K *= 2.0;  // not what it would solve: proof that it took this one
   const int fd = hand(encode_design(s.design, s.text, s.scenario.seed));
-  EXPECT_EQ(ncs::transport::design_for_process(s.scenario, s.text).K, s.design.K);
-  EXPECT_EQ(::fcntl(fd, F_GETFD), -1);  // closed after reading
+  EXPECT_EQ(ncs::transport::design_for_process(s.scenario, s.text, s.scenario.seed).K, s.design.K);
+  EXPECT_EQ(::fcntl(fd, F_GETFD), -1);                            // closed after reading
+  EXPECT_EQ(std::getenv(ncs::transport::kDesignFdEnv), nullptr);  // and not read again
 }
 
 TEST_F(DesignForProcess, RefusesOneForAnotherSeedOrNoDescriptor) {
   const Solved s = solve("cart_pole");
   hand(encode_design(s.design, s.text, s.scenario.seed + 1));
-  EXPECT_THROW(ncs::transport::design_for_process(s.scenario, s.text), DesignDecodeError);
+  EXPECT_THROW(ncs::transport::design_for_process(s.scenario, s.text, s.scenario.seed),
+               DesignDecodeError);
+  // The scenario's seed in the bytes, a process started with --seed: the seed it runs counts.
+  hand(s.bytes);
+  EXPECT_THROW(ncs::transport::design_for_process(s.scenario, s.text, s.scenario.seed + 7),
+               DesignDecodeError);
   ::setenv(ncs::transport::kDesignFdEnv, "3x", 1);
-  EXPECT_THROW(ncs::transport::design_for_process(s.scenario, s.text), std::runtime_error);
+  EXPECT_THROW(ncs::transport::design_for_process(s.scenario, s.text, s.scenario.seed),
+               std::runtime_error);
+}
+
+// A memory file larger than any design of the model is refused before it is read.
+TEST_F(DesignForProcess, RefusesMoreBytesThanTheModelsDesignCanHave) {
+  const Solved s = solve("cart_pole");
+  const std::size_t bound = ncs::max_encoded_design_bytes(s.scenario, s.text.size());
+  hand(s.bytes + std::string(bound - s.bytes.size() + 1, '\0'));
+  try {
+    ncs::transport::design_for_process(s.scenario, s.text, s.scenario.seed);
+    ADD_FAILURE() << "a memory file of " << bound + 1 << " bytes was read";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("more than the " + std::to_string(bound) + " allowed"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

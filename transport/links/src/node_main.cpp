@@ -26,18 +26,22 @@ std::int64_t decode_failures(const LcmBus& bus) {
 
 bool design_handed_by_launcher() { return std::getenv(kDesignFdEnv) != nullptr; }
 
-SystemDesign design_for_process(const Scenario& scenario, std::string_view scenario_text) {
+SystemDesign design_for_process(const Scenario& scenario, std::string_view scenario_text,
+                                std::uint64_t seed) {
   const char* fd_text = std::getenv(kDesignFdEnv);
   if (fd_text == nullptr) return design_system(scenario);
+  // Taken once: a second call must not read whatever descriptor has that number by then.
+  const std::string digits(fd_text);
+  ::unsetenv(kDesignFdEnv);
   int fd = -1;
-  const std::string_view digits(fd_text);
   const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), fd);
   if (ec != std::errc{} || end != digits.data() + digits.size() || fd < 0)
-    throw std::runtime_error(fmt::format("{}={}: not a descriptor number", kDesignFdEnv, fd_text));
+    throw std::runtime_error(fmt::format("{}={}: not a descriptor number", kDesignFdEnv, digits));
+  const FileDescriptor file(fd);  // read once; the process keeps no descriptor it does not use
   const std::string what = fmt::format("the launcher's design ({}={})", kDesignFdEnv, fd);
-  const std::string bytes = read_sealed_memory_file(fd, kMaxDesignBytes, what);
-  ::close(fd);  // read once; the process keeps no descriptor it does not use
-  return decode_design(bytes, scenario_text, scenario.seed, scenario, what);
+  const std::string bytes = read_sealed_memory_file(
+      file.get(), max_encoded_design_bytes(scenario, scenario_text.size()), what);
+  return decode_design(bytes, scenario_text, seed, scenario, what);
 }
 
 int node_main(int argc, char** argv, const char* name, const NodeFactory& make) {
@@ -63,7 +67,7 @@ int node_main(int argc, char** argv, const char* name, const NodeFactory& make) 
     const std::string text = read_scenario_text(scenario_path);
     s = load_scenario_string(text, scenario_path);
     use_run_seed(s, seed.value_or(s.seed));  // as ncs sim --seed runs it
-    d = design_for_process(s, text);
+    d = design_for_process(s, text, seed.value_or(s.seed));
     clock = RunClock(period_ns_of(s.plant.Ts), speed);
   } catch (const std::exception& e) {
     std::cerr << prog << ": " << e.what() << '\n';

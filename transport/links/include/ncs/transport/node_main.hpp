@@ -41,14 +41,13 @@ using NodeFactory = std::function<std::unique_ptr<Node>(const NodeContext&)>;
 /// Exit codes: 0 done, 2 bad scenario or design, 3 runtime failure (message on stderr).
 int node_main(int argc, char** argv, const char* name, const NodeFactory& make);
 
-/// The largest design a process takes from the launcher [bytes]: a 500-state plant's.
-inline constexpr std::size_t kMaxDesignBytes = std::size_t{1} << 30;
-
-/// The design `scenario` (read from `scenario_text`) runs with: the launcher's, when it
-/// handed one (protocol.hpp, kDesignFdEnv), else solved here. Throws std::runtime_error
-/// when the handed one is not a sealed memory file or was solved for another scenario text
-/// or seed (design_codec.hpp).
-SystemDesign design_for_process(const Scenario& scenario, std::string_view scenario_text);
+/// The design `scenario` (read from `scenario_text`) runs with `seed`: the launcher's, when
+/// it handed one (protocol.hpp, kDesignFdEnv), else solved here. Throws std::runtime_error
+/// when the handed one is not a sealed memory file, is larger than any design of the model
+/// (max_encoded_design_bytes), or was solved for another scenario text or seed
+/// (design_codec.hpp). The variable is unset once read.
+SystemDesign design_for_process(const Scenario& scenario, std::string_view scenario_text,
+                                std::uint64_t seed);
 
 /// Whether design_for_process will take the launcher's design (kDesignFdEnv is set).
 bool design_handed_by_launcher();
