@@ -10,9 +10,10 @@ add_executable(make_fuzz_corpus make_fuzz_corpus.cpp)
 target_link_libraries(make_fuzz_corpus PRIVATE ncs::warnings ncs::can ncs::lcm ncs_dds_types fmt::fmt)
 add_dependencies(label_unit make_fuzz_corpus)
 
-# ncs_fuzz_target(NAME SOURCE LIBS... [DICT file]) for tests/fuzz/corpus/NAME.
+# ncs_fuzz_target(NAME SOURCE LIBS... [DICT file] [MALLOC_LIMIT_MB mb]) for
+# tests/fuzz/corpus/NAME.
 function(ncs_fuzz_target name source)
-  cmake_parse_arguments(arg "" "DICT" "LIBS;SEEDS" ${ARGN})
+  cmake_parse_arguments(arg "" "DICT;MALLOC_LIMIT_MB" "LIBS;SEEDS" ${ARGN})
   add_executable(replay_${name} ${source} replay_main.cpp)
   target_link_libraries(replay_${name} PRIVATE ncs::warnings ${arg_LIBS})
   target_compile_definitions(replay_${name} PRIVATE NCS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -34,6 +35,9 @@ function(ncs_fuzz_target name source)
     if(arg_DICT)
       list(APPEND extra --dict ${NCS_FUZZ_DIR}/${arg_DICT})
     endif()
+    if(arg_MALLOC_LIMIT_MB)
+      list(APPEND extra --malloc-limit-mb ${arg_MALLOC_LIMIT_MB})
+    endif()
     foreach(dir ${arg_SEEDS})
       list(APPEND extra --seeds ${dir})
     endforeach()
@@ -51,7 +55,10 @@ endfunction()
 ncs_fuzz_target(can_decoder fuzz_can_decoder.cpp LIBS ncs::can)
 ncs_fuzz_target(lcm_messages fuzz_lcm_messages.cpp LIBS ncs::lcm)
 ncs_fuzz_target(dds_sample fuzz_dds_sample.cpp LIBS ncs::dds ncs_dds_types DICT dds_sample.dict)
-ncs_fuzz_target(design_bytes fuzz_design_bytes.cpp LIBS ncs::core)
+# Its inputs are a few kB and nothing is allocated before the bytes are there to fill it:
+# one allocation of 64 MB would be a size taken on trust.
+ncs_fuzz_target(design_bytes fuzz_design_bytes.cpp LIBS ncs::core ncs::estimator ncs::controller
+                MALLOC_LIMIT_MB 64)
 ncs_fuzz_target(scenario fuzz_scenario.cpp LIBS ncs::core DICT scenario.dict
                 SEEDS ${PROJECT_SOURCE_DIR}/scenarios ${PROJECT_SOURCE_DIR}/tests/dds/scenarios
                       ${PROJECT_SOURCE_DIR}/tests/lcm/scenarios)
