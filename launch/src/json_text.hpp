@@ -19,7 +19,7 @@ namespace ncs {
 
 /// `ncs design --json` of a 50-state plant holds about 31,000 numbers; building an
 /// nlohmann tree of them, printing it and freeing it took a tenth of the process. This
-/// writes the same text in one pass: numbers by std::to_chars (shortest, exact on
+/// writes the same text in one pass: numbers by fmt's compiled "{}" (shortest, exact on
 /// reading back), a float with no '.' or exponent marked ".0" and NaN and ±inf as null, as
 /// nlohmann prints them; strings and small sub-documents through nlohmann itself.
 /// Misuse (a value where a key belongs, an unclosed container) throws std::logic_error.
