@@ -407,28 +407,18 @@ void Launcher::hand_keys(const Child& c, transport::ChildOptions& o, FileDescrip
   if (::write(write_end.get(), text.data(), text.size()) != static_cast<ssize_t>(text.size()))
     throw std::runtime_error(
         fmt::format("cannot write the keys of ncs-{}: {}", c.name, std::strerror(errno)));
-  auto& env = *o.environment;
-  std::erase_if(env, [](const std::string& e) {
-    return e.starts_with(std::string(transport::kControlKeyFdEnv) + "=") ||
-           e.starts_with(std::string(transport::kControlKeyFileEnv) + "=");
-  });
-  env.push_back(fmt::format("{}={}", transport::kControlKeyFdEnv, read_end.get()));
+  o.environment->push_back(fmt::format("{}={}", transport::kControlKeyFdEnv, read_end.get()));
   o.inherited_fds.push_back(read_end.get());
 }
 
 // The design solved once, here, for every child: at n = 200 each child solving its own
 // took seconds of the start on two cores. One sealed memory file, read by each child.
 void Launcher::hand_design(transport::ChildOptions& o) {
-  // One the launcher itself inherited is not this run's: no child sees it.
-  auto& env = *o.environment;
-  std::erase_if(env, [](const std::string& e) {
-    return e.starts_with(std::string(transport::kDesignFdEnv) + "=");
-  });
   if (options_.scenario_text.empty()) return;
   if (!design_file_)
     design_file_ = transport::sealed_memory_file(
         "ncs design", encode_design(design_, options_.scenario_text, scenario_.seed));
-  env.push_back(fmt::format("{}={}", transport::kDesignFdEnv, design_file_.get()));
+  o.environment->push_back(fmt::format("{}={}", transport::kDesignFdEnv, design_file_.get()));
   o.inherited_fds.push_back(design_file_.get());
 }
 

@@ -12,6 +12,7 @@
 #include "ncs/dds/config.hpp"
 #include "ncs/dds/security.hpp"
 #include "ncs/transport/file_descriptor.hpp"
+#include "ncs/transport/protocol.hpp"
 
 extern char** environ;
 
@@ -64,7 +65,11 @@ std::vector<std::string> child_environment(const std::string& name, const dds::H
       return entry.size() > key.size() && entry.substr(0, key.size()) == key &&
              entry[key.size()] == '=';
     };
-    return (host_env != nullptr && is(dds::kInterfaceEnv)) ||
+    // What the launcher hands each child out of band (keys, design): values the launcher
+    // itself inherited are not this run's, so no child sees them.
+    const bool out_of_band = is(transport::kControlKeyFdEnv) || is(transport::kControlKeyFileEnv) ||
+                             is(transport::kDesignFdEnv);
+    return out_of_band || (host_env != nullptr && is(dds::kInterfaceEnv)) ||
            (secured && (is("NCS_DDS_SECURITY_DIR") || is("NCS_DDS_IDENTITY")));
   };
   std::vector<std::string> env;

@@ -26,7 +26,9 @@ std::string make_run_pki(const std::string& run_dir, const std::vector<std::stri
                          std::ostream& err);
 
 /// The launcher's environment for process `name`, with its host's interface (hosts may be
-/// null) and its own DDS identity (pki_dir empty: none) in place of the launcher's.
+/// null) and its own DDS identity (pki_dir empty: none) in place of the launcher's, and
+/// none of the variables that name what the launcher hands a child out of band
+/// (protocol.hpp: the control keys' descriptor or file, the design's descriptor).
 std::vector<std::string> child_environment(const std::string& name, const dds::HostNetwork* hosts,
                                            const std::string& pki_dir);
 
