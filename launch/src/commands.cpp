@@ -31,6 +31,7 @@ namespace {
 
 struct Prepared {
   std::string text;  ///< the scenario file as read (the default's text), before --set
+  std::vector<ScenarioOverride> overrides;  ///< --set, applied to `scenario`
   Scenario scenario;
   SystemDesign design;
 };
@@ -54,11 +55,10 @@ std::optional<Prepared> prepare(const std::string& path, const std::vector<std::
                                 const char* command, std::ostream& err) {
   try {
     Prepared p;
-    std::vector<ScenarioOverride> overrides;
-    for (const auto& text : set) overrides.push_back(parse_override(text));
+    for (const auto& text : set) p.overrides.push_back(parse_override(text));
     p.text = path.empty() ? default_scenario_text() : read_scenario_text(path);
-    p.scenario =
-        path.empty() ? default_scenario(overrides) : load_scenario_string(p.text, path, overrides);
+    p.scenario = path.empty() ? default_scenario(p.overrides)
+                              : load_scenario_string(p.text, path, p.overrides);
     p.design = design_system(p.scenario);
     warn_if_unstable(p.design, command, err);
     return p;
@@ -278,10 +278,8 @@ int run_run(const RunCommand& cmd, std::ostream& out, std::ostream& err) {
     // The text the scenario and its design came from: the children must read the same
     // (design_codec.hpp ties the design handed to them to it).
     {
-      std::vector<ScenarioOverride> overrides;
-      for (const auto& o : cmd.set) overrides.push_back(parse_override(o));
       opt.scenario_text =
-          overrides.empty() ? p->text : apply_overrides(p->text, s.source, overrides);
+          p->overrides.empty() ? p->text : apply_overrides(p->text, s.source, p->overrides);
       const auto copy = run_dir.create("scenario.toml");
       copy->write(opt.scenario_text);
       copy->close();
