@@ -187,6 +187,24 @@ add_test(NAME ctest.real_time_tests_run_alone
                  ${real_time_tests})
 set_tests_properties(ctest.real_time_tests_run_alone PROPERTIES LABELS unit)
 
+# libddsc (and iceoryx, libssl, libacl behind it) and libcrypto are opened on a process's
+# first call (transport/dds/src/cyclone_library.cpp, transport/src/openssl_library.cpp): no
+# executable may load them at start-up. The loader names each library under LD_DEBUG=files.
+# Linked as `ncs` is (ncs::launch, ncs::links), test_lazy_libraries checks the first call.
+ncs_unit_test(test_lazy_libraries unit/test_lazy_libraries.cpp)
+target_link_libraries(test_lazy_libraries PRIVATE ncs::launch ncs::links ncs::dds)
+foreach(exe ncs ncs-plant ncs-estimator ncs-controller ncs-attacker)
+  set(option --help)
+  if(exe STREQUAL "ncs")
+    set(option --version)
+  endif()
+  add_test(NAME startup.lazy_libraries.${exe}
+           COMMAND ${CMAKE_COMMAND} -E env LD_DEBUG=files $<TARGET_FILE:${exe}> ${option})
+  set_tests_properties(startup.lazy_libraries.${exe} PROPERTIES LABELS unit
+                       FAIL_REGULAR_EXPRESSION "file=libddsc|file=libcrypto")
+  add_dependencies(label_unit ${exe})
+endforeach()
+
 # The Fortran routines core/src/slicot.cpp calls from two threads at once keep no static
 # state, read from the machine code of the libraries ncs loads (binutils' objdump).
 add_test(NAME fortran.reentrant_routines

@@ -1,11 +1,14 @@
 # Cyclone DDS: codec-free unit tests (config generation, QoS mapping) and `dds` tests, each
 # test case in its own private network namespace (root only).
 ncs_unit_test(test_dds_config test_dds_config.cpp)
-target_link_libraries(test_dds_config PRIVATE ncs::dds)
+# CycloneDDS::ddsc: the dds_qget_* calls that read back the QoS ncs::dds sets.
+target_link_libraries(test_dds_config PRIVATE ncs::dds CycloneDDS::ddsc)
 
 add_executable(test_dds_channel test_dds_channel.cpp)
-# ncs_dds_types: the IDL types' descriptors, for the data-representation tests' own endpoints.
-target_link_libraries(test_dds_channel PRIVATE ncs::warnings ncs::dds ncs_dds_types GTest::gtest_main)
+# ncs_dds_types and CycloneDDS::ddsc: the IDL types' descriptors and the dds_* calls of the
+# data-representation tests' own endpoints.
+target_link_libraries(test_dds_channel
+  PRIVATE ncs::warnings ncs::dds ncs_dds_types CycloneDDS::ddsc GTest::gtest_main)
 gtest_discover_tests(test_dds_channel DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 

@@ -7,7 +7,8 @@ set(NCS_FUZZ_SECONDS 20 CACHE STRING "Seconds each fuzz target runs in the fuzz 
 set(NCS_FUZZ_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(make_fuzz_corpus make_fuzz_corpus.cpp)
-target_link_libraries(make_fuzz_corpus PRIVATE ncs::warnings ncs::can ncs::lcm ncs_dds_types fmt::fmt)
+target_link_libraries(make_fuzz_corpus
+  PRIVATE ncs::warnings ncs::can ncs::lcm ncs_dds_types CycloneDDS::ddsc fmt::fmt)
 add_dependencies(label_unit make_fuzz_corpus)
 
 # ncs_fuzz_target(NAME SOURCE LIBS... [DICT file] [MALLOC_LIMIT_MB mb]) for
@@ -54,7 +55,7 @@ endfunction()
 
 ncs_fuzz_target(can_decoder fuzz_can_decoder.cpp LIBS ncs::can)
 ncs_fuzz_target(lcm_messages fuzz_lcm_messages.cpp LIBS ncs::lcm)
-ncs_fuzz_target(dds_sample fuzz_dds_sample.cpp LIBS ncs::dds ncs_dds_types DICT dds_sample.dict)
+ncs_fuzz_target(dds_sample fuzz_dds_sample.cpp LIBS ncs::dds ncs_dds_types CycloneDDS::ddsc DICT dds_sample.dict)
 # Its inputs are a few kB and nothing is allocated before the bytes are there to fill it:
 # one allocation of 64 MB would be a size taken on trust.
 ncs_fuzz_target(design_bytes fuzz_design_bytes.cpp LIBS ncs::core ncs::estimator ncs::controller

@@ -12,4 +12,4 @@ target_include_directories(ncs_lcm PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ncs_lcm
   PUBLIC ncs::transport ncs::msgs PkgConfig::LCM
-  PRIVATE ncs::warnings fmt::fmt OpenSSL::Crypto)
+  PRIVATE ncs::warnings fmt::fmt ncs_openssl_headers)

@@ -1,7 +1,6 @@
 // ThrowAwayPki: a CA, identities and signed governance and permissions through OpenSSL's API.
 #include "ncs/dds/security.hpp"
 
-#include <dlfcn.h>
 #include <fmt/format.h>
 #include <openssl/bio.h>
 #include <openssl/err.h>
@@ -18,6 +17,8 @@
 #include <fstream>
 #include <memory>
 #include <stdexcept>
+
+#include "ncs/dds/cyclone_library.hpp"
 
 namespace ncs::dds {
 
@@ -200,11 +201,7 @@ bool valid_name(const std::string& n) {
 }  // namespace
 
 std::string security_plugin_directory() {
-  Dl_info info{};
-  if (::dladdr(reinterpret_cast<void*>(&dds_create_participant), &info) == 0 ||
-      info.dli_fname == nullptr)
-    throw std::runtime_error("DDS Security: cannot locate libddsc (dladdr)");
-  const fs::path lib_dir = fs::path(info.dli_fname).parent_path();
+  const fs::path lib_dir = fs::path(cyclone_dds_library_file()).parent_path();
   for (const fs::path& d : {lib_dir / "libddsc0debian", lib_dir}) {
     if (fs::exists(d / "libdds_security_auth.so")) return d.string();
   }
