@@ -61,13 +61,15 @@ int node_main(int argc, char** argv, const char* name, const NodeFactory& make) 
 
   Scenario s;
   SystemDesign d;
+  std::uint64_t run_seed = 0;  // --seed, else the scenario's
   const bool from_launcher = design_handed_by_launcher();
   RunClock clock;
   try {
     const std::string text = read_scenario_text(scenario_path);
     s = load_scenario_string(text, scenario_path);
-    use_run_seed(s, seed.value_or(s.seed));  // as ncs sim --seed runs it
-    d = design_for_process(s, text, seed.value_or(s.seed));
+    run_seed = seed.value_or(s.seed);
+    use_run_seed(s, run_seed);  // as ncs sim --seed runs it
+    d = design_for_process(s, text, run_seed);
     clock = RunClock(period_ns_of(s.plant.Ts), speed);
   } catch (const std::exception& e) {
     std::cerr << prog << ": " << e.what() << '\n';
@@ -80,7 +82,7 @@ int node_main(int argc, char** argv, const char* name, const NodeFactory& make) 
     LcmBus bus(url);
     bus.authenticate_with(&auth);
     bus.attach(loop);
-    const NodeContext ctx{s, d, seed.value_or(s.seed), loop, bus, clock, from_launcher};
+    const NodeContext ctx{s, d, run_seed, loop, bus, clock, from_launcher};
     const auto node = make(ctx);
     loop.run();
     return 0;
